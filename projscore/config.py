@@ -1,0 +1,370 @@
+"""Typed, frozen configuration: one dataclass per stage, loaded from YAML.
+
+Precedence: the dataclass defaults < a ``--config`` YAML file < command-line
+flags (given as dotted overrides such as ``{"score.step_m": 0.2}``).  Unknown
+keys are rejected with their dotted name.  The resolved config is written into
+every run folder together with its hash (:func:`config_hash`), so that every
+artifact can be traced to the settings that made it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import types
+import typing
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+
+@dataclass(frozen=True)
+class NdtConfig:
+    """Building the NDT voxel map from labelled points."""
+
+    voxel_size_m: float = 0.1
+    """Edge length of an NDT cell, metres."""
+    floor_label: int = 2
+    """NYU40 id of the floor class (used for the floor height)."""
+    floor_percentile: float = 50.0
+    """Floor height = this percentile of the z of floor-labelled cell means (50 = median)."""
+    min_points_per_cell: int = 1
+    """Cells with fewer points are dropped."""
+
+
+@dataclass(frozen=True)
+class WallsConfig:
+    """Wall extraction, Algorithm 1 of the paper."""
+
+    surface_labels: tuple[int, ...] = (1,)
+    """NYU40 ids whose cells are projection-surface candidates (default: wall)."""
+    alpha_m: float = 0.0
+    """RANSAC thick-inlier threshold alpha, metres; 0 = take it from alpha_by_dataset_m."""
+    alpha_by_dataset_m: dict[str, float] = field(
+        default_factory=lambda: {"hypersim": 0.1, "scannet": 0.3, "morphia": 0.3, "default": 0.3}
+    )
+    """alpha per dataset profile (paper Table 1), metres; ``default`` for the rest."""
+    min_wall_height_gap_m: float = 0.5
+    """A column of wall lower than this splits the segment (gap detection), metres."""
+    min_wall_size_cells: int = 20
+    """Stop when the thin inlier set has fewer cells than this."""
+    ransac_iterations: int = 1000
+    """RANSAC hypotheses per wall."""
+    max_walls: int = 100
+    """Safety bound on the number of walls per scene."""
+
+    def alpha_for(self, dataset: str) -> float:
+        """alpha in metres for a dataset profile name."""
+        if self.alpha_m > 0:
+            return self.alpha_m
+        table = self.alpha_by_dataset_m
+        return float(table.get(dataset, table.get("default", 0.3)))
+
+
+@dataclass(frozen=True)
+class ReachConfig:
+    """Occupancy grid and reachability (paper 4.1)."""
+
+    resolution_m: float = 0.1
+    """2D grid cell size, metres."""
+    slice_min_m: float = 0.1
+    """Lower bound of the obstacle slice above the floor, metres."""
+    slice_max_m: float = 1.5
+    """Upper bound of the obstacle slice above the floor, metres."""
+    robot_radius_m: float = 0.25
+    """Obstacles are inflated by this radius, metres."""
+
+
+@dataclass(frozen=True)
+class ProjectorConfig:
+    """Projector intrinsics, pan-tilt unit and mount (a small portable projector)."""
+
+    width_px: int = 1920
+    """Projector image width, pixels."""
+    height_px: int = 1080
+    """Projector image height, pixels."""
+    throw_ratio: float = 1.2
+    """Throw distance / image width; fx = throw_ratio * width_px (horizontal FOV ~45 deg)."""
+    lens_offset: float = 0.0
+    """Vertical lens offset as a fraction of half the image height (0 = centred, 1 = image above axis)."""
+    height_m: float = 1.2
+    """Height of the optical centre above the floor, metres (paper Table 1)."""
+    tilt_min_deg: float = -20.0
+    """Lowest PTU tilt (negative = down), degrees."""
+    tilt_max_deg: float = 60.0
+    """Highest PTU tilt, degrees."""
+    pan_min_deg: float = -180.0
+    """PTU pan limit relative to the robot heading, degrees (-180..180 = free)."""
+    pan_max_deg: float = 180.0
+    """PTU pan limit relative to the robot heading, degrees."""
+    optical_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Optical centre relative to the tilt axis in the tilted frame (forward, left, up), metres."""
+
+    @property
+    def fx_px(self) -> float:
+        return self.throw_ratio * self.width_px
+
+    @property
+    def hfov_rad(self) -> float:
+        """Full horizontal field of view, radians."""
+        return 2.0 * math.atan(0.5 / self.throw_ratio)
+
+    @property
+    def vfov_rad(self) -> float:
+        """Full vertical field of view (without lens offset), radians."""
+        return 2.0 * math.atan(0.5 * self.height_px / self.fx_px)
+
+    @property
+    def vfov_bounds_rad(self) -> tuple[float, float]:
+        """(lower, upper) elevation of the image edges relative to the optical axis, radians."""
+        half = 0.5 * self.height_px / self.fx_px
+        off = self.lens_offset * half
+        return (math.atan(-half + off), math.atan(half + off))
+
+
+@dataclass(frozen=True)
+class ScoreConfig:
+    """The pose score (paper 3.1.3) and the brute-force grid."""
+
+    step_m: float = 0.2
+    """Grid step between positions, metres."""
+    angles: int = 36
+    """Number of uniformly spaced yaws."""
+    d_opt_m: float = 3.0
+    """Optimal (focus) distance to the surface, metres."""
+    d_tol_m: float = 5.0
+    """Allowed deviation from d_opt, metres."""
+    aspect_w: int = 16
+    """Image aspect ratio, width part."""
+    aspect_h: int = 9
+    """Image aspect ratio, height part."""
+    autofocus: bool = False
+    """True: the distance factor is 1 (a projector with auto-focus)."""
+
+
+@dataclass(frozen=True)
+class QueryConfig:
+    """Best pose near a point: grid lookup or particle swarm optimisation."""
+
+    method: str = "grid"
+    """``grid`` (precomputed scores) or ``pso`` (live score evaluations)."""
+    radius_m: float = 2.0
+    """Search radius around the query point, metres."""
+    pso_particles: int = 40
+    """PSO swarm size."""
+    pso_iterations: int = 25
+    """PSO iterations (evaluations <= particles * iterations)."""
+    user_fov_deg: float = 90.0
+    """Robot camera field of view used by ``--user``, degrees."""
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """The paper's studies (section 4)."""
+
+    radius_min_m: float = 0.2
+    radius_max_m: float = 10.0
+    radius_step_m: float = 0.2
+    samples_per_radius: int = 100
+    """Random reachable start poses per radius."""
+    success_diagonal_m: float = 0.76708
+    """Success when the surface diagonal is at least 2 x 15.1 inches, metres."""
+    pr_obstructed_fraction: float = 0.15
+    """A surface is a false positive above this obstructed fraction."""
+    pr_merge_iou: float = 0.5
+    """Rectangles on one wall with IoU above this merge into one surface."""
+    pr_min_diagonal_m: float = 0.76708
+    """A missed free region needs room for this diagonal to be a false negative, metres."""
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """The synthetic home generator."""
+
+    image_width_px: int = 256
+    """Rendered image width for the hypersim profile, pixels."""
+    image_height_px: int = 192
+    """Rendered image height, pixels."""
+    frames_per_camera: int = 40
+    """Frames per camera trajectory (hypersim profile)."""
+
+
+@dataclass(frozen=True)
+class BatchConfig:
+    """Running stages over scenes."""
+
+    workers: int = 1
+    """1 = serial in this process; N > 1 = a local Dask cluster of N processes."""
+    scheduler: str = ""
+    """Address of an existing Dask scheduler (overrides workers)."""
+    chunk_rows: int = 0
+    """Split a scene's scoring into chunks of this many grid rows (0 = whole scene)."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole resolved configuration of a run."""
+
+    seed: int = 0
+    """Seed of every random choice (RANSAC, sampling, PSO, synthetic scenes)."""
+    ndt: NdtConfig = field(default_factory=NdtConfig)
+    walls: WallsConfig = field(default_factory=WallsConfig)
+    reach: ReachConfig = field(default_factory=ReachConfig)
+    projector: ProjectorConfig = field(default_factory=ProjectorConfig)
+    score: ScoreConfig = field(default_factory=ScoreConfig)
+    query: QueryConfig = field(default_factory=QueryConfig)
+    study: StudyConfig = field(default_factory=StudyConfig)
+    synth: SynthConfig = field(default_factory=SynthConfig)
+    batch: BatchConfig = field(default_factory=BatchConfig)
+
+
+# ---------------------------------------------------------------- conversion
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain, JSON/YAML-ready dict of a config dataclass (tuples become lists)."""
+
+    def conv(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: conv(getattr(v, f.name)) for f in fields(v)}
+        if isinstance(v, (tuple, list)):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return {str(k): conv(x) for k, x in sorted(v.items())}
+        return v
+
+    return conv(cfg)
+
+
+def _coerce(value: Any, hint: Any, key: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    try:
+        if hint is bool:
+            if not isinstance(value, bool):
+                raise TypeError
+            return value
+        if hint is int:
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise TypeError
+            return int(value)
+        if hint is float:
+            if isinstance(value, bool):
+                raise TypeError
+            out = float(value)
+            if not math.isfinite(out):
+                raise TypeError
+            return out
+        if hint is str:
+            if not isinstance(value, str):
+                raise TypeError
+            return value
+        if origin is tuple:
+            if not isinstance(value, (list, tuple)):
+                raise TypeError
+            inner = args[0] if args else Any
+            if len(args) == 2 and args[1] is Ellipsis:
+                return tuple(_coerce(v, inner, key) for v in value)
+            if len(args) != len(value):
+                raise TypeError
+            return tuple(_coerce(v, a, key) for v, a in zip(value, args))
+        if origin is dict:
+            if not isinstance(value, dict):
+                raise TypeError
+            return {str(k): _coerce(v, args[1], f"{key}.{k}") for k, v in value.items()}
+        if origin in (typing.Union, types.UnionType):
+            return value
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"config key '{key}': expected {getattr(hint, '__name__', hint)}, got {value!r}"
+        ) from None
+    return value
+
+
+def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ConfigError(f"unknown config key '{prefix}{key}'")
+    kwargs: dict[str, Any] = {}
+    for f in fields(cls):
+        if f.name not in data:
+            continue
+        hint = hints[f.name]
+        value = data[f.name]
+        if dataclasses.is_dataclass(hint):
+            if not isinstance(value, dict):
+                raise ConfigError(f"config key '{prefix}{f.name}' must be a mapping")
+            kwargs[f.name] = _build(hint, value, f"{prefix}{f.name}.")
+        else:
+            kwargs[f.name] = _coerce(value, hint, prefix + f.name)
+    return cls(**kwargs)
+
+
+def _deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _dotted_to_nested(overrides: dict[str, Any]) -> dict[str, Any]:
+    nested: dict[str, Any] = {}
+    for dotted, value in overrides.items():
+        parts = dotted.split(".")
+        node = nested
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return nested
+
+
+def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Config:
+    """Resolve defaults < YAML file at ``path`` < dotted ``overrides``.
+
+    ``None`` values in ``overrides`` are ignored (a flag the user did not give).
+    """
+    data: dict[str, Any] = {}
+    if path is not None:
+        p = Path(path)
+        try:
+            loaded = yaml.safe_load(p.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"{p}: config file not found") from None
+        except yaml.YAMLError as err:
+            raise ConfigError(f"{p}: not valid YAML ({str(err).splitlines()[0]})") from None
+        if loaded is None:
+            loaded = {}
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"{p}: a config file must be a mapping at the top level")
+        data = loaded
+    if overrides:
+        given = {k: v for k, v in overrides.items() if v is not None}
+        data = _deep_merge(data, _dotted_to_nested(given))
+    try:
+        return _build(Config, data, "")
+    except ConfigError as err:
+        if path is not None and not str(err).startswith(str(path)):
+            raise ConfigError(f"{path}: {err}") from None
+        raise
+
+
+def dump_config(cfg: Config) -> str:
+    """The resolved config as YAML text (stable key order)."""
+    return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None)
+
+
+def config_hash(cfg: Any) -> str:
+    """16 hex digits identifying a config (or a section of it)."""
+    text = json.dumps(to_dict(cfg), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]

@@ -1,0 +1,149 @@
+"""Artifact I/O: atomic, deterministic writes and schema-checked reads.
+
+Every artifact is written to a hidden temporary name in its final folder and
+renamed into place (``os.replace``), so a killed run never leaves a
+half-written file under a real name.  ``.npz`` files are written with fixed
+zip timestamps so that the same arrays always give the same bytes.
+Artifact-specific readers and writers live in the submodules
+(``maps``, ``walls``, ``reach``, ``scores``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import secrets
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, input_error
+
+TMP_MARK = ".tmp-"
+"""Temporary artifacts are named ``.<name>.tmp-<random><suffix>``."""
+
+
+def temp_path_for(path: Path) -> Path:
+    """A hidden temporary path beside ``path`` that keeps its suffix."""
+    path = Path(path)
+    return path.with_name(f".{path.stem}{TMP_MARK}{secrets.token_hex(4)}{path.suffix}")
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path; on success rename it to ``path``, else delete it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temp_path_for(path)
+    try:
+        yield tmp
+        if not tmp.exists():
+            raise RuntimeError(f"nothing was written to {tmp}")
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def _json_default(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, Path):
+        return str(v)
+    raise TypeError(f"not JSON serialisable: {type(v).__name__}")
+
+
+def dumps_json(obj: Any) -> str:
+    """Stable JSON text (sorted keys, 2-space indent, trailing newline)."""
+    return json.dumps(obj, indent=2, sort_keys=True, default=_json_default, allow_nan=True) + "\n"
+
+
+def write_json_atomic(path: str | Path, obj: Any) -> None:
+    write_text_atomic(path, dumps_json(obj))
+
+
+def read_json(path: str | Path) -> Any:
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise input_error(path, "file not found") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise input_error(path, f"not valid JSON ({err})") from None
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """A deterministic ``.npz`` (zip of ``.npy``) holding ``arrays`` in key order."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            arr = np.asarray(arrays[name])
+            if arr.dtype == object:
+                raise TypeError(f"array {name!r} has dtype object; npz artifacts hold no pickles")
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.ascontiguousarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, member.getvalue(), compresslevel=6)
+    return buf.getvalue()
+
+
+def write_npz_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
+    write_bytes_atomic(path, npz_bytes(arrays))
+
+
+def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Load every array of an ``.npz`` (no pickles); check that ``required`` keys exist."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            out = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise input_error(path, "file not found") from None
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+        raise input_error(path, f"not a readable .npz archive ({err})") from None
+    missing = [k for k in required if k not in out]
+    if missing:
+        raise input_error(path, f"missing array(s) {', '.join(missing)}")
+    return out
+
+
+def check_schema(path: Path, found: Any, kind: str, version: int) -> None:
+    """Raise if an artifact's schema tag is not ``kind`` at ``version``."""
+    want = f"{kind}/{version}"
+    if isinstance(found, np.ndarray):
+        found = str(found)
+    if found != want:
+        raise InputError(f"{path}: schema is {found!r}, expected {want!r}")
+
+
+def clean_stale_temporaries(folder: str | Path) -> int:
+    """Delete temporary artifacts left by a killed run below ``folder``; return the count."""
+    n = 0
+    folder = Path(folder)
+    if not folder.exists():
+        return 0
+    for p in folder.rglob(f".*{TMP_MARK}*"):
+        if p.is_file():
+            p.unlink(missing_ok=True)
+            n += 1
+    return n

@@ -1,0 +1,27 @@
+"""Shared fixtures: the real-scan folder (skipped where absent) and small rooms."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def realdata_root() -> Path:
+    """``../shared/realdata`` beside the repository (or ``$PROJSCORE_REALDATA``)."""
+    env = os.environ.get("PROJSCORE_REALDATA")
+    return Path(env) if env else REPO.parent / "shared" / "realdata"
+
+
+@pytest.fixture
+def realdata_scannet() -> Path:
+    root = realdata_root() / "scannet"
+    if not (root / "scene0000_00_vert_all.npy").exists():
+        pytest.skip(f"real ScanNet scans not present at {root}")
+    return root
