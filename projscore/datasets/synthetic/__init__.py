@@ -1,0 +1,1 @@
+"""Synthetic homes with exact ground truth, written in the native dataset layouts."""

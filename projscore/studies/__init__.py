@@ -1,0 +1,1 @@
+"""The paper's studies (section 4), computed from run artifacts only."""
