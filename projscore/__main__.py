@@ -1,0 +1,5 @@
+"""``python -m projscore`` = the ``projscore`` command."""
+
+from .cli import main
+
+main()
