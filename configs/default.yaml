@@ -1,7 +1,7 @@
 # projscore defaults: every key, with its default. Copy and edit; unknown keys are rejected.
 # Units are in the key names (_m metres, _deg degrees, _px pixels). See projscore/config.py for docs.
 seed: 0
-ndt: {voxel_size_m: 0.1, floor_label: 2, floor_percentile: 50.0, min_points_per_cell: 1}
+ndt: {voxel_size_m: 0.1, floor_label: 2, floor_percentile: 5.0, min_points_per_cell: 1}
 walls:
   surface_labels: [1]
   alpha_m: 0.0

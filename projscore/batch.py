@@ -1,25 +1,67 @@
-"""Run one stage over many scenes, isolating failures.
+"""Run one stage over many scenes: serially, on a local Dask cluster, or on a remote one.
 
 A stage is a module-level function ``fn(task, config) -> dict`` that reads its
 inputs and writes its artifacts for one scene (atomically, through
-``projscore.io``) and returns a small dict of facts (timings, counts).  A
-:class:`ProjscoreError` marks that scene failed with its one-line message and
-the other scenes go on.
+``projscore.io``) and returns a small dict of facts (timings, counts).  Every
+scene's artifacts are written only by that scene's own call, so the bytes do
+not depend on how many workers ran the stage or in which order.
+
+:func:`run_stage` gives every stage the same behaviour:
+
+* ``workers=1``: in this process; ``workers=N > 1``: a local Dask cluster of N
+  single-threaded worker processes, started for the call; ``scheduler=ADDRESS``:
+  an existing Dask scheduler (its workers must have projscore installed and see
+  the run folder at the same path).  One tqdm bar over scenes in every mode.
+* Fault isolation: a :class:`ProjscoreError` marks the scene failed with its
+  one-line message; any other exception is a bug and fails the scene with
+  ``internal error: <last line>`` (the traceback goes to the manifest); a worker
+  process that dies (killed, out of memory, segfault) fails the scene it was
+  running with a clear message.  The other scenes go on in every case.
+* Resume (with ``run_dir``): the run manifest (:mod:`projscore.manifest`) says
+  which scenes are done for which config hash and input fingerprint.  A scene
+  is skipped when it is done for the same config hash, task parameters and
+  input bytes and all its outputs exist; ``force=True`` redoes everything.
+  Before a scene starts its entry is saved as ``pending``, so a scene whose
+  run was killed half-way is never mistaken for done; stale temporaries in
+  the scene folders are removed at the start.
+
+Chunked stages
+--------------
+A stage whose single scenes are large can also offer three attributes on
+``fn`` (module-level functions, so that workers can import them)::
+
+    fn.chunks(task, config) -> list[chunk]            # e.g. ranges of grid rows; [] = run fn whole
+    fn.run_chunk(task, config, chunk) -> part         # computes, writes no files, returns arrays
+    fn.merge(task, config, parts) -> dict             # parts in chunk order; writes the artifacts
+
+Then the chunks of one scene run as separate jobs (in parallel with other
+scenes' jobs) and ``merge`` runs once all parts are there.  A serial run calls
+the same three functions in the same order, so the artifacts are identical as
+long as ``run_chunk`` is a pure function of its arguments.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import json
+import logging
+import os
+import resource
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections import deque
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
-from .config import Config
-from .errors import ProjscoreError
+from .config import BatchConfig, Config, config_hash
+from .errors import ConfigError, ProjscoreError
+from .io import clean_stale_temporaries, dumps_json
+from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
 
 
 @dataclass(frozen=True)
@@ -68,6 +110,403 @@ class StageReport:
 
 StageFn = Callable[[SceneTask, Config], dict]
 
+WORKER_DIED = (
+    "worker process died while running this scene (killed, out of memory or crashed); "
+    "rerun the stage to retry it"
+)
+LOCAL_ALLOWED_FAILURES = 0
+"""Dask's own retries after a worker death on a local cluster (its count also blames queued jobs)."""
+WORKER_DEATH_RETRIES = 1
+"""A job whose worker died is run once more before its scene counts as failed."""
+SCHEDULER_TIMEOUT_S = 10.0
+"""How long to wait for a remote scheduler to answer, and for it to have at least one worker (x6)."""
+
+
+# ------------------------------------------------------------------ worker side
+
+
+def _peak_rss_mb() -> float:
+    # ru_maxrss is in KiB on Linux (bytes on macOS).
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    scale = 1024 * 1024 if os.uname().sysname == "Darwin" else 1024
+    return round(rss * scale / 2**20, 1)
+
+
+def _last_line(err: BaseException) -> str:
+    return traceback.format_exception_only(type(err), err)[-1].strip()
+
+
+def _guarded(call: Callable[[], Any]) -> dict[str, Any]:
+    """Run ``call``; never raise: return value or the one-line error (and traceback for bugs)."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"ok": False, "value": None, "error": None, "traceback": None}
+    try:
+        out["value"] = call()
+        out["ok"] = True
+    except ProjscoreError as err:
+        out["error"] = str(err)
+    except Exception as err:  # a bug in the stage: keep the traceback for the manifest
+        out["error"] = f"internal error: {_last_line(err)}"
+        out["traceback"] = traceback.format_exc()
+    out["seconds"] = time.perf_counter() - t0
+    out["peak_rss_mb"] = _peak_rss_mb()
+    return out
+
+
+def _check_outputs(task: SceneTask, info: Any) -> dict[str, Any]:
+    if info is None:
+        info = {}
+    if not isinstance(info, dict):
+        raise TypeError(f"stage function returned {type(info).__name__}, expected dict")
+    missing = [name for name in task.outputs if not (Path(task.scene_dir) / name).is_file()]
+    if missing:
+        raise RuntimeError(f"stage finished without writing {', '.join(missing)}")
+    return info
+
+
+def _chunks_of(fn: StageFn, task: SceneTask, config: Config) -> list[Any]:
+    """The chunk list of a chunked stage, [] for a plain one."""
+    if not callable(getattr(fn, "chunks", None)):
+        return []
+    return list(fn.chunks(task, config))  # type: ignore[attr-defined]
+
+
+def _whole_scene(fn: StageFn, task: SceneTask, config: Config) -> dict[str, Any]:
+    """Worker job: the fingerprint of the inputs, then the whole stage for one scene."""
+    fingerprint = fingerprint_inputs(task.inputs)
+
+    def call() -> dict[str, Any]:
+        chunks = _chunks_of(fn, task, config)
+        if chunks:  # serial path of a chunked stage: the same calls, in order, in one process
+            parts = [fn.run_chunk(task, config, c) for c in chunks]  # type: ignore[attr-defined]
+            return _check_outputs(task, fn.merge(task, config, parts))  # type: ignore[attr-defined]
+        return _check_outputs(task, fn(task, config))
+
+    out = _guarded(call)
+    out["input_fingerprint"] = fingerprint
+    return out
+
+
+def _plan_job(fn: StageFn, task: SceneTask, config: Config) -> dict[str, Any]:
+    """Worker job: fingerprint and chunk list of one scene (``value`` = list of chunks)."""
+    fingerprint = fingerprint_inputs(task.inputs)
+    out = _guarded(lambda: _chunks_of(fn, task, config))
+    out["input_fingerprint"] = fingerprint
+    return out
+
+
+def _chunk_job(fn: StageFn, task: SceneTask, config: Config, chunk: Any) -> dict[str, Any]:
+    return _guarded(lambda: fn.run_chunk(task, config, chunk))  # type: ignore[attr-defined]
+
+
+def _merge_job(fn: StageFn, task: SceneTask, config: Config, *parts: dict[str, Any]) -> dict[str, Any]:
+    values = [p["value"] for p in parts]
+    return _guarded(lambda: _check_outputs(task, fn.merge(task, config, values)))  # type: ignore[attr-defined]
+
+
+# ------------------------------------------------------------------ parent side
+
+
+def _json_safe(info: dict[str, Any]) -> dict[str, Any]:
+    try:
+        return json.loads(dumps_json(info))
+    except (TypeError, ValueError):
+        return {str(k): repr(v) for k, v in info.items()}
+
+
+class _Run:
+    """Bookkeeping of one stage run in the parent: report, manifest, progress bar."""
+
+    def __init__(self, stage: str, config: Config, manifest: RunManifest | None, bar: tqdm) -> None:
+        self.stage = stage
+        self.config_hash = results_config_hash(config)
+        self.manifest = manifest
+        self.bar = bar
+        self.report = StageReport(stage)
+
+    def _base(self, task: SceneTask) -> dict[str, Any]:
+        return {
+            "config_hash": self.config_hash,
+            "params_hash": params_hash(task.params),
+            "outputs": list(task.outputs),
+        }
+
+    def up_to_date(self, task: SceneTask) -> bool:
+        if self.manifest is None:
+            return False
+        entry = self.manifest.get(task.key, self.stage)
+        base = self._base(task)
+        # Cheap checks first; the fingerprint reads every input byte.
+        if (
+            entry is None
+            or entry.get("status") not in UP_TO_DATE
+            or entry.get("config_hash") != base["config_hash"]
+            or entry.get("params_hash") != base["params_hash"]
+            or not all((Path(task.scene_dir) / name).is_file() for name in task.outputs)
+        ):
+            return False
+        return self.manifest.is_up_to_date(
+            task.key,
+            self.stage,
+            config_hash=base["config_hash"],
+            input_fingerprint=fingerprint_inputs(task.inputs),
+            params_hash=base["params_hash"],
+        )
+
+    def skip(self, task: SceneTask) -> None:
+        self.report.skipped[task.key] = "up to date"
+        if self.manifest is not None:
+            entry = dict(self.manifest.get(task.key, self.stage) or {})
+            entry.update(status="skipped", skipped_at=utc_now())
+            self.manifest.set(task.key, self.stage, entry)
+        self.bar.update(1)
+
+    def start(self, tasks: Sequence[SceneTask]) -> None:
+        """Mark ``tasks`` pending and save, before any of them may write an artifact."""
+        if self.manifest is None or not tasks:
+            return
+        for task in tasks:
+            self.manifest.set(
+                task.key, self.stage, {"status": "pending", "started_at": utc_now(), **self._base(task)}
+            )
+        self.manifest.save()
+
+    def finish(self, task: SceneTask, outcome: dict[str, Any], *, save: bool) -> None:
+        seconds = round(float(outcome.get("seconds") or 0.0), 3)
+        if outcome["ok"]:
+            info = dict(outcome["value"] or {})
+            info.setdefault("seconds", seconds)
+            self.report.done[task.key] = info
+        else:
+            self.report.failed[task.key] = outcome["error"]
+        if self.manifest is not None:
+            entry = {
+                **self._base(task),
+                "status": "done" if outcome["ok"] else "failed",
+                "input_fingerprint": outcome.get("input_fingerprint"),
+                "seconds": seconds,
+                "peak_rss_mb": outcome.get("peak_rss_mb"),
+                "error": None if outcome["ok"] else outcome["error"],
+                "traceback": outcome.get("traceback"),
+                "info": _json_safe(outcome["value"] or {}) if outcome["ok"] else {},
+                "finished_at": utc_now(),
+            }
+            self.manifest.set(task.key, self.stage, entry)
+            if save:
+                self.manifest.save()
+        self.bar.set_postfix_str(task.key, refresh=False)
+        self.bar.update(1)
+
+    def flush(self) -> None:
+        if self.manifest is not None:
+            self.manifest.save()
+
+
+def _run_serial(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config) -> None:
+    for i, task in enumerate(todo):
+        if i == 0:
+            run.start([task])
+        outcome = _whole_scene(fn, task, config)
+        run.finish(task, outcome, save=False)
+        # One manifest write per scene: this scene's result together with the next one's start.
+        if i + 1 < len(todo):
+            run.start([todo[i + 1]])
+        else:
+            run.flush()
+
+
+@contextlib.contextmanager
+def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    if address:
+        try:
+            client = Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+        except (OSError, TimeoutError) as err:
+            raise ProjscoreError(
+                f"cannot connect to the Dask scheduler at {address}: {_last_line(err)}"
+            ) from None
+        try:
+            try:
+                client.wait_for_workers(1, timeout=6 * SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError):
+                raise ProjscoreError(f"the Dask scheduler at {address} has no workers") from None
+            yield client
+        finally:
+            client.close()
+        return
+    local_settings = {
+        "distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES,
+        # Dask sets MALLOC_TRIM_THRESHOLD_ in its workers; that turns off glibc's adaptive mmap
+        # threshold and makes numpy-heavy stages ~1.6x slower than in this process (measured).
+        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    }
+    with dask.config.set(local_settings):
+        cluster = LocalCluster(
+            n_workers=n_workers,
+            processes=True,
+            threads_per_worker=1,
+            dashboard_address=None,
+            # No dashboard; its small HTTP server on a free port, not the busy default 8787.
+            scheduler_kwargs={"dashboard_address": ":0"},
+            silence_logs=logging.CRITICAL,  # a killed worker is reported per scene, not as log noise
+        )
+    try:
+        with Client(cluster, set_as_default=False) as client:
+            yield client
+    finally:
+        cluster.close()
+
+
+def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, client: Any) -> None:
+    """Keep at most one job per worker thread in flight.
+
+    Dask counts a task as suspicious when the worker holding it dies; with one
+    job per thread, only the scene that was actually running is blamed.
+    """
+    from dask.distributed import as_completed
+
+    chunked = callable(getattr(fn, "chunks", None))
+    queue: deque[tuple] = deque(("plan" if chunked else "whole", task) for task in todo)
+    kind_of: dict[Any, tuple] = {}
+    scene_state: dict[str, dict[str, Any]] = {}
+    finished: set[str] = set()
+    deaths: dict[str, int] = {}
+    config_future = client.scatter(config, broadcast=True) if todo else None
+    fn_name = getattr(fn, "__name__", "stage")
+
+    def slots() -> int:
+        return max(1, sum(client.nthreads().values()))
+
+    def submit(job: tuple) -> Any:
+        kind, task = job[0], job[1]
+        name = f"{run.stage}-{kind}-{task.key}-{os.urandom(4).hex()}".replace("/", ":")
+        if kind == "whole":
+            fut = client.submit(_whole_scene, fn, task, config_future, key=name, pure=False)
+        elif kind == "plan":
+            fut = client.submit(_plan_job, fn, task, config_future, key=name, pure=False)
+        elif kind == "chunk":
+            fut = client.submit(_chunk_job, fn, task, config_future, job[2], key=name, pure=False)
+        else:  # merge: the parts stay on the workers until merge needs them
+            fut = client.submit(_merge_job, fn, task, config_future, *job[2], key=name, pure=False)
+        kind_of[fut] = job
+        return fut
+
+    def fill(ac: Any) -> bool:
+        """Submit queued jobs into free slots; True if the manifest was saved (new scenes started)."""
+        new = []
+        limit = slots()
+        while queue and len(kind_of) < limit:
+            job = queue.popleft()
+            if job[1].key in finished:
+                continue
+            if job[0] in ("whole", "plan"):
+                new.append(job)
+            else:
+                ac.add(submit(job))
+        if new:
+            run.start([job[1] for job in new])
+            for job in new:
+                ac.add(submit(job))
+        return bool(new) and run.manifest is not None
+
+    def finish(task: SceneTask, outcome: dict[str, Any]) -> None:
+        finished.add(task.key)
+        scene_state.pop(task.key, None)  # drops the chunk futures, so their parts leave the workers
+        run.finish(task, outcome, save=False)
+
+    def handle(job: tuple, fut: Any, outcome: dict[str, Any]) -> None:
+        kind, task = job[0], job[1]
+        if kind == "whole":
+            finish(task, outcome)
+            return
+        state = scene_state.setdefault(task.key, {"seconds": 0.0, "peak_rss_mb": 0.0})
+        _accumulate(state, outcome)
+        if kind == "plan":
+            state["input_fingerprint"] = outcome.get("input_fingerprint")
+        if not outcome["ok"] or kind == "merge":
+            finish(task, {**outcome, **_totals(state)})
+        elif kind == "plan" and not outcome["value"]:  # no chunks: run the scene whole
+            scene_state.pop(task.key)
+            queue.appendleft(("whole", task))
+        elif kind == "plan":
+            chunks = outcome["value"]
+            state.update(parts=[None] * len(chunks), left=len(chunks))
+            for i in reversed(range(len(chunks))):
+                queue.appendleft(("chunk", task, chunks[i], i))
+        else:  # a chunk: keep its future (the part stays on its worker) until the merge
+            state["parts"][job[3]] = fut
+            state["left"] -= 1
+            if state["left"] == 0:
+                queue.appendleft(("merge", task, list(state["parts"])))
+
+    # Results are fetched as soon as a job ends: a result left on a worker that dies later is lost.
+    ac = as_completed(loop=client.loop, with_results=True, raise_errors=False)
+    fill(ac)
+    for fut, result in ac:
+        job = kind_of.pop(fut)
+        task = job[1]
+        n_finished = len(finished)
+        if task.key not in finished:  # else: a chunk of a scene that has failed already
+            err = _job_error(fut, result)
+            if err is None:
+                handle(job, fut, result)
+            elif _is_lost(err) and deaths.get(task.key, 0) < WORKER_DEATH_RETRIES:
+                # The scene may only have shared a dying worker (or lost its result with it): once more.
+                deaths[task.key] = deaths.get(task.key, 0) + 1
+                queue.appendleft(job)
+            else:
+                if _is_lost(err):
+                    error = WORKER_DIED
+                else:  # the job never returned: e.g. the stage cannot be imported on the worker
+                    error = f"internal error: {_last_line(err)} (running {fn_name} on a Dask worker)"
+                handle(job, fut, {"ok": False, "value": None, "error": error, "traceback": None, "seconds": 0.0})
+        del fut, result
+        saved = fill(ac)
+        if len(finished) > n_finished and not saved:
+            run.flush()
+    run.flush()
+
+
+def _job_error(fut: Any, result: Any) -> BaseException | None:
+    """Why a finished Dask job has no outcome dict (None: it has one)."""
+    if fut.status == "finished" and isinstance(result, dict):
+        return None
+    if isinstance(result, BaseException):
+        return result
+    if isinstance(result, tuple) and len(result) == 3 and isinstance(result[1], BaseException):
+        return result[1]  # (type, value, traceback) of an erred future
+    if fut.status == "error":
+        return fut.exception()
+    return RuntimeError(f"Dask job ended with status {fut.status}")
+
+
+def _is_lost(err: BaseException) -> bool:
+    """The job's worker died under it, or its result died with the worker."""
+    from distributed.client import FutureCancelledError
+    from distributed.scheduler import KilledWorker
+
+    return isinstance(err, (KilledWorker, FutureCancelledError)) or type(err).__name__ == "CancelledError"
+
+
+def _accumulate(state: dict[str, Any], outcome: dict[str, Any]) -> None:
+    state["seconds"] = state.get("seconds", 0.0) + float(outcome.get("seconds") or 0.0)
+    state["peak_rss_mb"] = max(state.get("peak_rss_mb", 0.0), float(outcome.get("peak_rss_mb") or 0.0))
+
+
+def _totals(state: dict[str, Any]) -> dict[str, Any]:
+    return {k: state.get(k) for k in ("seconds", "peak_rss_mb", "input_fingerprint")}
+
+
+def results_config_hash(config: Config) -> str:
+    """The config hash recorded per scene: of everything but the ``batch`` section.
+
+    How a stage is run (workers, scheduler, chunk rows) never changes what it
+    writes, so a run started with ``--workers 4`` resumes serially and vice versa.
+    """
+    return config_hash(dataclasses.replace(config, batch=BatchConfig()))
+
 
 def run_stage(
     stage: str,
@@ -75,23 +514,51 @@ def run_stage(
     fn: StageFn,
     config: Config,
     *,
+    run_dir: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
     progress: bool = True,
 ) -> StageReport:
-    """Run ``fn`` on every task serially; one bad scene never stops the others."""
-    report = StageReport(stage)
-    bar = tqdm(tasks, desc=stage, unit="scene", disable=not progress, leave=False)
-    for task in bar:
-        bar.set_postfix_str(task.key)
-        t0 = time.perf_counter()
-        try:
-            info = fn(task, config) or {}
-        except ProjscoreError as err:
-            report.failed[task.key] = str(err)
-            continue
-        except Exception as err:  # a bug: keep the traceback in the message
-            last = traceback.format_exception_only(type(err), err)[-1].strip()
-            report.failed[task.key] = f"internal error: {last}"
-            continue
-        info.setdefault("seconds", round(time.perf_counter() - t0, 3))
-        report.done[task.key] = info
-    return report
+    """Run ``fn`` on every task; one bad scene (or a dying worker) never stops the others.
+
+    ``workers`` defaults to ``config.batch.workers`` and ``scheduler`` to
+    ``config.batch.scheduler`` (a non-empty address wins over ``workers``).
+    With ``run_dir`` the manifest ``run_dir/manifest.json`` is read for
+    resuming and updated after every scene; without it every task runs.
+    """
+    tasks = list(tasks)
+    keys = [t.key for t in tasks]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        raise ValueError(f"duplicate scene keys in stage {stage}: {', '.join(dup)}")
+    n_workers = config.batch.workers if workers is None else int(workers)
+    if n_workers < 1:
+        raise ConfigError(f"number of workers must be at least 1, got {n_workers}")
+    address = (config.batch.scheduler if scheduler is None else scheduler).strip() or None
+
+    manifest = RunManifest.load(run_dir) if run_dir is not None else None
+    if manifest is not None:
+        manifest.clean_stale_temporaries()
+    for task in tasks:
+        clean_stale_temporaries(task.scene_dir)
+
+    bar = tqdm(total=len(tasks), desc=stage, unit="scene", disable=not progress, leave=False)
+    try:
+        run = _Run(stage, config, manifest, bar)
+        todo = []
+        for task in tasks:
+            if not force and run.up_to_date(task):
+                run.skip(task)
+            else:
+                todo.append(task)
+        if not todo:
+            run.flush()
+        elif address is None and n_workers == 1:
+            _run_serial(run, todo, fn, config)
+        else:
+            with _dask_client(n_workers, address) as client:
+                _run_dask(run, todo, fn, config, client)
+    finally:
+        bar.close()
+    return run.report

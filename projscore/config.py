@@ -32,8 +32,8 @@ class NdtConfig:
     """Edge length of an NDT cell, metres."""
     floor_label: int = 2
     """NYU40 id of the floor class (used for the floor height)."""
-    floor_percentile: float = 50.0
-    """Floor height = this percentile of the z of floor-labelled cell means (50 = median)."""
+    floor_percentile: float = 5.0
+    """Floor height = this percentile of the z of floor-labelled cell means (low: warped or noisy floors)."""
     min_points_per_cell: int = 1
     """Cells with fewer points are dropped."""
 
@@ -79,6 +79,9 @@ class ReachConfig:
     """Upper bound of the obstacle slice above the floor, metres."""
     robot_radius_m: float = 0.25
     """Obstacles are inflated by this radius, metres."""
+    floor_fill_cells: int = 1
+    """Morphological closing of the observed floor (iterations of a 3x3 element): fills unknown holes up to
+    about twice this many cells wide that sparse scans leave in the floor; 0 = off."""
 
 
 @dataclass(frozen=True)
@@ -146,6 +149,8 @@ class ScoreConfig:
     """Image aspect ratio, height part."""
     autofocus: bool = False
     """True: the distance factor is 1 (a projector with auto-focus)."""
+    raycast_threads: int = 0
+    """Threads per Open3D ray-casting call (0 = all cores; 1 for per-core benchmarks)."""
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,10 @@ class QueryConfig:
     """PSO iterations (evaluations <= particles * iterations)."""
     user_fov_deg: float = 90.0
     """Robot camera field of view used by ``--user``, degrees."""
+    user_max_distance_m: float = 5.0
+    """With ``--user``: the user must be at most this far from the robot, metres."""
+    user_min_distance_m: float = 0.5
+    """With ``--user``: the robot keeps at least this distance from the user, metres."""
 
 
 @dataclass(frozen=True)
@@ -193,6 +202,22 @@ class SynthConfig:
     """Rendered image height, pixels."""
     frames_per_camera: int = 40
     """Frames per camera trajectory (hypersim profile)."""
+    meters_per_asset_unit: float = 0.0254
+    """Hypersim profile: metres per asset unit written to metadata_scene.csv (not 1, so units are exercised)."""
+    scannet_max_edge_m: float = 0.1
+    """ScanNet profile: the mesh is tessellated to this edge length before noise and holes, metres."""
+    morphia_points_per_m2: float = 400.0
+    """MORPHIA profile: points sampled per square metre of surface."""
+    scan_noise_base_m: float = 0.005
+    """Scan profiles: depth noise standard deviation at the scanner, metres."""
+    scan_noise_per_m: float = 0.008
+    """ScanNet profile: growth of the depth noise standard deviation per metre of range."""
+    scan_noise_scale: float = 1.0
+    """Multiplies all scan depth noise (0 = exact surfaces)."""
+    scan_defects: bool = True
+    """Scan profiles: cut holes, wall tops, ceiling, and flip labels at object borders."""
+    label_error_fraction: float = 0.03
+    """Scan profiles: at most this fraction of points/vertices get a neighbouring object's label."""
 
 
 @dataclass(frozen=True)

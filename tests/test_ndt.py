@@ -24,7 +24,12 @@ def _reference(points: LabelledPoints, vs: float) -> dict:
         pts = points.xyz[idx].astype(np.float64)
         sem = Counter(points.semantic[idx].tolist())
         best = max(sem.values())
-        out[key] = (len(idx), pts.mean(0), np.cov(pts.T, bias=True), min(k for k, v in sem.items() if v == best))
+        out[key] = (
+            len(idx),
+            pts.mean(0),
+            np.cov(pts.T, bias=True),
+            min(k for k, v in sem.items() if v == best),
+        )
     return out
 
 
@@ -62,8 +67,14 @@ def test_box_room_cells_by_hand() -> None:
 
 def test_labels_instances_floor_and_round_trip(tmp_path) -> None:
     pts = box_room(objects=[Box((1.0, 1.0, 0.0, 2.0, 1.6, 0.8), 3, 10)])
-    pts = LabelledPoints(pts.xyz + np.float32([0, 0, 0.37]), pts.semantic, pts.instance, "room", "t",
-                         rgb=np.full((len(pts), 3), 200))
+    pts = LabelledPoints(
+        pts.xyz + np.float32([0, 0, 0.37]),
+        pts.semantic,
+        pts.instance,
+        "room",
+        "t",
+        rgb=np.full((len(pts), 3), 200),
+    )
     vmap = build_voxel_map(pts)
     assert vmap.floor_z == pytest.approx(0.37, abs=1e-5)
     cabinet = vmap.instance == 10

@@ -1,0 +1,53 @@
+"""``projscore reach``: occupancy grid, start pose and geodesic reachability for every scene of a run folder."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from ..batch import run_stage
+from ..stages import reach as reach_stage
+from ..stages.walls import find_scene_tasks
+from ._common import config_option, seed_option
+from .walls import parse_scenes, run_config
+
+
+@click.command("reach")
+@click.option(
+    "--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps)."
+)
+@click.option(
+    "--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all)."
+)
+@click.option(
+    "--robot-radius",
+    type=float,
+    default=None,
+    help="Obstacle inflation, metres [config: reach.robot_radius_m, 0.25].",
+)
+@click.option(
+    "--resolution", type=float, default=None, help="2D grid cell, metres [config: reach.resolution_m, 0.1]."
+)
+@config_option
+@seed_option
+def command(run_dir, scenes, robot_radius, resolution, config_path, seed) -> None:
+    """Write reach.npz, occupancy.pgm/.yaml (ROS map_server) and walls.png for every scene of RUN."""
+    cfg = run_config(
+        run_dir,
+        config_path,
+        {"seed": seed, "reach.robot_radius_m": robot_radius, "reach.resolution_m": resolution},
+    )
+    tasks = find_scene_tasks(run_dir, parse_scenes(scenes), reach_stage.OUTPUTS)
+    report = run_stage("reach", tasks, reach_stage.run, cfg)
+    for key, info in report.done.items():
+        click.echo(
+            f"  {key}: {info['reachable_m2']:.1f} of {info['free_m2']:.1f} m^2 free reachable, "
+            f"start {info['start_xy']}, farthest {info['max_cost_m']:.1f} m, {info['reach_seconds']:.2f} s"
+        )
+    for key, err in report.failed.items():
+        click.echo(f"  {key}: FAILED: {err}", err=True)
+    click.echo(report.summary())
+    if not report.ok:
+        sys.exit(1)

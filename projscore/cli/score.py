@@ -1,0 +1,35 @@
+"""``projscore score``: the brute-force pose score grid for every scene of a run folder."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import click
+
+from ..stages import score as score_stage
+from ..stages.walls import find_scene_tasks
+from ._batch import batch_options, batch_overrides, run_and_report
+from ._common import config_option, resolve_config
+
+
+@click.command("score")
+@click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps).")
+@click.option("--step", type=float, default=None, help="Grid step between positions, metres [config: score.step_m, 0.2].")
+@click.option("--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36].")
+@click.option("--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all).")
+@config_option
+@batch_options
+def command(run_dir, step, angles, scenes, config_path, workers, scheduler, force) -> None:
+    """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN."""
+    if config_path is None and (run_dir / "config.yaml").is_file():
+        config_path = run_dir / "config.yaml"
+    overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
+    cfg = resolve_config(config_path, overrides)
+    wanted = [s.strip() for s in scenes.split(",") if s.strip()] if scenes else None
+    tasks = find_scene_tasks(run_dir, wanted, score_stage.OUTPUTS)
+    show = sys.stderr.isatty()
+    tasks = [dataclasses.replace(t, params=(*t.params, ("progress", show))) for t in tasks]
+    code = run_and_report("score", tasks, score_stage.run, cfg, run_dir, force=force, progress=show)
+    sys.exit(code)

@@ -1,0 +1,46 @@
+"""``projscore synth``: generate synthetic homes with ground truth in the native dataset layouts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from tqdm import tqdm
+
+from ..datasets.synthetic.generator import PROFILES
+from ..datasets.synthetic.suite import plan, plan_suite, run
+from ..errors import ConfigError
+from ._common import config_option, resolve_config, seed_option
+
+
+@click.command("synth")
+@click.option("--profile", type=click.Choice(PROFILES), default=None, help="Dataset profile to imitate.")
+@click.option("--scenes", type=int, default=3, show_default=True, help="Number of scenes of --profile.")
+@click.option("--suite", type=click.Choice(["default"]), default=None, help="A named suite (all profiles).")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("datasets/synthetic"),
+    show_default=True,
+    help="Output root; scenes go to OUT/<profile>/<scene>.",
+)
+@click.option("--workers", type=int, default=1, show_default=True, help="Scenes generated in parallel processes.")
+@click.option("--force", is_flag=True, help="Regenerate scenes that are already complete.")
+@seed_option
+@config_option
+def command(profile, scenes, suite, out, workers, force, seed, config_path) -> None:
+    """Write synthetic scenes (mesh/scan/renders + ground_truth.json) as OUT/<profile>/<scene>."""
+    cfg = resolve_config(config_path, {"seed": seed})
+    if suite is None and profile is None:
+        raise ConfigError("give --profile hypersim|scannet|morphia or --suite default")
+    jobs = plan_suite(suite, cfg.seed) if suite else plan(profile, scenes, cfg.seed)
+    with tqdm(total=len(jobs), desc="synth", unit="scene") as bar:
+        report = run(jobs, out, cfg.synth, workers=max(1, workers), force=force, on_done=lambda _: bar.update())
+    click.echo(
+        f"synth: {len(report.done)} written, {len(report.skipped)} already complete, "
+        f"{len(report.failed)} failed -> {out}"
+    )
+    for key, msg in sorted(report.failed.items()):
+        click.echo(f"  {key}: {msg}", err=True)
+    if report.failed:
+        raise SystemExit(1)

@@ -1,0 +1,782 @@
+"""Seeded procedural homes: room layouts, openings and furniture for each profile.
+
+``generate_scene(profile, scene_id, seed)`` returns a :class:`SceneDescription`.
+Layouts are rectangles cut into rooms (guillotine cuts) on the wall centre
+lines; outer corners may be chamfered (walls that are not axis-aligned) and
+outer walls may get niches (short walls).  Rooms are connected by doors and
+doorways through shared slabs; outer walls get windows.  Furniture is placed
+against walls (sofas, cabinets, beds, desks, wardrobes, shelves), on walls
+(pictures, posters, whiteboards, TVs, mirrors, curtains) and in the room
+(tables, chairs, armchairs, plants, lamps), without overlaps.  All geometry is
+rounded to 0.1 mm so the JSON description is exactly what the mesh and the
+ground truth are built from.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import ConfigError
+from .ground_truth import CLEARANCE_M
+from .scene import Opening, Room, SceneDescription, SceneObject, WallFace
+
+PROFILES = ("hypersim", "scannet", "morphia")
+
+_R = 4  # decimals kept for coordinates (0.1 mm)
+
+
+def _r(v: float) -> float:
+    return round(float(v), _R)
+
+
+# ------------------------------------------------------------------ geometry helpers
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return float(0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """(n,) bool: even-odd test of points (n, 2) against a polygon (k, 2)."""
+    pts = np.atleast_2d(pts)
+    x, y = pts[:, 0][:, None], pts[:, 1][:, None]
+    x0, y0 = poly[:, 0][None], poly[:, 1][None]
+    x1, y1 = np.roll(poly[:, 0], -1)[None], np.roll(poly[:, 1], -1)[None]
+    cond = (y0 > y) != (y1 > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return (np.sum(cond & (x < xi), axis=1) % 2) == 1
+
+
+def offset_polygon(poly: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Move every edge of a counter-clockwise polygon inwards by ``dist[i]`` and re-intersect."""
+    k = len(poly)
+    d = np.roll(poly, -1, axis=0) - poly
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    n = np.stack([-d[:, 1], d[:, 0]], 1)
+    base = poly + n * dist[:, None]
+    out = np.zeros_like(poly)
+    for i in range(k):
+        j = (i - 1) % k  # the edge arriving at vertex i
+        a = np.array([d[j], -d[i]]).T
+        t = np.linalg.solve(a, base[i] - base[j])
+        out[i] = base[j] + t[0] * d[j]
+    return out
+
+
+def _obb_overlap(a: np.ndarray, b: np.ndarray, margin: float = 0.0) -> bool:
+    """Separating-axis test of two convex quads (4, 2); ``margin`` grows the gap required."""
+    for poly in (a, b):
+        for i in range(len(poly)):
+            e = poly[(i + 1) % len(poly)] - poly[i]
+            ax = np.array([-e[1], e[0]]) / (np.linalg.norm(e) + 1e-12)
+            pa, pb = a @ ax, b @ ax
+            if pa.max() + margin <= pb.min() or pb.max() + margin <= pa.min():
+                return False
+    return True
+
+
+# ------------------------------------------------------------------ catalogue
+
+
+@dataclass(frozen=True)
+class Item:
+    name: str
+    nyu40: int
+    shape: str
+    w: tuple[float, float]
+    d: tuple[float, float]
+    h: tuple[float, float]
+
+
+_WALL_ITEMS = {
+    "sofa": Item("sofa", 6, "sofa", (1.6, 2.4), (0.85, 1.0), (0.75, 0.9)),
+    "sideboard": Item("sideboard", 3, "box", (0.9, 1.8), (0.4, 0.5), (0.5, 0.9)),
+    "cabinet": Item("cabinet", 3, "box", (0.6, 1.2), (0.4, 0.55), (0.7, 1.1)),
+    "dresser": Item("dresser", 17, "box", (0.8, 1.4), (0.45, 0.55), (0.8, 1.1)),
+    "bed": Item("bed", 4, "bed", (1.4, 1.8), (2.0, 2.1), (0.95, 1.1)),
+    "single_bed": Item("bed", 4, "bed", (0.9, 1.0), (2.0, 2.0), (0.9, 1.0)),
+    "desk": Item("desk", 14, "table", (1.0, 1.6), (0.6, 0.8), (0.72, 0.76)),
+    "wardrobe": Item("wardrobe", 3, "box", (0.9, 2.0), (0.55, 0.65), (1.9, 2.2)),
+    "bookshelf": Item("bookshelf", 10, "shelves", (0.8, 1.2), (0.3, 0.4), (1.6, 2.1)),
+    "shelves": Item("shelves", 15, "shelves", (0.6, 1.2), (0.3, 0.4), (0.8, 1.8)),
+    "night_stand": Item("night stand", 32, "box", (0.4, 0.55), (0.35, 0.45), (0.45, 0.6)),
+    "counter": Item("counter", 12, "box", (1.2, 2.4), (0.6, 0.65), (0.88, 0.92)),
+    "refrigerator": Item("refrigerator", 24, "box", (0.6, 0.7), (0.62, 0.68), (1.7, 1.9)),
+    "armchair_wall": Item("armchair", 5, "sofa", (0.75, 0.9), (0.75, 0.9), (0.85, 1.0)),
+}
+_MOUNTED_ITEMS = {
+    "picture": Item("picture", 11, "box", (0.3, 1.0), (0.02, 0.04), (0.3, 0.8)),
+    "poster": Item("poster", 11, "box", (0.5, 0.8), (0.004, 0.006), (0.7, 1.0)),
+    "whiteboard": Item("whiteboard", 30, "box", (1.2, 2.0), (0.02, 0.03), (0.9, 1.2)),
+    "television": Item("television", 25, "box", (0.9, 1.4), (0.05, 0.08), (0.55, 0.8)),
+    "mirror": Item("mirror", 19, "box", (0.4, 0.8), (0.02, 0.03), (0.8, 1.3)),
+}
+_FREE_ITEMS = {
+    "table": Item("table", 7, "table", (0.9, 1.6), (0.8, 1.0), (0.72, 0.76)),
+    "coffee_table": Item("coffee table", 7, "table", (0.8, 1.2), (0.5, 0.7), (0.4, 0.48)),
+    "armchair": Item("armchair", 5, "sofa", (0.75, 0.9), (0.75, 0.9), (0.85, 1.0)),
+    "chair": Item("chair", 5, "chair", (0.42, 0.5), (0.45, 0.52), (0.85, 0.95)),
+    "plant": Item("plant", 40, "plant", (0.3, 0.55), (0.3, 0.55), (0.5, 1.6)),
+    "lamp": Item("lamp", 35, "lamp", (0.3, 0.4), (0.3, 0.4), (1.4, 1.75)),
+    "box": Item("box", 29, "box", (0.3, 0.6), (0.3, 0.5), (0.25, 0.5)),
+    "bag": Item("bag", 37, "box", (0.3, 0.5), (0.15, 0.3), (0.3, 0.5)),
+}
+
+# Per room kind: (wall items, mounted items, free items), each a list of (key, min count, max count).
+_ROOM_PLANS: dict[str, tuple[list, list, list]] = {
+    "bedroom": (
+        [("bed", 1, 1), ("night_stand", 1, 2), ("wardrobe", 1, 1), ("dresser", 0, 1), ("shelves", 0, 1)],
+        [("picture", 1, 3), ("poster", 0, 2), ("mirror", 0, 1)],
+        [("lamp", 0, 1), ("plant", 0, 1), ("bag", 0, 1), ("chair", 0, 1)],
+    ),
+    "single_bedroom": (
+        [("single_bed", 1, 1), ("night_stand", 0, 1), ("wardrobe", 1, 1), ("desk", 0, 1)],
+        [("picture", 1, 2), ("poster", 0, 2)],
+        [("chair", 0, 1), ("box", 0, 1)],
+    ),
+    "office": (
+        [("desk", 1, 2), ("bookshelf", 1, 2), ("cabinet", 0, 2), ("shelves", 0, 1)],
+        [("whiteboard", 0, 1), ("picture", 0, 2), ("poster", 0, 1)],
+        [("chair", 1, 2), ("plant", 0, 1), ("box", 0, 2), ("lamp", 0, 1)],
+    ),
+    "living": (
+        [("sofa", 1, 1), ("sideboard", 1, 2), ("bookshelf", 0, 1), ("cabinet", 0, 2), ("armchair_wall", 0, 1)],
+        [("television", 0, 1), ("picture", 2, 5), ("mirror", 0, 1)],
+        [("coffee_table", 0, 1), ("armchair", 1, 2), ("plant", 1, 2), ("lamp", 1, 1)],
+    ),
+    "kitchen": (
+        [("counter", 1, 2), ("refrigerator", 1, 1), ("cabinet", 0, 1)],
+        [("picture", 0, 2)],
+        [("table", 0, 1), ("chair", 0, 2), ("plant", 0, 1)],
+    ),
+    "dining": (
+        [("sideboard", 1, 1), ("cabinet", 0, 2)],
+        [("picture", 1, 3)],
+        [("table", 1, 1), ("chair", 2, 4), ("plant", 0, 2)],
+    ),
+    "hall": (
+        [("cabinet", 0, 1), ("shelves", 0, 1)],
+        [("mirror", 0, 1), ("picture", 0, 2)],
+        [("plant", 0, 1)],
+    ),
+}
+
+# Extra clutter per profile: MORPHIA homes of elderly people are full.
+_CLUTTER = {
+    "scannet": 1.0,
+    "morphia": 1.6,
+    "hypersim": 1.3,
+}
+
+
+# ------------------------------------------------------------------ layout
+
+
+@dataclass
+class _RoomPlan:
+    rect: tuple[float, float, float, float]  # centre-line x0, y0, x1, y1
+    kind: str = "living"
+    poly: np.ndarray | None = None  # centre-line polygon, counter-clockwise
+    exterior: np.ndarray | None = None  # (k,) bool per edge
+
+
+def _split(rng: np.random.Generator, x0: float, y0: float, x1: float, y1: float, n: int) -> list[tuple]:
+    rects = [(x0, y0, x1, y1)]
+    for _ in range(200):
+        if len(rects) >= n:
+            break
+        areas = [(r[2] - r[0]) * (r[3] - r[1]) for r in rects]
+        i = int(np.argmax(areas))
+        r = rects[i]
+        w, h = r[2] - r[0], r[3] - r[1]
+        vertical = w >= h
+        span = w if vertical else h
+        if span < 5.0:
+            break
+        frac = rng.uniform(0.35, 0.65)
+        cut = round((r[0] if vertical else r[1]) + frac * span, 2)
+        a = (r[0], r[1], cut, r[3]) if vertical else (r[0], r[1], r[2], cut)
+        b = (cut, r[1], r[2], r[3]) if vertical else (r[0], cut, r[2], r[3])
+        rects[i : i + 1] = [a, b]
+    return rects
+
+
+def _shared_edges(a: tuple, b: tuple) -> tuple[np.ndarray, np.ndarray] | None:
+    """The common centre-line segment of two rectangles, or None."""
+    eps = 1e-6
+    for ax in (0, 1):
+        o = 1 - ax
+        lo_a, hi_a = a[ax], a[ax + 2]
+        lo_b, hi_b = b[ax], b[ax + 2]
+        for line in (hi_a,) if abs(hi_a - lo_b) < eps else ((lo_a,) if abs(lo_a - hi_b) < eps else ()):
+            s0, s1 = max(a[o], b[o]), min(a[o + 2], b[o + 2])
+            if s1 - s0 > eps:
+                p = np.zeros((2, 2))
+                p[:, ax] = line
+                p[0, o], p[1, o] = s0, s1
+                return p[0], p[1]
+    return None
+
+
+def _chamfer_and_niches(
+    rng: np.random.Generator, room: _RoomPlan, outer: tuple, p_chamfer: float, p_niche: float
+) -> None:
+    x0, y0, x1, y1 = room.rect
+    pts = [np.array(p, dtype=np.float64) for p in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
+    ext = []
+    for i in range(4):
+        a, b = pts[i], pts[(i + 1) % 4]
+        on = (
+            (abs(a[0] - b[0]) < 1e-9 and (abs(a[0] - outer[0]) < 1e-9 or abs(a[0] - outer[2]) < 1e-9))
+            or (abs(a[1] - b[1]) < 1e-9 and (abs(a[1] - outer[1]) < 1e-9 or abs(a[1] - outer[3]) < 1e-9))
+        )
+        ext.append(on)
+    poly: list[np.ndarray] = []
+    flags: list[bool] = []
+    chamfered = False
+    for i in range(4):
+        v = pts[i]
+        prev_ext, next_ext = ext[(i - 1) % 4], ext[i]
+        nxt = pts[(i + 1) % 4]
+        edge_len = float(np.linalg.norm(nxt - v))
+        if prev_ext and next_ext and not chamfered and rng.random() < p_chamfer:
+            c = round(rng.uniform(0.6, 1.2), 2)
+            dp = v - pts[(i - 1) % 4]
+            dp /= np.linalg.norm(dp)
+            dn = (nxt - v) / edge_len
+            poly += [v - dp * c, v + dn * c]
+            flags += [True, next_ext]
+            chamfered = True
+        else:
+            poly.append(v)
+            flags.append(next_ext)
+        if next_ext and edge_len >= 3.8 and rng.random() < p_niche:
+            d = (nxt - v) / edge_len
+            n_in = np.array([-d[1], d[0]])
+            w = round(rng.uniform(0.8, min(1.6, edge_len - 2.9)), 2)
+            u = round(rng.uniform(1.4, edge_len - 1.4 - w), 2)
+            depth = round(rng.uniform(0.3, 0.5), 2)
+            a, b = v + d * u, v + d * (u + w)
+            poly += [a, a - n_in * depth, b - n_in * depth, b]
+            # The niche's three edges and the rest of edge i are all outer walls.
+            flags += [True, True, True, True]
+    room.poly = np.round(np.array(poly), _R)
+    room.exterior = np.array(flags, dtype=bool)
+
+
+# ------------------------------------------------------------------ the builder
+
+
+class _Builder:
+    def __init__(self, profile: str, scene_id: str, seed: int) -> None:
+        self.profile = profile
+        self.scene_id = scene_id
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.next_instance = 1
+        self.faces: list[WallFace] = []
+        self.rooms: list[Room] = []
+        self.openings: list[Opening] = []
+        self.objects: list[SceneObject] = []
+        self.room_polys: dict[int, np.ndarray] = {}
+        self.reserved: list[tuple[int, float, float, float]] = []  # (face id, u0, u1, depth) kept free
+        self.height = 2.6
+
+    def instance(self) -> int:
+        i = self.next_instance
+        self.next_instance += 1
+        return i
+
+    # -------------------------------------------------------------- layout
+
+    def layout(self) -> list[_RoomPlan]:
+        rng = self.rng
+        if self.profile == "scannet":
+            self.height = round(rng.uniform(2.4, 2.8), 2)
+            w, d = round(rng.uniform(3.2, 6.0), 2), round(rng.uniform(2.8, 5.0), 2)
+            rects = [(0.0, 0.0, w, d)]
+            kinds = [str(rng.choice(["bedroom", "office", "living", "single_bedroom"]))]
+            p_chamfer, p_niche = 0.4, 0.35
+        elif self.profile == "morphia":
+            self.height = round(rng.uniform(2.45, 2.7), 2)
+            area = rng.uniform(45.0, 90.0)
+            w = round(rng.uniform(7.0, 11.0), 2)
+            d = round(max(5.0, area / w), 2)
+            n = int(rng.integers(3, 6))
+            rects = _split(rng, 0.0, 0.0, w, d, n)
+            order = np.argsort([-(r[2] - r[0]) * (r[3] - r[1]) for r in rects], kind="stable")
+            names = ["living", "bedroom", "kitchen", "dining", "hall", "office"]
+            kinds = [""] * len(rects)
+            for rank, i in enumerate(order):
+                kinds[i] = names[rank] if rank < len(names) else "hall"
+            p_chamfer, p_niche = 0.25, 0.3
+        elif self.profile == "hypersim":
+            self.height = round(rng.uniform(2.8, 3.2), 2)
+            w, d = round(rng.uniform(7.0, 10.5), 2), round(rng.uniform(5.0, 7.5), 2)
+            rects = _split(rng, 0.0, 0.0, w, d, int(rng.integers(1, 3)))
+            kinds = ["living"] + ["dining" if rng.random() < 0.5 else "office" for _ in rects[1:]]
+            p_chamfer, p_niche = 0.5, 0.5
+        else:
+            raise ConfigError(f"unknown synthetic profile '{self.profile}'; known: {', '.join(PROFILES)}")
+        outer = (
+            min(r[0] for r in rects),
+            min(r[1] for r in rects),
+            max(r[2] for r in rects),
+            max(r[3] for r in rects),
+        )
+        plans = [_RoomPlan(tuple(float(v) for v in r), k) for r, k in zip(rects, kinds)]
+        for p in plans:
+            _chamfer_and_niches(rng, p, outer, p_chamfer, p_niche)
+        return plans
+
+    def build_rooms(self, plans: list[_RoomPlan]) -> None:
+        t_ext = round(self.rng.uniform(0.15, 0.25), 2)
+        t_int = round(self.rng.uniform(0.1, 0.14), 2)
+        self.t_ext, self.t_int = t_ext, t_int
+        for rid, p in enumerate(plans):
+            assert p.poly is not None and p.exterior is not None
+            thick = np.where(p.exterior, t_ext, t_int)
+            inner = np.round(offset_polygon(p.poly, 0.5 * thick), _R)
+            self.room_polys[rid] = inner
+            k = len(inner)
+            for i in range(k):
+                a, b = inner[i], inner[(i + 1) % k]
+                self.faces.append(
+                    WallFace(
+                        id=len(self.faces),
+                        room=rid,
+                        p0=(float(a[0]), float(a[1])),
+                        p1=(float(b[0]), float(b[1])),
+                        thickness_m=float(thick[i]),
+                        z_min_m=0.0,
+                        z_max_m=self.height,
+                        instance=self.instance(),
+                        exterior=bool(p.exterior[i]),
+                    )
+                )
+        for rid, p in enumerate(plans):
+            self.rooms.append(
+                Room(
+                    id=rid,
+                    kind=p.kind,
+                    polygon=tuple((float(x), float(y)) for x, y in self.room_polys[rid]),
+                    floor_instance=self.instance(),
+                    ceiling_instance=self.instance(),
+                )
+            )
+
+    # -------------------------------------------------------------- openings
+
+    def _faces_of_slab(self, center: np.ndarray, direction: np.ndarray, thickness: float) -> list[WallFace]:
+        out = []
+        for f in self.faces:
+            p0 = np.asarray(f.p0)
+            if abs(float((center - p0) @ f.normal) + 0.5 * thickness) < 1e-4 and (
+                abs(abs(float(f.direction @ direction)) - 1.0) < 1e-6
+            ):
+                u = float((center - p0) @ f.direction)
+                if 0.0 < u < f.length_m:
+                    out.append(f)
+        return out
+
+    def _opening_fits(self, face: WallFace, u0: float, u1: float, margin: float) -> bool:
+        if u0 < margin or u1 > face.length_m - margin:
+            return False
+        for op in self.openings:
+            tmp = SceneDescription(self.scene_id, self.profile, 0, self.height, (), (face,), (op,), ())
+            for _, a, b in tmp.openings_on(face):
+                if a < u1 + margin and u0 < b + margin:
+                    return False
+        return True
+
+    def add_opening(
+        self, kind: str, face: WallFace, u: float, width: float, z0: float, z1: float, leaf: bool
+    ) -> Opening | None:
+        d, n = face.direction, face.normal
+        center = np.asarray(face.p0) + d * u - n * (0.5 * face.thickness_m)
+        center = np.round(center, _R)
+        faces = self._faces_of_slab(center, d, face.thickness_m)
+        for f in faces:
+            uf = float((center - np.asarray(f.p0)) @ f.direction)
+            if not self._opening_fits(f, uf - width / 2, uf + width / 2, 0.15):
+                return None
+        inst = self.instance() if (kind == "window" or leaf) else 0
+        op = Opening(
+            kind=kind,
+            center_xy=(float(center[0]), float(center[1])),
+            direction=(float(d[0]), float(d[1])),
+            width_m=_r(width),
+            z0_m=_r(z0),
+            z1_m=_r(z1),
+            thickness_m=face.thickness_m,
+            instance=inst,
+        )
+        self.openings.append(op)
+        yaw = math.atan2(d[1], d[0])
+        if kind == "window":
+            self.objects.append(
+                SceneObject(
+                    inst, 9, "window", "pane", (float(center[0]), float(center[1]), _r((z0 + z1) / 2)),
+                    (_r(width - 0.01), 0.03, _r(z1 - z0 - 0.01)), _r(yaw), face.room, face.id,
+                )
+            )  # fmt: skip
+        elif leaf:
+            self.objects.append(
+                SceneObject(
+                    inst, 8, "door", "door_leaf", (float(center[0]), float(center[1]), _r(z1 / 2)),
+                    (_r(width - 0.01), 0.04, _r(z1 - 0.01)), _r(yaw), face.room, face.id,
+                )
+            )  # fmt: skip
+        for f in faces:
+            uf = float((center - np.asarray(f.p0)) @ f.direction)
+            if kind != "window":
+                # Keep the passage and the door swing free of furniture.
+                self.reserved.append((f.id, uf - width / 2 - 0.1, uf + width / 2 + 0.1, 1.0))
+        return op
+
+    def openings_layout(self, plans: list[_RoomPlan]) -> None:
+        rng = self.rng
+        # Interior doors: a spanning tree over adjacent rooms, then a few extra doorways.
+        pairs = []
+        for i in range(len(plans)):
+            for j in range(i + 1, len(plans)):
+                seg = _shared_edges(plans[i].rect, plans[j].rect)
+                if seg is not None and np.linalg.norm(seg[1] - seg[0]) >= 1.6:
+                    pairs.append((i, j, seg))
+        connected = {0}
+        used = []
+        for _ in range(len(plans)):
+            for i, j, seg in pairs:
+                if (i in connected) != (j in connected):
+                    used.append((i, j, seg))
+                    connected |= {i, j}
+        for i, j, seg in pairs:
+            if (i, j, seg) not in used and rng.random() < 0.3:
+                used.append((i, j, seg))
+        for i, j, seg in used:
+            a, b = seg
+            length = float(np.linalg.norm(b - a))
+            direction = (b - a) / length
+            wide = self.profile == "hypersim" and rng.random() < 0.7
+            width = round(rng.uniform(1.6, min(3.0, length - 0.8)), 2) if wide else round(rng.uniform(0.8, 0.95), 2)
+            if width > length - 0.9:
+                width = round(length - 0.9, 2)
+            for _attempt in range(10):
+                s = rng.uniform(0.4 + width / 2, length - 0.4 - width / 2)
+                center = a + direction * s
+                face = self._face_near(i, center)
+                if face is None:
+                    break
+                u = float((center - np.asarray(face.p0)) @ face.direction)
+                top = round(min(self.height - 0.3, rng.uniform(2.0, 2.15)), 2)
+                kind = "doorway" if wide or rng.random() < 0.4 else "door"
+                op = self.add_opening(kind, face, u, width, 0.0, top, leaf=False)
+                if op is not None:
+                    if kind == "door":
+                        self._open_leaf(op, face, i, j)
+                    break
+        # The entrance: a closed door in an outer wall.
+        self._place_on_exterior(kind="door", count=1, width=(0.85, 1.0), z=(0.0, 2.05))
+        n_win = {"scannet": (1, 3), "morphia": (1, 3), "hypersim": (2, 4)}[self.profile]
+        for rid in range(len(self.rooms)):
+            for _ in range(int(rng.integers(n_win[0], n_win[1] + 1))):
+                self._place_on_exterior("window", 1, (0.8, 1.8), (0.8, 2.15), room=rid)
+
+    def _face_near(self, room: int, center_line_pt: np.ndarray) -> WallFace | None:
+        best, best_d = None, 1e9
+        for f in self.faces:
+            if f.room != room:
+                continue
+            p0 = np.asarray(f.p0)
+            u = float((center_line_pt - p0) @ f.direction)
+            dist = abs(float((center_line_pt - p0) @ f.normal) + 0.5 * f.thickness_m)
+            if 0 < u < f.length_m and dist < best_d:
+                best, best_d = f, dist
+        return best if best_d < 1e-3 else None
+
+    def _open_leaf(self, op: Opening, face: WallFace, i: int, j: int) -> None:
+        """An open door leaf lying flat beside the opening, on one side of the slab."""
+        rng = self.rng
+        faces = self._faces_of_slab(np.asarray(op.center_xy), np.asarray(op.direction), op.thickness_m)
+        f = faces[int(rng.integers(len(faces)))]
+        uc = float((np.asarray(op.center_xy) - np.asarray(f.p0)) @ f.direction)
+        side = -1 if rng.random() < 0.5 else 1
+        u_mid = uc + side * op.width_m
+        if not (op.width_m / 2 + 0.05 < u_mid < f.length_m - op.width_m / 2 - 0.05):
+            side = -side
+            u_mid = uc + side * op.width_m
+            if not (op.width_m / 2 + 0.05 < u_mid < f.length_m - op.width_m / 2 - 0.05):
+                return
+        inst = self.instance()
+        depth = 0.04
+        c2 = np.asarray(f.p0) + f.direction * u_mid + f.normal * (0.03 + depth / 2)
+        self.objects.append(
+            SceneObject(
+                inst, 8, "door (open)", "door_leaf", (_r(c2[0]), _r(c2[1]), _r(op.z1_m / 2)),
+                (_r(op.width_m - 0.01), depth, _r(op.z1_m - 0.01)),
+                _r(math.atan2(f.direction[1], f.direction[0])), f.room, f.id,
+            )
+        )  # fmt: skip
+        self.reserved.append((f.id, u_mid - op.width_m / 2, u_mid + op.width_m / 2, 0.2))
+
+    def _place_on_exterior(self, kind: str, count: int, width: tuple, z: tuple, room: int | None = None) -> None:
+        rng = self.rng
+        cands = [f for f in self.faces if f.exterior and f.length_m >= width[0] + 0.7]
+        if room is not None:
+            cands = [f for f in cands if f.room == room]
+        placed = 0
+        for _attempt in range(20):
+            if placed >= count or not cands:
+                return
+            f = cands[int(rng.integers(len(cands)))]
+            w = round(rng.uniform(width[0], min(width[1], f.length_m - 0.6)), 2)
+            if w > f.length_m - 0.62:
+                continue
+            u = rng.uniform(0.3 + w / 2, f.length_m - 0.3 - w / 2)
+            if kind == "window":
+                z0 = round(rng.uniform(z[0], 1.0), 2)
+                z1 = round(min(self.height - 0.2, rng.uniform(2.0, z[1])), 2)
+            else:
+                z0, z1 = 0.0, round(min(self.height - 0.3, z[1]), 2)
+            if self.add_opening(kind, f, u, w, z0, z1, leaf=kind == "door") is not None:
+                placed += 1
+
+    # -------------------------------------------------------------- furniture
+
+    def _free_for(self, footprint: np.ndarray, room: int, ignore: int = -1, margin: float = 0.02) -> bool:
+        poly = self.room_polys[room]
+        if not point_in_polygon(footprint, poly).all():
+            return False
+        if point_in_polygon(poly, footprint).any():
+            return False
+        for o in self.objects:
+            if o.instance == ignore or o.shape == "pane" or (o.shape == "door_leaf" and o.name == "door"):
+                continue
+            if o.z_range[0] > 0.3:  # wall-mounted items do not collide with the floor footprint
+                continue
+            if _obb_overlap(footprint, o.footprint(), margin):
+                return False
+        # Passages in front of doors stay free.
+        for fid, u0, u1, depth in self.reserved:
+            f = self.faces[fid]
+            if f.room != room:
+                continue
+            rel = footprint - np.asarray(f.p0)
+            u, d = rel @ f.direction, rel @ f.normal
+            if u.max() > u0 and u.min() < u1 and d.min() < depth and d.max() > -0.05:
+                return False
+        return True
+
+    def _blocked_rects(self, face: WallFace) -> list[tuple[float, float, float, float]]:
+        from .ground_truth import wall_truth
+
+        tmp = SceneDescription(
+            self.scene_id, self.profile, 0, self.height, (), (face,), tuple(self.openings), tuple(self.objects)
+        )
+        return [(u0, u1, z0, z1) for _, u0, u1, z0, z1 in wall_truth(tmp, face, CLEARANCE_M).blocked]
+
+    def _add(self, item: Item, center: np.ndarray, z0: float, size: tuple, yaw: float, room: int, face: int) -> None:
+        w, d, h = size
+        self.objects.append(
+            SceneObject(
+                self.instance(), item.nyu40, item.name, item.shape,
+                (_r(center[0]), _r(center[1]), _r(z0 + h / 2)), (_r(w), _r(d), _r(h)),
+                _r(yaw), room, face,
+            )
+        )  # fmt: skip
+
+    def _size(self, item: Item) -> tuple[float, float, float]:
+        rng = self.rng
+        return tuple(round(rng.uniform(*r), 3) for r in (item.w, item.d, item.h))  # type: ignore[return-value]
+
+    def place_against_wall(self, item: Item, room: int, tries: int = 30) -> SceneObject | None:
+        rng = self.rng
+        faces = [f for f in self.faces if f.room == room and f.length_m >= item.w[0] + 0.1]
+        if not faces:
+            return None
+        lengths = np.array([f.length_m for f in faces])
+        for _ in range(tries):
+            f = faces[int(rng.choice(len(faces), p=lengths / lengths.sum()))]
+            w, dep, h = self._size(item)
+            if w > f.length_m - 0.08:
+                continue
+            u = rng.uniform(w / 2 + 0.02, f.length_m - w / 2 - 0.02)
+            # Tall furniture does not stand in front of windows.
+            if any(
+                op.kind == "window" and u0 < u + w / 2 and u - w / 2 < u1 and h > op.z0_m - 0.05
+                for op, u0, u1 in self._openings_on(f)
+            ):
+                continue
+            gap = 0.02 if item.shape != "sofa" else rng.uniform(0.03, 0.12)
+            c = np.asarray(f.p0) + f.direction * u + f.normal * (gap + dep / 2)
+            yaw = math.atan2(f.direction[1], f.direction[0])
+            fp = SceneObject(0, 1, "", "box", (c[0], c[1], h / 2), (w, dep, h), yaw, room).footprint()
+            if self._free_for(fp, room):
+                self._add(item, c, 0.0, (w, dep, h), yaw, room, f.id)
+                return self.objects[-1]
+        return None
+
+    def _openings_on(self, face: WallFace) -> list:
+        tmp = SceneDescription(self.scene_id, self.profile, 0, self.height, (), (face,), tuple(self.openings), ())
+        return tmp.openings_on(face)
+
+    def place_mounted(self, item: Item, room: int, tries: int = 40) -> bool:
+        rng = self.rng
+        faces = [f for f in self.faces if f.room == room and f.length_m >= item.w[0] + 0.3]
+        if not faces:
+            return False
+        for _ in range(tries):
+            f = faces[int(rng.integers(len(faces)))]
+            w, dep, h = self._size(item)
+            if item.name == "television":
+                h = round(w * 9 / 16 + 0.04, 2)
+            if w > f.length_m - 0.25:
+                continue
+            u = rng.uniform(w / 2 + 0.1, f.length_m - w / 2 - 0.1)
+            zc = rng.uniform(1.2, 1.75) if item.name != "whiteboard" else rng.uniform(1.35, 1.6)
+            z0 = round(max(0.9, zc - h / 2), 2)
+            if z0 + h > self.height - 0.1:
+                continue
+            rect = (u - w / 2 - 0.08, u + w / 2 + 0.08, z0 - 0.08, z0 + h + 0.08)
+            if any(
+                a < rect[1] and rect[0] < b and c < rect[3] and rect[2] < d for a, b, c, d in self._blocked_rects(f)
+            ):
+                continue
+            c = np.asarray(f.p0) + f.direction * u + f.normal * (0.005 + dep / 2)
+            self._add(item, c, z0, (w, dep, h), math.atan2(f.direction[1], f.direction[0]), room, f.id)
+            return True
+        return False
+
+    def curtains(self, room: int) -> None:
+        """Curtain panels on both sides of some windows, hanging just in front of the wall."""
+        rng = self.rng
+        item = Item("curtain", 16, "box", (0.3, 0.5), (0.06, 0.1), (1.0, 1.0))
+        for f in [f for f in self.faces if f.room == room]:
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind != "window" or rng.random() > 0.5:
+                    continue
+                w = round(rng.uniform(*item.w), 2)
+                dep = round(rng.uniform(*item.d), 2)
+                z0 = 0.02 if rng.random() < 0.5 else round(max(0.05, op.z0_m - 0.2), 2)
+                z1 = round(min(self.height - 0.02, op.z1_m + 0.15), 2)
+                for uc in (u0 - w / 2 + 0.1, u1 + w / 2 - 0.1):
+                    if uc - w / 2 < 0.02 or uc + w / 2 > f.length_m - 0.02:
+                        continue
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * (0.06 + dep / 2)
+                    fp = SceneObject(0, 1, "", "box", (c[0], c[1], 1), (w, dep, 1), math.atan2(*f.direction[::-1]), room)
+                    if z0 < 0.3 and not self._free_for(fp.footprint(), room):
+                        continue
+                    self._add(item, c, z0, (w, dep, z1 - z0), math.atan2(f.direction[1], f.direction[0]), room, f.id)
+
+    def place_free(self, item: Item, room: int, near: SceneObject | None = None, tries: int = 40) -> bool:
+        rng = self.rng
+        poly = self.room_polys[room]
+        lo, hi = poly.min(0), poly.max(0)
+        for _ in range(tries):
+            w, dep, h = self._size(item)
+            if near is not None:
+                # A chair at a desk (front side only) or around a table, facing it, partly pushed in.
+                k = int(rng.integers(4)) if near.wall_face < 0 else 1
+                ang = near.yaw_rad + k * math.pi / 2
+                ext = (near.size[0] if k % 2 == 0 else near.size[1]) / 2
+                span = near.size[1] if k % 2 == 0 else near.size[0]
+                direction = np.array([math.cos(ang), math.sin(ang)])
+                along = np.array([-direction[1], direction[0]])
+                c = np.asarray(near.center[:2]) + direction * (ext + 0.3 * dep) + along * rng.uniform(-0.3, 0.3) * span
+                yaw = ang + math.pi / 2 + rng.normal(0, 0.15)
+                ignore = near.instance
+            elif item.name in ("plant", "lamp") and rng.random() < 0.7:
+                k = int(rng.integers(len(poly)))
+                v, a, b = poly[k], poly[k - 1], poly[(k + 1) % len(poly)]
+                bis = (a - v) / np.linalg.norm(a - v) + (b - v) / np.linalg.norm(b - v)
+                if np.linalg.norm(bis) < 1e-6 or not point_in_polygon(v + 0.05 * bis, poly)[0]:
+                    continue
+                c = v + bis / np.linalg.norm(bis) * (max(w, dep) * 0.75 + 0.05)
+                yaw = rng.uniform(0, 2 * math.pi)
+                ignore = -1
+            else:
+                c = rng.uniform(lo, hi)
+                yaw = rng.uniform(0, 2 * math.pi) if item.shape != "table" else rng.normal(0, 0.1)
+                ignore = -1
+            fp = SceneObject(0, 1, "", "box", (c[0], c[1], h / 2), (w, dep, h), yaw, room).footprint()
+            margin = 0.02 if near is not None else 0.35
+            if self._free_for(fp, room, ignore=ignore, margin=margin):
+                self._add(item, c, 0.0, (w, dep, h), yaw, room, -1)
+                return True
+        return False
+
+    def furnish(self, room: Room) -> None:
+        rng = self.rng
+        plan = _ROOM_PLANS.get(room.kind, _ROOM_PLANS["living"])
+        scale = _CLUTTER[self.profile]
+        big = room.area_m2() > 25
+        wall_items, mounted, free = plan
+        anchors: list[SceneObject] = []
+        for key, lo, hi in wall_items:
+            n = int(rng.integers(lo, hi + 1))
+            if big and key in ("sideboard", "cabinet", "bookshelf", "shelves"):
+                n += 1
+            if self.profile == "morphia" and key in ("cabinet", "sideboard", "dresser"):
+                n += int(rng.integers(0, 2))
+            for _ in range(n):
+                obj = self.place_against_wall(_WALL_ITEMS[key], room.id)
+                if obj is not None and obj.shape == "table":
+                    anchors.append(obj)
+        self.curtains(room.id)
+        for key, lo, hi in mounted:
+            n = int(rng.integers(lo, hi + 1))
+            if key in ("picture", "poster"):
+                n = int(round(n * scale)) + (2 if big else 0)
+            for _ in range(n):
+                self.place_mounted(_MOUNTED_ITEMS[key], room.id)
+        for key, lo, hi in free:
+            n = int(rng.integers(lo, hi + 1))
+            if key in ("plant", "armchair", "box") and self.profile == "morphia":
+                n += int(rng.integers(0, 2))
+            for _ in range(n):
+                if key == "chair" and anchors:
+                    self.place_free(_FREE_ITEMS[key], room.id, near=anchors[int(rng.integers(len(anchors)))])
+                    continue
+                ok = self.place_free(_FREE_ITEMS[key], room.id)
+                if ok and self.objects[-1].shape == "table":
+                    anchors.append(self.objects[-1])
+
+    # -------------------------------------------------------------- result
+
+    def build(self) -> SceneDescription:
+        plans = self.layout()
+        self.build_rooms(plans)
+        self.openings_layout(plans)
+        for room in self.rooms:
+            self.furnish(room)
+        scene = SceneDescription(
+            scene_id=self.scene_id,
+            profile=self.profile,
+            seed=self.seed,
+            ceiling_height_m=self.height,
+            rooms=tuple(self.rooms),
+            faces=tuple(self.faces),
+            openings=tuple(self.openings),
+            objects=tuple(self.objects),
+            meta={"wall_thickness_exterior_m": self.t_ext, "wall_thickness_interior_m": self.t_int},
+        )
+        scene.validate()
+        return scene
+
+
+def generate_scene(profile: str, scene_id: str, seed: int) -> SceneDescription:
+    """A seeded procedural home of ``profile`` (hypersim, scannet or morphia)."""
+    if profile not in PROFILES:
+        raise ConfigError(f"unknown synthetic profile '{profile}'; known: {', '.join(PROFILES)}")
+    return _Builder(profile, scene_id, seed).build()
+
+
+def scene_seed(seed: int, profile: str, index: int) -> int:
+    """The seed of scene ``index`` of a profile: independent of the order scenes are made in."""
+    code = PROFILES.index(profile) if profile in PROFILES else 99
+    return int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])

@@ -1,0 +1,224 @@
+"""Exact free projection regions of every wall face, at 1 cm, from a scene description.
+
+A cell of a wall face is free when it is real wall (not inside a door, window
+or doorway, and not covered by a wall-mounted picture, poster, whiteboard, TV,
+mirror or curtain) and no object lies within ``clearance_m`` in front of it,
+measured along the face's inward normal.  Objects are vertical prisms (boxes
+turned about +z), so the part of an object inside the slab ``0 <= d <=
+clearance`` in front of the face projects onto the face as the rectangle
+``[u_min, u_max] x [z_min, z_max]`` of the clipped footprint: the masks are
+exact at cell centres.  Occlusion from a particular pose is not considered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...io import write_json_atomic, write_npz_atomic
+from .scene import SceneDescription, WallFace
+
+GT_SCHEMA = "ground_truth/1"
+RESOLUTION_M = 0.01
+CLEARANCE_M = 0.6
+
+
+@dataclass(frozen=True)
+class WallTruth:
+    """The free-region mask of one wall face."""
+
+    face: WallFace
+    mask: np.ndarray
+    """(n_v, n_u) bool: cell [iv, iu] covers u in [iu, iu+1)*res, z in z_min + [iv, iv+1)*res; True = free."""
+    blocked: tuple[tuple[str, float, float, float, float], ...]
+    """(reason, u0, u1, z0, z1) rectangles that were removed, metres."""
+
+    @property
+    def free_area_m2(self) -> float:
+        return float(self.mask.sum()) * RESOLUTION_M**2
+
+
+def _clip_halfplane(poly: np.ndarray, axis: int, bound: float, keep_below: bool) -> np.ndarray:
+    """Sutherland-Hodgman clip of a convex polygon (k, 2) to x[axis] <= bound (or >= bound)."""
+    if len(poly) == 0:
+        return poly
+    sign = 1.0 if keep_below else -1.0
+    inside = sign * (poly[:, axis] - bound) <= 0
+    out = []
+    k = len(poly)
+    for i in range(k):
+        a, b = poly[i], poly[(i + 1) % k]
+        ia, ib = inside[i], inside[(i + 1) % k]
+        if ia:
+            out.append(a)
+        if ia != ib:
+            t = (bound - a[axis]) / (b[axis] - a[axis])
+            out.append(a + t * (b - a))
+    return np.asarray(out).reshape(-1, 2)
+
+
+def _cell_range(lo: float, hi: float, n: int) -> tuple[int, int]:
+    """Cells whose centre (i + 0.5) * res lies in [lo, hi)."""
+    i0 = int(np.ceil(lo / RESOLUTION_M - 0.5 - 1e-9))
+    i1 = int(np.ceil(hi / RESOLUTION_M - 0.5 - 1e-9))
+    return max(0, i0), min(n, i1)
+
+
+def wall_truth(scene: SceneDescription, face: WallFace, clearance_m: float = CLEARANCE_M) -> WallTruth:
+    """Free-region mask of one wall face."""
+    length = face.length_m
+    height = face.z_max_m - face.z_min_m
+    n_u = int(round(length / RESOLUTION_M))
+    n_v = int(round(height / RESOLUTION_M))
+    mask = np.ones((n_v, n_u), dtype=bool)
+    blocked: list[tuple[str, float, float, float, float]] = []
+    for op, u0, u1 in scene.openings_on(face):
+        blocked.append((op.kind, u0, u1, op.z0_m, op.z1_m))
+    p0 = np.asarray(face.p0, dtype=np.float64)
+    d, n = face.direction, face.normal
+    for obj in scene.objects:
+        z0, z1 = obj.z_range
+        if z1 <= face.z_min_m or z0 >= face.z_max_m:
+            continue
+        rel = obj.footprint() - p0
+        ud = np.stack([rel @ d, rel @ n], 1)
+        ud = _clip_halfplane(ud, 1, 0.0, keep_below=False)
+        ud = _clip_halfplane(ud, 1, clearance_m, keep_below=True)
+        if len(ud) < 3:
+            continue
+        u0, u1 = float(ud[:, 0].min()), float(ud[:, 0].max())
+        if u1 <= 0.0 or u0 >= length or u1 - u0 < 1e-9:
+            continue
+        blocked.append((obj.name, max(0.0, u0), min(length, u1), z0, z1))
+    for _, u0, u1, z0, z1 in blocked:
+        iu0, iu1 = _cell_range(u0, u1, n_u)
+        iv0, iv1 = _cell_range(z0 - face.z_min_m, z1 - face.z_min_m, n_v)
+        if iu1 > iu0 and iv1 > iv0:
+            mask[iv0:iv1, iu0:iu1] = False
+    return WallTruth(face=face, mask=mask, blocked=tuple(blocked))
+
+
+def scene_truth(scene: SceneDescription, clearance_m: float = CLEARANCE_M) -> list[WallTruth]:
+    """Masks of every wall face of the scene, in face order."""
+    return [wall_truth(scene, f, clearance_m) for f in scene.faces]
+
+
+def truth_document(
+    scene: SceneDescription, truths: list[WallTruth], clearance_m: float = CLEARANCE_M
+) -> tuple[dict[str, Any], dict]:
+    """``ground_truth.json`` content and the mask arrays (docs/artifacts.md, ground_truth)."""
+    walls = []
+    masks: dict[str, np.ndarray] = {}
+    for t in truths:
+        f = t.face
+        key = f"wall_{f.id:03d}"
+        masks[key] = t.mask
+        walls.append(
+            {
+                "id": f.id,
+                "room": f.room,
+                "instance": f.instance,
+                "p0": [float(v) for v in f.p0],
+                "p1": [float(v) for v in f.p1],
+                "normal": [float(v) for v in f.normal],
+                "z_min_m": float(f.z_min_m),
+                "z_max_m": float(f.z_max_m),
+                "length_m": f.length_m,
+                "mask_key": key,
+                "free_area_m2": t.free_area_m2,
+                "blocked": [
+                    {"reason": r, "u0_m": u0, "u1_m": u1, "z0_m": z0, "z1_m": z1} for r, u0, u1, z0, z1 in t.blocked
+                ],
+            }
+        )
+    doc = {
+        "schema": GT_SCHEMA,
+        "scene_id": scene.scene_id,
+        "profile": scene.profile,
+        "floor_z_m": 0.0,
+        "resolution_m": RESOLUTION_M,
+        "clearance_m": clearance_m,
+        "walls": walls,
+    }
+    return doc, masks
+
+
+def write_ground_truth(scene: SceneDescription, scene_dir: Path, clearance_m: float = CLEARANCE_M) -> None:
+    """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir``."""
+    doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m)
+    write_npz_atomic(Path(scene_dir) / "ground_truth_masks.npz", masks)
+    write_json_atomic(Path(scene_dir) / "ground_truth.json", doc)
+
+
+def read_ground_truth(scene_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """``ground_truth.json`` and its masks from a scene folder (schema-checked)."""
+    from ...io import check_schema, read_json, read_npz
+
+    scene_dir = Path(scene_dir)
+    doc = read_json(scene_dir / "ground_truth.json")
+    check_schema(scene_dir / "ground_truth.json", doc.get("schema"), "ground_truth", 1)
+    masks = read_npz(scene_dir / "ground_truth_masks.npz", tuple(w["mask_key"] for w in doc["walls"]))
+    return doc, masks
+
+
+def wall_map_agreement(
+    doc: dict[str, Any],
+    masks: dict[str, np.ndarray],
+    cell_mean: np.ndarray,
+    cell_semantic: np.ndarray,
+    voxel_size_m: float,
+    wall_label: int = 1,
+    sample_step_m: float = 0.1,
+) -> dict[str, float]:
+    """How well wall-labelled map cells match the ground-truth wall planes.
+
+    * ``rms_m``: RMS distance of wall cells' means to the plane of the nearest GT
+      wall face (cells within ``2 * voxel`` of some face rectangle);
+    * ``near_fraction``: fraction of wall cells that lie that close to a face;
+    * ``free_coverage``: fraction of the GT free area (sampled every
+      ``sample_step_m``) with a wall cell mean within one voxel;
+    * ``walls_seen``: fraction of GT faces longer than 0.5 m with a wall cell in front of them.
+    """
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(cell_mean, dtype=np.float64)[np.asarray(cell_semantic) == wall_label]
+    res = float(doc["resolution_m"])
+    best = np.full(len(pts), np.inf)
+    samples = []
+    seen, long_faces = 0, 0
+    for w in doc["walls"]:
+        p0, p1, n = (np.asarray(w[k], dtype=np.float64) for k in ("p0", "p1", "normal"))
+        length = float(np.linalg.norm(p1 - p0))
+        d = (p1 - p0) / length
+        rel = pts[:, :2] - p0
+        u, dist = rel @ d, rel @ n
+        inside = (u >= 0) & (u <= length) & (pts[:, 2] >= w["z_min_m"]) & (pts[:, 2] <= w["z_max_m"])
+        close = inside & (np.abs(dist) < np.abs(best))
+        best[close] = dist[close]
+        if length > 0.5:
+            long_faces += 1
+            seen += bool((inside & (np.abs(dist) < 2 * voxel_size_m)).any())
+        mask = masks[w["mask_key"]]
+        step = max(1, int(round(sample_step_m / res)))
+        iv, iu = np.nonzero(mask[step // 2 :: step, step // 2 :: step])
+        uu = (iu * step + step // 2 + 0.5) * res
+        zz = w["z_min_m"] + (iv * step + step // 2 + 0.5) * res
+        xy = p0 + uu[:, None] * d
+        samples.append(np.column_stack([xy, zz]))
+    near = np.abs(best) < 2 * voxel_size_m
+    sample = np.concatenate(samples) if samples else np.zeros((0, 3))
+    if len(pts) and len(sample):
+        dist_s = cKDTree(pts).query(sample)[0]
+        coverage = float(np.mean(dist_s < voxel_size_m))
+    else:
+        coverage = 0.0
+    return {
+        "wall_cells": int(len(pts)),
+        "rms_m": float(np.sqrt(np.mean(best[near] ** 2))) if near.any() else float("nan"),
+        "near_fraction": float(near.mean()) if len(pts) else 0.0,
+        "free_coverage": coverage,
+        "walls_seen": seen / long_faces if long_faces else 0.0,
+    }

@@ -1,0 +1,79 @@
+"""``scores.npz`` (schema ``scores/1``) and ``surfaces.parquet``: the score grid artifacts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..errors import InputError
+from ..types import ScoreGrid
+from . import atomic_path, check_schema, read_npz, write_npz_atomic
+
+SCHEMA = "scores"
+VERSION = 1
+
+
+def save_score_grid(path: str | Path, grid: ScoreGrid, config_hash: str = "") -> None:
+    """Write ``grid`` to ``path`` atomically and deterministically."""
+    write_npz_atomic(
+        path,
+        {
+            "schema": np.array(f"{SCHEMA}/{VERSION}"),
+            "config_hash": np.array(config_hash),
+            "origin_xy": np.asarray(grid.origin_xy, dtype=np.float64),
+            "step_m": np.array(grid.step_m, dtype=np.float64),
+            "yaw_rad": np.asarray(grid.yaw_rad, dtype=np.float64),
+            "score": np.asarray(grid.score, dtype=np.float32),
+            "wall_id": np.asarray(grid.wall_id, dtype=np.int16),
+        },
+    )
+
+
+def load_score_grid(path: str | Path) -> ScoreGrid:
+    """Read a ``scores.npz``; a wrong schema or inconsistent shapes raise InputError naming the file."""
+    path = Path(path)
+    data = read_npz(path, required=("schema", "origin_xy", "step_m", "yaw_rad", "score", "wall_id"))
+    check_schema(path, data["schema"], SCHEMA, VERSION)
+    score, wall_id, yaw = data["score"], data["wall_id"], data["yaw_rad"]
+    if score.ndim != 3 or wall_id.shape != score.shape or yaw.shape != (score.shape[2],):
+        raise InputError(
+            f"{path}: inconsistent shapes score {score.shape}, wall_id {wall_id.shape}, yaw_rad {yaw.shape}"
+        )
+    return ScoreGrid(
+        origin_xy=data["origin_xy"].astype(np.float64),
+        step_m=float(data["step_m"]),
+        yaw_rad=yaw.astype(np.float64),
+        score=score.astype(np.float32),
+        wall_id=wall_id.astype(np.int16),
+    )
+
+
+def score_config_hash(path: str | Path) -> str | None:
+    """The config hash stored in a ``scores.npz`` (None if absent or unreadable)."""
+    try:
+        data = read_npz(path)
+    except InputError:
+        return None
+    return str(data["config_hash"]) if "config_hash" in data else None
+
+
+def save_surfaces(path: str | Path, table: pd.DataFrame) -> None:
+    """Write the surfaces table as Parquet (rows in the given order, no index, fixed metadata)."""
+    arrow = pa.Table.from_pandas(table.reset_index(drop=True), preserve_index=False)
+    arrow = arrow.replace_schema_metadata(None)
+    with atomic_path(path) as tmp:
+        pq.write_table(arrow, tmp, compression="zstd")
+
+
+def load_surfaces(path: str | Path) -> pd.DataFrame:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        return pq.read_table(path).to_pandas()
+    except (pa.ArrowInvalid, OSError) as err:
+        raise InputError(f"{path}: not a readable Parquet file ({err})") from None

@@ -1,0 +1,128 @@
+"""``walls.json`` + ``walls.npz``: the WallSet artifact (schema ``walls/1``).
+
+``walls.json`` is the human-readable half (one entry per wall: end points,
+inward normal, height range, residual, inlier count, length); ``walls.npz``
+holds the cell sets: ``thin_<i>`` and ``thick_<i>`` (n, 3) int32 voxel indices
+per wall ``i`` and ``other`` (B_other), plus the grid (``voxel_size``,
+``origin``).  Both carry the schema tag and the same ``config_hash``; the
+reader refuses a pair whose hashes differ (one half rewritten without the
+other).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..types import Wall, WallSet
+from . import check_schema, read_json, read_npz, write_json_atomic, write_npz_atomic
+
+SCHEMA = "walls"
+VERSION = 1
+
+
+def _r(v: float) -> float:
+    return round(float(v), 6)
+
+
+def walls_json(walls: WallSet, config_hash: str = "", extra: dict | None = None) -> dict:
+    """The JSON document of ``walls`` (floats rounded to the micrometre for stable text)."""
+    doc = {
+        "schema": f"{SCHEMA}/{VERSION}",
+        "config_hash": config_hash,
+        "voxel_size_m": _r(walls.voxel_size),
+        "origin_m": [_r(v) for v in walls.origin],
+        "floor_z_m": _r(walls.floor_z) if np.isfinite(walls.floor_z) else None,
+        "other_cells": int(len(walls.other_ijk)),
+        "walls": [
+            {
+                "id": i,
+                "p0": [_r(v) for v in w.p0],
+                "p1": [_r(v) for v in w.p1],
+                "normal": [_r(v) for v in w.normal],
+                "z_min_m": _r(w.z_min),
+                "z_max_m": _r(w.z_max),
+                "length_m": _r(w.length_m),
+                "rms_m": _r(w.rms_m),
+                "inliers": int(w.inliers),
+                "thick_cells": int(len(w.thick_ijk)),
+            }
+            for i, w in enumerate(walls.walls)
+        ],
+    }
+    if extra:
+        doc.update(extra)
+    return doc
+
+
+def save_walls(folder: str | Path, walls: WallSet, config_hash: str = "", extra: dict | None = None) -> None:
+    """Write ``folder/walls.npz`` then ``folder/walls.json`` (each atomically)."""
+    folder = Path(folder)
+    arrays: dict[str, np.ndarray] = {
+        "schema": np.array(f"{SCHEMA}/{VERSION}"),
+        "config_hash": np.array(config_hash),
+        "voxel_size": np.array(walls.voxel_size, dtype=np.float64),
+        "origin": np.asarray(walls.origin, dtype=np.float64),
+        "other": np.asarray(walls.other_ijk, dtype=np.int32).reshape(-1, 3),
+    }
+    for i, w in enumerate(walls.walls):
+        arrays[f"thin_{i}"] = np.asarray(w.thin_ijk, dtype=np.int32).reshape(-1, 3)
+        arrays[f"thick_{i}"] = np.asarray(w.thick_ijk, dtype=np.int32).reshape(-1, 3)
+    write_npz_atomic(folder / "walls.npz", arrays)
+    write_json_atomic(folder / "walls.json", walls_json(walls, config_hash, extra))
+
+
+def walls_config_hash(folder: str | Path) -> str | None:
+    """The ``config_hash`` recorded in ``folder/walls.json``, or None if absent or unreadable."""
+    path = Path(folder) / "walls.json"
+    if not path.is_file():
+        return None
+    try:
+        return str(read_json(path).get("config_hash", ""))
+    except (InputError, AttributeError):
+        return None
+
+
+def load_walls(folder: str | Path) -> WallSet:
+    """Read ``folder/walls.json`` + ``walls.npz`` back into a :class:`WallSet`."""
+    folder = Path(folder)
+    jpath, npath = folder / "walls.json", folder / "walls.npz"
+    doc = read_json(jpath)
+    if not isinstance(doc, dict):
+        raise InputError(f"{jpath}: expected a JSON object")
+    check_schema(jpath, doc.get("schema"), SCHEMA, VERSION)
+    data = read_npz(npath, required=("schema", "voxel_size", "origin", "other"))
+    check_schema(npath, data["schema"], SCHEMA, VERSION)
+    if str(data.get("config_hash", "")) != str(doc.get("config_hash", "")):
+        raise InputError(f"{npath}: config hash differs from {jpath.name}; rerun the walls stage")
+    walls = []
+    try:
+        for i, entry in enumerate(doc["walls"]):
+            thin, thick = data.get(f"thin_{i}"), data.get(f"thick_{i}")
+            if thin is None or thick is None:
+                raise InputError(f"{npath}: missing cell arrays of wall {i}")
+            walls.append(
+                Wall(
+                    p0=np.asarray(entry["p0"], dtype=np.float64),
+                    p1=np.asarray(entry["p1"], dtype=np.float64),
+                    normal=np.asarray(entry["normal"], dtype=np.float64),
+                    z_min=float(entry["z_min_m"]),
+                    z_max=float(entry["z_max_m"]),
+                    thin_ijk=thin.astype(np.int32).reshape(-1, 3),
+                    thick_ijk=thick.astype(np.int32).reshape(-1, 3),
+                    rms_m=float(entry["rms_m"]),
+                    inliers=int(entry["inliers"]),
+                )
+            )
+    except (KeyError, TypeError, ValueError) as err:
+        raise InputError(f"{jpath}: malformed wall entry ({err!r})") from None
+    floor = doc.get("floor_z_m")
+    return WallSet(
+        walls=tuple(walls),
+        other_ijk=data["other"].astype(np.int32).reshape(-1, 3),
+        voxel_size=float(data["voxel_size"]),
+        origin=data["origin"].astype(np.float64),
+        floor_z=float("nan") if floor is None else float(floor),
+    )

@@ -1,0 +1,597 @@
+"""Best projection pose near a point: lookup in the precomputed grid, or a live particle swarm.
+
+Paper section 3.2: with a static map every pose of a grid is scored in
+advance and a user command only selects among them (:func:`best_pose_grid`);
+with a map that keeps changing the score is evaluated live, and a particle
+swarm optimisation (PSO) samples poses around the command
+(:func:`best_pose_pso`).  Both return a :class:`QueryResult`.
+
+Candidate poses are those within ``radius_m`` of the query point whose
+position is reachable (finite geodesic cost in the reach map; the brute-force
+grid already scores unreachable poses 0).
+
+Keeping a user in view (``user_xy``)
+------------------------------------
+The robot's camera is fixed to the body and looks along the robot heading;
+the PTU pans the projector independently.  For a pose ``(x, y, yaw)`` (yaw =
+projector heading) the body turns toward the user as far as the PTU pan
+limits allow: the robot heading ``h`` must satisfy ``yaw - h`` in
+``[pan_min, pan_max]``, and ``h`` is the heading in that range closest to the
+bearing of the user.  The pose is admissible only if
+
+* the user lies inside the camera's horizontal field of view,
+  ``|bearing - h| <= user_fov_deg / 2``,
+* the user is between ``user_min_distance_m`` and ``user_max_distance_m`` away, and
+* (when the reach map is given) no occupied cell of the occupancy grid lies on
+  the straight line from the robot to the user.
+
+Poses that break the rule are excluded (never chosen, whatever their score).
+With free pan (the default limits of -180..180 degrees) the body can always
+face the user, so only the distance and the line of sight matter.  The
+result's ``robot_heading_rad`` is ``h`` (``yaw`` when no user is given); pass
+it to :func:`projscore.projector.plan_projection` as ``robot_heading_rad``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+import pandas as pd
+
+from .config import Config
+from .errors import ProjscoreError
+from .types import OCCUPIED, ReachMap, ScoreGrid
+
+INCH_M = 0.0254
+
+
+class _PoseScore(Protocol):
+    score: float
+
+
+class PoseScorerLike(Protocol):
+    """What :func:`best_pose_pso` needs of a live scorer (:class:`projscore.score.PoseScorer`)."""
+
+    def score_pose(self, x: float, y: float, yaw: float) -> Any: ...
+
+
+@dataclass(frozen=True)
+class QueryResult:
+    """The best pose found by a query (``found`` is False when nothing within the radius scores)."""
+
+    found: bool
+    x: float
+    """Position, metres (map frame)."""
+    y: float
+    yaw_rad: float
+    """Projector heading in the map, radians."""
+    robot_heading_rad: float
+    """Heading of the robot body: ``yaw_rad`` unless a user is kept in view, radians."""
+    score: float
+    """Pose score, m^2."""
+    wall_id: int
+    """Index of the wall lit, -1 if none."""
+    corners: np.ndarray | None
+    """(4, 3) rectangle corners (bottom-left, bottom-right, top-right, top-left facing the wall) or None."""
+    area_m2: float
+    diagonal_m: float
+    distance_m: float
+    """Projector optical centre to rectangle centre, metres (NaN if unknown)."""
+    method: str
+    """``grid`` or ``pso``."""
+    evaluations: int
+    """Score evaluations (pso) or grid poses considered (grid)."""
+    seconds: float
+    near_xy: tuple[float, float]
+    radius_m: float
+    user_xy: tuple[float, float] | None = None
+    user_distance_m: float = math.nan
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def diagonal_in(self) -> float:
+        return self.diagonal_m / INCH_M
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return {
+            "found": self.found,
+            "x_m": self.x,
+            "y_m": self.y,
+            "yaw_rad": self.yaw_rad,
+            "yaw_deg": math.degrees(self.yaw_rad),
+            "robot_heading_rad": self.robot_heading_rad,
+            "score": self.score,
+            "wall_id": self.wall_id,
+            "corners_m": None if self.corners is None else np.asarray(self.corners).tolist(),
+            "area_m2": self.area_m2,
+            "diagonal_m": self.diagonal_m,
+            "diagonal_in": self.diagonal_in,
+            "distance_m": self.distance_m,
+            "method": self.method,
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+            "near_xy": list(self.near_xy),
+            "radius_m": self.radius_m,
+            "user_xy": None if self.user_xy is None else list(self.user_xy),
+            "user_distance_m": self.user_distance_m,
+            "message": self.message,
+        }
+
+
+# ------------------------------------------------------------------ shared rules
+
+
+def _check_query(near_xy: tuple[float, float], radius_m: float) -> tuple[float, float]:
+    nx, ny = (float(v) for v in near_xy)
+    if not (math.isfinite(nx) and math.isfinite(ny)):
+        raise ProjscoreError(f"query point must be finite, got {near_xy}")
+    if not (math.isfinite(radius_m) and radius_m > 0):
+        raise ProjscoreError(f"query radius must be a positive number of metres, got {radius_m}")
+    return nx, ny
+
+
+def reachable_at(reach: ReachMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(...) bool: positions whose reach-map cell has a finite geodesic cost."""
+    row, col = reach.grid.to_cell(np.stack([np.asarray(x, float), np.asarray(y, float)], axis=-1))
+    inside = reach.grid.contains(row, col)
+    out = np.zeros(np.shape(row), dtype=bool)
+    out[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
+    return out
+
+
+def line_of_sight(
+    reach: ReachMap, x: np.ndarray, y: np.ndarray, target_xy: tuple[float, float]
+) -> np.ndarray:
+    """(N,) bool: no OCCUPIED cell on the segment from each (x, y) to ``target_xy``.
+
+    The segment is sampled every half cell; the cells of the two end points are
+    not tested (the robot and the user stand there).
+    """
+    x = np.asarray(x, float).ravel()
+    y = np.asarray(y, float).ravel()
+    tx, ty = target_xy
+    length = np.hypot(tx - x, ty - y)
+    n = int(np.ceil(length.max(initial=0.0) / (0.5 * reach.grid.resolution))) + 1
+    t = np.linspace(0.0, 1.0, max(n, 2))
+    px = x[:, None] + (tx - x)[:, None] * t
+    py = y[:, None] + (ty - y)[:, None] * t
+    row, col = reach.grid.to_cell(np.stack([px, py], axis=-1))
+    start_r, start_c = row[:, :1], col[:, :1]
+    end_r, end_c = reach.grid.to_cell(np.array([tx, ty]))
+    inside = reach.grid.contains(row, col)
+    occ = np.zeros(row.shape, dtype=bool)
+    occ[inside] = reach.occupancy[row[inside], col[inside]] == OCCUPIED
+    at_end = ((row == start_r) & (col == start_c)) | ((row == end_r) & (col == end_c))
+    return ~np.any(occ & ~at_end, axis=1)
+
+
+def user_rule(
+    x: np.ndarray,
+    y: np.ndarray,
+    yaw_rad: np.ndarray,
+    user_xy: tuple[float, float],
+    cfg: Config,
+    reach: ReachMap | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Admissible mask and robot heading (both broadcast over x, y, yaw) for keeping a user in view.
+
+    See the module doc for the rule.
+    """
+    q, p = cfg.query, cfg.projector
+    x, y, yaw_rad = np.broadcast_arrays(
+        np.asarray(x, float), np.asarray(y, float), np.asarray(yaw_rad, float)
+    )
+    ux, uy = user_xy
+    bearing = np.arctan2(uy - y, ux - x)
+    dist = np.hypot(ux - x, uy - y)
+    if p.pan_max_deg - p.pan_min_deg >= 360.0 - 1e-9:
+        heading = bearing.copy()
+    else:
+        # h in [yaw - pan_max, yaw - pan_min]: the arc's centre and half-width.
+        lo, hi = math.radians(p.pan_min_deg), math.radians(p.pan_max_deg)
+        mid = yaw_rad - 0.5 * (lo + hi)
+        half = 0.5 * (hi - lo)
+        off = (bearing - mid + math.pi) % (2 * math.pi) - math.pi
+        heading = mid + np.clip(off, -half, half)
+    heading = (heading + math.pi) % (2 * math.pi) - math.pi
+    miss = np.abs((bearing - heading + math.pi) % (2 * math.pi) - math.pi)
+    ok = (miss <= math.radians(q.user_fov_deg) / 2 + 1e-12) & (dist >= q.user_min_distance_m)
+    ok &= dist <= q.user_max_distance_m
+    if reach is not None:
+        # Line of sight depends on the position only: test each distinct position once.
+        flat_xy = np.stack([x.ravel(), y.ravel()], 1)
+        uniq, inverse = np.unique(flat_xy, axis=0, return_inverse=True)
+        sight = line_of_sight(reach, uniq[:, 0], uniq[:, 1], (ux, uy))
+        ok &= sight[inverse.ravel()].reshape(x.shape)
+    return ok, heading
+
+
+# ------------------------------------------------------------------ grid lookup
+
+
+def _surface_row(surfaces: pd.DataFrame | None, ix: int, iy: int, k: int) -> dict[str, Any] | None:
+    if surfaces is None or len(surfaces) == 0:
+        return None
+    sel = surfaces[(surfaces["ix"] == ix) & (surfaces["iy"] == iy) & (surfaces["k"] == k)]
+    if len(sel) == 0:
+        return None
+    return sel.iloc[0].to_dict()
+
+
+def _corners_of(row: dict[str, Any]) -> np.ndarray:
+    return np.array([[row[f"c{i}{a}"] for a in "xyz"] for i in range(4)], dtype=np.float64)
+
+
+def best_pose_grid(
+    score_grid: ScoreGrid,
+    surfaces: pd.DataFrame | None,
+    near_xy: tuple[float, float],
+    radius_m: float,
+    reach: ReachMap | None = None,
+    user_xy: tuple[float, float] | None = None,
+    cfg: Config | None = None,
+) -> QueryResult:
+    """The highest precomputed score among grid poses within ``radius_m`` of ``near_xy``.
+
+    Ties go to the first pose in (iy, ix, k) order.  ``surfaces`` (the
+    ``surfaces.parquet`` table) supplies the rectangle; without it the corners
+    are None and the sizes NaN.
+    """
+    cfg = cfg or Config()
+    t0 = time.perf_counter()
+    nx, ny = _check_query(near_xy, radius_m)
+    xs, ys = score_grid.positions()
+    in_disc = np.hypot(xs - nx, ys - ny) <= radius_m + 1e-9
+    if reach is not None:
+        in_disc &= reachable_at(reach, xs, ys)
+    iy, ix = np.nonzero(in_disc)
+    scores = score_grid.score[iy, ix, :].astype(np.float64)  # (n, K)
+    yaws = np.asarray(score_grid.yaw_rad, dtype=np.float64)
+    headings = np.broadcast_to(yaws, scores.shape).copy()
+    if user_xy is not None and len(iy):
+        ok, headings = user_rule(xs[iy, ix][:, None], ys[iy, ix][:, None], yaws[None, :], user_xy, cfg, reach)
+        scores = np.where(ok, scores, -1.0)
+    considered = int(scores.size)
+    common = dict(
+        method="grid",
+        evaluations=considered,
+        near_xy=(nx, ny),
+        radius_m=float(radius_m),
+        user_xy=None if user_xy is None else (float(user_xy[0]), float(user_xy[1])),
+    )
+    if considered == 0 or scores.max() <= 0:
+        why = "no reachable grid pose" if considered == 0 else "no pose with a score > 0"
+        if user_xy is not None and considered:
+            why += " that keeps the user in view"
+        return _not_found(f"{why} within {radius_m:g} m of ({nx:.2f}, {ny:.2f})", t0, **common)
+    flat = int(np.argmax(scores))
+    j, k = divmod(flat, scores.shape[1])
+    gy, gx = int(iy[j]), int(ix[j])
+    x, y, yaw = float(xs[gy, gx]), float(ys[gy, gx]), float(yaws[k])
+    wall = int(score_grid.wall_id[gy, gx, k]) if score_grid.wall_id.shape == score_grid.score.shape else -1
+    row = _surface_row(surfaces, gx, gy, k)
+    corners, area, diag, dist = None, math.nan, math.nan, math.nan
+    if row is not None:
+        corners = _corners_of(row)
+        area, diag, dist = float(row["area_m2"]), float(row["diagonal_m"]), float(row["distance_m"])
+        wall = int(row["wall_id"])
+    user_d = math.nan if user_xy is None else math.hypot(user_xy[0] - x, user_xy[1] - y)
+    return QueryResult(
+        found=True,
+        x=x,
+        y=y,
+        yaw_rad=yaw,
+        robot_heading_rad=float(headings[j, k]),
+        score=float(scores[j, k]),
+        wall_id=wall,
+        corners=corners,
+        area_m2=area,
+        diagonal_m=diag,
+        distance_m=dist,
+        seconds=time.perf_counter() - t0,
+        user_distance_m=user_d,
+        extra={"ix": gx, "iy": gy, "k": k},
+        **common,
+    )
+
+
+def _not_found(message: str, t0: float, **common: Any) -> QueryResult:
+    return QueryResult(
+        found=False,
+        x=math.nan,
+        y=math.nan,
+        yaw_rad=math.nan,
+        robot_heading_rad=math.nan,
+        score=0.0,
+        wall_id=-1,
+        corners=None,
+        area_m2=math.nan,
+        diagonal_m=math.nan,
+        distance_m=math.nan,
+        seconds=time.perf_counter() - t0,
+        message=message,
+        **common,
+    )
+
+
+# ------------------------------------------------------------------ particle swarm
+
+
+# Inertia falls linearly from W_START to W_END over the swarm phase (exploration first);
+# C_COGNITIVE / C_SOCIAL are the usual 1.5 pulls toward the particle's and its neighbourhood's best.
+W_START, W_END = 0.9, 0.4
+C_COGNITIVE, C_SOCIAL = 1.5, 1.5
+SEED_FRACTION = 0.3
+"""Share of the budget for seeding: stratified positions, each scored at SEED_YAWS yaws."""
+SEED_YAWS = 8
+"""Yaws per seed position, 45 degrees apart (about the horizontal field of view)."""
+REFINE_FRACTION = 0.2
+"""Share of the budget kept for a pattern search around the best poses."""
+RING = 2
+"""Each particle follows the best of its ring neighbours within this index distance (keeps modes apart)."""
+
+
+def _sample_disc(
+    rng: np.random.Generator, n: int, centre: tuple[float, float], radius: float, reach: ReachMap | None
+) -> np.ndarray:
+    """(n, 2) positions spread over the reachable part of the disc (farthest-point spread over cells)."""
+    cx, cy = centre
+    if reach is not None:
+        xs, ys = reach.grid.cell_centers()
+        res = reach.grid.resolution
+        ok = reach.reachable() & (np.hypot(xs - cx, ys - cy) <= radius)
+        cand = np.stack([xs[ok], ys[ok]], 1)
+        if len(cand) == 0:
+            return np.zeros((0, 2))
+        jitter = rng.uniform(-0.5 * res, 0.5 * res, cand.shape)
+        cand = _into_disc(cand + jitter, centre, radius)
+    else:
+        m = max(64, 16 * n)
+        r = radius * np.sqrt(rng.uniform(0, 1, m))
+        a = rng.uniform(0, 2 * math.pi, m)
+        cand = np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+    # Farthest-point sampling: an even spread over the (possibly irregular) reachable area.
+    pick = [int(rng.integers(len(cand)))]
+    d = np.hypot(cand[:, 0] - cand[pick[0], 0], cand[:, 1] - cand[pick[0], 1])
+    for _ in range(1, min(n, len(cand))):
+        j = int(np.argmax(d))
+        pick.append(j)
+        d = np.minimum(d, np.hypot(cand[:, 0] - cand[j, 0], cand[:, 1] - cand[j, 1]))
+    out = cand[pick]
+    if len(out) < n:  # fewer reachable cells than seeds: repeat them
+        out = out[np.arange(n) % len(out)]
+    return out
+
+
+def _into_disc(xy: np.ndarray, centre: tuple[float, float], radius: float) -> np.ndarray:
+    d = xy - np.asarray(centre)
+    n = np.hypot(d[:, 0], d[:, 1])
+    scale = np.where(n > radius, radius / np.maximum(n, 1e-12), 1.0)
+    return np.asarray(centre) + d * scale[:, None]
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def best_pose_pso(
+    scorer: PoseScorerLike,
+    near_xy: tuple[float, float],
+    radius_m: float,
+    cfg: Config | None = None,
+    seed: int | None = None,
+    user_xy: tuple[float, float] | None = None,
+    max_evaluations: int = 1000,
+    reach: ReachMap | None = None,
+) -> QueryResult:
+    """Particle swarm over (x, y, yaw) inside the reachable part of the disc, scoring poses live.
+
+    Three phases share the budget of ``max_evaluations`` score evaluations:
+
+    1. seeding (30 %): positions spread evenly over the reachable part of the
+       disc (farthest-point sampling), each scored at 8 yaws 45 degrees apart,
+       so that every wall direction is within half a field of view of a sample;
+    2. swarm (50 %): ``cfg.query.pso_particles`` particles start at the best
+       seeds (at most two per position); inertia 0.9 -> 0.4, pulls 1.5 / 1.5
+       toward the particle's best and the best of its ring neighbours (which
+       keeps several walls in play), yaw differences taken on the circle,
+       positions clamped into the disc;
+    3. refinement (the rest): a pattern search (steps 0.2 m and 10 degrees,
+       halved on failure) from the best pose, then from the next distinct ones.
+
+    Only calls of the scorer count as evaluations; positions outside the
+    reachable set, or breaking the user rule, score 0 without a call.  The
+    reach map defaults to ``scorer.reach`` when the scorer has one.  A scorer
+    with ``score_position(x, y, yaws)`` (all yaws of one position at once)
+    is used for the seeding; each yaw still counts as one evaluation.
+    """
+    cfg = cfg or Config()
+    t0 = time.perf_counter()
+    nx, ny = _check_query(near_xy, radius_m)
+    if max_evaluations < 1:
+        raise ProjscoreError(f"max_evaluations must be >= 1, got {max_evaluations}")
+    reach = reach if reach is not None else getattr(scorer, "reach", None)
+    rng = np.random.default_rng(cfg.seed if seed is None else seed)
+    centre = (nx, ny)
+    user = None if user_xy is None else (float(user_xy[0]), float(user_xy[1]))
+    evals = 0
+    best: dict[str, Any] = {"score": 0.0, "pose": None, "result": None, "heading": math.nan}
+    common = dict(method="pso", near_xy=(nx, ny), radius_m=float(radius_m), user_xy=user)
+
+    def admissible(x: float, y: float, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
+        if reach is not None and not bool(reachable_at(reach, np.array(x), np.array(y))):
+            return np.zeros(yaws.shape, bool), yaws
+        if user is None:
+            return np.ones(yaws.shape, bool), yaws
+        ok, heading = user_rule(np.full(yaws.shape, x), np.full(yaws.shape, y), yaws, user, cfg, reach)
+        return ok, heading
+
+    def record(x: float, y: float, yaw: float, res: Any, heading: float) -> float:
+        s = float(getattr(res, "score", res))
+        if s > best["score"]:
+            best.update(score=s, pose=(x, y, yaw), result=res, heading=heading)
+        return s
+
+    def evaluate(pose: np.ndarray) -> float:
+        """Score of one pose, or 0 without a call where it is inadmissible or over budget."""
+        nonlocal evals
+        x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
+        ok, heading = admissible(x, y, np.array([yaw]))
+        if not ok[0] or evals >= max_evaluations:
+            return 0.0
+        evals += 1
+        return record(x, y, yaw, scorer.score_pose(x, y, yaw), float(heading[0]))
+
+    def evaluate_yaws(x: float, y: float, yaws: np.ndarray) -> np.ndarray:
+        """Scores of several yaws at one position (one visibility pass when the scorer allows)."""
+        nonlocal evals
+        ok, heading = admissible(x, y, yaws)
+        out = np.zeros(len(yaws))
+        idx = np.flatnonzero(ok)[: max(0, max_evaluations - evals)]
+        if idx.size == 0:
+            return out
+        batch = getattr(scorer, "score_position", None)
+        results = (
+            batch(x, y, yaws[idx]) if batch is not None else [scorer.score_pose(x, y, yaws[i]) for i in idx]
+        )
+        evals += idx.size
+        for i, res in zip(idx, results):
+            out[i] = record(x, y, float(yaws[i]), res, float(heading[i]))
+        return out
+
+    # 1. Seeding.
+    n_seed_pos = max(1, int(SEED_FRACTION * max_evaluations) // SEED_YAWS)
+    seeds_xy = _sample_disc(rng, n_seed_pos, centre, radius_m, reach)
+    if len(seeds_xy) == 0:
+        return _not_found(
+            f"no reachable position within {radius_m:g} m of ({nx:.2f}, {ny:.2f})",
+            t0,
+            evaluations=0,
+            **common,
+        )
+    yaw_offset = rng.uniform(0, 2 * math.pi / SEED_YAWS)
+    seed_yaws = _wrap(yaw_offset + 2 * math.pi * np.arange(SEED_YAWS) / SEED_YAWS)
+    seed_pose, seed_fit = [], []
+    for sx, sy in seeds_xy:
+        fits = evaluate_yaws(float(sx), float(sy), seed_yaws)
+        for j in np.argsort(-fits, kind="stable")[:2]:  # the two best directions of each position
+            seed_pose.append((sx, sy, seed_yaws[j]))
+            seed_fit.append(fits[j])
+    seed_pose, seed_fit = np.array(seed_pose), np.array(seed_fit)
+
+    # 2. Swarm from the best seeds (random ones fill up when there are too few).
+    n = max(1, min(cfg.query.pso_particles, len(seed_pose)))
+    order = np.argsort(-seed_fit, kind="stable")[:n]
+    pos, fit = seed_pose[order].copy(), seed_fit[order].copy()
+    vmax = np.array([0.25 * radius_m, 0.25 * radius_m, 0.25 * math.pi])
+    vel = rng.uniform(-1, 1, (n, 3)) * vmax * 0.3
+    pbest, pbest_fit = pos.copy(), fit.copy()
+    swarm_end = int(round((1.0 - REFINE_FRACTION) * max_evaluations))
+    iterations = max(1, cfg.query.pso_iterations)
+    ring = np.array([(np.arange(n) + o) % n for o in range(-RING, RING + 1)])  # (2R+1, n)
+    it, stall = 0, 0
+    while evals < swarm_end and stall < 20:
+        w = W_START + (W_END - W_START) * min(1.0, it / max(1, iterations - 1))
+        local = pbest[ring[np.argmax(pbest_fit[ring], axis=0), np.arange(n)]]
+        r1, r2 = rng.uniform(0, 1, (n, 3)), rng.uniform(0, 1, (n, 3))
+        to_p, to_l = pbest - pos, local - pos
+        to_p[:, 2], to_l[:, 2] = _wrap(to_p[:, 2]), _wrap(to_l[:, 2])
+        vel = np.clip(w * vel + C_COGNITIVE * r1 * to_p + C_SOCIAL * r2 * to_l, -vmax, vmax)
+        pos = pos + vel
+        pos[:, :2] = _into_disc(pos[:, :2], centre, radius_m)
+        pos[:, 2] = _wrap(pos[:, 2])
+        before = evals
+        for i in range(n):
+            if evals >= swarm_end:
+                break
+            f = evaluate(pos[i])
+            if f > pbest_fit[i]:
+                pbest[i], pbest_fit[i] = pos[i].copy(), f
+        stall = stall + 1 if evals == before else 0
+        it += 1
+
+    # 3. Pattern search from the best distinct poses until the budget is spent.
+    starts: list[np.ndarray] = []
+    if best["pose"] is not None:
+        starts.append(np.array(best["pose"], dtype=np.float64))
+    for i in np.argsort(-pbest_fit, kind="stable"):
+        if pbest_fit[i] <= 0:
+            break
+        cand = pbest[i]
+        if all(
+            math.hypot(*(cand[:2] - s[:2])) > 0.5 or abs(float(_wrap(cand[2] - s[2]))) > math.radians(20)
+            for s in starts
+        ):
+            starts.append(cand.copy())
+    for start in starts:
+        if evals >= max_evaluations:
+            break
+        cur = start.copy()
+        ok, _ = admissible(float(cur[0]), float(cur[1]), np.array([cur[2]]))
+        if not ok[0]:
+            continue
+        cur_fit = (
+            evaluate(cur) if best["pose"] is None or not np.allclose(cur, best["pose"]) else best["score"]
+        )
+        step = np.array([0.2, 0.2, math.radians(10.0)])
+        min_step = np.array([0.01, 0.01, math.radians(0.5)])
+        while evals < max_evaluations and np.any(step >= min_step):
+            improved = False
+            for axis in range(3):
+                if step[axis] < min_step[axis]:
+                    continue
+                for sign in (1.0, -1.0):
+                    cand = cur.copy()
+                    cand[axis] += sign * step[axis]
+                    cand[:2] = _into_disc(cand[None, :2], centre, radius_m)[0]
+                    f = evaluate(cand)
+                    if f > cur_fit:
+                        cur, cur_fit, improved = cand, f, True
+                        break
+            if not improved:
+                step = step * 0.5
+
+    if best["pose"] is None or best["score"] <= 0:
+        why = "no pose with a score > 0"
+        if user is not None:
+            why += " that keeps the user in view"
+        return _not_found(
+            f"{why} found within {radius_m:g} m of ({nx:.2f}, {ny:.2f}) in {evals} evaluations",
+            t0,
+            evaluations=evals,
+            **common,
+        )
+    x, y, yaw = best["pose"]
+    res = best["result"]
+    corners = getattr(res, "corners", None)
+    corners = None if corners is None else np.asarray(corners, dtype=np.float64)
+    area = float(getattr(res, "area_m2", math.nan))
+    diag = float(getattr(res, "diagonal_m", math.nan))
+    if corners is not None and not math.isfinite(diag):
+        diag = float(np.linalg.norm(corners[2] - corners[0]))
+    if corners is not None and not math.isfinite(area):
+        area = float(np.linalg.norm(corners[1] - corners[0]) * np.linalg.norm(corners[3] - corners[0]))
+    return QueryResult(
+        found=True,
+        x=x,
+        y=y,
+        yaw_rad=yaw,
+        robot_heading_rad=float(best["heading"]),
+        score=float(best["score"]),
+        wall_id=int(getattr(res, "wall_id", -1)),
+        corners=corners,
+        area_m2=area,
+        diagonal_m=diag,
+        distance_m=float(getattr(res, "distance_m", math.nan)),
+        evaluations=evals,
+        seconds=time.perf_counter() - t0,
+        user_distance_m=math.nan if user is None else math.hypot(user[0] - x, user[1] - y),
+        **common,
+    )

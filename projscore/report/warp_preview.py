@@ -1,0 +1,107 @@
+"""``preview.png`` of ``projscore warp``: the wall as the projector sees it, with the content on it.
+
+The image plane is the projector's frame (its full resolution, drawn at the
+projector's aspect ratio).  Drawn in order: the thin cells of the target wall
+(light grey squares), the thin cells of the other walls (darker grey), the
+other occupied cells in view (B_other, small dark red points: furniture,
+pictures, anything that is not wall), the warped frame blended on top (where
+it is lit), the target rectangle's outline (green) and the projector image
+border.  Geometry only: what is drawn is where each cell projects, not a
+rendering with occlusion.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
+
+from ..io import atomic_path  # noqa: E402
+from ..projector import ProjectionPlan, project_points  # noqa: E402
+from ..types import Wall, WallSet  # noqa: E402
+
+
+def wall_cell_quads(wall: Wall, origin: np.ndarray, voxel_size: float) -> np.ndarray:
+    """(n, 4, 3) the wall-plane squares of a wall's thin cells (one voxel edge wide and high)."""
+    p0 = np.asarray(wall.p0, dtype=np.float64)
+    d = np.asarray(wall.p1, dtype=np.float64) - p0
+    t = d / np.linalg.norm(d)
+    centres = np.asarray(origin) + (np.asarray(wall.thin_ijk, dtype=np.float64) + 0.5) * voxel_size
+    u = (centres[:, :2] - p0) @ t
+    z = centres[:, 2]
+    h = 0.5 * voxel_size
+    quads = []
+    for du, dz in ((-h, -h), (h, -h), (h, h), (-h, h)):
+        xy = p0 + np.outer(u + du, t)
+        quads.append(np.column_stack([xy, z + dz]))
+    return np.stack(quads, axis=1)
+
+
+def _projected_quads(quads_m: np.ndarray, plan: ProjectionPlan) -> np.ndarray:
+    if len(quads_m) == 0:
+        return np.zeros((0, 4, 2))
+    px, depth = project_points(quads_m.reshape(-1, 3), plan.projector_to_map, plan.k_matrix)
+    px = px.reshape(-1, 4, 2)
+    ok = np.all(depth.reshape(-1, 4) > 0, axis=1)
+    w, h = plan.projector_size_px
+    in_view = (px[..., 0].max(1) > -0.5) & (px[..., 0].min(1) < w) & (px[..., 1].max(1) > -0.5)
+    in_view &= px[..., 1].min(1) < h
+    return px[ok & in_view]
+
+
+def render_warp_preview(
+    path: str | Path,
+    plan: ProjectionPlan,
+    warped: np.ndarray,
+    walls: WallSet | None = None,
+    wall_id: int = -1,
+    title: str = "",
+    dpi: int = 100,
+) -> None:
+    """Write the preview PNG (atomically, no timestamp in the metadata)."""
+    w, h = plan.projector_size_px
+    fig_w = 9.6
+    fig, ax = plt.subplots(figsize=(fig_w, fig_w * h / w + 0.5))
+    ax.set_facecolor("black")
+    if walls is not None:
+        for i, wall in enumerate(walls.walls):
+            quads = _projected_quads(wall_cell_quads(wall, walls.origin, walls.voxel_size), plan)
+            colour = "#d9d9d9" if i == wall_id else "#6f6f6f"
+            ax.add_collection(PolyCollection(quads, facecolors=colour, edgecolors="none", zorder=1))
+        other = np.asarray(walls.other_ijk)
+        if len(other):
+            centres = np.asarray(walls.origin) + (other.astype(np.float64) + 0.5) * walls.voxel_size
+            px, depth = project_points(centres, plan.projector_to_map, plan.k_matrix)
+            keep = (depth > 0) & (px[:, 0] >= -0.5) & (px[:, 0] < w) & (px[:, 1] >= -0.5) & (px[:, 1] < h)
+            ax.scatter(px[keep, 0], px[keep, 1], s=2, c="#8b1a1a", linewidths=0, zorder=2)
+    img = np.asarray(warped)
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    step = max(1, int(round(w / 960)))  # half resolution is plenty for a preview
+    small = img[::step, ::step, :3][..., ::-1].astype(np.float32) / 255.0  # BGR (OpenCV) -> RGB
+    lit = (small.max(axis=2) > 0).astype(np.float32)
+    rgba = np.dstack([small, 0.85 * lit])
+    ax.imshow(rgba, extent=(-0.5, w - 0.5, h - 0.5, -0.5), interpolation="nearest", zorder=3)
+    rect = np.vstack([plan.rect_corners_px, plan.rect_corners_px[:1]])
+    ax.plot(rect[:, 0], rect[:, 1], color="#2ca02c", lw=1.5, zorder=4, label="target rectangle")
+    ax.plot([-0.5, w - 0.5, w - 0.5, -0.5, -0.5], [-0.5, -0.5, h - 0.5, h - 0.5, -0.5], color="white", lw=1)
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("projector u (px)")
+    ax.set_ylabel("projector v (px)")
+    ax.set_title(
+        title
+        or f"pan {np.degrees(plan.pan_rad):.1f} deg, tilt {np.degrees(plan.tilt_rad):.1f} deg, "
+        f"{plan.mm_per_px:.2f} mm/px"
+    )
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, metadata={"Software": None})
+    plt.close(fig)

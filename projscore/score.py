@@ -1,0 +1,559 @@
+"""The pose score (paper 3.1.3) and the brute-force score grid.
+
+For a base pose ``(x, y, yaw)`` the projector's optical centre is at
+``(x, y, floor_z + projector.height_m)``.  Each wall is a grid of cells (rows
+up, one per voxel layer of its thin cells; columns along p0 -> p1, one voxel
+edge apart, each thin cell in the column nearest to its centre's projection).
+The target point of cell ``(r, c)`` is on the wall line at column centre
+``u_c`` and row centre ``z_r``.
+
+A cell is *usable* from a position when
+
+* the position is on the wall's lit side (``(xy - p0) . normal > 0``),
+* the cell centre's elevation seen from the optical centre lies in
+  ``[tilt_min + vfov_lower, tilt_max + vfov_upper]`` (some PTU tilt can show it),
+* it is visible (:func:`projscore.visibility.visible_cells`: the segment hits no
+  box of B_other nor of another wall's thick cells), and
+* it is within ``d_opt + d_tol + R`` of the optical centre, where ``R`` is the
+  largest half-diagonal a block on that wall can have (no farther cell can be
+  part of an image whose centre is in focus range; skipped with auto-focus).
+
+Per yaw, the horizontal field of view keeps the columns whose centre azimuth is
+within ``hfov / 2`` of the yaw, and :mod:`projscore.rectangle` finds the largest
+16:9 image (exact rule there; one image must fit in one projector frame: its
+columns all inside the horizontal window and its elevation span within the
+vertical field of view).  Its score is ``area * |sin(wall_angle - pose_angle)|
+* (1 - min(1, |d - d_opt| / d_tol))`` with ``pose_angle`` the direction from
+the base to the image centre and ``d`` the 3D distance from the optical centre
+to it; the pose score is the maximum over walls (ties: lowest wall id), 0 when
+the position is unreachable or nothing fits.  Walls that cannot score are
+skipped before any ray is cast: wrong side, or every cell centre out of focus
+range.  That keeps the cost per pose bounded as maps grow.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numba import njit
+
+from .config import Config
+from .rectangle import image_sizes, search_wall
+from .types import ReachMap, ScoreGrid, WallSet
+from .visibility import build_obstacle_scene, visible_cells
+
+
+@dataclass(frozen=True)
+class PoseScore:
+    """The best projection surface from one pose."""
+
+    score: float
+    """m^2 after the angle and distance factors; 0 if nothing scores."""
+    wall_id: int
+    """Index of the wall in the WallSet; -1 if nothing scores."""
+    corners: np.ndarray
+    """(4, 3) float64 image corners (bottom-left, bottom-right, top-right, top-left facing the wall), NaN if none."""
+    area_m2: float
+    diagonal_m: float
+    distance_m: float
+    """Optical centre to the image centre (3D), metres; NaN if none."""
+    incidence_rad: float
+    """Angle between the horizontal ray to the image centre and the wall normal; NaN if none."""
+
+
+def _empty_pose() -> PoseScore:
+    return PoseScore(0.0, -1, np.full((4, 3), np.nan), 0.0, 0.0, math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class WallGrid:
+    """The cell grid of one wall (see module doc)."""
+
+    thin: np.ndarray
+    """(nv, nu) bool: a thin surface cell exists."""
+    row_z: np.ndarray
+    """(nv,) float64 z of row centres, metres."""
+    col_u: np.ndarray
+    """(nu,) float64 u of column centres along p0 -> p1, metres."""
+    p0: np.ndarray
+    tangent: np.ndarray
+    normal: np.ndarray
+
+
+def wall_grid(wall, origin: np.ndarray, voxel_size: float) -> WallGrid:
+    """The (row, column) grid of a wall's thin cells."""
+    vs = float(voxel_size)
+    p0 = np.asarray(wall.p0, dtype=np.float64)
+    t = np.asarray(wall.p1, dtype=np.float64) - p0
+    t = t / max(float(np.linalg.norm(t)), 1e-12)
+    n = np.asarray(wall.normal, dtype=np.float64)
+    n = n / max(float(np.linalg.norm(n)), 1e-12)
+    ijk = np.asarray(wall.thin_ijk, dtype=np.int64).reshape(-1, 3)
+    if ijk.shape[0] == 0:
+        return WallGrid(np.zeros((0, 0), bool), np.zeros(0), np.zeros(0), p0, t, n)
+    centres = np.asarray(origin, dtype=np.float64) + (ijk + 0.5) * vs
+    u = (centres[:, :2] - p0) @ t
+    u_first = float(u.min())
+    col = np.rint((u - u_first) / vs).astype(np.int64)
+    k_min = int(ijk[:, 2].min())
+    row = ijk[:, 2] - k_min
+    nv, nu = int(row.max()) + 1, int(col.max()) + 1
+    thin = np.zeros((nv, nu), dtype=bool)
+    thin[row, col] = True
+    row_z = float(origin[2]) + (k_min + np.arange(nv) + 0.5) * vs
+    col_u = u_first + np.arange(nu) * vs
+    return WallGrid(thin, row_z, col_u, p0, t, n)
+
+
+@njit(cache=True)
+def _search_walls(
+    cand,
+    usable_flat,
+    grid_off,
+    nv_arr,
+    nu_arr,
+    rowz_flat,
+    rowz_off,
+    colu_flat,
+    colu_off,
+    geo_walls,
+    px,
+    py,
+    zo,
+    yaws,
+    half_hfov,
+    vfov,
+    sizes_rows,
+    sizes_cols,
+    d_opt,
+    d_tol,
+    autofocus,
+    out_size,
+    out_r0,
+    out_c0,
+    out_factor,
+):
+    n_yaw = yaws.shape[0]
+    for j in range(cand.shape[0]):
+        i = cand[j]
+        nv = nv_arr[i]
+        nu = nu_arr[i]
+        usable = usable_flat[grid_off[i] : grid_off[i] + nv * nu].reshape((nv, nu))
+        row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
+        col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
+        p0x, p0y, tx, ty, nx, ny = geo_walls[i]
+        el = np.empty((nv, nu))
+        az = np.empty(nu)
+        for c in range(nu):
+            cx = p0x + tx * col_u[c] - px
+            cy = p0y + ty * col_u[c] - py
+            rho = math.sqrt(cx * cx + cy * cy)
+            az[c] = math.atan2(cy, cx)
+            for r in range(nv):
+                el[r, c] = math.atan2(row_z[r] - zo, rho)
+        win_lo = np.empty(n_yaw, dtype=np.int64)
+        win_hi = np.empty(n_yaw, dtype=np.int64)
+        for k in range(n_yaw):
+            lo = -1
+            hi = -2
+            for c in range(nu):
+                rel = az[c] - yaws[k]
+                rel = (rel + math.pi) % (2.0 * math.pi) - math.pi
+                if abs(rel) <= half_hfov:
+                    if lo < 0:
+                        lo = c
+                    hi = c
+            if lo < 0:
+                lo = 0
+                hi = -1
+            win_lo[k] = lo
+            win_hi[k] = hi
+        u_foot = (px - p0x) * tx + (py - p0y) * ty
+        foot_c = (u_foot - col_u[0]) / (col_u[1] - col_u[0]) if nu > 1 else 0.0
+        geo = np.array([px, py, p0x, p0y, tx, ty, nx, ny])
+        search_wall(
+            usable,
+            el,
+            row_z,
+            col_u,
+            win_lo,
+            win_hi,
+            sizes_rows,
+            sizes_cols,
+            foot_c,
+            zo,
+            vfov,
+            geo,
+            d_opt,
+            d_tol,
+            autofocus,
+            out_size[j],
+            out_r0[j],
+            out_c0[j],
+            out_factor[j],
+        )
+
+
+@njit(cache=True)
+def _select_cells(cand, grid_off, thin_flat, cell_xy, cell_z, cell_wall, px, py, zo, el_min, el_max, reach_m):
+    """Flat indices, target points and owners of the thin cells of ``cand`` inside the tilt range and reach."""
+    total = 0
+    for i in cand:
+        total += grid_off[i + 1] - grid_off[i]
+    idx = np.empty(total, dtype=np.int64)
+    n = 0
+    for i in cand:
+        for j in range(grid_off[i], grid_off[i + 1]):
+            if not thin_flat[j]:
+                continue
+            dx = cell_xy[j, 0] - px
+            dy = cell_xy[j, 1] - py
+            dz = cell_z[j] - zo
+            rho = math.sqrt(dx * dx + dy * dy)
+            el = math.atan2(dz, rho)
+            if el < el_min or el > el_max:
+                continue
+            if rho * rho + dz * dz > reach_m[cell_wall[j]] ** 2:
+                continue
+            idx[n] = j
+            n += 1
+    idx = idx[:n]
+    targets = np.empty((n, 3))
+    owner = np.empty(n, dtype=np.int64)
+    for m in range(n):
+        j = idx[m]
+        targets[m, 0] = cell_xy[j, 0]
+        targets[m, 1] = cell_xy[j, 1]
+        targets[m, 2] = cell_z[j]
+        owner[m] = cell_wall[j]
+    return idx, targets, owner
+
+
+class PoseScorer:
+    """Scores poses of one scene; obstacle scenes and wall grids are built once here."""
+
+    def __init__(self, walls: WallSet, reach: ReachMap, config: Config) -> None:
+        self.walls = walls
+        self.reach = reach
+        self.config = config
+        pc, sc = config.projector, config.score
+        self.voxel_size = float(walls.voxel_size)
+        floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)
+        self.optical_z = floor_z + float(pc.height_m)
+        self.half_hfov = 0.5 * pc.hfov_rad
+        vlo, vhi = pc.vfov_bounds_rad
+        self.vfov = vhi - vlo
+        self.el_min = math.radians(pc.tilt_min_deg) + vlo
+        self.el_max = math.radians(pc.tilt_max_deg) + vhi
+        self.d_opt, self.d_tol, self.autofocus = float(sc.d_opt_m), float(sc.d_tol_m), bool(sc.autofocus)
+        self.aspect = (int(sc.aspect_w), int(sc.aspect_h))
+        origin = np.asarray(walls.origin, dtype=np.float64)
+        self.grids = [wall_grid(w, origin, self.voxel_size) for w in walls.walls]
+        n = len(self.grids)
+        self.nv = np.array([g.thin.shape[0] for g in self.grids], dtype=np.int64)
+        self.nu = np.array([g.thin.shape[1] for g in self.grids], dtype=np.int64)
+        self.grid_off = np.concatenate([[0], np.cumsum(self.nv * self.nu)]).astype(np.int64)
+        self.rowz_off = np.concatenate([[0], np.cumsum(self.nv)]).astype(np.int64)
+        self.colu_off = np.concatenate([[0], np.cumsum(self.nu)]).astype(np.int64)
+        self.thin_flat = np.concatenate([g.thin.ravel() for g in self.grids] + [np.zeros(0, bool)])
+        self.rowz_flat = np.concatenate([g.row_z for g in self.grids] + [np.zeros(0)])
+        self.colu_flat = np.concatenate([g.col_u for g in self.grids] + [np.zeros(0)])
+        self.geo = np.array(
+            [[*g.p0, *g.tangent, *g.normal] for g in self.grids], dtype=np.float64
+        ).reshape(n, 6)
+        self.wall_angle = np.array([math.atan2(g.tangent[1], g.tangent[0]) for g in self.grids])
+        # Per cell: wall index, row, column (for building targets of any subset of walls).
+        self.cell_wall = np.repeat(np.arange(n), self.nv * self.nu)
+        rows = [np.repeat(np.arange(g.thin.shape[0]), g.thin.shape[1]) for g in self.grids]
+        cols = [np.tile(np.arange(g.thin.shape[1]), g.thin.shape[0]) for g in self.grids]
+        self.cell_row = np.concatenate(rows + [np.zeros(0, np.int64)]).astype(np.int64)
+        self.cell_col = np.concatenate(cols + [np.zeros(0, np.int64)]).astype(np.int64)
+        self.cell_z = self.rowz_flat[self.rowz_off[self.cell_wall] + self.cell_row] if n else np.zeros(0)
+        cell_u = self.colu_flat[self.colu_off[self.cell_wall] + self.cell_col] if n else np.zeros(0)
+        self.cell_xy = (
+            self.geo[self.cell_wall, 0:2] + self.geo[self.cell_wall, 2:4] * cell_u[:, None]
+            if n
+            else np.zeros((0, 2))
+        )
+        max_rows = int(self.nv.max()) if n else 0
+        max_cols = int(self.nu.max()) if n else 0
+        self.sizes_rows, self.sizes_cols, self.sizes_width = image_sizes(max_rows, max_cols, *self.aspect)
+        vs = self.voxel_size
+        self.sizes_area_m2 = self.sizes_width**2 * (self.aspect[1] / self.aspect[0]) * vs * vs
+        # Largest half-diagonal of a block on each wall (rows <= nv, columns <= ceil(aw/ah * nv)).
+        block_cols = np.minimum(self.nu, -(-self.aspect[0] * self.nv // self.aspect[1]))
+        self.half_diag = 0.5 * vs * np.hypot(self.nv, block_cols)
+        if self.autofocus:
+            self.cell_reach_m = np.full(n, np.inf)
+            reach_m = np.inf
+        else:
+            self.cell_reach_m = self.d_opt + self.d_tol + self.half_diag
+            reach_m = float(self.cell_reach_m.max()) if n else 0.0
+        self.scene = build_obstacle_scene(walls, reach_m=reach_m, threads=int(sc.raycast_threads))
+        # Bounds of the cell centres per wall, for culling.
+        self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
+        self.u_hi = np.array([g.col_u[-1] if g.col_u.size else -1.0 for g in self.grids])
+        self.z_lo = np.array([g.row_z[0] if g.row_z.size else 0.0 for g in self.grids])
+        self.z_hi = np.array([g.row_z[-1] if g.row_z.size else -1.0 for g in self.grids])
+
+    # ------------------------------------------------------------ internals
+
+    def reachable(self, x: float, y: float) -> bool:
+        grid = self.reach.grid
+        row, col = grid.to_cell(np.array([x, y]))
+        if not bool(grid.contains(row, col)):
+            return False
+        return bool(np.isfinite(self.reach.cost_m[int(row), int(col)]))
+
+    def candidate_walls(self, x: float, y: float) -> np.ndarray:
+        """Indices of walls that can score from (x, y): lit side and some cell centre in focus range."""
+        n = len(self.grids)
+        if n == 0:
+            return np.zeros(0, dtype=np.int64)
+        rel = np.array([x, y]) - self.geo[:, 0:2]
+        side = np.einsum("ij,ij->i", rel, self.geo[:, 4:6])
+        u = np.einsum("ij,ij->i", rel, self.geo[:, 2:4])
+        du = np.maximum(0.0, np.maximum(self.u_lo - u, u - self.u_hi))
+        dz = np.maximum(0.0, np.maximum(self.z_lo - self.optical_z, self.optical_z - self.z_hi))
+        ok = (side > 0) & (self.nv > 0)
+        if not self.autofocus:
+            d_min = np.sqrt(side**2 + du**2 + dz**2)
+            far_u = np.maximum(np.abs(self.u_lo - u), np.abs(self.u_hi - u))
+            far_z = np.maximum(np.abs(self.z_lo - self.optical_z), np.abs(self.z_hi - self.optical_z))
+            d_max = np.sqrt(side**2 + far_u**2 + far_z**2)
+            ok &= (d_min < self.d_opt + self.d_tol) & (d_max > self.d_opt - self.d_tol)
+        return np.flatnonzero(ok).astype(np.int64)
+
+    def usable_cells(self, x: float, y: float, cand: np.ndarray) -> np.ndarray:
+        """Flat bool over all walls' cells: usable from (x, y) (only cells of ``cand`` can be True)."""
+        usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        if cand.size == 0:
+            return usable
+        idx, targets, owner = _select_cells(
+            cand, self.grid_off, self.thin_flat, self.cell_xy, self.cell_z, self.cell_wall, float(x), float(y),
+            self.optical_z, self.el_min, self.el_max, self.cell_reach_m,
+        )  # fmt: skip
+        if idx.size:
+            origin = np.array([x, y, self.optical_z])
+            usable[idx] = visible_cells(origin, targets, self.scene, owner)
+        return usable
+
+    def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> dict[str, np.ndarray]:
+        """Best wall and image per yaw as arrays (K,): wall, size, r0, c0, factor, score."""
+        yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
+        k = yaws.size
+        out = {
+            "wall": np.full(k, -1, np.int64),
+            "size": np.full(k, -1, np.int64),
+            "r0": np.full(k, -1, np.int64),
+            "c0": np.full(k, -1, np.int64),
+            "factor": np.zeros(k),
+            "score": np.zeros(k),
+        }
+        if k == 0 or not self.reachable(x, y):
+            return out
+        cand = self.candidate_walls(x, y)
+        if cand.size == 0:
+            return out
+        usable = self.usable_cells(x, y, cand)
+        m = cand.size
+        size = np.empty((m, k), np.int64)
+        r0 = np.empty((m, k), np.int64)
+        c0 = np.empty((m, k), np.int64)
+        factor = np.empty((m, k), np.float64)
+        _search_walls(
+            cand, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
+            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov, self.vfov,
+            self.sizes_rows, self.sizes_cols, self.d_opt, self.d_tol, self.autofocus, size, r0, c0, factor,
+        )  # fmt: skip
+        area = np.where(size >= 0, self.sizes_area_m2[np.maximum(size, 0)], 0.0)
+        score = area * factor
+        best = np.argmax(score, axis=0)  # first maximum: lowest wall id
+        cols = np.arange(k)
+        has = score[best, cols] > 0
+        out["wall"] = np.where(has, cand[best], -1)
+        out["size"] = np.where(has, size[best, cols], -1)
+        out["r0"] = np.where(has, r0[best, cols], -1)
+        out["c0"] = np.where(has, c0[best, cols], -1)
+        out["factor"] = np.where(has, factor[best, cols], 0.0)
+        out["score"] = np.where(has, score[best, cols], 0.0)
+        return out
+
+    def surfaces(self, x: float, y: float, best: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Corners (K, 4, 3), area, diagonal, distance, incidence for the rows of ``best`` with a wall."""
+        wall = best["wall"]
+        k = wall.size
+        corners = np.full((k, 4, 3), np.nan)
+        area = np.zeros(k)
+        diag = np.zeros(k)
+        dist = np.full(k, np.nan)
+        inc = np.full(k, np.nan)
+        sel = np.flatnonzero(wall >= 0)
+        if sel.size:
+            i = wall[sel]
+            s = best["size"][sel]
+            h, w = self.sizes_rows[s], self.sizes_cols[s]
+            r0, c0 = best["r0"][sel], best["c0"][sel]
+            width = self.sizes_width[s] * self.voxel_size
+            height = width * self.aspect[1] / self.aspect[0]
+            cu = self.colu_off[i]
+            rz = self.rowz_off[i]
+            uc = 0.5 * (self.colu_flat[cu + c0] + self.colu_flat[cu + c0 + w - 1])
+            zc = 0.5 * (self.rowz_flat[rz + r0] + self.rowz_flat[rz + r0 + h - 1])
+            p0, tan, nrm = self.geo[i, 0:2], self.geo[i, 2:4], self.geo[i, 4:6]
+            # Viewer's right when facing the wall (looking along -normal) is (-ny, nx).
+            sgn = np.where(tan[:, 0] * -nrm[:, 1] + tan[:, 1] * nrm[:, 0] > 0, 1.0, -1.0)
+            u_left, u_right = uc - sgn * width / 2, uc + sgn * width / 2
+            z_b, z_t = zc - height / 2, zc + height / 2
+            for ci, (uu, zz) in enumerate(((u_left, z_b), (u_right, z_b), (u_right, z_t), (u_left, z_t))):
+                corners[sel, ci, :2] = p0 + tan * uu[:, None]
+                corners[sel, ci, 2] = zz
+            ray = p0 + tan * uc[:, None] - np.array([x, y])
+            rho = np.hypot(ray[:, 0], ray[:, 1])
+            area[sel] = width * height
+            diag[sel] = np.hypot(width, height)
+            dist[sel] = np.hypot(rho, zc - self.optical_z)
+            inc[sel] = np.arccos(np.minimum(1.0, np.abs(np.einsum("ij,ij->i", ray, nrm)) / rho))
+        return {"corners": corners, "area_m2": area, "diagonal_m": diag, "distance_m": dist, "incidence_rad": inc}
+
+    # ------------------------------------------------------------ public API
+
+    def score_position(self, x: float, y: float, yaw_rad: np.ndarray) -> list[PoseScore]:
+        """Scores of all yaws at one position (visibility is computed once)."""
+        best = self.best_per_yaw(x, y, yaw_rad)
+        surf = self.surfaces(x, y, best)
+        out = []
+        for j in range(best["wall"].size):
+            if best["wall"][j] < 0:
+                out.append(_empty_pose())
+                continue
+            out.append(
+                PoseScore(
+                    score=float(best["score"][j]),
+                    wall_id=int(best["wall"][j]),
+                    corners=surf["corners"][j].copy(),
+                    area_m2=float(surf["area_m2"][j]),
+                    diagonal_m=float(surf["diagonal_m"][j]),
+                    distance_m=float(surf["distance_m"][j]),
+                    incidence_rad=float(surf["incidence_rad"][j]),
+                )
+            )
+        return out
+
+    def score_pose(self, x: float, y: float, yaw_rad: float) -> PoseScore:
+        """Score of one pose."""
+        return self.score_position(x, y, np.array([yaw_rad], dtype=np.float64))[0]
+
+
+# ---------------------------------------------------------------- the grid
+
+SURFACE_COLUMNS = (
+    ["ix", "iy", "k", "x", "y", "yaw_rad", "wall_id"]
+    + [f"c{i}{a}" for i in range(4) for a in "xyz"]
+    + ["area_m2", "diagonal_m", "distance_m", "incidence_rad", "score"]
+)
+
+
+def grid_spec(reach: ReachMap, step_m: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """Origin (2,) and shape (H, W) of the position grid: multiples of ``step_m`` over the reachable box.
+
+    With no reachable cell: a single point at the start (or the origin), aligned to the step.
+    """
+    step = float(step_m)
+    reach_cells = np.argwhere(reach.reachable())
+    g = reach.grid
+    if reach_cells.size == 0:
+        start = np.nan_to_num(np.asarray(reach.start_xy, dtype=np.float64))
+        return np.round(start / step) * step, (1, 1)
+    lo = g.origin_xy + reach_cells.min(0)[::-1] * g.resolution
+    hi = g.origin_xy + (reach_cells.max(0)[::-1] + 1) * g.resolution
+    i_lo = np.floor(lo / step + 1e-9).astype(np.int64)
+    i_hi = np.ceil(hi / step - 1e-9).astype(np.int64)
+    origin = i_lo * step
+    shape = (int(i_hi[1] - i_lo[1] + 1), int(i_hi[0] - i_lo[0] + 1))
+    return origin.astype(np.float64), shape
+
+
+def score_grid(
+    scorer: PoseScorer,
+    config: Config,
+    progress: Callable[[int], None] | None = None,
+    rows: slice | None = None,
+) -> tuple[ScoreGrid, pd.DataFrame]:
+    """Score every pose of the position grid (``config.score.step_m``, ``config.score.angles`` yaws from 0).
+
+    Returns the :class:`ScoreGrid` and the surfaces table (one row per pose
+    with score > 0, columns per docs/artifacts.md, ordered by iy, ix, k).
+    With ``rows`` only those grid rows are scored (the others stay 0 / -1), so
+    chunks combine by ``np.maximum`` and concatenation.  ``progress(n)`` is
+    called with the number of positions finished since the last call.
+    """
+    sc = config.score
+    origin, (h, w) = grid_spec(scorer.reach, sc.step_m)
+    k = int(sc.angles)
+    yaws = 2.0 * np.pi * np.arange(k) / k
+    score = np.zeros((h, w, k), dtype=np.float32)
+    wall_id = np.full((h, w, k), -1, dtype=np.int16)
+    records: list[dict[str, np.ndarray]] = []
+    row_range = range(h)[rows] if rows is not None else range(h)
+    for iy in row_range:
+        y = float(origin[1] + iy * sc.step_m)
+        for ix in range(w):
+            x = float(origin[0] + ix * sc.step_m)
+            best = scorer.best_per_yaw(x, y, yaws)
+            if not (best["wall"] >= 0).any():
+                continue
+            score[iy, ix] = best["score"]
+            wall_id[iy, ix] = best["wall"]
+            surf = scorer.surfaces(x, y, best)
+            sel = np.flatnonzero(best["wall"] >= 0)
+            records.append(
+                {
+                    "ix": np.full(sel.size, ix),
+                    "iy": np.full(sel.size, iy),
+                    "k": sel,
+                    "x": np.full(sel.size, x),
+                    "y": np.full(sel.size, y),
+                    "yaw_rad": yaws[sel],
+                    "wall_id": best["wall"][sel],
+                    "corners": surf["corners"][sel].reshape(sel.size, 12),
+                    "area_m2": surf["area_m2"][sel],
+                    "diagonal_m": surf["diagonal_m"][sel],
+                    "distance_m": surf["distance_m"][sel],
+                    "incidence_rad": surf["incidence_rad"][sel],
+                    "score": best["score"][sel],
+                }
+            )
+        if progress is not None:
+            progress(w)
+    grid = ScoreGrid(origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score, wall_id=wall_id)
+    return grid, _surfaces_frame(records)
+
+
+def _surfaces_frame(records: list[dict[str, np.ndarray]]) -> pd.DataFrame:
+    def cat(name: str, width: int = 0) -> np.ndarray:
+        if not records:
+            return np.zeros((0, width)) if width else np.zeros(0)
+        return np.concatenate([r[name] for r in records])
+
+    corners = cat("corners", 12)
+    data: dict[str, np.ndarray] = {
+        "ix": cat("ix").astype(np.int32),
+        "iy": cat("iy").astype(np.int32),
+        "k": cat("k").astype(np.int32),
+        "x": cat("x").astype(np.float64),
+        "y": cat("y").astype(np.float64),
+        "yaw_rad": cat("yaw_rad").astype(np.float64),
+        "wall_id": cat("wall_id").astype(np.int16),
+    }
+    names = [f"c{i}{a}" for i in range(4) for a in "xyz"]
+    for j, name in enumerate(names):
+        data[name] = corners[:, j].astype(np.float64)
+    for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad"):
+        data[name] = cat(name).astype(np.float64)
+    data["score"] = cat("score").astype(np.float64)
+    return pd.DataFrame(data, columns=SURFACE_COLUMNS)

@@ -1,0 +1,93 @@
+"""Stage runner ``score``: walls and reach if missing, then every pose of the grid for one scene.
+
+Writes ``scores.npz``, ``surfaces.parquet``, ``heatmap.png`` and ``timing.json``
+(seconds per part, poses, ms per pose, and a message when nothing can score).
+A scene without walls or without a reachable cell gets all-zero scores and a
+message, not an error.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..batch import SceneTask, results_config_hash
+from ..config import Config
+from ..io import write_json_atomic
+from ..io.scores import save_score_grid, save_surfaces
+from ..score import PoseScorer, grid_spec, score_grid
+
+OUTPUTS = ("scores.npz", "surfaces.parquet", "heatmap.png", "timing.json")
+
+
+def _walls_and_reach(scene_dir: Path, config: Config):
+    from . import walls as walls_stage  # lazily: the walls stage pulls in RANSAC and the reach stage
+
+    return walls_stage.ensure_walls_and_reach(scene_dir, config)
+
+
+def run(task: SceneTask, config: Config) -> dict:
+    """Score every pose of one scene and write its artifacts; returns counts and seconds."""
+    from ..report.heatmap import write_heatmap
+
+    scene_dir = Path(task.scene_dir)
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    walls, reach = _walls_and_reach(scene_dir, config)
+    times["walls_and_reach_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    scorer = PoseScorer(walls, reach, config)
+    times["setup_s"] = time.perf_counter() - t0
+
+    messages = []
+    if not walls.walls:
+        messages.append("no walls: every score is 0")
+    n_reachable = int(reach.reachable().sum())
+    if n_reachable == 0:
+        messages.append("empty reachable area: every score is 0")
+    _, (h, w) = grid_spec(reach, config.score.step_m)
+    show = bool(task.param("progress", False))
+    bar = tqdm(total=h * w, desc=task.key, unit="pos", disable=not show, leave=False)
+    t0 = time.perf_counter()
+    try:
+        grid, table = score_grid(scorer, config, progress=bar.update)
+    finally:
+        bar.close()
+    times["score_s"] = time.perf_counter() - t0
+    if grid.score.max(initial=0.0) <= 0 and not messages:
+        messages.append("no pose scores above 0 (no wall in range or none visible)")
+
+    t0 = time.perf_counter()
+    digest = results_config_hash(config)
+    save_score_grid(scene_dir / "scores.npz", grid, digest)
+    save_surfaces(scene_dir / "surfaces.parquet", table)
+    write_heatmap(scene_dir / "heatmap.png", grid, walls, reach, title=f"{task.key}: best score over yaws")
+    times["write_s"] = time.perf_counter() - t0
+
+    n_pos = int(h * w)
+    poses = n_pos * grid.yaw_rad.size
+    timing = {
+        "scene": task.key,
+        "config_hash": digest,
+        "positions": n_pos,
+        "reachable_positions": int(np.count_nonzero(grid.score.max(axis=2) > 0)) if poses else 0,
+        "poses": int(poses),
+        "walls": len(walls.walls),
+        "ms_per_pose": 1000.0 * times["score_s"] / poses if poses else 0.0,
+        "seconds": {k: round(v, 4) for k, v in times.items()},
+        "surfaces": len(table),
+        "message": "; ".join(messages),
+    }
+    write_json_atomic(scene_dir / "timing.json", timing)
+    return {
+        "positions": n_pos,
+        "poses": int(poses),
+        "surfaces": len(table),
+        "best_score_m2": float(grid.score.max(initial=0.0)),
+        "ms_per_pose": round(timing["ms_per_pose"], 5),
+        "message": timing["message"],
+    }

@@ -1,0 +1,433 @@
+"""Precision and recall of the found projection surfaces against ground truth (paper 4.4).
+
+The paper had three people judge the surfaces; here the judgement is made
+automatically against a ground truth of free wall regions (the synthetic
+scene's description, or a real scan's full-resolution labelled points via
+:func:`ground_truth_from_points`).  The steps, with the choices the paper
+leaves open:
+
+1. **Candidates**: the rectangles (``surfaces.parquet`` rows) of the poses
+   whose score is strictly above the median of the scene's non-zero scores.
+2. **Merge**: per extracted wall (``wall_id``), greedy non-maximum
+   suppression by score: the best remaining rectangle becomes a surface and
+   absorbs every remaining rectangle on the same wall whose IoU with it (in
+   the wall's (u, z) plane) exceeds ``study.pr_merge_iou``; the surface keeps
+   the best rectangle (a union of rectangles would not be a projectable
+   16:9 image).
+3. **Match** each surface to a ground-truth wall: the one whose plane is
+   parallel within ``max_angle_deg`` and within ``max_plane_distance_m`` of
+   the rectangle's centre and whose extent overlaps the rectangle along the
+   wall; the nearest plane wins.  No match means "not backed by a real wall".
+4. **False positive** when more than ``study.pr_obstructed_fraction`` of the
+   rectangle's area (cells of the ground-truth mask whose centres fall in the
+   rectangle; cells beyond the wall's mask count as not free) is not free,
+   or when it has no matching wall.  Otherwise a true positive.
+5. **False negative**: a free region of the ground truth (a 4-connected
+   component of a wall's free mask) that holds an axis-aligned 16:9
+   rectangle of diagonal ``study.pr_min_diagonal_m`` and that no true
+   positive covers.  A true positive covers a region when at least
+   ``cover_fraction`` (default half) of its own area lies in that region.
+
+precision = TP / (TP + FP), recall = TP / (TP + FN), F1 their harmonic mean
+(counts summed over scenes for a dataset).  Like the paper's valuers, TP and
+FP count surfaces and FN counts missed regions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import ndimage
+
+from ..config import StudyConfig
+from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall, WallSet
+from .loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
+
+PAPER_PRECISION_PCT = 79.2
+PAPER_RECALL_PCT = 73.6
+PAPER_F1_PCT = 76.3
+
+
+@dataclass(frozen=True)
+class ScenePR:
+    """Precision/recall of one scene, with the per-surface and per-region judgements."""
+
+    scene_id: str
+    surfaces: pd.DataFrame
+    """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP)."""
+    regions: pd.DataFrame
+    """One row per qualifying ground-truth free region: gt_wall, region, area_m2, covered."""
+    n_candidates: int
+
+    @property
+    def tp(self) -> int:
+        return int((self.surfaces["label"] == "TP").sum()) if len(self.surfaces) else 0
+
+    @property
+    def fp(self) -> int:
+        return int((self.surfaces["label"] == "FP").sum()) if len(self.surfaces) else 0
+
+    @property
+    def fn(self) -> int:
+        return int((~self.regions["covered"]).sum()) if len(self.regions) else 0
+
+
+def prf_pct(tp: int, fp: int, fn: int) -> tuple[float, float, float]:
+    """(precision, recall, F1) in percent; NaN where the denominator is 0."""
+    p = 100.0 * tp / (tp + fp) if tp + fp else math.nan
+    r = 100.0 * tp / (tp + fn) if tp + fn else math.nan
+    f = 100.0 * 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else math.nan  # = harmonic mean of p and r
+    return p, r, f
+
+
+# ----------------------------------------------------------------- candidates and merge
+
+
+def candidate_surfaces(surfaces: pd.DataFrame) -> pd.DataFrame:
+    """Rows whose score is strictly above the median of the non-zero scores."""
+    nz = surfaces[surfaces["score"] > 0]
+    if nz.empty:
+        return nz.copy()
+    med = float(np.median(nz["score"].to_numpy(np.float64)))
+    return nz[nz["score"].to_numpy(np.float64) > med].copy()
+
+
+def _corners(df: pd.DataFrame) -> np.ndarray:
+    """(n, 4, 3) rectangle corners of surface rows."""
+    return df[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
+
+
+def _uz_boxes(corners: np.ndarray, origin_xy: np.ndarray, dir_xy: np.ndarray) -> np.ndarray:
+    """(n, 4) [u0, u1, z0, z1] of rectangles projected onto a wall line (u along dir_xy from origin_xy)."""
+    u = (corners[..., 0] - origin_xy[0]) * dir_xy[0] + (corners[..., 1] - origin_xy[1]) * dir_xy[1]
+    z = corners[..., 2]
+    return np.stack([u.min(1), u.max(1), z.min(1), z.max(1)], axis=1)
+
+
+def box_iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """IoU of one [u0, u1, z0, z1] box with many."""
+    iw = np.clip(np.minimum(box[1], boxes[:, 1]) - np.maximum(box[0], boxes[:, 0]), 0, None)
+    ih = np.clip(np.minimum(box[3], boxes[:, 3]) - np.maximum(box[2], boxes[:, 2]), 0, None)
+    inter = iw * ih
+    area_a = (box[1] - box[0]) * (box[3] - box[2])
+    area_b = (boxes[:, 1] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 2])
+    union = area_a + area_b - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1), 0.0)
+
+
+def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFrame:
+    """Greedy non-maximum suppression per wall (see module doc); one row per surface, best first."""
+    cols = ["wall_id", "score", "n_merged", "area_m2", "diagonal_m", *SURFACE_CORNER_COLUMNS]
+    out = []
+    for wall_id, grp in candidates.groupby("wall_id", sort=True):
+        grp = grp.sort_values("score", ascending=False, kind="stable")
+        corners = _corners(grp)
+        d = corners[0, 1, :2] - corners[0, 0, :2]
+        norm = float(np.hypot(*d))
+        dir_xy = d / norm if norm > 1e-9 else np.array([1.0, 0.0])
+        boxes = _uz_boxes(corners, corners[0, 0, :2], dir_xy)
+        alive = np.ones(len(grp), dtype=bool)
+        scores = grp["score"].to_numpy(np.float64)
+        for i in range(len(grp)):
+            if not alive[i]:
+                continue
+            rest = np.flatnonzero(alive)
+            absorb = rest[box_iou(boxes[i], boxes[rest]) > iou_threshold]
+            absorb = np.union1d(absorb, [i])
+            alive[absorb] = False
+            row = {"wall_id": int(wall_id), "score": scores[i], "n_merged": int(absorb.size)}
+            row["area_m2"] = float(grp["area_m2"].iloc[i])
+            row["diagonal_m"] = float(grp["diagonal_m"].iloc[i])
+            row.update(dict(zip(SURFACE_CORNER_COLUMNS, corners[i].ravel())))
+            out.append(row)
+    df = pd.DataFrame(out, columns=cols)
+    return df.sort_values(["score", "wall_id"], ascending=[False, True], kind="stable").reset_index(drop=True)
+
+
+# ----------------------------------------------------------------- ground truth geometry
+
+
+def match_gt_wall(
+    corners: np.ndarray,
+    gt: GroundTruth,
+    max_plane_distance_m: float = 0.15,
+    max_angle_deg: float = 10.0,
+) -> int:
+    """Index into ``gt.walls`` of the wall a (4, 3) rectangle lies on, or -1."""
+    d = corners[1, :2] - corners[0, :2]
+    n = float(np.hypot(*d))
+    if n < 1e-9:
+        return -1
+    d = d / n
+    centre = corners[:, :2].mean(0)
+    best, best_dist = -1, math.inf
+    for i, w in enumerate(gt.walls):
+        gd = w.direction
+        if abs(d[0] * gd[1] - d[1] * gd[0]) > math.sin(math.radians(max_angle_deg)):
+            continue
+        dist = abs(float(np.dot(centre - w.p0, w.normal)))
+        if dist > max_plane_distance_m:
+            continue
+        u = (corners[:, :2] - w.p0) @ gd
+        if u.max() <= 0 or u.min() >= w.length_m:
+            continue
+        z = corners[:, 2]
+        if z.max() <= w.z_min_m or z.min() >= w.z_max_m:
+            continue
+        if dist < best_dist:
+            best, best_dist = i, dist
+    return best
+
+
+def _cell_range(a: float, b: float, res: float) -> tuple[int, int]:
+    """Cells [i0, i1) whose centres (i + 0.5) * res lie in [a, b]."""
+    return int(math.ceil(a / res - 0.5 - 1e-9)), int(math.floor(b / res - 0.5 + 1e-9)) + 1
+
+
+def rect_cells(corners: np.ndarray, wall: GroundTruthWall) -> tuple[int, int, int, int]:
+    """(iu0, iu1, iv0, iv1) mask cell ranges covered by a rectangle (may exceed the mask)."""
+    u = (corners[:, :2] - wall.p0) @ wall.direction
+    z = corners[:, 2] - wall.z_min_m
+    iu0, iu1 = _cell_range(float(u.min()), float(u.max()), wall.resolution_m)
+    iv0, iv1 = _cell_range(float(z.min()), float(z.max()), wall.resolution_m)
+    return iu0, iu1, iv0, iv1
+
+
+def _clip_window(wall: GroundTruthWall, cells: tuple[int, int, int, int]) -> tuple[slice, slice, int]:
+    iu0, iu1, iv0, iv1 = cells
+    total = max(iu1 - iu0, 0) * max(iv1 - iv0, 0)
+    n_v, n_u = wall.mask.shape
+    sv = slice(min(max(iv0, 0), n_v), min(max(iv1, 0), n_v))
+    su = slice(min(max(iu0, 0), n_u), min(max(iu1, 0), n_u))
+    return sv, su, total
+
+
+def free_fraction(corners: np.ndarray, wall: GroundTruthWall) -> float:
+    """Fraction of a rectangle's mask cells that are free (cells beyond the mask count as not free)."""
+    sv, su, total = _clip_window(wall, rect_cells(corners, wall))
+    if total == 0:
+        return 0.0
+    return float(wall.mask[sv, su].sum()) / total
+
+
+def min_rectangle_m(diagonal_m: float, aspect: tuple[int, int] = (16, 9)) -> tuple[float, float]:
+    """(width, height) in metres of the aspect-ratio rectangle with the given diagonal."""
+    a, b = aspect
+    h = diagonal_m / math.hypot(a, b)
+    return a * h, b * h
+
+
+def free_regions(
+    wall: GroundTruthWall, min_width_m: float, min_height_m: float
+) -> tuple[np.ndarray, list[int]]:
+    """Label free components (4-connected) and list those that hold a min_width x min_height rectangle."""
+    labels, n = ndimage.label(wall.mask)
+    if n == 0:
+        return labels, []
+    res = wall.resolution_m
+    wc = max(1, int(math.ceil(min_width_m / res - 1e-6)))
+    hc = max(1, int(math.ceil(min_height_m / res - 1e-6)))
+    n_v, n_u = wall.mask.shape
+    if hc > n_v or wc > n_u:
+        return labels, []
+    sat = np.zeros((n_v + 1, n_u + 1), dtype=np.int64)
+    sat[1:, 1:] = wall.mask.astype(np.int64).cumsum(0).cumsum(1)
+    win = sat[hc:, wc:] - sat[:-hc, wc:] - sat[hc:, :-wc] + sat[:-hc, :-wc]
+    anchors = win == hc * wc  # lower-left cell of a fully free window
+    good = np.unique(labels[: n_v - hc + 1, : n_u - wc + 1][anchors])
+    return labels, [int(g) for g in good if g > 0]
+
+
+# ----------------------------------------------------------------- evaluation
+
+
+def evaluate_surfaces(
+    surfaces: pd.DataFrame,
+    gt: GroundTruth,
+    study: StudyConfig,
+    *,
+    scene_id: str = "",
+    aspect: tuple[int, int] = (16, 9),
+    cover_fraction: float = 0.5,
+    max_plane_distance_m: float = 0.15,
+    max_angle_deg: float = 10.0,
+) -> ScenePR:
+    """Candidates -> merged surfaces -> TP/FP per surface and FN per missed free region (module doc)."""
+    cands = candidate_surfaces(surfaces)
+    merged = merge_surfaces(cands, study.pr_merge_iou)
+    min_w, min_h = min_rectangle_m(study.pr_min_diagonal_m, aspect)
+    region_labels = []
+    qualifying: list[list[int]] = []
+    for w in gt.walls:
+        lab, good = free_regions(w, min_w, min_h)
+        region_labels.append(lab)
+        qualifying.append(good)
+    covered = [set() for _ in gt.walls]
+    gt_idx, fracs, labels = [], [], []
+    corners_all = _corners(merged) if len(merged) else np.zeros((0, 4, 3))
+    for c in corners_all:
+        wi = match_gt_wall(c, gt, max_plane_distance_m, max_angle_deg)
+        frac = free_fraction(c, gt.walls[wi]) if wi >= 0 else 0.0
+        is_tp = wi >= 0 and (1.0 - frac) <= study.pr_obstructed_fraction + 1e-12
+        gt_idx.append(gt.walls[wi].wall_id if wi >= 0 else -1)
+        fracs.append(frac)
+        labels.append("TP" if is_tp else "FP")
+        if is_tp and qualifying[wi]:
+            sv, su, total = _clip_window(gt.walls[wi], rect_cells(c, gt.walls[wi]))
+            under = region_labels[wi][sv, su].ravel()
+            counts = np.bincount(under, minlength=1)
+            for g in qualifying[wi]:
+                if g < counts.size and counts[g] >= cover_fraction * total:
+                    covered[wi].add(g)
+    merged = merged.copy()
+    merged["gt_wall"] = np.asarray(gt_idx, dtype=np.int64)
+    merged["free_fraction"] = np.asarray(fracs, dtype=np.float64)
+    merged["label"] = labels
+    rows = []
+    for wi, w in enumerate(gt.walls):
+        for g in qualifying[wi]:
+            area = float((region_labels[wi] == g).sum()) * w.resolution_m**2
+            rows.append({"gt_wall": w.wall_id, "region": g, "area_m2": area, "covered": g in covered[wi]})
+    regions = pd.DataFrame(rows, columns=["gt_wall", "region", "area_m2", "covered"])
+    return ScenePR(
+        scene_id=scene_id or gt.scene_id, surfaces=merged, regions=regions, n_candidates=len(cands)
+    )
+
+
+def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-scene table, per-dataset table) from (dataset, ScenePR) pairs; paper values beside them."""
+    cols = ["dataset", "scene_id", "candidates", "surfaces", "regions", "tp", "fp", "fn"]
+    rows = []
+    for dataset, r in results:
+        rows.append(
+            {
+                "dataset": dataset,
+                "scene_id": r.scene_id,
+                "candidates": r.n_candidates,
+                "surfaces": len(r.surfaces),
+                "regions": len(r.regions),
+                "tp": r.tp,
+                "fp": r.fp,
+                "fn": r.fn,
+            }
+        )
+    scenes = pd.DataFrame(rows, columns=cols).sort_values(["dataset", "scene_id"], kind="stable")
+    scenes = _with_prf(scenes.reset_index(drop=True))
+    if scenes.empty:
+        per_ds = pd.DataFrame(columns=["dataset", "scenes", *cols[2:]])
+    else:
+        per_ds = scenes.groupby("dataset", sort=True)[cols[2:]].sum().reset_index()
+        per_ds.insert(1, "scenes", scenes.groupby("dataset", sort=True).size().to_numpy())
+    per_ds = _with_prf(per_ds)
+    for t in (scenes, per_ds):
+        t["paper_precision_pct"] = PAPER_PRECISION_PCT
+        t["paper_recall_pct"] = PAPER_RECALL_PCT
+        t["paper_f1_pct"] = PAPER_F1_PCT
+    return scenes, per_ds
+
+
+def _with_prf(df: pd.DataFrame) -> pd.DataFrame:
+    df = df.copy()
+    vals = [prf_pct(int(a), int(b), int(c)) for a, b, c in zip(df["tp"], df["fp"], df["fn"])]
+    df["precision_pct"] = [v[0] for v in vals]
+    df["recall_pct"] = [v[1] for v in vals]
+    df["f1_pct"] = [v[2] for v in vals]
+    return df
+
+
+# ----------------------------------------------------------------- real labelled scans
+
+
+def ground_truth_from_points(
+    xyz: np.ndarray,
+    semantic: np.ndarray,
+    walls: Sequence[Wall] | WallSet,
+    *,
+    scene_id: str = "",
+    resolution_m: float = 0.05,
+    surface_labels: Sequence[int] = (NYU40_WALL,),
+    ignore_labels: Sequence[int] = (0, NYU40_FLOOR, NYU40_CEILING),
+    wall_band_m: float = 0.1,
+    clearance_m: float = 0.6,
+    fill_cells: int = 2,
+    obstacle_grow_cells: int = 1,
+) -> GroundTruth:
+    """Free-region masks of each given wall from full-resolution labelled points.
+
+    A mask cell (``resolution_m`` square in the wall's (u, z) plane) is free
+    when surface-labelled points lie on the wall there (within ``wall_band_m``
+    of its plane; gaps of the point sampling up to ``fill_cells`` cells are
+    closed) and no other point lies in front of it in the projector's line of
+    sight: the prism from ``wall_band_m`` behind the plane to ``clearance_m``
+    into the room over that cell (doors, windows and pictures on the wall
+    itself, furniture before it).  Obstructed cells are grown by
+    ``obstacle_grow_cells`` for the point spacing.  Floor, ceiling and
+    unlabelled points (``ignore_labels``) neither obstruct nor back a wall.
+    """
+    wall_list = walls.walls if isinstance(walls, WallSet) else tuple(walls)
+    xyz = np.asarray(xyz, dtype=np.float64)
+    semantic = np.asarray(semantic)
+    is_surface = np.isin(semantic, np.asarray(surface_labels))
+    is_obstacle = ~is_surface & ~np.isin(semantic, np.asarray(ignore_labels))
+    out = []
+    for i, w in enumerate(wall_list):
+        p0 = np.asarray(w.p0, dtype=np.float64)
+        p1 = np.asarray(w.p1, dtype=np.float64)
+        normal = np.asarray(w.normal, dtype=np.float64)
+        length = float(np.linalg.norm(p1 - p0))
+        d = (p1 - p0) / max(length, 1e-12)
+        n_u = max(1, int(math.ceil(length / resolution_m - 1e-9)))
+        n_v = max(1, int(math.ceil((w.z_max - w.z_min) / resolution_m - 1e-9)))
+        rel = xyz[:, :2] - p0
+        u = rel @ d
+        s = rel @ normal
+        iu = np.floor(u / resolution_m).astype(np.int64)
+        iv = np.floor((xyz[:, 2] - w.z_min) / resolution_m).astype(np.int64)
+        inside = (iu >= 0) & (iu < n_u) & (iv >= 0) & (iv < n_v)
+        on_wall = inside & is_surface & (np.abs(s) <= wall_band_m)
+        in_front = inside & is_obstacle & (s >= -wall_band_m) & (s <= clearance_m)
+        backed = np.zeros((n_v, n_u), dtype=bool)
+        backed[iv[on_wall], iu[on_wall]] = True
+        if fill_cells > 0:
+            st = np.ones((2 * fill_cells + 1, 2 * fill_cells + 1), dtype=bool)
+            backed = ndimage.binary_erosion(ndimage.binary_dilation(backed, st), st, border_value=1)
+        blocked = np.zeros((n_v, n_u), dtype=bool)
+        blocked[iv[in_front], iu[in_front]] = True
+        if obstacle_grow_cells > 0:
+            st = np.ones((2 * obstacle_grow_cells + 1,) * 2, dtype=bool)
+            blocked = ndimage.binary_dilation(blocked, st)
+        out.append(
+            GroundTruthWall(
+                wall_id=i,
+                p0=p0,
+                p1=p1,
+                normal=normal,
+                z_min_m=float(w.z_min),
+                z_max_m=float(w.z_min + n_v * resolution_m),
+                resolution_m=resolution_m,
+                mask=backed & ~blocked,
+            )
+        )
+    return GroundTruth(scene_id=scene_id, walls=tuple(out))
+
+
+def run_real_scan_pr(
+    points: LabelledPoints,
+    walls: Sequence[Wall] | WallSet,
+    surfaces: pd.DataFrame,
+    study: StudyConfig,
+    **ground_truth_options: float,
+) -> ScenePR:
+    """Precision/recall of one real labelled scan: ground truth from its points, then :func:`evaluate_surfaces`.
+
+    ``walls`` are the scene's extracted walls (walls.json), ``surfaces`` its
+    surfaces.parquet; ``ground_truth_options`` go to :func:`ground_truth_from_points`.
+    """
+    gt = ground_truth_from_points(
+        points.xyz, points.semantic, walls, scene_id=points.scene_id, **ground_truth_options
+    )
+    return evaluate_surfaces(surfaces, gt, study, scene_id=points.scene_id)

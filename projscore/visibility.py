@@ -1,0 +1,254 @@
+"""Which wall cells a projector position can light: segment tests against obstacle boxes.
+
+The obstacles of wall ``i`` are the boxes (voxels) of ``B_other`` and of the
+thick sets ``B_thick,j`` of every other wall ``j != i`` (paper 3.1.3).  A
+target is visible when the segment from the optical centre to it hits none of
+them; the last ``END_GAP_M`` before the target are not tested, so a box that
+only touches the target point does not count.
+
+Open3D's ``RaycastingScene`` tests all segments of one position in one call.
+It cannot ignore "the target's own wall", so each segment is split where it
+enters the slab ``|delta| <= s_i`` around its wall's line (``delta`` = signed
+distance along the wall normal, ``s_i`` = the farthest corner of wall ``i``'s
+thick cells plus a margin):
+
+* the part outside the slab cannot touch wall ``i``'s own thick cells (they
+  all lie inside the slab), so it is tested against *all* boxes;
+* the part inside the slab is tested against a small per-wall scene holding
+  only the non-own boxes that reach into that slab strip.
+
+Both scenes are triangle meshes of the boundary of the union of their voxels
+(faces shared by two voxels of the same set are dropped: a segment that
+crosses the union crosses its boundary).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from numba import njit
+
+from .types import WallSet
+
+END_GAP_M = 1e-4
+"""Length before the target that is not tested, metres (the target may sit on a box face)."""
+SLAB_MARGIN_M = 1e-3
+"""Margin added to the slab half-width of a wall, metres."""
+
+_OFFSET = 1 << 20
+# Each face: axis, side (0 = low, 1 = high) and the 4 corner offsets in cell units (counter-clockwise).
+_FACE_CORNERS = {
+    (0, 0): ((0, 0, 0), (0, 0, 1), (0, 1, 1), (0, 1, 0)),
+    (0, 1): ((1, 0, 0), (1, 1, 0), (1, 1, 1), (1, 0, 1)),
+    (1, 0): ((0, 0, 0), (1, 0, 0), (1, 0, 1), (0, 0, 1)),
+    (1, 1): ((0, 1, 0), (0, 1, 1), (1, 1, 1), (1, 1, 0)),
+    (2, 0): ((0, 0, 0), (0, 1, 0), (1, 1, 0), (1, 0, 0)),
+    (2, 1): ((0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)),
+}
+
+
+def _pack(ijk: np.ndarray) -> np.ndarray:
+    s = ijk.astype(np.int64) + _OFFSET
+    return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
+
+
+def voxel_boundary_mesh(ijk: np.ndarray, origin: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles of the boundary of the union of voxels ``ijk``: vertices (V, 3) float32, triangles (T, 3) uint32."""
+    ijk = np.unique(np.asarray(ijk, dtype=np.int64).reshape(-1, 3), axis=0)
+    if ijk.shape[0] == 0:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint32)
+    keys = np.sort(_pack(ijk))
+    verts = []
+    for (axis, side), corners in _FACE_CORNERS.items():
+        step = np.zeros(3, dtype=np.int64)
+        step[axis] = 1 if side else -1
+        nb = _pack(ijk + step)
+        pos = np.searchsorted(keys, nb)
+        pos = np.minimum(pos, keys.size - 1)
+        exposed = keys[pos] != nb
+        base = ijk[exposed]
+        if base.shape[0] == 0:
+            continue
+        quad = np.stack([base + np.asarray(c) for c in corners], axis=1)  # (F, 4, 3)
+        verts.append(quad)
+    quads = np.concatenate(verts).astype(np.float64)
+    xyz = (np.asarray(origin, dtype=np.float64) + quads * voxel_size).reshape(-1, 3).astype(np.float32)
+    f = np.arange(quads.shape[0], dtype=np.uint32) * 4
+    tris = np.concatenate([np.stack([f, f + 1, f + 2], 1), np.stack([f, f + 2, f + 3], 1)])
+    return xyz, tris
+
+
+def _raycasting_scene(ijk: np.ndarray, origin: np.ndarray, voxel_size: float) -> o3d.t.geometry.RaycastingScene | None:
+    verts, tris = voxel_boundary_mesh(ijk, origin, voxel_size)
+    if tris.shape[0] == 0:
+        return None
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(tris))
+    return scene
+
+
+def _xy_corners(ijk: np.ndarray, origin: np.ndarray, vs: float) -> np.ndarray:
+    """(n, 4, 2) floor-plane corners of voxels."""
+    base = origin[:2] + ijk[:, :2].astype(np.float64) * vs
+    offs = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], dtype=np.float64) * vs
+    return base[:, None, :] + offs[None, :, :]
+
+
+@dataclass
+class ObstacleScene:
+    """Ray-casting scenes of one WallSet, built once and used for every position."""
+
+    full: o3d.t.geometry.RaycastingScene | None
+    """All obstacle boxes (B_other and every wall's thick cells)."""
+    near: list[o3d.t.geometry.RaycastingScene | None]
+    """Per wall: the non-own boxes that reach into the wall's slab (None: there are none)."""
+    p0: np.ndarray
+    """(n_walls, 2) wall start points, metres."""
+    normal: np.ndarray
+    """(n_walls, 2) inward unit normals."""
+    slab_m: np.ndarray
+    """(n_walls,) slab half-width s_i, metres."""
+    n_boxes: int
+    threads: int = 0
+    """Open3D threads per call (0 = all cores)."""
+
+
+def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int = 0) -> ObstacleScene:
+    """Build the scenes of ``walls``; ``reach_m`` bounds how far along a wall the near scenes need boxes."""
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
+    owner = [np.full(parts[0].shape[0], -1, dtype=np.int64)]
+    for i, w in enumerate(walls.walls):
+        t = np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3)
+        parts.append(t)
+        owner.append(np.full(t.shape[0], i, dtype=np.int64))
+    all_ijk = np.concatenate(parts)
+    all_owner = np.concatenate(owner)
+    full = _raycasting_scene(all_ijk, origin, vs)
+    corners = _xy_corners(all_ijk, origin, vs)
+    n_walls = len(walls.walls)
+    p0 = np.zeros((n_walls, 2))
+    normal = np.zeros((n_walls, 2))
+    slab = np.zeros(n_walls)
+    near: list[o3d.t.geometry.RaycastingScene | None] = []
+    for i, w in enumerate(walls.walls):
+        p0[i] = w.p0
+        normal[i] = w.normal
+        tvec = np.asarray(w.p1, dtype=np.float64) - np.asarray(w.p0, dtype=np.float64)
+        tvec = tvec / max(np.linalg.norm(tvec), 1e-12)
+        delta = (corners - p0[i]) @ normal[i]  # (n, 4)
+        u = (corners - p0[i]) @ tvec
+        own = all_owner == i
+        s = float(np.abs(delta[own]).max()) if own.any() else 0.0
+        # Thin cells (the targets) count too: the target point must lie inside the slab.
+        thin = np.asarray(w.thin_ijk, dtype=np.int64).reshape(-1, 3)
+        if thin.shape[0]:
+            s = max(s, float(np.abs((_xy_corners(thin, origin, vs) - p0[i]) @ normal[i]).max()))
+        s += SLAB_MARGIN_M
+        slab[i] = s
+        lo = -reach_m
+        hi = w.length_m + reach_m
+        keep = (
+            ~own
+            & (delta.min(1) <= s + SLAB_MARGIN_M)
+            & (delta.max(1) >= -s - SLAB_MARGIN_M)
+            & (u.max(1) >= lo)
+            & (u.min(1) <= hi)
+        )
+        near.append(_raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
+    return ObstacleScene(full, near, p0, normal, slab, int(all_ijk.shape[0]), threads)
+
+
+def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, threads: int) -> np.ndarray:
+    if scene is None or rays.shape[0] == 0:
+        return np.zeros(rays.shape[0], dtype=bool)
+    # Small batches are faster on one thread (thread start-up costs more than the rays).
+    nthreads = 1 if rays.shape[0] < 4096 else threads
+    hit = scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0, nthreads=nthreads)
+    return hit.numpy().astype(bool)
+
+
+@njit(cache=True)
+def _segment_rays(origin, targets, owner, p0, normal, slab, end_gap):
+    """Rays (origin, direction; t in [0, 1]) of the part outside and the part inside each target's slab."""
+    n = targets.shape[0]
+    rays_out = np.zeros((n, 6), dtype=np.float32)
+    rays_in = np.zeros((n, 6), dtype=np.float32)
+    need_out = np.zeros(n, dtype=np.bool_)
+    need_in = np.zeros(n, dtype=np.bool_)
+    for j in range(n):
+        vx = targets[j, 0] - origin[0]
+        vy = targets[j, 1] - origin[1]
+        vz = targets[j, 2] - origin[2]
+        length = math.sqrt(vx * vx + vy * vy + vz * vz)
+        t_end = 1.0 - end_gap / max(length, 1e-12)
+        if t_end < 0.0:
+            t_end = 0.0
+        t_split = t_end
+        i = owner[j]
+        if i >= 0:
+            d0 = (origin[0] - p0[i, 0]) * normal[i, 0] + (origin[1] - p0[i, 1]) * normal[i, 1]
+            s = slab[i]
+            ts = 1.0 - s / d0 if d0 > s else 0.0
+            if ts < t_split:
+                t_split = ts
+        if t_split > 0.0:
+            need_out[j] = True
+            rays_out[j, 0] = origin[0]
+            rays_out[j, 1] = origin[1]
+            rays_out[j, 2] = origin[2]
+            rays_out[j, 3] = vx * t_split
+            rays_out[j, 4] = vy * t_split
+            rays_out[j, 5] = vz * t_split
+        if i >= 0 and t_end > t_split:
+            need_in[j] = True
+            rays_in[j, 0] = origin[0] + vx * t_split
+            rays_in[j, 1] = origin[1] + vy * t_split
+            rays_in[j, 2] = origin[2] + vz * t_split
+            rays_in[j, 3] = vx * (t_end - t_split)
+            rays_in[j, 4] = vy * (t_end - t_split)
+            rays_in[j, 5] = vz * (t_end - t_split)
+    return rays_out, need_out, rays_in, need_in
+
+
+def visible_cells(
+    origin_xyz: np.ndarray, targets_xyz: np.ndarray, scene: ObstacleScene, owner: np.ndarray | None = None
+) -> np.ndarray:
+    """(N,) bool: the segment from ``origin_xyz`` to each target hits no obstacle box.
+
+    ``owner (N,) int`` is the wall each target lies on (its own thick cells do
+    not block it; -1 = test against every box).  Targets of wall ``i`` must lie
+    inside its slab (wall cell centres do) and ``origin_xyz`` on its lit side.
+    """
+    origin = np.asarray(origin_xyz, dtype=np.float64).reshape(3)
+    targets = np.ascontiguousarray(np.asarray(targets_xyz, dtype=np.float64).reshape(-1, 3))
+    n = targets.shape[0]
+    owner = np.full(n, -1, dtype=np.int64) if owner is None else np.asarray(owner, dtype=np.int64).reshape(n)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    rays_out, need_out, rays_in, need_in = _segment_rays(
+        origin, targets, owner, scene.p0, scene.normal, scene.slab_m, END_GAP_M
+    )
+    blocked = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(need_out)
+    if idx.size:
+        blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
+    need_in &= ~blocked
+    if need_in.any():
+        idx = np.flatnonzero(need_in)
+        own = owner[idx]
+        if own.size > 1 and np.any(own[1:] < own[:-1]):
+            order = np.argsort(own, kind="stable")
+            idx, own = idx[order], own[order]
+        walls, first = np.unique(own, return_index=True)
+        bounds = np.append(first, own.size)
+        for i, a, b in zip(walls, bounds[:-1], bounds[1:]):
+            near = scene.near[int(i)]
+            if near is not None:
+                sel = idx[a:b]
+                blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
+    return ~blocked

@@ -1,0 +1,322 @@
+"""The batch engine: identical artifacts in every mode, fault isolation, resume, chunking.
+
+The stage used here is a real one: it reads a labelled scan written by the test
+(``tests/rooms.py`` box rooms), builds the NDT map with ``projscore.ndt`` and
+writes ``map.npz`` and ``summary.json`` through ``projscore.io``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rooms import Box, box_room
+
+from projscore.batch import WORKER_DIED, SceneTask, run_stage
+from projscore.config import Config, load_config
+from projscore.errors import SceneError
+from projscore.io import TMP_MARK, read_json, read_npz, write_json_atomic, write_npz_atomic
+from projscore.io.maps import load_voxel_map, save_voxel_map
+from projscore.manifest import RunManifest, fingerprint_inputs
+from projscore.ndt import build_voxel_map
+from projscore.types import LabelledPoints
+
+OUTPUTS = ("map.npz", "summary.json")
+
+
+# ------------------------------------------------------------------ stages (module level: picklable)
+
+
+def build_map_stage(task: SceneTask, config: Config) -> dict:
+    """Scan file -> map.npz + summary.json for one scene."""
+    scan = read_npz(task.inputs[0], required=("xyz", "semantic", "instance"))
+    points = LabelledPoints(
+        scan["xyz"], scan["semantic"], scan["instance"], scene_id=task.scene_id, source="test"
+    )
+    vmap = build_voxel_map(points, config.ndt)
+    save_voxel_map(Path(task.scene_dir) / "map.npz", vmap)
+    write_json_atomic(
+        Path(task.scene_dir) / "summary.json",
+        {"scene_id": task.scene_id, "points": len(points), "cells": len(vmap.ijk), "floor_z_m": vmap.floor_z},
+    )
+    return {"cells": len(vmap.ijk)}
+
+
+def faulty_stage(task: SceneTask, config: Config) -> dict:
+    """``build_map_stage``, except for scenes told to fail in one of three ways."""
+    mode = task.param("mode")
+    if mode == "user":
+        raise SceneError(f"scene {task.key}: no walls found")
+    if mode == "bug":
+        return {"cells": {}["missing"]}
+    if mode == "die":
+        os._exit(1)  # the worker process dies without a word, like the OOM killer's victim
+    return build_map_stage(task, config)
+
+
+def _part_sum(task: SceneTask, config: Config, rows: tuple[int, int]) -> np.ndarray:
+    scan = read_npz(task.inputs[0])
+    xyz = scan["xyz"].astype(np.float64)
+    lo, hi = rows
+    # A per-row reduction over the points (order-fixed), standing in for a row-chunked score grid.
+    y_cell = np.floor(xyz[:, 1] / 0.5).astype(int)
+    return np.array([np.sort(xyz[y_cell == r, 0] * xyz[y_cell == r, 2]).sum() for r in range(lo, hi)])
+
+
+def chunked_stage(task: SceneTask, config: Config) -> dict:
+    merged = chunked_stage.merge(task, config, [_part_sum(task, config, (0, 8))])
+    return merged
+
+
+def _chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
+    rows = config.batch.chunk_rows
+    return [(lo, min(lo + rows, 8)) for lo in range(0, 8, rows)] if rows > 0 else []
+
+
+def _merge(task: SceneTask, config: Config, parts: list[np.ndarray]) -> dict:
+    rows = np.concatenate(parts)
+    write_npz_atomic(Path(task.scene_dir) / "rows.npz", {"row_sum": rows, "n_parts": np.array(len(parts))})
+    return {"rows": int(rows.size)}
+
+
+chunked_stage.chunks = _chunks  # type: ignore[attr-defined]
+chunked_stage.run_chunk = _part_sum  # type: ignore[attr-defined]
+chunked_stage.merge = _merge  # type: ignore[attr-defined]
+
+
+# ------------------------------------------------------------------ suite
+
+
+def make_suite(root: Path, n: int = 4, spacing: float = 0.04, params: dict[int, dict] | None = None) -> list:
+    """``n`` box rooms of different sizes as scan files; tasks for a run folder ``root/run``."""
+    tasks = []
+    for i in range(n):
+        objects = [Box((0.5 + 0.3 * i, 0.5, 0.0, 1.2 + 0.3 * i, 1.0, 0.8), label=3, instance=7)]
+        pts = box_room(
+            (3.0 + 0.5 * i, 3.0 + 0.25 * i, 2.5), spacing=spacing, objects=objects, noise_m=0.005, seed=i
+        )
+        scan = root / "scans" / f"room{i}.npz"
+        write_npz_atomic(scan, {"xyz": pts.xyz, "semantic": pts.semantic, "instance": pts.instance})
+        tasks.append(
+            SceneTask(
+                dataset="test",
+                scene_id=f"room{i}",
+                scene_dir=root / "run" / "test" / f"room{i}",
+                params=tuple(sorted((params or {}).get(i, {}).items())),
+                inputs=(scan,),
+                outputs=OUTPUTS,
+            )
+        )
+    return tasks
+
+
+def artifacts(run_dir: Path) -> dict[str, bytes]:
+    """Every file of a run except the manifest (which holds timings), by relative path."""
+    return {
+        str(p.relative_to(run_dir)): p.read_bytes()
+        for p in sorted(run_dir.rglob("*"))
+        if p.is_file() and p.name != "manifest.json"
+    }
+
+
+def temporaries(run_dir: Path) -> list[Path]:
+    return [p for p in run_dir.rglob("*") if TMP_MARK in p.name]
+
+
+# ------------------------------------------------------------------ tests
+
+
+def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> None:
+    from dask.distributed import LocalCluster
+
+    cfg = load_config()
+    results = {}
+    with LocalCluster(
+        n_workers=2, processes=True, dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}
+    ) as cluster:
+        for mode, kwargs in {
+            "serial": {"workers": 1},
+            "local2": {"workers": 2},
+            "address": {"scheduler": cluster.scheduler_address},
+        }.items():
+            tasks = make_suite(tmp_path / mode)
+            report = run_stage(
+                "build-maps",
+                tasks,
+                build_map_stage,
+                cfg,
+                run_dir=tmp_path / mode / "run",
+                progress=False,
+                **kwargs,
+            )
+            assert report.ok and sorted(report.done) == sorted(t.key for t in tasks), report.summary()
+            results[mode] = artifacts(tmp_path / mode / "run")
+    assert len(results["serial"]) == 2 * len(tasks)
+    assert results["local2"] == results["serial"]
+    assert results["address"] == results["serial"]
+    # The maps are the real thing: every box room has its floor at z = 0 and its walls.
+    for i in range(len(tasks)):
+        vmap = load_voxel_map(tmp_path / "serial" / "run" / "test" / f"room{i}" / "map.npz")
+        assert abs(vmap.floor_z) < 0.05
+        assert (vmap.semantic == 1).sum() > 100
+
+
+def test_manifest_records_every_scene(tmp_path: Path) -> None:
+    cfg = load_config()
+    tasks = make_suite(tmp_path, n=2)
+    run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    data = read_json(tmp_path / "run" / "manifest.json")
+    assert data["schema"] == "manifest/1"
+    for task in tasks:
+        entry = data["scenes"][task.key]["build-maps"]
+        assert entry["status"] == "done"
+        assert entry["outputs"] == list(OUTPUTS)
+        assert entry["input_fingerprint"] == fingerprint_inputs(task.inputs)
+        assert entry["info"]["cells"] == len(load_voxel_map(task.scene_dir / "map.npz").ijk)
+        assert entry["seconds"] > 0 and entry["peak_rss_mb"] > 10
+        assert entry["error"] is None
+
+
+def test_fault_isolation_under_two_workers(tmp_path: Path) -> None:
+    cfg = load_config()
+    modes = {1: {"mode": "user"}, 2: {"mode": "bug"}, 3: {"mode": "die"}}
+    tasks = make_suite(tmp_path, n=6, params=modes)
+    report = run_stage(
+        "build-maps", tasks, faulty_stage, cfg, run_dir=tmp_path / "run", workers=2, progress=False
+    )
+    assert sorted(report.done) == ["test/room0", "test/room4", "test/room5"]
+    assert report.failed["test/room1"] == "scene test/room1: no walls found"
+    assert report.failed["test/room2"] == "internal error: KeyError: 'missing'"
+    assert report.failed["test/room3"] == WORKER_DIED
+    assert "failed: test/room1, test/room2, test/room3" in report.summary()
+    manifest = RunManifest.load(tmp_path / "run")
+    for key, reason in report.failed.items():
+        entry = manifest.get(key, "build-maps")
+        assert entry["status"] == "failed" and entry["error"] == reason and "\n" not in reason
+    assert "KeyError" in manifest.get("test/room2", "build-maps")["traceback"].splitlines()[-1]
+    # The good scenes are exactly what a serial run of the good scenes writes.
+    good = [t for t in make_suite(tmp_path / "ref", n=6) if t.scene_id in ("room0", "room4", "room5")]
+    run_stage("build-maps", good, build_map_stage, cfg, run_dir=tmp_path / "ref" / "run", progress=False)
+    assert artifacts(tmp_path / "run") == artifacts(tmp_path / "ref" / "run")
+
+
+def test_serial_fault_isolation(tmp_path: Path) -> None:
+    cfg = load_config()
+    tasks = make_suite(tmp_path, n=3, params={0: {"mode": "bug"}, 1: {"mode": "user"}})
+    report = run_stage("build-maps", tasks, faulty_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    assert sorted(report.done) == ["test/room2"] and sorted(report.failed) == ["test/room0", "test/room1"]
+
+
+def test_resume_skips_up_to_date_and_redoes_changed(tmp_path: Path) -> None:
+    cfg = load_config()
+    run_dir = tmp_path / "run"
+    tasks = make_suite(tmp_path, n=4)
+    first = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    assert len(first.done) == 4
+    reference = artifacts(run_dir)
+
+    again = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    assert len(again.skipped) == 4 and not again.done
+    assert RunManifest.load(run_dir).get("test/room0", "build-maps")["status"] == "skipped"
+
+    # Changed input bytes, a deleted output, a stale temporary, a failed scene: only those are redone.
+    scan1 = tasks[1].inputs[0]
+    data = read_npz(scan1)
+    data["xyz"] = data["xyz"] + np.float32(0.01)
+    write_npz_atomic(scan1, data)
+    (tasks[2].scene_dir / "summary.json").unlink()
+    stale = tasks[3].scene_dir / f".map{TMP_MARK}deadbeef.npz"
+    stale.write_bytes(b"half a file")
+    third = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    assert sorted(third.done) == ["test/room1", "test/room2"]
+    assert sorted(third.skipped) == ["test/room0", "test/room3"]
+    assert not stale.exists()
+    after = artifacts(run_dir)
+    assert after["test/room2/summary.json"] == reference["test/room2/summary.json"]
+    assert after["test/room1/map.npz"] != reference["test/room1/map.npz"]
+
+    # Another config hash redoes everything; so does force.
+    other = load_config(overrides={"ndt.voxel_size_m": 0.2})
+    assert (
+        len(run_stage("build-maps", tasks, build_map_stage, other, run_dir=run_dir, progress=False).done) == 4
+    )
+    assert (
+        len(run_stage("build-maps", tasks, build_map_stage, other, run_dir=run_dir, progress=False).skipped)
+        == 4
+    )
+    forced = run_stage(
+        "build-maps", tasks, build_map_stage, other, run_dir=run_dir, force=True, progress=False
+    )
+    assert len(forced.done) == 4
+
+
+def test_failed_and_pending_scenes_are_redone(tmp_path: Path) -> None:
+    cfg = load_config()
+    run_dir = tmp_path / "run"
+    tasks = make_suite(tmp_path, n=2)
+    run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    manifest = RunManifest.load(run_dir)
+    entry = dict(manifest.get("test/room0", "build-maps"))
+    manifest.set("test/room0", "build-maps", {**entry, "status": "pending"})
+    manifest.set("test/room1", "build-maps", {**entry, "status": "failed", "error": "x"})
+    manifest.save()
+    report = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    assert sorted(report.done) == ["test/room0", "test/room1"]
+
+
+def test_missing_input_fails_the_scene_and_is_never_skipped(tmp_path: Path) -> None:
+    cfg = load_config()
+    tasks = make_suite(tmp_path, n=2)
+    tasks[0].inputs[0].unlink()
+    run_dir = tmp_path / "run"
+    report = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    assert report.failed["test/room0"].endswith("room0.npz: file not found")
+    assert RunManifest.load(run_dir).get("test/room0", "build-maps")["input_fingerprint"] is None
+
+
+def test_stage_that_forgets_an_output_fails(tmp_path: Path) -> None:
+    cfg = load_config()
+    task = make_suite(tmp_path, n=1)[0]
+    task = SceneTask(
+        task.dataset, task.scene_id, task.scene_dir, inputs=task.inputs, outputs=(*OUTPUTS, "x.npz")
+    )
+    report = run_stage("build-maps", [task], build_map_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    assert report.failed[task.key] == "internal error: RuntimeError: stage finished without writing x.npz"
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_chunked_stage_matches_unchunked(tmp_path: Path, workers: int) -> None:
+    whole_cfg = load_config()
+    chunk_cfg = load_config(overrides={"batch.chunk_rows": 3})
+    out = {}
+    for name, cfg in {"whole": whole_cfg, "chunked": chunk_cfg}.items():
+        tasks = make_suite(tmp_path / name, n=3, spacing=0.08)
+        tasks = [
+            SceneTask(t.dataset, t.scene_id, t.scene_dir, inputs=t.inputs, outputs=("rows.npz",))
+            for t in tasks
+        ]
+        report = run_stage("rows", tasks, chunked_stage, cfg, workers=workers, progress=False)
+        assert report.ok, report.summary()
+        out[name] = {t.key: read_npz(t.scene_dir / "rows.npz") for t in tasks}
+    for key, whole in out["whole"].items():
+        chunked = out["chunked"][key]
+        assert int(chunked["n_parts"]) == 3 and int(whole["n_parts"]) == 1
+        assert chunked["row_sum"].tobytes() == whole["row_sum"].tobytes()
+        # Against a direct computation of the same row sums.
+        xyz = read_npz(tmp_path / "whole" / "scans" / f"{key.split('/')[1]}.npz")["xyz"].astype(np.float64)
+        rows = np.floor(xyz[:, 1] / 0.5).astype(int)
+        ref = [np.sort(xyz[rows == r, 0] * xyz[rows == r, 2]).sum() for r in range(8)]
+        np.testing.assert_array_equal(whole["row_sum"], ref)
+
+
+def test_duplicate_keys_and_bad_worker_count_are_rejected(tmp_path: Path) -> None:
+    cfg = load_config()
+    task = make_suite(tmp_path, n=1)[0]
+    with pytest.raises(ValueError, match="duplicate"):
+        run_stage("build-maps", [task, task], build_map_stage, cfg, progress=False)
+    from projscore.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="at least 1"):
+        run_stage("build-maps", [task], build_map_stage, cfg, workers=0, progress=False)

@@ -1,0 +1,210 @@
+"""Report smoke test on a tiny hand-built run folder written per docs/artifacts.md."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from projscore.cli import cli
+from projscore.config import Config, StudyConfig
+from projscore.io import write_json_atomic, write_npz_atomic
+from projscore.studies.loader import SURFACE_CORNER_COLUMNS, load_run
+from projscore.studies.timing import ms_per_pose
+
+ROOM_X, ROOM_Y = 3.0, 2.0
+
+
+def write_scene(folder: Path, profile: str, diagonal_m: float, gt: bool, walls_ms: float = 4.0) -> None:
+    """A 3 x 2 m room: every grid point 0.4 m or more from the walls scores 1 + ix on yaw 0.
+
+    Each scoring pose's rectangle sits on the wall y = 0 at u in [0.5, 0.5 + w], z in [1.0, 1.0 + h]
+    with the given diagonal.
+    """
+    folder.mkdir(parents=True)
+    res = 0.1
+    h, w = int(ROOM_Y / res), int(ROOM_X / res)
+    trav = np.zeros((h, w), bool)
+    trav[3:-3, 3:-3] = True  # cells whose centres are >= 0.35 m from the walls
+    cost = np.where(trav, 1.0, np.inf).astype(np.float32)
+    write_npz_atomic(
+        folder / "reach.npz",
+        {
+            "schema": np.array("reach/1"),
+            "origin_xy": np.zeros(2),
+            "resolution_m": np.array(res),
+            "occupancy": np.where(trav, 0, 100).astype(np.int8),
+            "traversable": trav,
+            "cost_m": cost,
+            "start_xy": np.array([1.55, 1.05]),
+            "floor_z_m": np.array(0.0),
+            "robot_radius_m": np.array(0.25),
+        },
+    )
+    step, k = 0.2, 4
+    gh, gw = int(ROOM_Y / step) + 1, int(ROOM_X / step) + 1
+    score = np.zeros((gh, gw, k), np.float32)
+    xs, ys = np.meshgrid(np.arange(gw) * step, np.arange(gh) * step)
+    inside = (
+        (xs >= 0.4 - 1e-9) & (xs <= ROOM_X - 0.4 + 1e-9) & (ys >= 0.4 - 1e-9) & (ys <= ROOM_Y - 0.4 + 1e-9)
+    )
+    score[..., 0] = np.where(inside, 1.0 + np.arange(gw)[None, :], 0.0)
+    wall_id = np.where(score > 0, 0, -1).astype(np.int16)
+    write_npz_atomic(
+        folder / "scores.npz",
+        {
+            "schema": np.array("scores/1"),
+            "origin_xy": np.zeros(2),
+            "step_m": np.array(step),
+            "yaw_rad": np.linspace(0, 2 * np.pi, k, endpoint=False),
+            "score": score,
+            "wall_id": wall_id,
+        },
+    )
+    wd = diagonal_m * 16 / math.hypot(16, 9)
+    hd = diagonal_m * 9 / math.hypot(16, 9)
+    rows = []
+    for iy, ix, kk in np.argwhere(score > 0):
+        u0, u1, z0, z1 = 0.5, 0.5 + wd, 1.0, 1.0 + hd
+        corners = [(u1, 0, z0), (u0, 0, z0), (u0, 0, z1), (u1, 0, z1)]
+        row = dict(zip(SURFACE_CORNER_COLUMNS, np.ravel(corners).astype(float)))
+        row.update(
+            ix=np.int32(ix),
+            iy=np.int32(iy),
+            k=np.int32(kk),
+            x=ix * step,
+            y=iy * step,
+            yaw_rad=0.0,
+            wall_id=np.int16(0),
+            area_m2=wd * hd,
+            diagonal_m=diagonal_m,
+            distance_m=iy * step,
+            incidence_rad=0.0,
+            score=float(score[iy, ix, kk]),
+        )
+        rows.append(row)
+    pd.DataFrame(rows).to_parquet(folder / "surfaces.parquet")
+    write_json_atomic(
+        folder / "summary.json",
+        {
+            "scene_id": folder.name,
+            "dataset": "synthetic",
+            "profile": profile,
+            "extent_min_m": [0, 0, 0],
+            "extent_max_m": [ROOM_X, ROOM_Y, 2.5],
+        },
+    )
+    write_json_atomic(
+        folder / "walls.json", {"schema": "walls/1", "walls": [{"id": 0, "p0": [0, 0], "p1": [3, 0]}]}
+    )
+    write_json_atomic(
+        folder / "timing.json", {"score": {"seconds": 1.0, "poses": gh * gw * k, "ms_per_pose": walls_ms}}
+    )
+    if gt:
+        mask = np.ones((250, 300), bool)
+        mask[:, 150:200] = False  # a door at u 1.5-2.0 m splits the wall into two free regions
+        write_npz_atomic(folder / "ground_truth_masks.npz", {"wall_0": mask})
+        write_json_atomic(
+            folder / "ground_truth.json",
+            {
+                "schema": "ground_truth/1",
+                "scene_id": folder.name,
+                "floor_z_m": 0.0,
+                "resolution_m": 0.01,
+                "walls": [
+                    {
+                        "id": 0,
+                        "p0": [0, 0],
+                        "p1": [3, 0],
+                        "normal": [0, 1],
+                        "z_min_m": 0.0,
+                        "z_max_m": 2.5,
+                        "length_m": 3.0,
+                        "mask_key": "wall_0",
+                    }
+                ],
+            },
+        )
+
+
+@pytest.fixture
+def tiny_run(tmp_path: Path) -> Path:
+    run = tmp_path / "run"
+    write_scene(run / "synth-morphia" / "home_a", "morphia", 1.0, gt=True)
+    write_scene(run / "synth-morphia" / "home_b", "morphia", 1.0, gt=True)
+    write_scene(run / "synth-scannet" / "scene_a", "scannet", 0.5, gt=True, walls_ms=10.0)
+    cfg = "# config hash: 0123456789abcdef\nseed: 3\nstudy: {samples_per_radius: 20, radius_max_m: 2.0}\n"
+    (run / "config.yaml").write_text(cfg)
+    return run
+
+
+def test_loader_reads_the_contract(tiny_run: Path):
+    run = load_run(tiny_run)
+    assert [s.key for s in run.scenes] == [
+        "synth-morphia/home_a",
+        "synth-morphia/home_b",
+        "synth-scannet/scene_a",
+    ]
+    assert run.config.study == StudyConfig(samples_per_radius=20, radius_max_m=2.0) and run.config.seed == 3
+    sc = run.scenes[0]
+    assert sc.scores.score.shape == (11, 16, 4) and sc.ground_truth.walls[0].mask.shape == (250, 300)
+    assert ms_per_pose(sc.timing) == 4.0 and ms_per_pose({"seconds": 2.0, "poses": 1000}) == 2.0
+    assert sc.wall_lines.shape == (1, 2, 2)
+
+
+def test_report_end_to_end(tiny_run: Path, tmp_path: Path):
+    out = tmp_path / "results" / "tiny"
+    result = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    for name in ("fig3a_success", "fig3b_distance", "pr", "gallery"):
+        assert (out / f"{name}.png").stat().st_size > 1000 and (out / f"{name}.pdf").stat().st_size > 1000
+    succ = pd.read_csv(out / "fig3a_success.csv")
+    assert len(succ) == 2 * 2 * 10  # datasets x metrics x radii 0.2..2.0
+    # Every grid point inside the reachable square scores; from any start cell the nearest is <= 0.15 m away.
+    assert (succ[succ.dataset == "synth-morphia"].success_pct == 100.0).all()
+    assert (succ[succ.dataset == "synth-scannet"].success_pct == 0.0).all()  # 0.5 m diagonals only
+    assert (succ.n == 20).all()
+    dist = pd.read_csv(out / "fig3b_distance.csv")
+    # The score grows with x, so at r = 2 m the selected pose is at x = 2.6 m unless farther than 2 m.
+    assert (dist.mean_distance_m <= 2.0 + 1e-9).all() and (dist.n_found == 20).all()
+    pr = pd.read_csv(out / "pr_datasets.csv").set_index("dataset")
+    # One merged surface per scene, on free wall left of the door (TP); the right region is missed (FN).
+    assert list(pr.loc["synth-morphia", ["tp", "fp", "fn"]]) == [2, 0, 2]
+    assert pr.loc["synth-morphia", "precision_pct"] == 100.0 and pr.loc["synth-morphia", "recall_pct"] == 50.0
+    timing = pd.read_csv(out / "timing.csv").set_index("dataset")
+    assert timing.loc["synth-scannet", "s_per_pose"] == pytest.approx(0.010)
+    text = (out / "report.md").read_text()
+    for needle in ("79.2", "73.6", "76.3", "0.015", "just below 90 %", "1.3 m", "4.2 m", "fig3a_success.png"):
+        assert needle in text
+    assert "0123456789abcdef" in text
+
+    # Same artifacts + config -> same bytes.
+    out2 = tmp_path / "again"
+    assert CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out2)]).exit_code == 0
+    for p in sorted(out.iterdir()):
+        assert p.read_bytes() == (out2 / p.name).read_bytes(), p.name
+
+
+def test_report_errors_are_one_line(tmp_path: Path):
+    result = CliRunner().invoke(
+        cli, ["report", "--run", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]
+    )
+    assert (
+        result.exit_code == 1 and "run folder not found" in result.output and "Traceback" not in result.output
+    )
+    bad = tmp_path / "bad"
+    write_scene(bad / "d" / "s", "morphia", 1.0, gt=False)
+    (bad / "d" / "s" / "surfaces.parquet").write_bytes(b"not parquet")
+    result = CliRunner().invoke(cli, ["report", "--run", str(bad), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 1 and "no scene" in result.output
+
+
+def test_config_defaults_match_the_paper():
+    st = Config().study
+    assert st.samples_per_radius == 100 and st.radius_max_m == 10.0
+    assert json.dumps(st.success_diagonal_m)[:5] == "0.767"

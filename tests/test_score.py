@@ -1,0 +1,271 @@
+"""Pose scoring: hand-built cases with known answers and the fast scorer against the reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from rooms import Box, box_room
+
+from projscore.config import Config, ProjectorConfig, ScoreConfig
+from projscore.ndt import build_voxel_map
+from projscore.score import PoseScorer, grid_spec, score_grid
+from projscore.score_reference import ReferenceScorer
+from projscore.types import NYU40_WALL, Grid2D, ReachMap, Wall, WallSet
+
+ROOM = (5.0, 4.0, 2.6)
+VS = 0.1
+
+
+def hand_walls(size=ROOM, objects=(), spacing=0.02) -> WallSet:
+    """WallSet of a box room built by hand: each wall's cells selected by its known plane."""
+    length, width, _ = size
+    vmap = build_voxel_map(box_room(size, spacing=spacing, objects=objects))
+    c = vmap.centers()
+    is_wall = vmap.semantic == NYU40_WALL
+    planes = [
+        ((0, 0), (0, width), (1, 0), 0, 0.0),
+        ((length, width), (length, 0), (-1, 0), 0, length),
+        ((length, 0), (0, 0), (0, 1), 1, 0.0),
+        ((0, width), (length, width), (0, -1), 1, width),
+    ]
+    taken = np.zeros(len(vmap), bool)
+    walls = []
+    for p0, p1, n, ax, val in planes:
+        d = np.abs(c[:, ax] - val)
+        thick = is_wall & ~taken & (d <= 0.15)
+        thin = thick & (d <= 0.1)
+        taken |= thick
+        k = vmap.ijk[thin, 2]
+        walls.append(
+            Wall(
+                np.array(p0, float), np.array(p1, float), np.array(n, float),
+                float(vmap.origin[2] + k.min() * VS), float(vmap.origin[2] + (k.max() + 1) * VS),
+                vmap.ijk[thin], vmap.ijk[thick], 0.0, int(thin.sum()),
+            )
+        )  # fmt: skip
+    return WallSet(tuple(walls), vmap.ijk[~taken], vmap.voxel_size, vmap.origin, vmap.floor_z)
+
+
+def hand_reach(size=ROOM, margin=0.3, blocked=()) -> ReachMap:
+    """Reachable: the room shrunk by ``margin``, minus rectangles ``blocked`` (x0, y0, x1, y1)."""
+    length, width, _ = size
+    g = Grid2D(np.array([-0.5, -0.5]), 0.1, (int(round((width + 1) / 0.1)), int(round((length + 1) / 0.1))))
+    xs, ys = g.cell_centers()
+    ok = (xs > margin) & (xs < length - margin) & (ys > margin) & (ys < width - margin)
+    for x0, y0, x1, y1 in blocked:
+        ok &= ~((xs > x0) & (xs < x1) & (ys > y0) & (ys < y1))
+    cost = np.where(ok, np.hypot(xs - length / 2, ys - width / 2), np.inf).astype(np.float32)
+    return ReachMap(g, np.zeros(g.shape, np.int8), ok, cost, np.array([length / 2, width / 2]), 0.0, 0.25)
+
+
+def fov_limited_rectangle(dist: float, cfg: Config, room_h: float = ROOM[2]) -> tuple[int, int]:
+    """Rows and columns of the largest head-on block, computed from the FOV by direct trigonometry."""
+    pc = cfg.projector
+    zo = pc.height_m
+    half = pc.hfov_rad / 2
+    # Column centres at +-(0.05 + 0.1 j) around the foot: |atan(u / dist)| <= hfov / 2.
+    n_side = sum(1 for j in range(100) if math.atan((0.05 + 0.1 * j) / dist) <= half)
+    cols = 2 * n_side
+    lo, hi = pc.vfov_bounds_rad
+    rows = 0
+    zs = [0.05 + 0.1 * r for r in range(int(room_h / 0.1))]
+    for a in range(len(zs)):
+        for b in range(a, len(zs)):
+            span = math.atan((zs[b] - zo) / dist) - math.atan((zs[a] - zo) / dist)
+            if span <= hi - lo:
+                rows = max(rows, b - a + 1)
+    return rows, cols
+
+
+def area_of(rows: int, cols: int, aw: int = 16, ah: int = 9) -> float:
+    width_cells = min(cols, aw * rows / ah)
+    return (width_cells * VS) ** 2 * ah / aw
+
+
+@pytest.fixture(scope="module")
+def bare():
+    walls = hand_walls()
+    return walls, hand_reach()
+
+
+def test_bare_wall_head_on_at_3m(bare):
+    walls, reach = bare
+    cfg = Config()
+    pose = PoseScorer(walls, reach, cfg).score_pose(2.5, 3.0, -math.pi / 2)
+    rows, cols = fov_limited_rectangle(3.0, cfg)
+    assert pose.wall_id == 2  # the y = 0 wall
+    assert pose.distance_m == pytest.approx(3.0, abs=0.051)
+    assert pose.area_m2 == pytest.approx(area_of(rows, cols), rel=1e-9)
+    # Head-on: angle factor 1; at 3 m = d_opt the distance factor is 1 (the centre is within half a cell).
+    d_f = 1 - abs(pose.distance_m - 3.0) / 5.0
+    assert pose.score == pytest.approx(pose.area_m2 * d_f, rel=1e-9)
+    assert pose.incidence_rad == pytest.approx(0.0, abs=1e-9)
+    # Corners: on the wall plane y = 0, BL at larger x (a viewer facing -y has +x on the left).
+    c = pose.corners
+    assert np.allclose(c[:, 1], 0.0)
+    assert c[0, 0] > c[1, 0] and c[0, 2] < c[3, 2]
+    width, height = c[0, 0] - c[1, 0], c[3, 2] - c[0, 2]
+    assert width / height == pytest.approx(16 / 9)
+    assert width * height == pytest.approx(pose.area_m2)
+
+
+def test_wider_fov_is_limited_by_the_wall(bare):
+    walls, reach = bare
+    proj = ProjectorConfig(throw_ratio=0.3, tilt_min_deg=-60, tilt_max_deg=60)
+    cfg = Config(projector=proj)
+    pose = PoseScorer(walls, reach, cfg).score_pose(2.5, 3.5, -math.pi / 2)
+    assert pose.wall_id == 2
+    assert pose.area_m2 > area_of(*fov_limited_rectangle(3.0, Config()))
+
+
+def test_45_degrees_scales_by_sin45(bare):
+    walls, reach = bare
+    # Only a 1.2 m piece (y in [1.4, 2.6]) of the x = 0 wall: the largest image spans its full width,
+    # so its centre is at (0, 2.0); from (1.5, 0.5) that is exactly 45 degrees off the normal.
+    w0 = walls.walls[0]
+    y_mid = walls.origin[1] + (w0.thin_ijk[:, 1] + 0.5) * VS
+    keep = (y_mid > 1.4) & (y_mid < 2.6)
+    piece = Wall(w0.p0, w0.p1, w0.normal, w0.z_min, w0.z_max, w0.thin_ijk[keep], w0.thin_ijk[keep], 0.0, 0)
+    one = WallSet((piece,), np.zeros((0, 3), np.int32), walls.voxel_size, walls.origin, walls.floor_z)
+    cfg = Config(score=ScoreConfig(autofocus=True))
+    x, y = 1.5, 0.5
+    pose = PoseScorer(one, reach, cfg).score_pose(x, y, math.atan2(2.0 - y, -x))
+    assert pose.wall_id == 0
+    centre = pose.corners.mean(axis=0)
+    assert centre[:2] == pytest.approx([0.0, 2.0], abs=1e-9)
+    width = abs(pose.corners[0, 1] - pose.corners[1, 1])
+    assert width == pytest.approx(1.2, abs=1e-9)
+    assert pose.area_m2 == pytest.approx(1.2 * 1.2 * 9 / 16, rel=1e-9)
+    assert pose.score == pytest.approx(pose.area_m2 * math.sin(math.pi / 4), rel=1e-9)
+    assert pose.incidence_rad == pytest.approx(math.pi / 4, abs=1e-9)
+    # With focus: the distance factor scales it further.
+    cfg_f = Config()
+    pose_f = PoseScorer(one, reach, cfg_f).score_pose(x, y, math.atan2(2.0 - y, -x))
+    d_f = 1 - abs(pose_f.distance_m - 3.0) / 5.0
+    assert pose_f.score == pytest.approx(pose_f.area_m2 * math.sin(math.pi / 4) * d_f, rel=1e-9)
+
+
+def test_unreachable_scores_zero(bare):
+    walls, reach = bare
+    scorer = PoseScorer(walls, reach, Config())
+    for x, y in ((0.1, 2.0), (2.5, 0.1), (-3.0, 1.0), (40.0, 40.0)):
+        pose = scorer.score_pose(x, y, 0.0)
+        assert pose.score == 0.0 and pose.wall_id == -1 and np.isnan(pose.corners).all()
+    assert scorer.score_pose(2.5, 2.0, 0.0).score > 0
+
+
+def test_picture_moves_the_rectangle_beside_it():
+    # A picture in the middle of the y = 0 wall, 1.0 m wide, 0.6 m to 1.6 m high.
+    pic = Box((2.0, 0.0, 0.6, 3.0, 0.02, 1.6), label=11, instance=20)
+    walls = hand_walls(objects=[pic])
+    scorer = PoseScorer(walls, hand_reach(), Config())
+    pose = scorer.score_pose(2.5, 3.0, -math.pi / 2)
+    assert pose.wall_id == 2
+    xs = pose.corners[:, 0]
+    zs = pose.corners[:, 2]
+    overlaps_x = (xs.max() > 2.0) and (xs.min() < 3.0)
+    overlaps_z = (zs.max() > 0.6) and (zs.min() < 1.6)
+    assert not (overlaps_x and overlaps_z)
+    bare_pose = PoseScorer(hand_walls(), hand_reach(), Config()).score_pose(2.5, 3.0, -math.pi / 2)
+    assert pose.area_m2 < bare_pose.area_m2
+
+
+def _hits_any_box(o, targets, lo, hi):
+    """Per target: the segment from o (without its last 0.1 mm) meets one of the boxes [lo, hi]."""
+    d = targets - o  # (n, 3)
+    t0 = np.zeros((len(d), len(lo)))
+    t1 = np.repeat((1.0 - 1e-4 / np.linalg.norm(d, axis=1))[:, None], len(lo), 1)
+    for a in range(3):
+        u = (lo[None, :, a] - o[a]) / d[:, a, None]
+        v = (hi[None, :, a] - o[a]) / d[:, a, None]
+        t0 = np.maximum(t0, np.minimum(u, v))
+        t1 = np.minimum(t1, np.maximum(u, v))
+    return (t0 <= t1).any(axis=1)
+
+
+def test_cabinet_shadows_exactly_the_predicted_cells():
+    cab = Box((2.0, 1.0, 0.0, 3.0, 1.5, 1.0), label=3, instance=21)
+    walls_cab = hand_walls(objects=[cab])
+    walls = hand_walls()
+    reach = hand_reach()
+    x, y = 2.45, 3.2
+    s_cab = PoseScorer(walls_cab, reach, Config())
+    s_bare = PoseScorer(walls, reach, Config())
+    cand = np.array([2])
+    vis_cab = s_cab.usable_cells(x, y, cand)
+    vis_bare = s_bare.usable_cells(x, y, cand)
+    shadow = vis_bare & ~vis_cab
+    # Prediction: segments that cross one of the cabinet's own voxels (a closed shell of boxes).
+    vmap = build_voxel_map(box_room(ROOM, spacing=0.02, objects=[cab]))
+    cells = vmap.ijk[vmap.instance == 21]
+    o = np.array([x, y, s_cab.optical_z])
+    idx = np.flatnonzero(vis_bare)
+    targets = np.column_stack([s_cab.cell_xy[idx], s_cab.cell_z[idx]])
+    predicted = _hits_any_box(o, targets, vmap.origin + cells * VS, vmap.origin + (cells + 1) * VS)
+    assert predicted.sum() > 50
+    assert np.array_equal(shadow[idx], predicted)
+    assert not (vis_cab & ~vis_bare).any()
+
+
+def _scenes():
+    yield "bare", hand_walls(), hand_reach()
+    objs = [
+        Box((2.0, 0.0, 0.6, 3.0, 0.02, 1.6), label=11, instance=20),
+        Box((1.0, 2.5, 0.0, 1.8, 3.1, 0.9), label=3, instance=21),
+        Box((3.5, 1.0, 0.0, 4.2, 1.4, 1.9), label=10, instance=22),
+    ]
+    yield "furnished", hand_walls(objects=objs), hand_reach(blocked=[(0.8, 2.3, 2.0, 3.3), (3.3, 0.8, 4.4, 1.6)])
+    yield "small", hand_walls(size=(3.0, 2.6, 2.4)), hand_reach(size=(3.0, 2.6, 2.4))
+
+
+@pytest.mark.parametrize("autofocus", [False, True])
+def test_fast_equals_reference_on_random_poses(autofocus):
+    rng = np.random.default_rng(7)
+    n_poses = 0
+    cfg = Config(score=ScoreConfig(autofocus=autofocus, d_opt_m=2.5, d_tol_m=2.0))
+    for _name, walls, reach in _scenes():
+        fast = PoseScorer(walls, reach, cfg)
+        ref = ReferenceScorer(walls, reach, cfg)
+        lo = reach.grid.origin_xy
+        hi = lo + np.array(reach.grid.shape[::-1]) * reach.grid.resolution
+        for _ in range(4):
+            x, y = rng.uniform(lo, hi)
+            yaws = rng.uniform(-math.pi, math.pi, 12)
+            a = fast.score_position(x, y, yaws)
+            b = ref.score_position(x, y, yaws)
+            for pa, pb in zip(a, b):
+                n_poses += 1
+                assert pa.wall_id == pb.wall_id
+                assert pa.score == pytest.approx(pb.score, rel=1e-5, abs=1e-12)
+                if pa.wall_id >= 0:
+                    assert np.allclose(pa.corners, pb.corners, atol=1e-9)
+                    assert pa.distance_m == pytest.approx(pb.distance_m, rel=1e-9)
+                    assert pa.incidence_rad == pytest.approx(pb.incidence_rad, abs=1e-7)
+    assert n_poses >= 144
+
+
+def test_score_grid_matches_score_position(bare):
+    walls, reach = bare
+    cfg = Config(score=ScoreConfig(step_m=0.5, angles=8))
+    scorer = PoseScorer(walls, reach, cfg)
+    grid, table = score_grid(scorer, cfg)
+    origin, shape = grid_spec(reach, 0.5)
+    assert grid.score.shape == (*shape, 8)
+    assert np.allclose(np.round(origin / 0.5), origin / 0.5)
+    xs, ys = grid.positions()
+    iy, ix = 3, 4
+    poses = scorer.score_position(xs[iy, ix], ys[iy, ix], grid.yaw_rad)
+    assert np.allclose(grid.score[iy, ix], [p.score for p in poses], rtol=1e-6)
+    assert len(table) == int((grid.score > 0).sum())
+    assert list(table[["iy", "ix", "k"]].itertuples(index=False)) == sorted(
+        table[["iy", "ix", "k"]].itertuples(index=False)
+    )
+    row = table[(table.iy == iy) & (table.ix == ix) & (table.k == 0)].iloc[0]
+    assert row.c0x == pytest.approx(poses[0].corners[0, 0])
+    # Rows chunks combine to the whole grid.
+    top, t1 = score_grid(scorer, cfg, rows=slice(0, 5))
+    bottom, t2 = score_grid(scorer, cfg, rows=slice(5, None))
+    assert np.array_equal(np.maximum(top.score, bottom.score), grid.score)
+    assert len(t1) + len(t2) == len(table)
