@@ -11,6 +11,7 @@ of both runs are compared byte for byte.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -26,6 +27,7 @@ from projscore.batch import SceneTask, run_stage  # noqa: E402
 from projscore.config import Config, load_config  # noqa: E402
 from projscore.io import read_npz, write_npz_atomic  # noqa: E402
 from projscore.io.maps import voxel_map_arrays  # noqa: E402
+from projscore.manifest import RunManifest  # noqa: E402
 from projscore.ndt import build_voxel_map  # noqa: E402
 from projscore.types import LabelledPoints  # noqa: E402
 
@@ -67,20 +69,35 @@ def main() -> None:
     args = parser.parse_args()
     cfg = load_config()
     with tempfile.TemporaryDirectory() as tmp:
-        times, outputs = {}, {}
+        times, outputs, scene_s, scene_cpu = {}, {}, {}, {}
         for workers in (1, 2):
             root = Path(tmp) / f"w{workers}"
             tasks = make_tasks(root, args.scenes, args.spacing)
             t0 = time.perf_counter()
-            report = run_stage("bench", tasks, multi_resolution_stage, cfg, workers=workers, progress=False)
+            report = run_stage(
+                "bench",
+                tasks,
+                multi_resolution_stage,
+                cfg,
+                run_dir=root / "run",
+                workers=workers,
+                progress=False,
+            )
             times[workers] = time.perf_counter() - t0
             assert report.ok, report.summary()
             outputs[workers] = [(t.scene_dir / "maps.npz").read_bytes() for t in tasks]
+            scene_s[workers] = float(np.mean([info["seconds"] for info in report.done.values()]))
+            manifest = RunManifest.load(root / "run")
+            scene_cpu[workers] = float(np.mean([manifest.get(t.key, "bench")["cpu_seconds"] for t in tasks]))
         points = np.mean([len(read_npz(t.inputs[0])["xyz"]) for t in tasks])
     same = outputs[1] == outputs[2]
     print(f"{args.scenes} scenes, {points:,.0f} points each, {len(VOXEL_SIZES_M)} maps per scene")
-    print(f"serial    : {times[1]:6.2f} s")
-    print(f"2 workers : {times[2]:6.2f} s (including local cluster start-up)")
+    print(f"serial    : {times[1]:6.2f} s   per scene {scene_s[1]:.2f} s wall, {scene_cpu[1]:.2f} s CPU")
+    print(
+        f"2 workers : {times[2]:6.2f} s   per scene {scene_s[2]:.2f} s wall, {scene_cpu[2]:.2f} s CPU"
+        " (total includes cluster start-up)"
+    )
+    print(f"load avg  : {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other processes share them)")
     print(f"speed-up  : {times[1] / times[2]:.2f}x   identical artifacts: {same}")
 
 

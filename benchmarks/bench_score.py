@@ -25,7 +25,7 @@ import numpy as np
 from projscore.config import Config, ReachConfig, ScoreConfig, WallsConfig
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
-from projscore.score import PoseScorer, grid_spec, score_grid
+from projscore.score import PoseScorer, score_grid
 from projscore.score_reference import ReferenceScorer
 from projscore.types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints
 from projscore.walls import extract_walls
@@ -120,7 +120,9 @@ def _sample_positions(reach, k: int, rng) -> np.ndarray:
     return g.origin_xy + (pick[:, ::-1] + rng.uniform(0.1, 0.9, (len(pick), 2))) * g.resolution
 
 
-def run(out_dir: Path | None = None, sizes=(2, 4, 8), sample_positions: int = 200, ref_positions: int = 4) -> dict:
+def run(
+    out_dir: Path | None = None, sizes=(2, 4, 8), sample_positions: int = 200, ref_positions: int = 4
+) -> dict:
     cfg = Config(
         walls=WallsConfig(max_walls=400),
         reach=ReachConfig(),

@@ -138,7 +138,7 @@ def _last_line(err: BaseException) -> str:
 
 def _guarded(call: Callable[[], Any]) -> dict[str, Any]:
     """Run ``call``; never raise: return value or the one-line error (and traceback for bugs)."""
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     out: dict[str, Any] = {"ok": False, "value": None, "error": None, "traceback": None}
     try:
         out["value"] = call()
@@ -149,6 +149,7 @@ def _guarded(call: Callable[[], Any]) -> dict[str, Any]:
         out["error"] = f"internal error: {_last_line(err)}"
         out["traceback"] = traceback.format_exc()
     out["seconds"] = time.perf_counter() - t0
+    out["cpu_seconds"] = time.process_time() - cpu0
     out["peak_rss_mb"] = _peak_rss_mb()
     return out
 
@@ -285,6 +286,7 @@ class _Run:
                 "status": "done" if outcome["ok"] else "failed",
                 "input_fingerprint": outcome.get("input_fingerprint"),
                 "seconds": seconds,
+                "cpu_seconds": round(float(outcome.get("cpu_seconds") or 0.0), 3),
                 "peak_rss_mb": outcome.get("peak_rss_mb"),
                 "error": None if outcome["ok"] else outcome["error"],
                 "traceback": outcome.get("traceback"),
@@ -461,7 +463,9 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
                     error = WORKER_DIED
                 else:  # the job never returned: e.g. the stage cannot be imported on the worker
                     error = f"internal error: {_last_line(err)} (running {fn_name} on a Dask worker)"
-                handle(job, fut, {"ok": False, "value": None, "error": error, "traceback": None, "seconds": 0.0})
+                handle(
+                    job, fut, {"ok": False, "value": None, "error": error, "traceback": None, "seconds": 0.0}
+                )
         del fut, result
         saved = fill(ac)
         if len(finished) > n_finished and not saved:
@@ -492,11 +496,12 @@ def _is_lost(err: BaseException) -> bool:
 
 def _accumulate(state: dict[str, Any], outcome: dict[str, Any]) -> None:
     state["seconds"] = state.get("seconds", 0.0) + float(outcome.get("seconds") or 0.0)
+    state["cpu_seconds"] = state.get("cpu_seconds", 0.0) + float(outcome.get("cpu_seconds") or 0.0)
     state["peak_rss_mb"] = max(state.get("peak_rss_mb", 0.0), float(outcome.get("peak_rss_mb") or 0.0))
 
 
 def _totals(state: dict[str, Any]) -> dict[str, Any]:
-    return {k: state.get(k) for k in ("seconds", "peak_rss_mb", "input_fingerprint")}
+    return {k: state.get(k) for k in ("seconds", "cpu_seconds", "peak_rss_mb", "input_fingerprint")}
 
 
 def results_config_hash(config: Config) -> str:

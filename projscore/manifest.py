@@ -10,6 +10,7 @@ One entry per scene key (``dataset/scene_id``) and stage::
          "params_hash": "<16 hex>",       # hash of the task's stage parameters
          "outputs": ["map.npz", "summary.json"],
          "seconds": 1.234,                # wall time of the stage function on its worker
+         "cpu_seconds": 1.200,            # process CPU time during the call (on a Dask worker: + its own threads)
          "peak_rss_mb": 512.0,            # ru_maxrss of the process that ran the scene (see below)
          "error": null,                   # one-line reason when failed
          "traceback": null,               # full traceback for internal errors (bugs)

@@ -175,16 +175,40 @@ def _search_walls(
         u_foot = (px - p0x) * tx + (py - p0y) * ty
         foot_c = (u_foot - col_u[0]) / (col_u[1] - col_u[0]) if nu > 1 else 0.0
         geo = np.array([px, py, p0x, p0y, tx, ty, nx, ny])
+        # Crop to the bounding box of the usable cells (a wall seen through a door has few): exact,
+        # since every block lies inside it; windows, foot and results shift by the crop origin.
+        r_lo, r_hi, c_lo, c_hi = nv, -1, nu, -1
+        for r in range(nv):
+            for c in range(nu):
+                if usable[r, c]:
+                    r_lo = min(r_lo, r)
+                    r_hi = max(r_hi, r)
+                    c_lo = min(c_lo, c)
+                    c_hi = max(c_hi, c)
+        if r_hi < 0:
+            for k in range(n_yaw):
+                out_size[j, k] = -1
+                out_r0[j, k] = -1
+                out_c0[j, k] = -1
+                out_factor[j, k] = 0.0
+            continue
+        for k in range(n_yaw):
+            lo = max(win_lo[k], c_lo) - c_lo
+            hi = min(win_hi[k], c_hi) - c_lo
+            if win_hi[k] < win_lo[k] or hi < lo:
+                lo, hi = 0, -1
+            win_lo[k] = lo
+            win_hi[k] = hi
         search_wall(
-            usable,
-            el,
-            row_z,
-            col_u,
+            usable[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
+            el[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
+            row_z[r_lo : r_hi + 1].copy(),
+            col_u[c_lo : c_hi + 1].copy(),
             win_lo,
             win_hi,
             sizes_rows,
             sizes_cols,
-            foot_c,
+            foot_c - c_lo,
             zo,
             vfov,
             geo,
@@ -196,6 +220,10 @@ def _search_walls(
             out_c0[j],
             out_factor[j],
         )
+        for k in range(n_yaw):
+            if out_size[j, k] >= 0:
+                out_r0[j, k] += r_lo
+                out_c0[j, k] += c_lo
 
 
 @njit(cache=True)
@@ -262,9 +290,9 @@ class PoseScorer:
         self.thin_flat = np.concatenate([g.thin.ravel() for g in self.grids] + [np.zeros(0, bool)])
         self.rowz_flat = np.concatenate([g.row_z for g in self.grids] + [np.zeros(0)])
         self.colu_flat = np.concatenate([g.col_u for g in self.grids] + [np.zeros(0)])
-        self.geo = np.array(
-            [[*g.p0, *g.tangent, *g.normal] for g in self.grids], dtype=np.float64
-        ).reshape(n, 6)
+        self.geo = np.array([[*g.p0, *g.tangent, *g.normal] for g in self.grids], dtype=np.float64).reshape(
+            n, 6
+        )
         self.wall_angle = np.array([math.atan2(g.tangent[1], g.tangent[0]) for g in self.grids])
         # Per cell: wall index, row, column (for building targets of any subset of walls).
         self.cell_wall = np.repeat(np.arange(n), self.nv * self.nu)
@@ -418,7 +446,13 @@ class PoseScorer:
             diag[sel] = np.hypot(width, height)
             dist[sel] = np.hypot(rho, zc - self.optical_z)
             inc[sel] = np.arccos(np.minimum(1.0, np.abs(np.einsum("ij,ij->i", ray, nrm)) / rho))
-        return {"corners": corners, "area_m2": area, "diagonal_m": diag, "distance_m": dist, "incidence_rad": inc}
+        return {
+            "corners": corners,
+            "area_m2": area,
+            "diagonal_m": diag,
+            "distance_m": dist,
+            "incidence_rad": inc,
+        }
 
     # ------------------------------------------------------------ public API
 

@@ -71,7 +71,9 @@ class ReferenceScorer:
         self.sc = sc
         origin = np.asarray(walls.origin, dtype=np.float64)
         self.grids = [wall_grid(w, origin, vs) for w in walls.walls]
-        ijk = [np.asarray(walls.other_ijk).reshape(-1, 3)] + [np.asarray(w.thick_ijk).reshape(-1, 3) for w in walls.walls]
+        ijk = [np.asarray(walls.other_ijk).reshape(-1, 3)] + [
+            np.asarray(w.thick_ijk).reshape(-1, 3) for w in walls.walls
+        ]
         self.box_owner = np.concatenate([np.full(len(b), i - 1) for i, b in enumerate(ijk)])
         cells = np.concatenate(ijk).astype(np.float64)
         self.box_lo = origin + cells * vs

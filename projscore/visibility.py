@@ -55,7 +55,9 @@ def _pack(ijk: np.ndarray) -> np.ndarray:
     return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
 
 
-def voxel_boundary_mesh(ijk: np.ndarray, origin: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
+def voxel_boundary_mesh(
+    ijk: np.ndarray, origin: np.ndarray, voxel_size: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of the boundary of the union of voxels ``ijk``: vertices (V, 3) float32, triangles (T, 3) uint32."""
     ijk = np.unique(np.asarray(ijk, dtype=np.int64).reshape(-1, 3), axis=0)
     if ijk.shape[0] == 0:
@@ -81,7 +83,9 @@ def voxel_boundary_mesh(ijk: np.ndarray, origin: np.ndarray, voxel_size: float) 
     return xyz, tris
 
 
-def _raycasting_scene(ijk: np.ndarray, origin: np.ndarray, voxel_size: float) -> o3d.t.geometry.RaycastingScene | None:
+def _raycasting_scene(
+    ijk: np.ndarray, origin: np.ndarray, voxel_size: float
+) -> o3d.t.geometry.RaycastingScene | None:
     verts, tris = voxel_boundary_mesh(ijk, origin, voxel_size)
     if tris.shape[0] == 0:
         return None

@@ -335,6 +335,26 @@ def test_rectangle_larger_than_the_image_is_refused() -> None:
         plan_projection((0.0, 0.0, 0.0), corners, CFG)
 
 
+def test_a_rectangle_that_overhangs_the_image_shrinks_only_when_allowed() -> None:
+    # Head-on at 3 m the image is 3 / 1.2 = 2.5 m wide; a 2.6 m rectangle needs scale 2.5 / 2.6.
+    corners = wall_rectangle(np.array([3.0, 0.0, 1.2]), np.array([-1.0, 0.0]), 2.6)
+    with pytest.raises(UnreachableProjection, match="larger than the projector image"):
+        plan_projection((0.0, 0.0, 0.0), corners, CFG)
+    plan = plan_projection((0.0, 0.0, 0.0), corners, CFG, content_size=(1600, 900), min_scale=0.9)
+    assert plan.rect_scale == pytest.approx(2.5 / 2.6, abs=2e-4)
+    np.testing.assert_allclose(plan.surface_corners_m, corners)
+    np.testing.assert_allclose(plan.rect_corners_m.mean(axis=0), corners.mean(axis=0), atol=1e-12)
+    assert plan.image_margin_px >= 0
+    # The content lands exactly on the shrunk rectangle.
+    sim = simulate(plan, CFG, 100)
+    w = np.linalg.norm(plan.rect_corners_m[1] - plan.rect_corners_m[0])
+    h = np.linalg.norm(plan.rect_corners_m[3] - plan.rect_corners_m[0])
+    for corner in np.array([[0, 0], [w, 0], [w, h], [0, h]]):
+        assert np.min(np.linalg.norm(sim["lit_st"] - corner, axis=1)) < 0.01
+    with pytest.raises(UnreachableProjection):
+        plan_projection((0.0, 0.0, 0.0), corners, CFG, min_scale=0.97)
+
+
 def test_letterbox_keeps_the_content_aspect_ratio() -> None:
     corners = wall_rectangle(np.array([3.0, 0.0, 1.2]), np.array([-1.0, 0.0]), 1.6)
     plan = plan_projection((0.0, 0.0, 0.0), corners, CFG, content_size=(800, 800))

@@ -299,7 +299,19 @@ def test_warp_command_writes_a_warp_that_lands_on_the_rectangle(tmp_path: Path, 
     robot = json.loads((out_dir / "robot.json").read_text())
     assert robot["goal"]["pose"]["x"] == pytest.approx(doc["base_pose"]["x_m"])
     assert robot["homography"] == doc["homography"]
-    bad = CliRunner().invoke(
-        cli, ["warp", "--run", str(run), "--scene", "test/room", "--pose", "2.5,2,180", "--out", str(out_dir)]
+    # A live-scored pose: the plan is made for the scorer's rectangle of that pose.
+    pose_dir = tmp_path / "pose"
+    ok = CliRunner().invoke(
+        cli,
+        ["warp", "--run", str(run), "--scene", "test/room", "--pose", "3.5,2,180", "--out", str(pose_dir)],
     )
-    assert bad.exit_code in (0, 1) and "Traceback" not in bad.output
+    assert ok.exit_code == 0, ok.output
+    doc = json.loads((pose_dir / "warp.json").read_text())
+    want = scored_room[2].score_pose(3.5, 2.0, math.pi)
+    np.testing.assert_allclose(doc["surface_corners_m"], want.corners, atol=1e-5)  # walls.json: 1 um
+    assert doc["rect_scale"] >= 0.9 and doc["score"] == pytest.approx(want.score)
+    # Outside the room: score 0, a one-line error, no traceback.
+    bad = CliRunner().invoke(
+        cli, ["warp", "--run", str(run), "--scene", "test/room", "--pose", "20,20,0", "--out", str(out_dir)]
+    )
+    assert bad.exit_code == 1 and "lights no surface" in bad.output and "Traceback" not in bad.output

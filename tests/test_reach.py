@@ -196,5 +196,5 @@ def test_reach_stage_batch_goes_on(tmp_path):
     report = run_stage("reach", tasks, reach_stage.run, Config(), progress=False)
     assert list(report.failed) == ["scannet/bare"] and "no floor" in report.failed["scannet/bare"]
     assert report.done["scannet/room"]["reachable_m2"] > 10
-    for f in reach_stage.OUTPUTS:
+    for f in (*reach_stage.OUTPUTS, "walls.png"):
         assert (run / "scannet" / "room" / f).is_file()

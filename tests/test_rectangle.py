@@ -78,7 +78,9 @@ def test_search_wall_matches_brute_force(seed):
     out = [np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k)]
     geo = np.array([px, py, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0])
     foot_c = (px - col_u[0]) / 0.1
-    search_wall(usable, el, row_z, col_u, lo, hi, sizes_r, sizes_c, foot_c, zo, vfov, geo, 1.0, 1.5, False, *out)
+    search_wall(
+        usable, el, row_z, col_u, lo, hi, sizes_r, sizes_c, foot_c, zo, vfov, geo, 1.0, 1.5, False, *out
+    )
     for j, win in enumerate(windows):
         expect = _brute(usable, el, row_z, col_u, win, vfov, px, py, zo, 1.0, 1.5)
         if expect is None:

@@ -216,7 +216,11 @@ def _scenes():
         Box((1.0, 2.5, 0.0, 1.8, 3.1, 0.9), label=3, instance=21),
         Box((3.5, 1.0, 0.0, 4.2, 1.4, 1.9), label=10, instance=22),
     ]
-    yield "furnished", hand_walls(objects=objs), hand_reach(blocked=[(0.8, 2.3, 2.0, 3.3), (3.3, 0.8, 4.4, 1.6)])
+    yield (
+        "furnished",
+        hand_walls(objects=objs),
+        hand_reach(blocked=[(0.8, 2.3, 2.0, 3.3), (3.3, 0.8, 4.4, 1.6)]),
+    )
     yield "small", hand_walls(size=(3.0, 2.6, 2.4)), hand_reach(size=(3.0, 2.6, 2.4))
 
 
@@ -269,3 +273,59 @@ def test_score_grid_matches_score_position(bare):
     bottom, t2 = score_grid(scorer, cfg, rows=slice(5, None))
     assert np.array_equal(np.maximum(top.score, bottom.score), grid.score)
     assert len(t1) + len(t2) == len(table)
+
+
+def _run_folder(tmp_path, points, scene="room"):
+    import json
+
+    from projscore.io.maps import save_voxel_map
+
+    d = tmp_path / "run" / "synthetic" / scene
+    d.mkdir(parents=True)
+    save_voxel_map(d / "map.npz", build_voxel_map(points))
+    (d / "summary.json").write_text(
+        json.dumps({"scene_id": scene, "dataset": "synthetic", "profile": "scannet"})
+    )
+    return tmp_path / "run", d
+
+
+def test_cli_score_writes_artifacts_deterministically(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from projscore.cli import cli
+    from projscore.io.scores import load_score_grid, load_surfaces
+
+    run, d = _run_folder(tmp_path, box_room((4.0, 3.0, 2.5), spacing=0.03))
+    args = ["score", "--run", str(run), "--step", "0.4", "--angles", "8"]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 0, res.output
+    grid = load_score_grid(d / "scores.npz")
+    table = load_surfaces(d / "surfaces.parquet")
+    assert grid.score.shape[2] == 8 and grid.score.max() > 1.0
+    assert len(table) == int((grid.score > 0).sum())
+    assert np.allclose(np.sort(table.score.to_numpy()), np.sort(grid.score[grid.score > 0]), rtol=1e-6)
+    timing = json.loads((d / "timing.json").read_text())
+    assert timing["poses"] == grid.score.size and timing["ms_per_pose"] > 0
+    first = {n: (d / n).read_bytes() for n in ("scores.npz", "surfaces.parquet", "heatmap.png")}
+    res = CliRunner().invoke(cli, [*args, "--force"])
+    assert res.exit_code == 0, res.output
+    assert [n for n, b in first.items() if (d / n).read_bytes() != b] == []
+
+
+def test_scene_without_walls_scores_zero_with_a_message(tmp_path):
+    import json
+
+    from projscore.batch import SceneTask
+    from projscore.stages import score as score_stage
+
+    pts = box_room((4.0, 3.0, 2.5), spacing=0.04)
+    sem = pts.semantic.copy()
+    sem[sem == NYU40_WALL] = 38  # no wall-labelled cell at all
+    pts = type(pts)(pts.xyz, sem, pts.instance, pts.scene_id, pts.source)
+    run, d = _run_folder(tmp_path, pts)
+    info = score_stage.run(SceneTask("synthetic", "room", d), Config(score=ScoreConfig(step_m=0.5, angles=4)))
+    timing = json.loads((d / "timing.json").read_text())
+    assert timing["message"] and info["best_score_m2"] == 0.0
+    assert (d / "scores.npz").is_file() and (d / "heatmap.png").is_file()

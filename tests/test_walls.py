@@ -173,7 +173,7 @@ def test_no_wall_cells_is_a_scene_error_and_the_batch_goes_on(tmp_path):
     assert list(report.failed) == ["scannet/bare"] and "no cells labelled" in report.failed["scannet/bare"]
     assert report.done["scannet/room"]["walls"] == 4
     assert report.done["scannet/room"]["alpha_m"] == 0.1  # the profile in summary.json selects alpha
-    for f in walls_stage.OUTPUTS:
+    for f in (*walls_stage.OUTPUTS, "walls.png"):
         assert (run / "scannet" / "room" / f).is_file()
     assert walls_stage.find_scene_tasks(run, ["room"])[0].key == "scannet/room"
 

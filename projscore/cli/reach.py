@@ -10,6 +10,7 @@ import click
 from ..batch import run_stage
 from ..stages import reach as reach_stage
 from ..stages.walls import find_scene_tasks
+from ._batch import batch_options, batch_overrides
 from ._common import config_option, seed_option
 from .walls import parse_scenes, run_config
 
@@ -32,15 +33,21 @@ from .walls import parse_scenes, run_config
 )
 @config_option
 @seed_option
-def command(run_dir, scenes, robot_radius, resolution, config_path, seed) -> None:
+@batch_options
+def command(run_dir, scenes, robot_radius, resolution, config_path, seed, workers, scheduler, force) -> None:
     """Write reach.npz, occupancy.pgm/.yaml (ROS map_server) and walls.png for every scene of RUN."""
     cfg = run_config(
         run_dir,
         config_path,
-        {"seed": seed, "reach.robot_radius_m": robot_radius, "reach.resolution_m": resolution},
+        {
+            "seed": seed,
+            "reach.robot_radius_m": robot_radius,
+            "reach.resolution_m": resolution,
+            **batch_overrides(workers, scheduler),
+        },
     )
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes), reach_stage.OUTPUTS)
-    report = run_stage("reach", tasks, reach_stage.run, cfg)
+    report = run_stage("reach", tasks, reach_stage.run, cfg, run_dir=run_dir, force=force)
     for key, info in report.done.items():
         click.echo(
             f"  {key}: {info['reachable_m2']:.1f} of {info['free_m2']:.1f} m^2 free reachable, "

@@ -15,10 +15,21 @@ from ._common import config_option, resolve_config
 
 
 @click.command("score")
-@click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps).")
-@click.option("--step", type=float, default=None, help="Grid step between positions, metres [config: score.step_m, 0.2].")
-@click.option("--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36].")
-@click.option("--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all).")
+@click.option(
+    "--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps)."
+)
+@click.option(
+    "--step",
+    type=float,
+    default=None,
+    help="Grid step between positions, metres [config: score.step_m, 0.2].",
+)
+@click.option(
+    "--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36]."
+)
+@click.option(
+    "--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all)."
+)
 @config_option
 @batch_options
 def command(run_dir, step, angles, scenes, config_path, workers, scheduler, force) -> None:

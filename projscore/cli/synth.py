@@ -26,9 +26,15 @@ from ._common import config_option, resolve_config, seed_option
 )
 @click.option("--workers", type=int, default=1, show_default=True, help="Scenes generated in parallel processes.")
 @click.option("--force", is_flag=True, help="Regenerate scenes that are already complete.")
+@click.option(
+    "--pictures",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Also write a PNG (top view + rendered view) of the first scene of each profile into this folder.",
+)
 @seed_option
 @config_option
-def command(profile, scenes, suite, out, workers, force, seed, config_path) -> None:
+def command(profile, scenes, suite, out, workers, force, pictures, seed, config_path) -> None:
     """Write synthetic scenes (mesh/scan/renders + ground_truth.json) as OUT/<profile>/<scene>."""
     cfg = resolve_config(config_path, {"seed": seed})
     if suite is None and profile is None:
@@ -40,6 +46,11 @@ def command(profile, scenes, suite, out, workers, force, seed, config_path) -> N
         f"synth: {len(report.done)} written, {len(report.skipped)} already complete, "
         f"{len(report.failed)} failed -> {out}"
     )
+    if pictures is not None:
+        from ..report.synth_plots import write_profile_pictures
+
+        for path in write_profile_pictures(jobs, pictures):
+            click.echo(f"picture: {path}")
     for key, msg in sorted(report.failed.items()):
         click.echo(f"  {key}: {msg}", err=True)
     if report.failed:

@@ -9,6 +9,7 @@ import click
 
 from ..batch import run_stage
 from ..stages import walls as walls_stage
+from ._batch import batch_options, batch_overrides
 from ._common import config_option, resolve_config, seed_option
 
 
@@ -38,11 +39,14 @@ def parse_scenes(scenes: str | None) -> list[str] | None:
 )
 @config_option
 @seed_option
-def command(run_dir, scenes, alpha, config_path, seed) -> None:
+@batch_options
+def command(run_dir, scenes, alpha, config_path, seed, workers, scheduler, force) -> None:
     """Write walls.json, walls.npz and walls.png for every scene of RUN."""
-    cfg = run_config(run_dir, config_path, {"seed": seed, "walls.alpha_m": alpha})
+    cfg = run_config(
+        run_dir, config_path, {"seed": seed, "walls.alpha_m": alpha, **batch_overrides(workers, scheduler)}
+    )
     tasks = walls_stage.find_scene_tasks(run_dir, parse_scenes(scenes), walls_stage.OUTPUTS)
-    report = run_stage("walls", tasks, walls_stage.run, cfg)
+    report = run_stage("walls", tasks, walls_stage.run, cfg, run_dir=run_dir, force=force)
     for key, info in report.done.items():
         click.echo(
             f"  {key}: {info['walls']} walls, {info['wall_length_m']:.1f} m total (alpha {info['alpha_m']} m), "

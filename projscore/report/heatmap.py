@@ -26,7 +26,9 @@ def write_heatmap(
     fig, ax = plt.subplots(figsize=(7, 6), dpi=110)
     shown = np.ma.masked_where(best <= 0, best)
     vmax = float(best.max()) if best.size and best.max() > 0 else 1.0
-    im = ax.imshow(shown, origin="lower", extent=extent, cmap="viridis", vmin=0, vmax=vmax, interpolation="nearest")
+    im = ax.imshow(
+        shown, origin="lower", extent=extent, cmap="viridis", vmin=0, vmax=vmax, interpolation="nearest"
+    )
     fig.colorbar(im, ax=ax, label="best score over yaws (m$^2$)")
     if walls is not None:
         for i, wall in enumerate(walls.walls):
@@ -34,8 +36,10 @@ def write_heatmap(
             mid = (np.asarray(wall.p0) + np.asarray(wall.p1)) / 2
             ax.annotate(str(i), mid, color="tab:red", fontsize=7)
     if reach is not None and np.all(np.isfinite(reach.start_xy)):
-        ax.plot(*reach.start_xy, marker="*", color="white", markeredgecolor="black", markersize=14, label="start")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.plot(
+            *reach.start_xy, marker="*", color="white", markeredgecolor="black", markersize=14, label="start"
+        )
+        ax.legend(loc="best", fontsize=8)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_aspect("equal")

@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from ..io import atomic_path  # noqa: E402
@@ -45,14 +46,14 @@ def dataset_colours(profiles: Mapping[str, str]) -> dict[str, str]:
     return out
 
 
-def save_figure(fig: plt.Figure, stem: str | Path, dpi: int = 110) -> list[Path]:
+def save_figure(fig: plt.Figure, stem: str | Path, dpi: int = 110, tight: bool = True) -> list[Path]:
     """Write ``stem.png`` and ``stem.pdf`` (no timestamps / software tags); close the figure."""
     stem = Path(stem)
     paths = []
     for suffix, meta in ((".png", {"Software": None}), (".pdf", {"CreationDate": None, "Producer": None})):
         path = stem.with_suffix(suffix)
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, metadata=meta, bbox_inches="tight")
+            fig.savefig(tmp, dpi=dpi, metadata=meta, bbox_inches="tight" if tight else None)
         paths.append(path)
     plt.close(fig)
     return paths
@@ -209,9 +210,23 @@ def plot_gallery(
     n = max(1, len(scenes))
     ncols = min(ncols, n)
     nrows = math.ceil(n / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.9 * nrows), squeeze=False)
+    # Fixed margins (no tight layout: with dozens of panels it dominates the report's run time).
+    top_in, panel_w, panel_h = 0.9, 4.0, 3.6
+    fig_w, fig_h = panel_w * ncols + 1.2, panel_h * nrows + top_in
+    fig, axes = plt.subplots(nrows, ncols, figsize=(fig_w, fig_h), squeeze=False)
+    fig.subplots_adjust(
+        left=0.5 / fig_w,
+        right=1 - 1.2 / fig_w,
+        bottom=0.45 / fig_h,
+        top=1 - top_in / fig_h,
+        wspace=0.3,
+        hspace=0.4,
+    )
     for ax in axes.ravel()[len(scenes) :]:
         ax.axis("off")
+    vmax = max([float(sc.scores.score.max()) for sc in scenes] + [1e-6])
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")
+    im = None
     for ax, sc in zip(axes.ravel(), scenes):
         s = sc.scores
         best = s.score.max(axis=2).astype(np.float64)
@@ -220,9 +235,9 @@ def plot_gallery(
         half = s.step_m / 2
         extent = (x0 - half, x0 + (w - 1) * s.step_m + half, y0 - half, y0 + (h - 1) * s.step_m + half)
         shown = np.ma.masked_where(best <= 0, best)
-        cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")
-        im = ax.imshow(shown, origin="lower", extent=extent, cmap=cmap, interpolation="nearest")
-        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.03).set_label("best score [m²]", fontsize=7)
+        im = ax.imshow(
+            shown, origin="lower", extent=extent, cmap=cmap, interpolation="nearest", vmin=0, vmax=vmax
+        )
         if sc.ground_truth is not None:
             for gw in sc.ground_truth.walls:
                 ax.plot(
@@ -238,10 +253,12 @@ def plot_gallery(
         r = pr.get(sc.key)
         if r is not None and len(r.surfaces):
             c = r.surfaces[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
-            for corners, label in zip(c, r.surfaces["label"]):
-                ax.plot(
-                    corners[:2, 0], corners[:2, 1], color="tab:green" if label == "TP" else "tab:red", lw=2.2
-                )
+            is_tp = (r.surfaces["label"] == "TP").to_numpy()
+            segs = c[:, :2, :2]
+            # FP first so that true positives on the same wall stay visible on top.
+            for sel, colour in ((~is_tp, "tab:red"), (is_tp, "tab:green")):
+                if sel.any():
+                    ax.add_collection(LineCollection(segs[sel], colors=colour, linewidths=2.2))
         if best.max() > 0:
             iy, ix = np.unravel_index(int(np.argmax(best)), best.shape)
             k = int(np.argmax(s.score[iy, ix]))
@@ -267,10 +284,10 @@ def plot_gallery(
         ),
     ]
     fig.legend(
-        handles=handles, loc="upper center", ncol=5, fontsize=8, bbox_to_anchor=(0.5, 1.0 + 0.02 / nrows)
+        handles=handles, loc="upper center", ncol=5, fontsize=8, bbox_to_anchor=(0.5, 1 - 0.35 / fig_h)
     )
-    fig.suptitle(
-        "Score heat maps (best over yaws) with the chosen surfaces", y=1.0 + 0.05 / nrows, fontsize=11
-    )
-    fig.tight_layout()
-    return save_figure(fig, stem, dpi=80)
+    fig.suptitle("Score heat maps (best over yaws) with the chosen surfaces", y=1 - 0.08 / fig_h, fontsize=11)
+    if im is not None:
+        cax = fig.add_axes((1 - 0.9 / fig_w, 0.45 / fig_h, 0.15 / fig_w, 1 - (top_in + 0.45) / fig_h))
+        fig.colorbar(im, cax=cax).set_label("best score over yaws [m²] (shared scale)", fontsize=8)
+    return save_figure(fig, stem, dpi=80, tight=False)

@@ -235,15 +235,15 @@ def _fig3b_text(res: StudyResults) -> list[str]:
                 f" The paper's MORPHIA approaches 3.0 m and crosses 2.5 m at 5.0 m: ours ends "
                 f"{_diff(dmax, 3.0, 'm', 2)}"
                 + ("" if math.isnan(r25) else f" and crosses {_diff(r25, 5.0, 'm')} in radius")
-                + "; the far end of the curve is set by how far apart good walls and reachable starts are, i.e. room size."
+                + "; at large radii the curve is the mean distance from a start to its scene's best pose, so it grows with room size."
             )
         elif prof == "scannet":
-            head += f" The paper's ScanNet converges to 1.3 m at 10 m: ours is {_diff(dmax, 1.3, 'm', 2)}, in line with its smaller rooms."
+            head += f" The paper's ScanNet converges to 1.3 m at 10 m: ours is {_diff(dmax, 1.3, 'm', 2)}."
         elif prof == "hypersim":
             head += (
                 " The paper's Hypersim crosses 2.5 m at about 4.2 m: ours "
                 + (
-                    "never does, its scenes being smaller"
+                    f"stays below it up to {rmax:.1f} m (plateau {fmt(dmax, 2)} m)"
                     if math.isnan(r25)
                     else f"crosses {_diff(r25, 4.2, 'm')}"
                 )
@@ -270,7 +270,7 @@ def _pr_text(res: StudyResults) -> list[str]:
         lines.append(
             f"- **{ds}**: precision {fmt(row['precision_pct'])} % ({_diff(row['precision_pct'], PAPER_PRECISION_PCT, 'points')}), "
             f"recall {fmt(row['recall_pct'])} % ({_diff(row['recall_pct'], PAPER_RECALL_PCT, 'points')}), "
-            f"F1 {fmt(row['f1_pct'])} % ({_diff(row['f1_pct'], PAPER_F1_PCT, 'points')}) over {int(row['scenes'])} scenes "
+            f"F1 {fmt(row['f1_pct'])} % ({_diff(row['f1_pct'], PAPER_F1_PCT, 'points')}) over {int(row['scenes'])} scene(s) "
             f"(TP {int(row['tp'])}, FP {int(row['fp'])}, FN {int(row['fn'])}). Of the false positives {obstructed} are more "
             f"than 15 % obstructed or off the wall's real extent and {nowall} lie on no real wall (a wall extracted "
             f"where the ground truth has none); the false negatives are free regions on walls that no true positive covers."
@@ -307,7 +307,7 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
         "# projscore study report",
         "",
         f"Run `{run.run_dir.name}` ({cfg_line or 'config hash unknown'}); datasets: "
-        + ", ".join(f"{ds} ({n} scenes, {res.profiles[ds]} profile)" for ds, n in n_by_ds.items())
+        + ", ".join(f"{ds} ({n} scene(s), {res.profiles[ds]} profile)" for ds, n in n_by_ds.items())
         + f"; seed {run.config.seed}. Every number below is computed from the run's artifacts; the paper's "
         "values are quoted from its section 4. Start poses are drawn per dataset by picking a scene uniformly "
         "and then a reachable cell uniformly; the same starts serve every radius.",

@@ -120,7 +120,7 @@ def scene_figure(scene: SceneDescription, path: Path, title: str = "") -> None:
     sm = build_mesh(scene)
     pos, yaw = _view_pose(scene)
     img = render_view(sm, pos, yaw)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), gridspec_kw={"width_ratios": [1.15, 1]})
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.15, 1]})
     draw_top_view(axes[0], scene)
     axes[0].plot(pos[0], pos[1], marker="^", color="k", ms=6, zorder=6)
     axes[0].arrow(pos[0], pos[1], 0.6 * math.cos(yaw), 0.6 * math.sin(yaw), head_width=0.12, color="k", zorder=6)
@@ -139,3 +139,20 @@ def scene_figure(scene: SceneDescription, path: Path, title: str = "") -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=90, metadata={"Software": None})
     plt.close(fig)
+
+
+def write_profile_pictures(jobs: list, folder: Path) -> list[Path]:
+    """One PNG per profile (its first job's scene) as ``folder/<profile>_<scene_id>.png``."""
+    from ..datasets.synthetic.generator import generate_scene
+
+    written = []
+    seen: set[str] = set()
+    for job in jobs:
+        if job.profile in seen:
+            continue
+        seen.add(job.profile)
+        scene = generate_scene(job.profile, job.scene_id, job.seed)
+        path = Path(folder) / f"{job.profile}_{job.scene_id}.png"
+        scene_figure(scene, path)
+        written.append(path)
+    return written

@@ -5,7 +5,7 @@ projector's aspect ratio).  Drawn in order: the thin cells of the target wall
 (light grey squares), the thin cells of the other walls (darker grey), the
 other occupied cells in view (B_other, small dark red points: furniture,
 pictures, anything that is not wall), the warped frame blended on top (where
-it is lit), the target rectangle's outline (green) and the projector image
+the content is), the target rectangle's outline (green) and the projector image
 border.  Geometry only: what is drawn is where each cell projects, not a
 rendering with occlusion.
 """
@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
 from ..io import atomic_path  # noqa: E402
-from ..projector import ProjectionPlan, project_points  # noqa: E402
+from ..projector import ProjectionPlan, project_points, warp_content  # noqa: E402
 from ..types import Wall, WallSet  # noqa: E402
 
 
@@ -72,19 +72,26 @@ def render_warp_preview(
         for i, wall in enumerate(walls.walls):
             quads = _projected_quads(wall_cell_quads(wall, walls.origin, walls.voxel_size), plan)
             colour = "#d9d9d9" if i == wall_id else "#6f6f6f"
-            ax.add_collection(PolyCollection(quads, facecolors=colour, edgecolors="none", zorder=1))
+            # Edges in the face colour close the anti-aliasing seams between neighbouring cells.
+            ax.add_collection(
+                PolyCollection(quads, facecolors=colour, edgecolors=colour, linewidths=0.4, zorder=1)
+            )
         other = np.asarray(walls.other_ijk)
         if len(other):
             centres = np.asarray(walls.origin) + (other.astype(np.float64) + 0.5) * walls.voxel_size
             px, depth = project_points(centres, plan.projector_to_map, plan.k_matrix)
             keep = (depth > 0) & (px[:, 0] >= -0.5) & (px[:, 0] < w) & (px[:, 1] >= -0.5) & (px[:, 1] < h)
-            ax.scatter(px[keep, 0], px[keep, 1], s=2, c="#8b1a1a", linewidths=0, zorder=2)
+            ax.scatter(
+                px[keep, 0], px[keep, 1], s=6, c="#b22222", linewidths=0, zorder=2, label="other cells"
+            )
     img = np.asarray(warped)
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
     step = max(1, int(round(w / 960)))  # half resolution is plenty for a preview
     small = img[::step, ::step, :3][..., ::-1].astype(np.float32) / 255.0  # BGR (OpenCV) -> RGB
-    lit = (small.max(axis=2) > 0).astype(np.float32)
+    # Where the content is (black content pixels included): the warp of an all-ones image.
+    ones = np.ones((plan.content_size_px[1], plan.content_size_px[0]), np.float32)
+    lit = warp_content(ones, plan)[::step, ::step].astype(np.float32)
     rgba = np.dstack([small, 0.85 * lit])
     ax.imshow(rgba, extent=(-0.5, w - 0.5, h - 0.5, -0.5), interpolation="nearest", zorder=3)
     rect = np.vstack([plan.rect_corners_px, plan.rect_corners_px[:1]])

@@ -15,7 +15,7 @@ from ..reach import build_reach
 from ..types import ReachMap, VoxelMap
 from .walls import write_diagnostic
 
-OUTPUTS = ("reach.npz", "occupancy.pgm", "occupancy.yaml", "walls.png")
+OUTPUTS = ("reach.npz", "occupancy.pgm", "occupancy.yaml")  # walls.png: see stages.walls
 
 
 def reach_hash(config: Config) -> str:

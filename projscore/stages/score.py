@@ -16,9 +16,13 @@ from tqdm import tqdm
 
 from ..batch import SceneTask, results_config_hash
 from ..config import Config
+from ..errors import SceneError
 from ..io import write_json_atomic
+from ..io.reach import load_reach
 from ..io.scores import save_score_grid, save_surfaces
+from ..io.walls import load_walls
 from ..score import PoseScorer, grid_spec, score_grid
+from ..types import UNKNOWN, Grid2D, ReachMap, WallSet
 
 OUTPUTS = ("scores.npz", "surfaces.parquet", "heatmap.png", "timing.json")
 
@@ -29,25 +33,41 @@ def _walls_and_reach(scene_dir: Path, config: Config):
     return walls_stage.ensure_walls_and_reach(scene_dir, config)
 
 
+def _empty_scene() -> tuple[WallSet, ReachMap]:
+    grid = Grid2D(np.zeros(2), 1.0, (1, 1))
+    reach = ReachMap(
+        grid, np.full((1, 1), UNKNOWN, np.int8), np.zeros((1, 1), bool), np.full((1, 1), np.inf, np.float32),
+        np.zeros(2), 0.0, 0.0,
+    )  # fmt: skip
+    return WallSet((), np.zeros((0, 3), np.int32), 1.0, np.zeros(3), 0.0), reach
+
+
 def run(task: SceneTask, config: Config) -> dict:
     """Score every pose of one scene and write its artifacts; returns counts and seconds."""
     from ..report.heatmap import write_heatmap
 
     scene_dir = Path(task.scene_dir)
     times: dict[str, float] = {}
+    messages = []
     t0 = time.perf_counter()
-    walls, reach = _walls_and_reach(scene_dir, config)
+    try:
+        walls, reach = _walls_and_reach(scene_dir, config)
+        # Score from the artifacts as stored, so a fresh run and a rerun see identical (rounded) inputs.
+        walls, reach = load_walls(scene_dir), load_reach(scene_dir / "reach.npz")
+    except SceneError as err:
+        # A scene that has no walls or no floor to stand on scores 0 everywhere; that is a result.
+        messages.append(f"walls/reach could not be built ({err}): every score is 0")
+        walls, reach = _empty_scene()
     times["walls_and_reach_s"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     scorer = PoseScorer(walls, reach, config)
     times["setup_s"] = time.perf_counter() - t0
 
-    messages = []
-    if not walls.walls:
+    if not walls.walls and not messages:
         messages.append("no walls: every score is 0")
     n_reachable = int(reach.reachable().sum())
-    if n_reachable == 0:
+    if n_reachable == 0 and not messages:
         messages.append("empty reachable area: every score is 0")
     _, (h, w) = grid_spec(reach, config.score.step_m)
     show = bool(task.param("progress", False))

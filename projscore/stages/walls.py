@@ -20,7 +20,7 @@ from ..io.walls import load_walls, save_walls, walls_config_hash
 from ..types import ReachMap, VoxelMap, WallSet
 from ..walls import extract_walls
 
-OUTPUTS = ("walls.json", "walls.npz", "walls.png")
+OUTPUTS = ("walls.json", "walls.npz")  # walls.png is a diagnostic both walls and reach rewrite: not tracked
 
 
 def find_scene_tasks(

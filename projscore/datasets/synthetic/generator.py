@@ -304,7 +304,7 @@ class _Builder:
             p_chamfer, p_niche = 0.4, 0.35
         elif self.profile == "morphia":
             self.height = round(rng.uniform(2.45, 2.7), 2)
-            area = rng.uniform(45.0, 90.0)
+            area = rng.uniform(50.0, 92.0)
             w = round(rng.uniform(7.0, 11.0), 2)
             d = round(max(5.0, area / w), 2)
             n = int(rng.integers(3, 6))
@@ -746,6 +746,24 @@ class _Builder:
                 if ok and self.objects[-1].shape == "table":
                     anchors.append(self.objects[-1])
 
+    def furnish_extra(self, room: Room) -> None:
+        """Large rooms get more: extra furniture along walls and groups in the open (richly furnished)."""
+        rng = self.rng
+        per_item_m2 = {"hypersim": 5.0, "morphia": 9.0}.get(self.profile)
+        if per_item_m2 is None:
+            return
+        wall_keys = ["cabinet", "shelves", "bookshelf", "sideboard", "armchair_wall", "dresser"]
+        free_keys = ["armchair", "plant", "lamp", "table", "coffee_table", "plant", "box"]
+        for _ in range(int(room.area_m2() / per_item_m2)):
+            if rng.random() < 0.45:
+                self.place_against_wall(_WALL_ITEMS[wall_keys[int(rng.integers(len(wall_keys)))]], room.id)
+                continue
+            key = free_keys[int(rng.integers(len(free_keys)))]
+            if self.place_free(_FREE_ITEMS[key], room.id) and key == "table":
+                table = self.objects[-1]
+                for _ in range(int(rng.integers(2, 5))):
+                    self.place_free(_FREE_ITEMS["chair"], room.id, near=table)
+
     # -------------------------------------------------------------- result
 
     def build(self) -> SceneDescription:
@@ -754,6 +772,7 @@ class _Builder:
         self.openings_layout(plans)
         for room in self.rooms:
             self.furnish(room)
+            self.furnish_extra(room)
         scene = SceneDescription(
             scene_id=self.scene_id,
             profile=self.profile,

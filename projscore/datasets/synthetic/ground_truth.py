@@ -176,7 +176,8 @@ def wall_map_agreement(
     """How well wall-labelled map cells match the ground-truth wall planes.
 
     * ``rms_m``: RMS distance of wall cells' means to the plane of the nearest GT
-      wall face (cells within ``2 * voxel`` of some face rectangle);
+      wall face (cells within ``2 * voxel`` of some face rectangle, away from
+      door and window reveals);
     * ``near_fraction``: fraction of wall cells that lie that close to a face;
     * ``free_coverage``: fraction of the GT free area (sampled every
       ``sample_step_m``) with a wall cell mean within one voxel;
@@ -196,6 +197,13 @@ def wall_map_agreement(
         rel = pts[:, :2] - p0
         u, dist = rel @ d, rel @ n
         inside = (u >= 0) & (u <= length) & (pts[:, 2] >= w["z_min_m"]) & (pts[:, 2] <= w["z_max_m"])
+        # The reveals of doors and windows are wall too, but perpendicular to the face: leave them out.
+        for b in w.get("blocked", []):
+            if b["reason"] in ("door", "doorway", "window"):
+                m = voxel_size_m
+                inside &= ~(
+                    (u > b["u0_m"] - m) & (u < b["u1_m"] + m) & (pts[:, 2] > b["z0_m"] - m) & (pts[:, 2] < b["z1_m"] + m)
+                )
         close = inside & (np.abs(dist) < np.abs(best))
         best[close] = dist[close]
         if length > 0.5:

@@ -1,0 +1,207 @@
+"""Synthetic homes: ground truth by hand, determinism, layouts, and round trips through the real adapters."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from projscore.cli import cli
+from projscore.config import Config, SynthConfig
+from projscore.datasets import get_adapter
+from projscore.datasets.synthetic.generator import PROFILES, _obb_overlap, generate_scene, point_in_polygon
+from projscore.datasets.synthetic.ground_truth import (
+    read_ground_truth,
+    scene_truth,
+    wall_map_agreement,
+    write_ground_truth,
+)
+from projscore.datasets.synthetic.mesh import build_mesh
+from projscore.datasets.synthetic.scene import Opening, Room, SceneDescription, SceneObject, WallFace
+from projscore.datasets.synthetic.suite import plan, run
+from projscore.ndt import build_voxel_map
+
+SMALL = SynthConfig(image_width_px=48, image_height_px=36, frames_per_camera=6, morphia_points_per_m2=150.0)
+CLEAN = dataclasses.replace(SMALL, scan_noise_scale=0.0, scan_defects=False)
+
+
+def _hand_scene() -> SceneDescription:
+    """A 4 x 3 x 2.5 m room: a picture (south), a sofa (north), a chair turned 45 deg (east), a window (west)."""
+    h = 2.5
+    corners = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0)]
+    faces = tuple(
+        WallFace(i, 0, corners[i], corners[(i + 1) % 4], 0.2, 0.0, h, i + 1, True) for i in range(4)
+    )
+    room = Room(0, "living", tuple(corners), 5, 6)
+    window = Opening("window", (-0.1, 1.5), (0.0, -1.0), 1.0, 0.9, 2.1, 0.2, 10)
+    objects = (
+        SceneObject(7, 11, "picture", "box", (1.5, 0.015, 1.5), (1.0, 0.02, 0.6), 0.0, 0, 0),
+        SceneObject(8, 6, "sofa", "sofa", (2.0, 2.5, 0.4), (2.0, 0.9, 0.8), math.pi, 0, 2),
+        SceneObject(9, 5, "chair", "chair", (3.5, 1.5, 0.45), (0.5, 0.5, 0.9), math.pi / 4, 0, -1),
+        SceneObject(10, 9, "window", "pane", (-0.1, 1.5, 1.5), (0.99, 0.03, 1.19), -math.pi / 2, 0, 3),
+    )
+    return SceneDescription("hand", "scannet", 0, h, (room,), faces, (window,), objects)
+
+
+def test_ground_truth_matches_hand_computed_areas(tmp_path: Path) -> None:
+    scene = _hand_scene()
+    scene.validate()
+    truths = scene_truth(scene)
+    res2 = 0.01**2
+    areas = [t.free_area_m2 for t in truths]
+    assert [t.mask.shape for t in truths] == [(250, 400), (250, 300), (250, 400), (250, 300)]
+    assert areas[0] == pytest.approx(10.0 - 1.0 * 0.6, abs=0.5 * res2)  # picture
+    assert areas[2] == pytest.approx(10.0 - 2.0 * 0.8, abs=0.5 * res2)  # sofa flush within 0.6 m
+    assert areas[3] == pytest.approx(7.5 - 1.0 * 1.2, abs=0.5 * res2)  # window
+    # The turned chair: only its part within 0.6 m of the east wall counts; its full diagonal is inside.
+    half_diag = 0.25 * math.sqrt(2)
+    chair = 2 * half_diag * 0.9
+    assert areas[1] == pytest.approx(7.5 - chair, abs=(2 * half_diag + 0.9) * 0.01)
+    south = truths[0].mask
+    assert not south[150, 150] and south[100, 50] and south[200, 150]  # picture centre (1.5, 1.5) blocked
+    north = truths[2].mask
+    assert not north[40, 200] and north[90, 200]  # below and above the sofa's top at 0.8 m
+    write_ground_truth(scene, tmp_path)
+    doc, masks = read_ground_truth(tmp_path)
+    assert [w["mask_key"] for w in doc["walls"]] == sorted(masks)
+    for w, t in zip(doc["walls"], truths):
+        assert masks[w["mask_key"]].dtype == bool
+        np.testing.assert_array_equal(masks[w["mask_key"]], t.mask)
+        assert np.allclose(w["normal"], t.face.normal)
+    # Pushing the sofa 0.7 m away from the wall frees the wall behind it.
+    far = dataclasses.replace(scene.objects[1], center=(2.0, 1.85, 0.4))
+    moved = dataclasses.replace(scene, objects=(scene.objects[0], far, *scene.objects[2:]))
+    assert scene_truth(moved)[2].free_area_m2 == pytest.approx(10.0, abs=res2)
+
+
+def test_description_json_round_trip_and_mesh_labels() -> None:
+    scene = generate_scene("morphia", "apartment_01", 5)
+    assert SceneDescription.from_dict(scene.to_dict()) == scene
+    sm = build_mesh(scene)
+    assert len(sm.face_semantic) == len(sm.mesh.faces) == len(sm.face_instance)
+    ids = {o.instance for o in scene.objects} | {f.instance for f in scene.faces}
+    assert ids <= set(sm.face_instance.tolist())
+    dense = build_mesh(scene, max_edge_m=0.1)
+    edges = np.asarray(dense.mesh.vertices)[np.asarray(dense.mesh.edges_unique)]
+    planar = np.isin(dense.face_semantic, [1, 2, 22])
+    assert planar.any() and abs(dense.mesh.area - sm.mesh.area) / sm.mesh.area < 0.01
+    lengths = np.linalg.norm(edges[:, 0] - edges[:, 1], axis=1)
+    assert np.percentile(lengths, 90) <= 0.1 * math.sqrt(2) + 1e-9
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_layouts_are_valid_homes(profile: str) -> None:
+    slanted = short = niches = 0
+    for seed in range(6):
+        scene = generate_scene(profile, "s", seed)
+        scene.validate()
+        area = sum(r.area_m2() for r in scene.rooms)
+        if profile == "morphia":
+            assert 42.0 <= area <= 95.0 and len(scene.rooms) >= 3
+            assert sum(o.nyu40 == 11 for o in scene.objects) >= 5
+        for f in scene.faces:
+            d = f.direction
+            slanted += min(abs(d[0]), abs(d[1])) > 0.1
+            short += f.length_m < 0.6
+        niches += sum(len(r.polygon) > 6 for r in scene.rooms)
+        floor = [o for o in scene.objects if o.z_range[0] < 0.3 and o.shape not in ("pane", "door_leaf")]
+        for o in floor:
+            poly = np.asarray(scene.rooms[o.room].polygon)
+            assert point_in_polygon(o.footprint(), poly).all(), o
+        for i, a in enumerate(floor):
+            for b in floor[i + 1 :]:
+                if "chair" in (a.name, b.name):
+                    continue  # chairs are pushed under desks and tables
+                assert not _obb_overlap(a.footprint(), b.footprint()), (a.name, b.name)
+    assert slanted > 0 and short > 0 and niches > 0
+
+
+def _all_bytes(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def test_same_seed_same_bytes_whatever_the_workers(tmp_path: Path) -> None:
+    jobs = plan("scannet", 2, 7) + plan("morphia", 1, 7) + plan("hypersim", 1, 7)
+    a = run(jobs, tmp_path / "a", SMALL, workers=1)
+    b = run(jobs, tmp_path / "b", SMALL, workers=2)
+    assert not a.failed and not b.failed, (a.failed, b.failed)
+    files_a, files_b = _all_bytes(tmp_path / "a"), _all_bytes(tmp_path / "b")
+    assert files_a.keys() == files_b.keys() and len(files_a) > 20
+    assert [k for k in files_a if files_a[k] != files_b[k]] == []
+    other = run(plan("scannet", 1, 8), tmp_path / "c", SMALL)
+    ply = "scannet/scene0000_00/scene0000_00_vh_clean_2.labels.ply"
+    assert (tmp_path / "c" / ply).read_bytes() != files_a[ply]
+    again = run(jobs, tmp_path / "a", SMALL, workers=1)
+    assert len(again.skipped) == len(jobs) and not again.done
+
+
+def _agreement(root: Path, profile: str, cfg: SynthConfig) -> dict[str, float]:
+    run(plan(profile, 1, 3), root, cfg)
+    adapter = get_adapter(profile)
+    (scene_id,) = adapter.list_scenes(root / profile)
+    points = adapter.load(root / profile, scene_id, Config())
+    vmap = build_voxel_map(points)
+    doc, masks = read_ground_truth(adapter.scene_dir(root / profile, scene_id))
+    return wall_map_agreement(doc, masks, vmap.mean, vmap.semantic, vmap.voxel_size)
+
+
+@pytest.mark.parametrize("profile", ["scannet", "morphia"])
+def test_scan_round_trip_walls_present_and_noise_visible(tmp_path: Path, profile: str) -> None:
+    noisy = _agreement(tmp_path / "noisy", profile, SMALL)
+    clean = _agreement(tmp_path / "clean", profile, CLEAN)
+    # Walls are where the ground truth says, after axisAlignment / label maps.
+    assert clean["walls_seen"] == 1.0 and clean["free_coverage"] > 0.95 and clean["near_fraction"] > 0.85
+    assert clean["rms_m"] < 0.008  # cell means in room corners are a few mm off both planes
+    assert noisy["walls_seen"] >= 0.9 and noisy["free_coverage"] > 0.8 and noisy["near_fraction"] > 0.8
+    # Noise and holes show in the numbers.
+    assert noisy["rms_m"] > clean["rms_m"] + 0.005 and noisy["rms_m"] < 0.08
+    assert noisy["free_coverage"] < clean["free_coverage"]
+
+
+def test_hypersim_round_trip_walls_on_planes(tmp_path: Path) -> None:
+    cfg = dataclasses.replace(SMALL, image_width_px=96, image_height_px=72, frames_per_camera=16)
+    got = _agreement(tmp_path, "hypersim", cfg)
+    assert got["near_fraction"] > 0.85 and got["rms_m"] < 0.008 and got["walls_seen"] >= 0.9
+
+
+def test_cli_writes_then_skips_and_rejects_bad_input(tmp_path: Path) -> None:
+    runner = CliRunner()
+    args = ["synth", "--profile", "scannet", "--scenes", "2", "--seed", "4", "--out", str(tmp_path)]
+    first = runner.invoke(cli, args)
+    assert first.exit_code == 0, first.output
+    assert "2 written" in first.output
+    folder = tmp_path / "scannet" / "scene0001_00"
+    for name in (
+        "scene0001_00_vh_clean_2.labels.ply",
+        "scene0001_00_vh_clean_2.0.010000.segs.json",
+        "scene0001_00.aggregation.json",
+        "scene0001_00.txt",
+        "ground_truth.json",
+        "ground_truth_masks.npz",
+    ):
+        assert (folder / name).is_file(), name
+    second = runner.invoke(cli, args)
+    assert second.exit_code == 0 and "2 already complete" in second.output
+    bad = runner.invoke(cli, ["synth", "--out", str(tmp_path)])
+    assert bad.exit_code == 1 and "give --profile" in bad.output
+    zero = runner.invoke(cli, ["synth", "--profile", "morphia", "--scenes", "0", "--out", str(tmp_path)])
+    assert zero.exit_code == 1 and "--scenes must be at least 1" in zero.output
+
+
+def test_scannet_files_are_in_a_raw_frame(tmp_path: Path) -> None:
+    from projscore.datasets._ply import read_ply
+    from projscore.datasets.scannet import read_axis_alignment
+
+    run(plan("scannet", 1, 2), tmp_path, SMALL)
+    folder = tmp_path / "scannet" / "scene0000_00"
+    ply = read_ply(folder / "scene0000_00_vh_clean_2.labels.ply")
+    raw = np.stack([ply["vertex"][k] for k in "xyz"], 1).astype(np.float64)
+    m = read_axis_alignment(folder / "scene0000_00.txt")
+    assert not np.allclose(m, np.eye(4))
+    aligned = raw @ m[:3, :3].T + m[:3, 3]
+    assert abs(np.percentile(aligned[:, 2], 1)) < 0.1  # floor at z = 0 only after alignment
+    assert ply["vertex"]["label"].dtype == np.uint16 and set(np.unique(ply["vertex"]["label"])) >= {1, 2}
