@@ -7,7 +7,8 @@ the latency of both methods.  Must show (issue): PSO reaches >= 95 % of the
 grid optimum in >= 95 % of the queries with <= 1000 evaluations.
 
 Scene: ``--run RUN --scene DATASET/SCENE`` uses a scored run folder
-(walls, reach.npz, scores.npz); without it a furnished box room (the test
+(walls, reach.npz, scores.npz, surfaces.parquet; the run's scores must come
+from the default config, which the live scorer uses too); without it a furnished box room (the test
 fixture ``tests/rooms.py``) is built and scored in memory.
 
     .venv/bin/python benchmarks/bench_query.py --queries 200 [--run RUN --scene DATASET/SCENE] [--json OUT]
@@ -77,9 +78,16 @@ def main() -> None:
         walls, reach = furnished_room(cfg)
     scorer = PoseScorer(walls, reach, cfg)
     t0 = time.perf_counter()
-    grid, surfaces = score_grid(scorer, cfg)
+    if args.run is not None and (args.run / args.scene / "scores.npz").is_file():
+        from projscore.io.scores import load_score_grid, load_surfaces
+
+        grid = load_score_grid(args.run / args.scene / "scores.npz")
+        surfaces = load_surfaces(args.run / args.scene / "surfaces.parquet")
+        print(f"grid: {grid.score.shape} poses loaded from the run; best {grid.score.max():.3f} m^2")
+    else:
+        grid, surfaces = score_grid(scorer, cfg)
+        print(f"grid: {grid.score.shape} poses scored in {time.perf_counter() - t0:.1f} s")
     grid_s = time.perf_counter() - t0
-    print(f"grid: {grid.score.shape} poses scored in {grid_s:.1f} s; best {grid.score.max():.3f} m^2")
 
     rng = np.random.default_rng(args.seed)
     xs, ys = reach.grid.cell_centers()

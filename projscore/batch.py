@@ -374,44 +374,56 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     kind_of: dict[Any, tuple] = {}
     scene_state: dict[str, dict[str, Any]] = {}
     finished: set[str] = set()
-    deaths: dict[str, int] = {}
-    config_future = client.scatter(config, broadcast=True) if todo else None
+    deaths: dict[str, list[str]] = {}
+    # The config goes with every job (it is small): scattered data would die with the last worker
+    # holding it, and every later job would fail with it.
+    config_future = config
     fn_name = getattr(fn, "__name__", "stage")
 
-    def slots() -> int:
-        return max(1, sum(client.nthreads().values()))
+    placed: dict[Any, str] = {}
+    busy: dict[str, int] = {}  # worker address -> jobs given to it and not yet back
 
-    def submit(job: tuple) -> Any:
+    def free_workers() -> list[str]:
+        """One entry per idle worker thread, least busy workers first."""
+        free = []
+        for addr, n in sorted(client.nthreads().items(), key=lambda item: busy.get(item[0], 0)):
+            free.extend([addr] * max(0, n - busy.get(addr, 0)))
+        return free
+
+    def submit(job: tuple, worker: str) -> Any:
         kind, task = job[0], job[1]
         name = f"{run.stage}-{kind}-{task.key}-{os.urandom(4).hex()}".replace("/", ":")
+        # Each job goes to an idle worker of our choice, so no job waits behind another on a worker
+        # that may die; if that worker is gone by then, any other may take it.
+        where = {"key": name, "pure": False, "workers": [worker], "allow_other_workers": True}
         if kind == "whole":
-            fut = client.submit(_whole_scene, fn, task, config_future, key=name, pure=False)
+            fut = client.submit(_whole_scene, fn, task, config_future, **where)
         elif kind == "plan":
-            fut = client.submit(_plan_job, fn, task, config_future, key=name, pure=False)
+            fut = client.submit(_plan_job, fn, task, config_future, **where)
         elif kind == "chunk":
-            fut = client.submit(_chunk_job, fn, task, config_future, job[2], key=name, pure=False)
+            fut = client.submit(_chunk_job, fn, task, config_future, job[2], **where)
         else:  # merge: the parts stay on the workers until merge needs them
-            fut = client.submit(_merge_job, fn, task, config_future, *job[2], key=name, pure=False)
+            fut = client.submit(_merge_job, fn, task, config_future, *job[2], **where)
         kind_of[fut] = job
+        placed[fut] = worker
+        busy[worker] = busy.get(worker, 0) + 1
         return fut
 
     def fill(ac: Any) -> bool:
-        """Submit queued jobs into free slots; True if the manifest was saved (new scenes started)."""
+        """Submit queued jobs to idle workers; True if the manifest was saved (new scenes started)."""
+        free = free_workers() if queue else []
+        if queue and not free and not kind_of:
+            free = list(client.nthreads())[:1] or [""]  # every worker is restarting: queue on one
         new = []
-        limit = slots()
-        while queue and len(kind_of) < limit:
+        while queue and len(new) < len(free):
             job = queue.popleft()
-            if job[1].key in finished:
-                continue
-            if job[0] in ("whole", "plan"):
+            if job[1].key not in finished:
                 new.append(job)
-            else:
-                ac.add(submit(job))
-        if new:
-            run.start([job[1] for job in new])
-            for job in new:
-                ac.add(submit(job))
-        return bool(new) and run.manifest is not None
+        started = [job[1] for job in new if job[0] in ("whole", "plan")]
+        run.start(started)
+        for job, worker in zip(new, free):
+            ac.add(submit(job, worker))
+        return bool(started) and run.manifest is not None
 
     def finish(task: SceneTask, outcome: dict[str, Any]) -> None:
         finished.add(task.key)
@@ -448,23 +460,28 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     fill(ac)
     for fut, result in ac:
         job = kind_of.pop(fut)
+        worker = placed.pop(fut)
+        busy[worker] -= 1
         task = job[1]
         n_finished = len(finished)
         if task.key not in finished:  # else: a chunk of a scene that has failed already
             err = _job_error(fut, result)
             if err is None:
                 handle(job, fut, result)
-            elif _is_lost(err) and deaths.get(task.key, 0) < WORKER_DEATH_RETRIES:
+            elif _is_lost(err) and len(deaths.get(task.key, ())) < WORKER_DEATH_RETRIES:
                 # The scene may only have shared a dying worker (or lost its result with it): once more.
-                deaths[task.key] = deaths.get(task.key, 0) + 1
+                deaths.setdefault(task.key, []).append(_last_line(err))
                 queue.appendleft(job)
             else:
                 if _is_lost(err):
                     error = WORKER_DIED
                 else:  # the job never returned: e.g. the stage cannot be imported on the worker
                     error = f"internal error: {_last_line(err)} (running {fn_name} on a Dask worker)"
+                detail = "; ".join([*deaths.get(task.key, []), _last_line(err)])  # Dask's own words
                 handle(
-                    job, fut, {"ok": False, "value": None, "error": error, "traceback": None, "seconds": 0.0}
+                    job,
+                    fut,
+                    {"ok": False, "value": None, "error": error, "traceback": detail, "seconds": 0.0},
                 )
         del fut, result
         saved = fill(ac)

@@ -23,6 +23,7 @@ from projscore.datasets.synthetic.ground_truth import (
 from projscore.datasets.synthetic.mesh import build_mesh
 from projscore.datasets.synthetic.scene import Opening, Room, SceneDescription, SceneObject, WallFace
 from projscore.datasets.synthetic.suite import plan, run
+from projscore.errors import InputError
 from projscore.ndt import build_voxel_map
 
 SMALL = SynthConfig(image_width_px=48, image_height_px=36, frames_per_camera=6, morphia_points_per_m2=150.0)
@@ -81,6 +82,12 @@ def test_ground_truth_matches_hand_computed_areas(tmp_path: Path) -> None:
 def test_description_json_round_trip_and_mesh_labels() -> None:
     scene = generate_scene("morphia", "apartment_01", 5)
     assert SceneDescription.from_dict(scene.to_dict()) == scene
+    with pytest.raises(InputError, match="schema"):
+        SceneDescription.from_dict({**scene.to_dict(), "schema": "other/1"}, "x.json")
+    broken = scene.to_dict()
+    del broken["rooms"][0]["polygon"]
+    with pytest.raises(InputError, match="x.json: malformed"):
+        SceneDescription.from_dict(broken, "x.json")
     sm = build_mesh(scene)
     assert len(sm.face_semantic) == len(sm.mesh.faces) == len(sm.face_instance)
     ids = {o.instance for o in scene.objects} | {f.instance for f in scene.faces}
@@ -132,7 +139,7 @@ def test_same_seed_same_bytes_whatever_the_workers(tmp_path: Path) -> None:
     files_a, files_b = _all_bytes(tmp_path / "a"), _all_bytes(tmp_path / "b")
     assert files_a.keys() == files_b.keys() and len(files_a) > 20
     assert [k for k in files_a if files_a[k] != files_b[k]] == []
-    other = run(plan("scannet", 1, 8), tmp_path / "c", SMALL)
+    run(plan("scannet", 1, 8), tmp_path / "c", SMALL)
     ply = "scannet/scene0000_00/scene0000_00_vh_clean_2.labels.ply"
     assert (tmp_path / "c" / ply).read_bytes() != files_a[ply]
     again = run(jobs, tmp_path / "a", SMALL, workers=1)
@@ -162,10 +169,22 @@ def test_scan_round_trip_walls_present_and_noise_visible(tmp_path: Path, profile
     assert noisy["free_coverage"] < clean["free_coverage"]
 
 
-def test_hypersim_round_trip_walls_on_planes(tmp_path: Path) -> None:
+def test_hypersim_round_trip_walls_on_planes_and_cells_agree(tmp_path: Path) -> None:
+    from projscore.datasets.synthetic.mesh import voxel_label_agreement
+
     cfg = dataclasses.replace(SMALL, image_width_px=96, image_height_px=72, frames_per_camera=16)
     got = _agreement(tmp_path, "hypersim", cfg)
     assert got["near_fraction"] > 0.85 and got["rms_m"] < 0.008 and got["walls_seen"] >= 0.9
+    job = plan("hypersim", 1, 3)[0]
+    adapter = get_adapter("hypersim")
+    vmap = build_voxel_map(adapter.load(tmp_path / "hypersim", job.scene_id, Config()))
+    cells = voxel_label_agreement(
+        build_mesh(generate_scene("hypersim", job.scene_id, job.seed)),
+        vmap.ijk,
+        vmap.semantic,
+        vmap.voxel_size,
+    )
+    assert cells["occupancy_agreement"] >= 0.99 and cells["label_agreement"] >= 0.99, cells
 
 
 def test_cli_writes_then_skips_and_rejects_bad_input(tmp_path: Path) -> None:

@@ -34,25 +34,15 @@ def scene_folder(run_dir: Path, scene: str) -> Path:
 
 
 def load_scores(folder: Path):
-    """ScoreGrid and surfaces table of a scene (scores.npz, surfaces.parquet)."""
-    import pandas as pd
+    """ScoreGrid and surfaces table of a scene (scores.npz, surfaces.parquet if present)."""
+    from ..io.scores import load_score_grid, load_surfaces
 
     path = folder / "scores.npz"
     if not path.is_file():
         raise InputError(f"{path}: not found (run `projscore score` first, or use --method pso)")
-    try:
-        from ..io.scores import load_score_grid
-    except ImportError:  # the studies' reader reads the same contract
-        from ..studies.loader import read_scores as load_score_grid
-    grid = load_score_grid(path)
     surf_path = folder / "surfaces.parquet"
-    surfaces = None
-    if surf_path.is_file():
-        try:
-            surfaces = pd.read_parquet(surf_path)
-        except Exception as err:  # pyarrow raises several types for a corrupt file
-            raise InputError(f"{surf_path}: not a readable parquet file ({type(err).__name__})") from None
-    return grid, surfaces
+    surfaces = load_surfaces(surf_path) if surf_path.is_file() else None
+    return load_score_grid(path), surfaces
 
 
 def load_walls_reach(folder: Path):

@@ -24,7 +24,9 @@ from ._common import config_option, resolve_config, seed_option
     show_default=True,
     help="Output root; scenes go to OUT/<profile>/<scene>.",
 )
-@click.option("--workers", type=int, default=1, show_default=True, help="Scenes generated in parallel processes.")
+@click.option(
+    "--workers", type=int, default=1, show_default=True, help="Scenes generated in parallel processes."
+)
 @click.option("--force", is_flag=True, help="Regenerate scenes that are already complete.")
 @click.option(
     "--pictures",
@@ -41,7 +43,9 @@ def command(profile, scenes, suite, out, workers, force, pictures, seed, config_
         raise ConfigError("give --profile hypersim|scannet|morphia or --suite default")
     jobs = plan_suite(suite, cfg.seed) if suite else plan(profile, scenes, cfg.seed)
     with tqdm(total=len(jobs), desc="synth", unit="scene") as bar:
-        report = run(jobs, out, cfg.synth, workers=max(1, workers), force=force, on_done=lambda _: bar.update())
+        report = run(
+            jobs, out, cfg.synth, workers=max(1, workers), force=force, on_done=lambda _: bar.update()
+        )
     click.echo(
         f"synth: {len(report.done)} written, {len(report.skipped)} already complete, "
         f"{len(report.failed)} failed -> {out}"
@@ -49,7 +53,7 @@ def command(profile, scenes, suite, out, workers, force, pictures, seed, config_
     if pictures is not None:
         from ..report.synth_plots import write_profile_pictures
 
-        for path in write_profile_pictures(jobs, pictures):
+        for path in write_profile_pictures(jobs, pictures, data_root=out):
             click.echo(f"picture: {path}")
     for key, msg in sorted(report.failed.items()):
         click.echo(f"  {key}: {msg}", err=True)

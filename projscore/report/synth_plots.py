@@ -23,7 +23,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 from ..datasets.synthetic.ground_truth import scene_truth  # noqa: E402
 from ..datasets.synthetic.mesh import SceneMesh, build_mesh  # noqa: E402
 from ..datasets.synthetic.scene import SceneDescription  # noqa: E402
-from ..datasets.synthetic.writers import class_colours, camera_trajectories  # noqa: E402
+from ..datasets.synthetic.writers import camera_trajectories, class_colours  # noqa: E402
 from ..io import atomic_path  # noqa: E402
 
 
@@ -52,7 +52,9 @@ def render_view(
     up = np.cross(right, forward)
     d = forward[None] * f + uu.reshape(-1, 1) * right[None] + vv.reshape(-1, 1) * up[None]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    rays = np.hstack([np.repeat(np.asarray(position_m, dtype=np.float64)[None], len(d), 0), d]).astype(np.float32)
+    rays = np.hstack([np.repeat(np.asarray(position_m, dtype=np.float64)[None], len(d), 0), d]).astype(
+        np.float32
+    )
     hit = scene.cast_rays(o3d.core.Tensor(rays))
     prim = hit["primitive_ids"].numpy().astype(np.int64)
     normals = hit["primitive_normals"].numpy()
@@ -62,6 +64,52 @@ def render_view(
     shade = 0.45 + 0.55 * np.abs(np.sum(normals[ok] * d[ok], axis=1))
     img[ok] = col * shade[:, None]
     return np.clip(img, 0, 255).astype(np.uint8).reshape(height_px, width_px, 3)
+
+
+def render_points(
+    xyz: np.ndarray,
+    rgb: np.ndarray,
+    position_m: np.ndarray,
+    yaw_rad: float,
+    pitch_rad: float = -0.2,
+    width_px: int = 320,
+    height_px: int = 240,
+    hfov_rad: float = math.radians(80.0),
+    splat_m: float = 0.06,
+) -> np.ndarray:
+    """(H, W, 3) uint8 z-buffered splat image of points (N, 3) with colours (N, 3) from a pinhole camera."""
+    cy, sy, cp, sp = math.cos(yaw_rad), math.sin(yaw_rad), math.cos(pitch_rad), math.sin(pitch_rad)
+    forward = np.array([cp * cy, cp * sy, sp])
+    right = np.array([sy, -cy, 0.0])
+    up = np.cross(right, forward)
+    rel = np.asarray(xyz, dtype=np.float64) - np.asarray(position_m)
+    z = rel @ forward
+    front = z > 0.1
+    rel, z, rgb = rel[front], z[front], np.asarray(rgb)[front]
+    f = 0.5 * width_px / math.tan(0.5 * hfov_rad)
+    col = np.floor(0.5 * width_px + f * (rel @ right) / z).astype(np.int64)
+    row = np.floor(0.5 * height_px - f * (rel @ up) / z).astype(np.int64)
+    # Splats about ``splat_m`` wide, so that a surface sampled every few cm looks closed and hides what is behind.
+    size = np.clip(np.ceil(f * splat_m / z), 1, 8).astype(np.int64)
+    depth = np.full(height_px * width_px, np.inf)
+    owner = np.full(height_px * width_px, -1, np.int64)
+    offsets = [(dr, dc) for dr in range(8) for dc in range(8)]
+    for pass_ in (0, 1):
+        for dr, dc in offsets:
+            sel = (size > dr) & (size > dc)
+            r, c = row[sel] + dr - size[sel] // 2, col[sel] + dc - size[sel] // 2
+            ok = (r >= 0) & (r < height_px) & (c >= 0) & (c < width_px)
+            pix = r[ok] * width_px + c[ok]
+            zz = z[sel][ok]
+            if pass_ == 0:
+                np.minimum.at(depth, pix, zz)
+            else:
+                win = zz <= depth[pix]
+                owner[pix[win]] = np.flatnonzero(sel)[ok][win]
+    img = np.full((height_px * width_px, 3), 255, dtype=np.uint8)
+    hit = owner >= 0
+    img[hit] = rgb[owner[hit]]
+    return img.reshape(height_px, width_px, 3)
 
 
 def _view_pose(scene: SceneDescription) -> tuple[np.ndarray, float]:
@@ -104,7 +152,9 @@ def draw_top_view(ax, scene: SceneDescription) -> None:
         if o.shape in ("pane",):
             continue
         fp = o.footprint()
-        ax.add_patch(Polygon(fp, closed=True, facecolor=base[o.nyu40], edgecolor="k", lw=0.4, alpha=0.9, zorder=4))
+        ax.add_patch(
+            Polygon(fp, closed=True, facecolor=base[o.nyu40], edgecolor="k", lw=0.4, alpha=0.9, zorder=4)
+        )
         if o.shape != "door_leaf":
             c = fp.mean(0)
             ax.text(c[0], c[1], o.name, fontsize=4.5, ha="center", va="center", zorder=5)
@@ -115,34 +165,57 @@ def draw_top_view(ax, scene: SceneDescription) -> None:
     ax.tick_params(labelsize=6)
 
 
-def scene_figure(scene: SceneDescription, path: Path, title: str = "") -> None:
-    """Write a PNG with the top view and one rendered view of ``scene``."""
+def scene_figure(scene: SceneDescription, path: Path, title: str = "", points=None) -> None:
+    """Write a PNG with the top view and one rendered view of ``scene``.
+
+    With ``points`` (:class:`~projscore.types.LabelledPoints` as an adapter read
+    the written scan) a third panel shows that scan from the same camera,
+    coloured by its labels, so noise, holes and wrong labels are visible.
+    """
     sm = build_mesh(scene)
     pos, yaw = _view_pose(scene)
     img = render_view(sm, pos, yaw)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6), gridspec_kw={"width_ratios": [1.15, 1]})
+    n = 2 if points is None else 3
+    ratios = [1.15, 1] if points is None else [1.15, 1, 1]
+    fig, axes = plt.subplots(1, n, figsize=(5 * n, 4.6), gridspec_kw={"width_ratios": ratios})
+    if points is not None:
+        colours = class_colours(points.semantic.astype(np.int64), points.instance.astype(np.int64))
+        axes[2].imshow(render_points(points.xyz, colours, pos, yaw))
+        axes[2].set_axis_off()
+        axes[2].set_title(
+            f"the scan as the {points.source} adapter reads it ({len(points)} points)", fontsize=7
+        )
     draw_top_view(axes[0], scene)
     axes[0].plot(pos[0], pos[1], marker="^", color="k", ms=6, zorder=6)
-    axes[0].arrow(pos[0], pos[1], 0.6 * math.cos(yaw), 0.6 * math.sin(yaw), head_width=0.12, color="k", zorder=6)
+    axes[0].arrow(
+        pos[0], pos[1], 0.6 * math.cos(yaw), 0.6 * math.sin(yaw), head_width=0.12, color="k", zorder=6
+    )
     axes[0].set_title("top view (walls: red = blocked, green = free projection area)", fontsize=7)
     axes[1].imshow(img)
     axes[1].set_axis_off()
     axes[1].set_title("ray-cast view (triangle = camera)", fontsize=7)
     area = sum(r.area_m2() for r in scene.rooms)
     fig.suptitle(
-        title or f"{scene.profile}: {scene.scene_id}, {len(scene.rooms)} rooms, {area:.0f} m², "
+        title
+        or f"{scene.profile}: {scene.scene_id}, {len(scene.rooms)} rooms, {area:.0f} m², "
         f"{len(scene.objects)} objects",
         fontsize=9,
     )
     fig.tight_layout()
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, metadata={"Software": None})
+        fig.savefig(tmp, dpi=90, bbox_inches="tight", metadata={"Software": None})
     plt.close(fig)
 
 
-def write_profile_pictures(jobs: list, folder: Path) -> list[Path]:
-    """One PNG per profile (its first job's scene) as ``folder/<profile>_<scene_id>.png``."""
+def write_profile_pictures(jobs: list, folder: Path, data_root: Path | None = None) -> list[Path]:
+    """One PNG per profile (its first job's scene) as ``folder/<profile>_<scene_id>.png``.
+
+    With ``data_root`` (the ``synth --out`` folder) scan profiles also show the
+    written scan as the real adapter reads it.
+    """
+    from ..config import Config
+    from ..datasets import get_adapter
     from ..datasets.synthetic.generator import generate_scene
 
     written = []
@@ -153,6 +226,10 @@ def write_profile_pictures(jobs: list, folder: Path) -> list[Path]:
         seen.add(job.profile)
         scene = generate_scene(job.profile, job.scene_id, job.seed)
         path = Path(folder) / f"{job.profile}_{job.scene_id}.png"
-        scene_figure(scene, path)
+        points = None
+        if data_root is not None and job.profile in ("scannet", "morphia"):
+            root = Path(data_root) / job.profile
+            points = get_adapter(job.profile).load(root, job.scene_id, Config())
+        scene_figure(scene, path, points=points)
         written.append(path)
     return written

@@ -6,8 +6,8 @@ projector's aspect ratio).  Drawn in order: the thin cells of the target wall
 other occupied cells in view (B_other, small dark red points: furniture,
 pictures, anything that is not wall), the warped frame blended on top (where
 the content is), the target rectangle's outline (green) and the projector image
-border.  Geometry only: what is drawn is where each cell projects, not a
-rendering with occlusion.
+border.  Cells behind the target wall's plane are left out and wall cells
+are painted far to near, a cheap stand-in for occlusion.
 """
 
 from __future__ import annotations
@@ -42,16 +42,50 @@ def wall_cell_quads(wall: Wall, origin: np.ndarray, voxel_size: float) -> np.nda
     return np.stack(quads, axis=1)
 
 
-def _projected_quads(quads_m: np.ndarray, plan: ProjectionPlan) -> np.ndarray:
-    if len(quads_m) == 0:
-        return np.zeros((0, 4, 2))
-    px, depth = project_points(quads_m.reshape(-1, 3), plan.projector_to_map, plan.k_matrix)
-    px = px.reshape(-1, 4, 2)
-    ok = np.all(depth.reshape(-1, 4) > 0, axis=1)
+def _front_of_target(points: np.ndarray, plan: ProjectionPlan, margin_m: float) -> np.ndarray:
+    """(N,) bool: points on the projector's side of the target wall plane (others are hidden by it)."""
+    c = plan.surface_corners_m
+    normal = np.cross(c[1] - c[0], c[3] - c[0])
+    normal /= np.linalg.norm(normal)
+    eye = plan.projector_to_map[:3, 3]
+    if (eye - c[0]) @ normal < 0:
+        normal = -normal
+    return (points - c[0]) @ normal > -margin_m
+
+
+def _draw_scene(ax, plan: ProjectionPlan, walls: WallSet, wall_id: int) -> None:
+    """Wall cells far to near (painter's order), then the other occupied cells in view."""
     w, h = plan.projector_size_px
-    in_view = (px[..., 0].max(1) > -0.5) & (px[..., 0].min(1) < w) & (px[..., 1].max(1) > -0.5)
-    in_view &= px[..., 1].min(1) < h
-    return px[ok & in_view]
+    vs = walls.voxel_size
+    quads, colours = [], []
+    for i, wall in enumerate(walls.walls):
+        q = wall_cell_quads(wall, walls.origin, vs)
+        if i != wall_id and len(q):
+            q = q[_front_of_target(q.mean(axis=1), plan, 0.5 * vs)]
+        quads.append(q)
+        colours += ["#d9d9d9" if i == wall_id else "#6f6f6f"] * len(q)
+    if quads:
+        allq = np.concatenate(quads)
+        colours_arr = np.array(colours)
+        if len(allq):
+            px, depth = project_points(allq.reshape(-1, 3), plan.projector_to_map, plan.k_matrix)
+            px, depth = px.reshape(-1, 4, 2), depth.reshape(-1, 4)
+            ok = np.all(depth > 0, axis=1)
+            ok &= (px[..., 0].max(1) > -0.5) & (px[..., 0].min(1) < w)
+            ok &= (px[..., 1].max(1) > -0.5) & (px[..., 1].min(1) < h)
+            order = np.argsort(-depth.mean(axis=1)[ok], kind="stable")
+            sel_px, sel_col = px[ok][order], colours_arr[ok][order]
+            # Edges in the face colour close the anti-aliasing seams between neighbouring cells.
+            ax.add_collection(
+                PolyCollection(sel_px, facecolors=sel_col, edgecolors=sel_col, linewidths=0.4, zorder=1)
+            )
+    other = np.asarray(walls.other_ijk)
+    if len(other):
+        centres = np.asarray(walls.origin) + (other.astype(np.float64) + 0.5) * vs
+        centres = centres[_front_of_target(centres, plan, 0.5 * vs)]
+        px, depth = project_points(centres, plan.projector_to_map, plan.k_matrix)
+        keep = (depth > 0) & (px[:, 0] >= -0.5) & (px[:, 0] < w) & (px[:, 1] >= -0.5) & (px[:, 1] < h)
+        ax.scatter(px[keep, 0], px[keep, 1], s=6, c="#b22222", linewidths=0, zorder=2, label="other cells")
 
 
 def render_warp_preview(
@@ -69,21 +103,7 @@ def render_warp_preview(
     fig, ax = plt.subplots(figsize=(fig_w, fig_w * h / w + 0.5))
     ax.set_facecolor("black")
     if walls is not None:
-        for i, wall in enumerate(walls.walls):
-            quads = _projected_quads(wall_cell_quads(wall, walls.origin, walls.voxel_size), plan)
-            colour = "#d9d9d9" if i == wall_id else "#6f6f6f"
-            # Edges in the face colour close the anti-aliasing seams between neighbouring cells.
-            ax.add_collection(
-                PolyCollection(quads, facecolors=colour, edgecolors=colour, linewidths=0.4, zorder=1)
-            )
-        other = np.asarray(walls.other_ijk)
-        if len(other):
-            centres = np.asarray(walls.origin) + (other.astype(np.float64) + 0.5) * walls.voxel_size
-            px, depth = project_points(centres, plan.projector_to_map, plan.k_matrix)
-            keep = (depth > 0) & (px[:, 0] >= -0.5) & (px[:, 0] < w) & (px[:, 1] >= -0.5) & (px[:, 1] < h)
-            ax.scatter(
-                px[keep, 0], px[keep, 1], s=6, c="#b22222", linewidths=0, zorder=2, label="other cells"
-            )
+        _draw_scene(ax, plan, walls, wall_id)
     img = np.asarray(warped)
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)

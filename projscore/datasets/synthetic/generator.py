@@ -145,7 +145,13 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("chair", 1, 2), ("plant", 0, 1), ("box", 0, 2), ("lamp", 0, 1)],
     ),
     "living": (
-        [("sofa", 1, 1), ("sideboard", 1, 2), ("bookshelf", 0, 1), ("cabinet", 0, 2), ("armchair_wall", 0, 1)],
+        [
+            ("sofa", 1, 1),
+            ("sideboard", 1, 2),
+            ("bookshelf", 0, 1),
+            ("cabinet", 0, 2),
+            ("armchair_wall", 0, 1),
+        ],
         [("television", 0, 1), ("picture", 2, 5), ("mirror", 0, 1)],
         [("coffee_table", 0, 1), ("armchair", 1, 2), ("plant", 1, 2), ("lamp", 1, 1)],
     ),
@@ -231,9 +237,8 @@ def _chamfer_and_niches(
     ext = []
     for i in range(4):
         a, b = pts[i], pts[(i + 1) % 4]
-        on = (
-            (abs(a[0] - b[0]) < 1e-9 and (abs(a[0] - outer[0]) < 1e-9 or abs(a[0] - outer[2]) < 1e-9))
-            or (abs(a[1] - b[1]) < 1e-9 and (abs(a[1] - outer[1]) < 1e-9 or abs(a[1] - outer[3]) < 1e-9))
+        on = (abs(a[0] - b[0]) < 1e-9 and (abs(a[0] - outer[0]) < 1e-9 or abs(a[0] - outer[2]) < 1e-9)) or (
+            abs(a[1] - b[1]) < 1e-9 and (abs(a[1] - outer[1]) < 1e-9 or abs(a[1] - outer[3]) < 1e-9)
         )
         ext.append(on)
     poly: list[np.ndarray] = []
@@ -463,7 +468,11 @@ class _Builder:
             length = float(np.linalg.norm(b - a))
             direction = (b - a) / length
             wide = self.profile == "hypersim" and rng.random() < 0.7
-            width = round(rng.uniform(1.6, min(3.0, length - 0.8)), 2) if wide else round(rng.uniform(0.8, 0.95), 2)
+            width = (
+                round(rng.uniform(1.6, min(3.0, length - 0.8)), 2)
+                if wide
+                else round(rng.uniform(0.8, 0.95), 2)
+            )
             if width > length - 0.9:
                 width = round(length - 0.9, 2)
             for _attempt in range(10):
@@ -524,7 +533,9 @@ class _Builder:
         )  # fmt: skip
         self.reserved.append((f.id, u_mid - op.width_m / 2, u_mid + op.width_m / 2, 0.2))
 
-    def _place_on_exterior(self, kind: str, count: int, width: tuple, z: tuple, room: int | None = None) -> None:
+    def _place_on_exterior(
+        self, kind: str, count: int, width: tuple, z: tuple, room: int | None = None
+    ) -> None:
         rng = self.rng
         cands = [f for f in self.faces if f.exterior and f.length_m >= width[0] + 0.7]
         if room is not None:
@@ -576,11 +587,20 @@ class _Builder:
         from .ground_truth import wall_truth
 
         tmp = SceneDescription(
-            self.scene_id, self.profile, 0, self.height, (), (face,), tuple(self.openings), tuple(self.objects)
+            self.scene_id,
+            self.profile,
+            0,
+            self.height,
+            (),
+            (face,),
+            tuple(self.openings),
+            tuple(self.objects),
         )
         return [(u0, u1, z0, z1) for _, u0, u1, z0, z1 in wall_truth(tmp, face, CLEARANCE_M).blocked]
 
-    def _add(self, item: Item, center: np.ndarray, z0: float, size: tuple, yaw: float, room: int, face: int) -> None:
+    def _add(
+        self, item: Item, center: np.ndarray, z0: float, size: tuple, yaw: float, room: int, face: int
+    ) -> None:
         w, d, h = size
         self.objects.append(
             SceneObject(
@@ -622,7 +642,9 @@ class _Builder:
         return None
 
     def _openings_on(self, face: WallFace) -> list:
-        tmp = SceneDescription(self.scene_id, self.profile, 0, self.height, (), (face,), tuple(self.openings), ())
+        tmp = SceneDescription(
+            self.scene_id, self.profile, 0, self.height, (), (face,), tuple(self.openings), ()
+        )
         return tmp.openings_on(face)
 
     def place_mounted(self, item: Item, room: int, tries: int = 40) -> bool:
@@ -644,7 +666,8 @@ class _Builder:
                 continue
             rect = (u - w / 2 - 0.08, u + w / 2 + 0.08, z0 - 0.08, z0 + h + 0.08)
             if any(
-                a < rect[1] and rect[0] < b and c < rect[3] and rect[2] < d for a, b, c, d in self._blocked_rects(f)
+                a < rect[1] and rect[0] < b and c < rect[3] and rect[2] < d
+                for a, b, c, d in self._blocked_rects(f)
             ):
                 continue
             c = np.asarray(f.p0) + f.direction * u + f.normal * (0.005 + dep / 2)
@@ -668,10 +691,14 @@ class _Builder:
                     if uc - w / 2 < 0.02 or uc + w / 2 > f.length_m - 0.02:
                         continue
                     c = np.asarray(f.p0) + f.direction * uc + f.normal * (0.06 + dep / 2)
-                    fp = SceneObject(0, 1, "", "box", (c[0], c[1], 1), (w, dep, 1), math.atan2(*f.direction[::-1]), room)
+                    fp = SceneObject(
+                        0, 1, "", "box", (c[0], c[1], 1), (w, dep, 1), math.atan2(*f.direction[::-1]), room
+                    )
                     if z0 < 0.3 and not self._free_for(fp.footprint(), room):
                         continue
-                    self._add(item, c, z0, (w, dep, z1 - z0), math.atan2(f.direction[1], f.direction[0]), room, f.id)
+                    self._add(
+                        item, c, z0, (w, dep, z1 - z0), math.atan2(f.direction[1], f.direction[0]), room, f.id
+                    )
 
     def place_free(self, item: Item, room: int, near: SceneObject | None = None, tries: int = 40) -> bool:
         rng = self.rng
@@ -687,7 +714,11 @@ class _Builder:
                 span = near.size[1] if k % 2 == 0 else near.size[0]
                 direction = np.array([math.cos(ang), math.sin(ang)])
                 along = np.array([-direction[1], direction[0]])
-                c = np.asarray(near.center[:2]) + direction * (ext + 0.3 * dep) + along * rng.uniform(-0.3, 0.3) * span
+                c = (
+                    np.asarray(near.center[:2])
+                    + direction * (ext + 0.3 * dep)
+                    + along * rng.uniform(-0.3, 0.3) * span
+                )
                 yaw = ang + math.pi / 2 + rng.normal(0, 0.15)
                 ignore = near.instance
             elif item.name in ("plant", "lamp") and rng.random() < 0.7:

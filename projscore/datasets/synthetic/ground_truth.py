@@ -130,7 +130,8 @@ def truth_document(
                 "mask_key": key,
                 "free_area_m2": t.free_area_m2,
                 "blocked": [
-                    {"reason": r, "u0_m": u0, "u1_m": u1, "z0_m": z0, "z1_m": z1} for r, u0, u1, z0, z1 in t.blocked
+                    {"reason": r, "u0_m": u0, "u1_m": u1, "z0_m": z0, "z1_m": z1}
+                    for r, u0, u1, z0, z1 in t.blocked
                 ],
             }
         )
@@ -202,7 +203,10 @@ def wall_map_agreement(
             if b["reason"] in ("door", "doorway", "window"):
                 m = voxel_size_m
                 inside &= ~(
-                    (u > b["u0_m"] - m) & (u < b["u1_m"] + m) & (pts[:, 2] > b["z0_m"] - m) & (pts[:, 2] < b["z1_m"] + m)
+                    (u > b["u0_m"] - m)
+                    & (u < b["u1_m"] + m)
+                    & (pts[:, 2] > b["z0_m"] - m)
+                    & (pts[:, 2] < b["z1_m"] + m)
                 )
         close = inside & (np.abs(dist) < np.abs(best))
         best[close] = dist[close]

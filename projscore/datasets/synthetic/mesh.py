@@ -219,17 +219,28 @@ def _object(parts: _Parts, o: SceneObject) -> None:
     elif o.shape == "plant":
         pot_r, pot_h = 0.3 * min(w, d), 0.3 * h
         cyl = trimesh.creation.cylinder(radius=pot_r, height=pot_h, sections=12)
-        parts.mesh(cyl.vertices + [0, 0, pot_h / 2 - h / 2], cyl.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance)
+        parts.mesh(
+            cyl.vertices + [0, 0, pot_h / 2 - h / 2], cyl.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance
+        )
         ball = trimesh.creation.icosphere(subdivisions=1)
         fz = h - pot_h
         v = ball.vertices * [w / 2, d / 2, fz / 2] + [0, 0, pot_h + fz / 2 - h / 2]
         parts.mesh(v, ball.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance)
     elif o.shape == "lamp":
         base = trimesh.creation.cylinder(radius=0.4 * min(w, d), height=0.03, sections=12)
-        parts.mesh(base.vertices + [0, 0, 0.015 - h / 2], base.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance)
+        parts.mesh(
+            base.vertices + [0, 0, 0.015 - h / 2], base.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance
+        )
         pole_h = 0.8 * h
         pole = trimesh.creation.cylinder(radius=0.015, height=pole_h, sections=8)
-        parts.mesh(pole.vertices + [0, 0, pole_h / 2 - h / 2], pole.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance)
+        parts.mesh(
+            pole.vertices + [0, 0, pole_h / 2 - h / 2],
+            pole.faces,
+            (cx, cy, cz),
+            o.yaw_rad,
+            o.nyu40,
+            o.instance,
+        )
         shade = trimesh.creation.cylinder(radius=0.5 * min(w, d), height=h - pole_h, sections=16)
         z_sh = pole_h + (h - pole_h) / 2 - h / 2
         parts.mesh(shade.vertices + [0, 0, z_sh], shade.faces, (cx, cy, cz), o.yaw_rad, o.nyu40, o.instance)
@@ -297,3 +308,59 @@ def _reveal(parts: _Parts, op, wall_instance: int) -> None:
     parts.quad(left + up * op.z1_m, d3 * w, n3 * t, -up, NYU40_WALL, wall_instance)
     sem = NYU40_WALL if op.z0_m > 1e-6 else NYU40_FLOOR
     parts.quad(left + up * op.z0_m, d3 * w, n3 * t, up, sem, wall_instance)
+
+
+def voxel_label_agreement(
+    sm: SceneMesh,
+    cell_ijk: np.ndarray,
+    cell_semantic: np.ndarray,
+    voxel_size_m: float,
+    spacing_m: float = 0.01,
+    tolerance_m: float = 0.001,
+    seed: int = 0,
+) -> dict[str, float]:
+    """How many map cells the voxelised ground-truth mesh confirms.
+
+    The mesh is sampled about every ``spacing_m``; a map cell ``agrees on
+    occupancy`` when some mesh sample falls in it, and ``on label`` when one of
+    those samples has the cell's NYU40 class (a cell cut by a border holds
+    several classes).  Cells are ``origin = 0`` integer coordinates, as
+    :func:`projscore.ndt.build_voxel_map` makes them.
+    """
+    rng = np.random.default_rng(seed)
+    tri = np.asarray(sm.mesh.vertices)[np.asarray(sm.mesh.faces)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    n = int(area.sum() / spacing_m**2)
+    face = rng.choice(len(tri), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    flip = r1 + r2 > 1
+    r1[flip], r2[flip] = 1 - r1[flip], 1 - r2[flip]
+    t = tri[face]
+    xyz = t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
+
+    def key(a: np.ndarray) -> np.ndarray:
+        a = a.astype(np.int64) + (1 << 20)
+        return (a[:, 0] << 42) | (a[:, 1] << 21) | a[:, 2]
+
+    # A surface lying on a cell boundary (the floor at z = 0) may land in either cell: a cell
+    # counts as occupied when the mesh comes within ``tolerance_m`` of it.
+    keys, labels = [], []
+    sem = sm.face_semantic[face].astype(np.int64)
+    for axis in (None, 0, 1, 2):
+        for sign in (0.0,) if axis is None else (-1.0, 1.0):
+            shifted = xyz.copy()
+            if axis is not None:
+                shifted[:, axis] += sign * tolerance_m
+            k = key(np.floor(shifted / voxel_size_m))
+            keys.append(k)
+            labels.append(k * 64 + sem)
+    gt_key = np.unique(np.concatenate(keys))
+    gt_label = np.unique(np.concatenate(labels))
+    map_key = key(np.asarray(cell_ijk))
+    occupied = np.isin(map_key, gt_key)
+    labelled = np.isin(map_key * 64 + np.asarray(cell_semantic).astype(np.int64), gt_label)
+    return {
+        "cells": int(len(map_key)),
+        "occupancy_agreement": float(occupied.mean()) if len(map_key) else 0.0,
+        "label_agreement": float(labelled.mean()) if len(map_key) else 0.0,
+    }

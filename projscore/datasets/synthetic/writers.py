@@ -67,7 +67,9 @@ def class_colours(semantic: np.ndarray, instance: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ scan defects
 
 
-def _inside_objects(scene: SceneDescription, xyz: np.ndarray, instance: np.ndarray, grow_m: float) -> np.ndarray:
+def _inside_objects(
+    scene: SceneDescription, xyz: np.ndarray, instance: np.ndarray, grow_m: float
+) -> np.ndarray:
     """(n,) bool: points inside the box of an object they do not belong to (hidden surfaces)."""
     hidden = np.zeros(len(xyz), dtype=bool)
     for o in scene.objects:
@@ -122,7 +124,9 @@ def _scan_defects(
         b = a + rng.uniform(0.4, 1.0) * (f.length_m - a)
         cut |= (instance == f.instance) & (xyz[:, 2] > z_cut) & (u > a) & (u < b)
     keep &= ~cut
-    facts["wall_cut_fraction"] = float(cut[semantic == NYU40_WALL].mean()) if (semantic == NYU40_WALL).any() else 0.0
+    facts["wall_cut_fraction"] = (
+        float(cut[semantic == NYU40_WALL].mean()) if (semantic == NYU40_WALL).any() else 0.0
+    )
     # Sparse or missing ceiling.
     ceil = semantic == NYU40_CEILING
     if rng.random() > ceiling_keep_p:
@@ -277,7 +281,9 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
             {
                 "id": inst - 1,
                 "objectId": inst - 1,
-                "segments": np.flatnonzero((seg_ins == inst) & np.isin(np.arange(len(seg_ins)), seg)).tolist(),
+                "segments": np.flatnonzero(
+                    (seg_ins == inst) & np.isin(np.arange(len(seg_ins)), seg)
+                ).tolist(),
                 "label": name_of.get(inst, NYU40_NAMES.get(0)),
             }
         )
