@@ -10,7 +10,8 @@ walls:
   min_wall_size_cells: 20
   ransac_iterations: 1000
   max_walls: 100
-reach: {resolution_m: 0.1, slice_min_m: 0.1, slice_max_m: 1.5, robot_radius_m: 0.25}
+reach: {resolution_m: 0.1, slice_min_m: 0.1, slice_max_m: 1.5, robot_radius_m: 0.25,
+  floor_fill_cells: 1, start_in_largest_region: true}
 projector:
   width_px: 1920
   height_px: 1080
@@ -23,9 +24,12 @@ projector:
   pan_max_deg: 180.0
   optical_offset_m: [0.0, 0.0, 0.0]
 score: {step_m: 0.2, angles: 36, d_opt_m: 3.0, d_tol_m: 5.0, aspect_w: 16, aspect_h: 9,
-  autofocus: false}
-query: {method: grid, radius_m: 2.0, pso_particles: 40, pso_iterations: 25, user_fov_deg: 90.0}
+  autofocus: false, raycast_threads: 0}
+query: {method: grid, radius_m: 2.0, pso_particles: 40, pso_iterations: 25, user_fov_deg: 90.0,
+  user_max_distance_m: 5.0, user_min_distance_m: 0.5}
 study: {radius_min_m: 0.2, radius_max_m: 10.0, radius_step_m: 0.2, samples_per_radius: 100,
   success_diagonal_m: 0.76708, pr_obstructed_fraction: 0.15, pr_merge_iou: 0.5, pr_min_diagonal_m: 0.76708}
-synth: {image_width_px: 256, image_height_px: 192, frames_per_camera: 40}
+synth: {image_width_px: 256, image_height_px: 192, frames_per_camera: 80, meters_per_asset_unit: 0.0254,
+  scannet_max_edge_m: 0.1, morphia_points_per_m2: 400.0, scan_noise_base_m: 0.005,
+  scan_noise_per_m: 0.008, scan_noise_scale: 1.0, scan_defects: true, label_error_fraction: 0.03}
 batch: {workers: 1, scheduler: '', chunk_rows: 0}

@@ -82,6 +82,9 @@ class ReachConfig:
     floor_fill_cells: int = 1
     """Morphological closing of the observed floor (iterations of a 3x3 element): fills unknown holes up to
     about twice this many cells wide that sparse scans leave in the floor; 0 = off."""
+    start_in_largest_region: bool = True
+    """Start at the cell nearest the floor centroid within the largest connected traversable region
+    (False: nearest over all traversable cells, the paper's literal rule, which can pick a closed pocket)."""
 
 
 @dataclass(frozen=True)
@@ -200,7 +203,7 @@ class SynthConfig:
     """Rendered image width for the hypersim profile, pixels."""
     image_height_px: int = 192
     """Rendered image height, pixels."""
-    frames_per_camera: int = 40
+    frames_per_camera: int = 80
     """Frames per camera trajectory (hypersim profile)."""
     meters_per_asset_unit: float = 0.0254
     """Hypersim profile: metres per asset unit written to metadata_scene.csv (not 1, so units are exercised)."""

@@ -45,6 +45,18 @@ image centre horizontally (``width_px / 2`` from the left image edge, i.e.
 lens offset puts the optical axis below the image centre, so the image is
 thrown upward (the image edges then lie exactly at
 :attr:`ProjectorConfig.hfov_rad` and :attr:`ProjectorConfig.vfov_bounds_rad`).
+
+Robot message (:func:`robot_message`, ``robot.json`` / ``robot.yaml``)
+----------------------------------------------------------------------
+``goal.pose`` is the base goal for the navigation stack in ``goal.frame_id``
+(``map``): ``x``, ``y`` in metres and ``yaw`` = robot heading in radians,
+counter-clockwise from +x (also as the quaternion ``orientation_xyzw`` about
++z).  ``ptu.pan`` is relative to the robot heading (positive = left) and
+``ptu.tilt`` positive = up, radians (degrees beside them).  ``homography`` is
+the row-major 3x3 map from content pixels to projector pixels; the frame to
+show is ``cv2.warpPerspective(content, H, (width_px, height_px))``.
+``projector.projector_to_map`` is the resulting optical frame (x right,
+y down, z forward) in the map, ``projector.k_matrix`` its intrinsics.
 """
 
 from __future__ import annotations

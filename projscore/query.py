@@ -41,6 +41,7 @@ from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
+from scipy.ndimage import distance_transform_edt
 
 from .config import Config
 from .errors import ProjscoreError
@@ -376,6 +377,32 @@ def _into_disc(xy: np.ndarray, centre: tuple[float, float], radius: float) -> np
     return np.asarray(centre) + d * scale[:, None]
 
 
+def _reachable_snapper(reach: ReachMap, centre: tuple[float, float], radius: float):
+    """A function moving positions (n, 2) in unreachable cells to the nearest reachable cell centre in the disc.
+
+    Particles that fly off the reachable set land on its edge instead of being
+    lost, which matters because the best poses often lie on that edge (as far
+    from the wall as the room allows).
+    """
+    xs, ys = reach.grid.cell_centers()
+    ok = reach.reachable() & (np.hypot(xs - centre[0], ys - centre[1]) <= radius)
+    if not ok.any():
+        return None
+    _, (near_r, near_c) = distance_transform_edt(~ok, return_indices=True)
+
+    def snap(xy: np.ndarray) -> np.ndarray:
+        row, col = reach.grid.to_cell(xy)
+        h, w = reach.grid.shape
+        row, col = np.clip(row, 0, h - 1), np.clip(col, 0, w - 1)
+        out = xy.copy()
+        bad = ~ok[row, col] | ~reach.grid.contains(*reach.grid.to_cell(xy))
+        r, c = near_r[row[bad], col[bad]], near_c[row[bad], col[bad]]
+        out[bad, 0], out[bad, 1] = xs[r, c], ys[r, c]
+        return out
+
+    return snap
+
+
 def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
@@ -401,7 +428,8 @@ def best_pose_pso(
        seeds (at most two per position); inertia 0.9 -> 0.4, pulls 1.5 / 1.5
        toward the particle's best and the best of its ring neighbours (which
        keeps several walls in play), yaw differences taken on the circle,
-       positions clamped into the disc;
+       positions clamped into the disc and moved from unreachable cells to the
+       nearest reachable cell;
     3. refinement (the rest): a pattern search (steps 0.2 m and 10 degrees,
        halved on failure) from the best pose, then from the next distinct ones.
 
@@ -486,9 +514,12 @@ def best_pose_pso(
             seed_fit.append(fits[j])
     seed_pose, seed_fit = np.array(seed_pose), np.array(seed_fit)
 
+    snap = None if reach is None else _reachable_snapper(reach, centre, radius_m)
+
     # 2. Swarm from the best seeds (random ones fill up when there are too few).
     n = max(1, min(cfg.query.pso_particles, len(seed_pose)))
-    order = np.argsort(-seed_fit, kind="stable")[:n]
+    # The best seeds, placed on the ring in random order so that neighbours are not all one mode.
+    order = rng.permutation(np.argsort(-seed_fit, kind="stable")[:n])
     pos, fit = seed_pose[order].copy(), seed_fit[order].copy()
     vmax = np.array([0.25 * radius_m, 0.25 * radius_m, 0.25 * math.pi])
     vel = rng.uniform(-1, 1, (n, 3)) * vmax * 0.3
@@ -506,6 +537,8 @@ def best_pose_pso(
         vel = np.clip(w * vel + C_COGNITIVE * r1 * to_p + C_SOCIAL * r2 * to_l, -vmax, vmax)
         pos = pos + vel
         pos[:, :2] = _into_disc(pos[:, :2], centre, radius_m)
+        if snap is not None:
+            pos[:, :2] = snap(pos[:, :2])
         pos[:, 2] = _wrap(pos[:, 2])
         before = evals
         for i in range(n):

@@ -6,7 +6,8 @@
   the same frame line up.
 * A 2D cell is OCCUPIED when the footprint of any non-floor cell whose NDT
   mean lies between ``floor + slice_min_m`` and ``floor + slice_max_m``
-  overlaps it; FREE when a floor-labelled cell was observed there and it is
+  overlaps it; FREE when ground was observed there (a floor-labelled cell, or
+  any cell below ``floor + slice_min_m`` such as a rug or floor mat) and it is
   not occupied; UNKNOWN otherwise.  Holes in the observed floor up to about
   ``2 * cfg.floor_fill_cells`` cells wide are closed first (binary closing):
   sparse scans leave them, and an unknown cell inside the floor would
@@ -15,7 +16,11 @@
   unknown cell (Euclidean distance transform; clearance is measured from the
   cell centre to the nearest edge of a non-free cell).
 * Start: the traversable cell whose centre is nearest to the centroid of the
-  floor cells (ties: the lowest row, then column).
+  floor cells (ties: the lowest row, then column), taken within the largest
+  4-connected traversable region when ``cfg.start_in_largest_region`` (the
+  default): the paper's rule alone can put the robot in a closed pocket between
+  furniture, from which nothing is reachable.  4-connected regions are exactly
+  the sets that the corner-safe 8-connected Dijkstra below can join.
 * Geodesic cost: Dijkstra (``scipy.sparse.csgraph.dijkstra``) over the
   8-connected traversable cells, in metres; a diagonal step needs both
   orthogonal neighbours traversable (no cutting corners past an obstacle).
@@ -76,7 +81,7 @@ def occupancy_grid(vmap: VoxelMap, cfg: ReachConfig) -> tuple[Grid2D, np.ndarray
     z = vmap.mean[:, 2].astype(np.float64) - vmap.floor_z
     obstacle = ~floor & (z >= cfg.slice_min_m) & (z <= cfg.slice_max_m)
     occupied = _rasterise(grid, vmap, obstacle)
-    seen_floor = _rasterise(grid, vmap, floor)
+    seen_floor = _rasterise(grid, vmap, floor | (z < cfg.slice_min_m))
     if cfg.floor_fill_cells > 0:
         # Sparse scans leave one-cell holes in the floor; a hole in an observed floor is not a cavity.
         seen_floor = ndimage.binary_closing(
@@ -125,6 +130,15 @@ def geodesic_cost(traversable: np.ndarray, start_rc: tuple[int, int], resolution
     return cost
 
 
+def largest_region(traversable: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the largest 4-connected region of traversable cells (ties: the lowest label)."""
+    labels, n = ndimage.label(traversable)
+    if n <= 1:
+        return traversable.copy()
+    sizes = np.bincount(labels.ravel())[1:]
+    return labels == (int(np.argmax(sizes)) + 1)
+
+
 def start_cell(grid: Grid2D, traversable: np.ndarray, target_xy: np.ndarray) -> tuple[int, int]:
     """Row and column of the traversable cell whose centre is nearest to ``target_xy``."""
     rows, cols = np.nonzero(traversable)  # row-major order: ties go to the lowest row, then column
@@ -149,7 +163,8 @@ def build_reach(vmap: VoxelMap, cfg: ReachConfig) -> ReachMap:
             f"scene {vmap.scene_id}: no free cell with {cfg.robot_radius_m} m clearance for the robot"
         )
     floor_xy = vmap.mean[vmap.semantic == NYU40_FLOOR, :2].astype(np.float64)
-    r, c = start_cell(grid, trav, floor_xy.mean(axis=0))
+    candidates = largest_region(trav) if cfg.start_in_largest_region else trav
+    r, c = start_cell(grid, candidates, floor_xy.mean(axis=0))
     cost = geodesic_cost(trav, (r, c), res)
     start_xy = grid.origin_xy + (np.array([c, r], dtype=np.float64) + 0.5) * res
     return ReachMap(

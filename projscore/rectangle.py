@@ -168,8 +168,51 @@ def search_wall(
     ``foot_c`` is the (fractional) column of the foot of the perpendicular from
     the projector to the wall line.  ``out_size[k] = -1`` when nothing fits.
     """
-    nv, nu = usable.shape
     n_yaw = win_lo.shape[0]
+    search_wall_bounded(
+        usable, el, row_z, col_u, win_lo, win_hi, sizes_rows, sizes_cols, foot_c, zo, vfov, geo, d_opt, d_tol,
+        autofocus, np.zeros(sizes_rows.shape[0]), np.ones(n_yaw), np.zeros(n_yaw),
+        out_size, out_r0, out_c0, out_factor,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def search_wall_bounded(
+    usable,
+    el,
+    row_z,
+    col_u,
+    win_lo_in,
+    win_hi_in,
+    sizes_rows,
+    sizes_cols,
+    foot_c,
+    zo,
+    vfov,
+    geo,
+    d_opt,
+    d_tol,
+    autofocus,
+    sizes_area,
+    factor_bound,
+    score_floor,
+    out_size,
+    out_r0,
+    out_c0,
+    out_factor,
+):
+    """:func:`search_wall` that gives up on a yaw once its image can no longer reach a score.
+
+    Yaw ``k`` is abandoned (``out_size[k] = -1``) at the first size ``s`` with
+    ``sizes_area[s] * factor_bound[k] < score_floor[k]``: with ``factor_bound``
+    an upper bound of the angle x distance factor of every block in the yaw's
+    window, no image of this size or smaller can score ``score_floor[k]`` or
+    more.  Results of the other yaws are exactly those of :func:`search_wall`.
+    """
+    nv, nu = usable.shape
+    n_yaw = win_lo_in.shape[0]
+    win_lo = win_lo_in.copy()
+    win_hi = win_hi_in.copy()
     for k in range(n_yaw):
         out_size[k] = -1
         out_r0[k] = -1
@@ -200,6 +243,12 @@ def search_wall(
             h_cap = r_hi - r_lo + 1
     feas = np.zeros(nu + 1, dtype=np.int32)  # prefix counts of feasible c0
     for s in range(sizes_rows.shape[0]):
+        for k in range(n_yaw):
+            if out_size[k] < 0 and win_hi[k] >= win_lo[k] and sizes_area[s] * factor_bound[k] < score_floor[k]:
+                win_hi[k] = win_lo[k] - 1
+                unresolved -= 1
+        if unresolved == 0:
+            break
         h = sizes_rows[s]
         w = sizes_cols[s]
         if h > nv or h > h_cap or w > nu or w > max_width:

@@ -42,9 +42,9 @@ import pandas as pd
 from numba import njit
 
 from .config import Config
-from .rectangle import image_sizes, search_wall
+from .rectangle import image_sizes, search_wall_bounded
 from .types import ReachMap, ScoreGrid, WallSet
-from .visibility import build_obstacle_scene, visible_cells
+from .visibility import build_obstacle_scene, build_plan_occluders, plan_blocked_heights, visible_cells
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,85 @@ def wall_grid(wall, origin: np.ndarray, voxel_size: float) -> WallGrid:
 
 
 @njit(cache=True)
+def _wall_bounds(i, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off, geo_walls,
+                 px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo, win_hi, fub):
+    """Crop box of wall ``i``'s usable cells, each yaw's window in it and a bound of the factor there.
+
+    Fills ``win_lo/win_hi (K,)`` (columns of the crop; empty: hi < lo) and ``fub (K,)`` (an upper bound
+    of the angle x distance factor of any block in the window).  Returns the crop
+    ``(r_lo, r_hi, c_lo, c_hi)``; ``r_hi < 0``: no usable cell.  Windows are found on the whole wall,
+    then cut to the crop (every block lies inside the crop box).
+    """
+    n_yaw = yaws.shape[0]
+    nv = nv_arr[i]
+    nu = nu_arr[i]
+    g0 = grid_off[i]
+    r_lo, r_hi, c_lo, c_hi = nv, -1, nu, -1
+    for r in range(nv):
+        for c in range(nu):
+            if usable_flat[g0 + r * nu + c]:
+                r_lo = min(r_lo, r)
+                r_hi = max(r_hi, r)
+                c_lo = min(c_lo, c)
+                c_hi = max(c_hi, c)
+    for k in range(n_yaw):
+        win_lo[k] = 0
+        win_hi[k] = -1
+        fub[k] = 0.0
+    if r_hi < 0:
+        return r_lo, r_hi, c_lo, c_hi
+    row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
+    col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
+    p0x, p0y, tx, ty, nx, ny = geo_walls[i]
+    az = np.empty(nu)
+    for c in range(nu):
+        az[c] = math.atan2(p0y + ty * col_u[c] - py, p0x + tx * col_u[c] - px)
+    ax = p0x - px
+    ay = p0y - py
+    a_n = ax * nx + ay * ny
+    t_n = tx * nx + ty * ny
+    u_foot = -(ax * tx + ay * ty)
+    dz_min = max(0.0, row_z[r_lo] - zo, zo - row_z[r_hi])
+    dz_max = max(abs(row_z[r_lo] - zo), abs(row_z[r_hi] - zo))
+    for k in range(n_yaw):
+        lo = -1
+        hi = -2
+        for c in range(nu):
+            rel = az[c] - yaws[k]
+            rel = (rel + math.pi) % (2.0 * math.pi) - math.pi
+            if abs(rel) <= half_hfov:
+                if lo < 0:
+                    lo = c
+                hi = c
+        if lo < 0:
+            continue
+        lo = max(lo, c_lo)
+        hi = min(hi, c_hi)
+        if hi < lo:
+            continue
+        win_lo[k] = lo - c_lo
+        win_hi[k] = hi - c_lo
+        # Every image centre is on the wall line at u in [ua, ub] and z in the crop's row range.
+        ua = col_u[lo]
+        ub_u = col_u[hi]
+        uf = min(max(u_foot, ua), ub_u)
+        rho_min = math.hypot(ax + uf * tx, ay + uf * ty)
+        rho_max = max(math.hypot(ax + ua * tx, ay + ua * ty), math.hypot(ax + ub_u * tx, ay + ub_u * ty))
+        num_max = max(abs(a_n + ua * t_n), abs(a_n + ub_u * t_n))
+        cos_ub = min(1.0, num_max / rho_min) if rho_min > 0.0 else 1.0
+        if autofocus:
+            dist_ub = 1.0
+        else:
+            d_lo = math.sqrt(rho_min * rho_min + dz_min * dz_min)
+            d_hi = math.sqrt(rho_max * rho_max + dz_max * dz_max)
+            gap = max(0.0, d_lo - d_opt, d_opt - d_hi)
+            dist_ub = 1.0 - min(1.0, gap / d_tol)
+        # Margins keep the bounds above the computed factors despite rounding.
+        fub[k] = (cos_ub + 1e-12) * (dist_ub + 1e-12) * (1.0 + 1e-9)
+    return r_lo, r_hi, c_lo, c_hi
+
+
+@njit(cache=True)
 def _search_walls(
     cand,
     usable_flat,
@@ -129,83 +208,107 @@ def _search_walls(
     vfov,
     sizes_rows,
     sizes_cols,
+    sizes_area,
+    aspect_wh,
+    cell_area,
     d_opt,
     d_tol,
     autofocus,
+    out_wall,
     out_size,
     out_r0,
     out_c0,
     out_factor,
+    out_score,
 ):
+    """Best wall and image per yaw over the walls ``cand`` (ties: lowest wall id), branch and bound.
+
+    Walls are searched in order of their largest score bound; a wall is searched only for the yaws where
+    its bound reaches the best score found so far, and gives a yaw up as soon as its images get too small
+    to reach it.  A skipped (wall, yaw) provably scores less than the final best, so the result equals
+    searching every wall for every yaw.
+    """
     n_yaw = yaws.shape[0]
-    for j in range(cand.shape[0]):
+    m = cand.shape[0]
+    for k in range(n_yaw):
+        out_wall[k] = -1
+        out_size[k] = -1
+        out_r0[k] = -1
+        out_c0[k] = -1
+        out_factor[k] = 0.0
+        out_score[k] = 0.0
+    crop = np.empty((m, 4), dtype=np.int64)
+    win_lo = np.empty((m, n_yaw), dtype=np.int64)
+    win_hi = np.empty((m, n_yaw), dtype=np.int64)
+    fub = np.empty((m, n_yaw))
+    ub = np.empty((m, n_yaw))
+    top = np.zeros(m)
+    for j in range(m):
+        r_lo, r_hi, c_lo, c_hi = _wall_bounds(
+            cand[j], usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off,
+            geo_walls, px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
+        )  # fmt: skip
+        crop[j, 0] = r_lo
+        crop[j, 1] = r_hi
+        crop[j, 2] = c_lo
+        crop[j, 3] = c_hi
+        n_rows = r_hi - r_lo + 1
+        for k in range(n_yaw):
+            if win_hi[j, k] < win_lo[j, k]:
+                ub[j, k] = 0.0
+                continue
+            width = min(float(win_hi[j, k] - win_lo[j, k] + 1), aspect_wh * n_rows)
+            ub[j, k] = width * width / aspect_wh * cell_area * fub[j, k] * (1.0 + 1e-9)
+            top[j] = max(top[j], ub[j, k])
+    order = np.argsort(-top, kind="mergesort")
+    sz = np.empty(n_yaw, dtype=np.int64)
+    rr = np.empty(n_yaw, dtype=np.int64)
+    cc = np.empty(n_yaw, dtype=np.int64)
+    ff = np.empty(n_yaw)
+    lo_k = np.empty(n_yaw, dtype=np.int64)
+    hi_k = np.empty(n_yaw, dtype=np.int64)
+    for jj in range(m):
+        j = order[jj]
+        if top[j] <= 0.0:
+            break
+        need = False
+        for k in range(n_yaw):
+            if ub[j, k] > 0.0 and ub[j, k] >= out_score[k]:
+                lo_k[k] = win_lo[j, k]
+                hi_k[k] = win_hi[j, k]
+                need = True
+            else:
+                lo_k[k] = 0
+                hi_k[k] = -1
+        if not need:
+            continue
         i = cand[j]
         nv = nv_arr[i]
         nu = nu_arr[i]
+        r_lo, r_hi, c_lo, c_hi = crop[j, 0], crop[j, 1], crop[j, 2], crop[j, 3]
         usable = usable_flat[grid_off[i] : grid_off[i] + nv * nu].reshape((nv, nu))
         row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
         col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
         p0x, p0y, tx, ty, nx, ny = geo_walls[i]
-        el = np.empty((nv, nu))
-        az = np.empty(nu)
-        for c in range(nu):
-            cx = p0x + tx * col_u[c] - px
-            cy = p0y + ty * col_u[c] - py
+        hc = r_hi - r_lo + 1
+        wc = c_hi - c_lo + 1
+        el = np.empty((hc, wc))
+        for c in range(wc):
+            cx = p0x + tx * col_u[c_lo + c] - px
+            cy = p0y + ty * col_u[c_lo + c] - py
             rho = math.sqrt(cx * cx + cy * cy)
-            az[c] = math.atan2(cy, cx)
-            for r in range(nv):
-                el[r, c] = math.atan2(row_z[r] - zo, rho)
-        win_lo = np.empty(n_yaw, dtype=np.int64)
-        win_hi = np.empty(n_yaw, dtype=np.int64)
-        for k in range(n_yaw):
-            lo = -1
-            hi = -2
-            for c in range(nu):
-                rel = az[c] - yaws[k]
-                rel = (rel + math.pi) % (2.0 * math.pi) - math.pi
-                if abs(rel) <= half_hfov:
-                    if lo < 0:
-                        lo = c
-                    hi = c
-            if lo < 0:
-                lo = 0
-                hi = -1
-            win_lo[k] = lo
-            win_hi[k] = hi
+            for r in range(hc):
+                el[r, c] = math.atan2(row_z[r_lo + r] - zo, rho)
         u_foot = (px - p0x) * tx + (py - p0y) * ty
         foot_c = (u_foot - col_u[0]) / (col_u[1] - col_u[0]) if nu > 1 else 0.0
         geo = np.array([px, py, p0x, p0y, tx, ty, nx, ny])
-        # Crop to the bounding box of the usable cells (a wall seen through a door has few): exact,
-        # since every block lies inside it; windows, foot and results shift by the crop origin.
-        r_lo, r_hi, c_lo, c_hi = nv, -1, nu, -1
-        for r in range(nv):
-            for c in range(nu):
-                if usable[r, c]:
-                    r_lo = min(r_lo, r)
-                    r_hi = max(r_hi, r)
-                    c_lo = min(c_lo, c)
-                    c_hi = max(c_hi, c)
-        if r_hi < 0:
-            for k in range(n_yaw):
-                out_size[j, k] = -1
-                out_r0[j, k] = -1
-                out_c0[j, k] = -1
-                out_factor[j, k] = 0.0
-            continue
-        for k in range(n_yaw):
-            lo = max(win_lo[k], c_lo) - c_lo
-            hi = min(win_hi[k], c_hi) - c_lo
-            if win_hi[k] < win_lo[k] or hi < lo:
-                lo, hi = 0, -1
-            win_lo[k] = lo
-            win_hi[k] = hi
-        search_wall(
+        search_wall_bounded(
             usable[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
-            el[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
+            el,
             row_z[r_lo : r_hi + 1].copy(),
             col_u[c_lo : c_hi + 1].copy(),
-            win_lo,
-            win_hi,
+            lo_k,
+            hi_k,
             sizes_rows,
             sizes_cols,
             foot_c - c_lo,
@@ -215,56 +318,100 @@ def _search_walls(
             d_opt,
             d_tol,
             autofocus,
-            out_size[j],
-            out_r0[j],
-            out_c0[j],
-            out_factor[j],
+            sizes_area,
+            fub[j],
+            out_score,
+            sz,
+            rr,
+            cc,
+            ff,
         )
         for k in range(n_yaw):
-            if out_size[j, k] >= 0:
-                out_r0[j, k] += r_lo
-                out_c0[j, k] += c_lo
+            if sz[k] < 0:
+                continue
+            score = sizes_area[sz[k]] * ff[k]
+            if score <= 0.0:
+                continue
+            if score > out_score[k] or (score == out_score[k] and i < out_wall[k]):
+                out_wall[k] = i
+                out_size[k] = sz[k]
+                out_r0[k] = rr[k] + r_lo
+                out_c0[k] = cc[k] + c_lo
+                out_factor[k] = ff[k]
+                out_score[k] = score
 
 
 @njit(cache=True)
-def _select_cells(cand, grid_off, thin_flat, cell_xy, cell_z, cell_wall, px, py, zo, el_min, el_max, reach_m):
-    """Flat indices, target points and owners of the thin cells of ``cand`` inside the tilt range and reach."""
+def _select_cells(cand, grid_off, nv_arr, nu_arr, thin_flat, cell_xy, cell_z, px, py, zo, el_min, el_max, reach_m,
+                  plan_p0, plan_normal, plan_slab, plan_ox, plan_oy, plan_vs, plan_lo, plan_hi, use_plan):
+    """Flat indices, target points and owners of the thin cells of ``cand`` that may be usable.
+
+    Kept: inside the tilt range and reach, and (with ``use_plan``) not surely hidden behind a solid plan
+    column (:func:`projscore.visibility.plan_blocked_heights`).  Only the kept cells need ray casts.
+    """
     total = 0
     for i in cand:
         total += grid_off[i + 1] - grid_off[i]
     idx = np.empty(total, dtype=np.int64)
+    own = np.empty(total, dtype=np.int64)
     n = 0
     for i in cand:
-        for j in range(grid_off[i], grid_off[i + 1]):
-            if not thin_flat[j]:
-                continue
-            dx = cell_xy[j, 0] - px
-            dy = cell_xy[j, 1] - py
-            dz = cell_z[j] - zo
+        nv = nv_arr[i]
+        nu = nu_arr[i]
+        g0 = grid_off[i]
+        reach2 = reach_m[i] ** 2
+        for c in range(nu):
+            dx = cell_xy[g0 + c, 0] - px
+            dy = cell_xy[g0 + c, 1] - py
             rho = math.sqrt(dx * dx + dy * dy)
-            el = math.atan2(dz, rho)
-            if el < el_min or el > el_max:
-                continue
-            if rho * rho + dz * dz > reach_m[cell_wall[j]] ** 2:
-                continue
-            idx[n] = j
-            n += 1
+            first = n
+            z_lo = math.inf
+            z_hi = -math.inf
+            for r in range(nv):
+                j = g0 + r * nu + c
+                if not thin_flat[j]:
+                    continue
+                dz = cell_z[j] - zo
+                el = math.atan2(dz, rho)
+                if el < el_min or el > el_max:
+                    continue
+                if rho * rho + dz * dz > reach2:
+                    continue
+                idx[n] = j
+                own[n] = i
+                n += 1
+                z_lo = min(z_lo, cell_z[j])
+                z_hi = max(z_hi, cell_z[j])
+            if use_plan and n > first:
+                b_lo, b_hi = plan_blocked_heights(
+                    px, py, zo, cell_xy[g0 + c, 0], cell_xy[g0 + c, 1], z_lo, z_hi,
+                    plan_p0[i, 0], plan_p0[i, 1], plan_normal[i, 0], plan_normal[i, 1], plan_slab[i],
+                    plan_ox, plan_oy, plan_vs, plan_lo, plan_hi,
+                )  # fmt: skip
+                if b_lo <= b_hi:
+                    keep = first
+                    for q in range(first, n):
+                        z = cell_z[idx[q]]
+                        if z < b_lo or z > b_hi:
+                            idx[keep] = idx[q]
+                            keep += 1
+                    n = keep
     idx = idx[:n]
+    owner = own[:n].copy()
     targets = np.empty((n, 3))
-    owner = np.empty(n, dtype=np.int64)
-    for m in range(n):
-        j = idx[m]
-        targets[m, 0] = cell_xy[j, 0]
-        targets[m, 1] = cell_xy[j, 1]
-        targets[m, 2] = cell_z[j]
-        owner[m] = cell_wall[j]
+    for q in range(n):
+        j = idx[q]
+        targets[q, 0] = cell_xy[j, 0]
+        targets[q, 1] = cell_xy[j, 1]
+        targets[q, 2] = cell_z[j]
     return idx, targets, owner
 
 
 class PoseScorer:
     """Scores poses of one scene; obstacle scenes and wall grids are built once here."""
 
-    def __init__(self, walls: WallSet, reach: ReachMap, config: Config) -> None:
+    def __init__(self, walls: WallSet, reach: ReachMap, config: Config, plan_check: bool = True) -> None:
+        """``plan_check=False`` turns off the floor-plan pre-check (same results, more rays; for benchmarks)."""
         self.walls = walls
         self.reach = reach
         self.config = config
@@ -322,6 +469,9 @@ class PoseScorer:
             self.cell_reach_m = self.d_opt + self.d_tol + self.half_diag
             reach_m = float(self.cell_reach_m.max()) if n else 0.0
         self.scene = build_obstacle_scene(walls, reach_m=reach_m, threads=int(sc.raycast_threads))
+        self.plan_check = bool(plan_check)
+        self.plan = build_plan_occluders(walls, self.optical_z)
+        self.sizes_area_m2 = np.ascontiguousarray(self.sizes_area_m2, dtype=np.float64)
         # Bounds of the cell centres per wall, for culling.
         self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
         self.u_hi = np.array([g.col_u[-1] if g.col_u.size else -1.0 for g in self.grids])
@@ -361,9 +511,11 @@ class PoseScorer:
         usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
         if cand.size == 0:
             return usable
+        sc, pl = self.scene, self.plan
         idx, targets, owner = _select_cells(
-            cand, self.grid_off, self.thin_flat, self.cell_xy, self.cell_z, self.cell_wall, float(x), float(y),
-            self.optical_z, self.el_min, self.el_max, self.cell_reach_m,
+            cand, self.grid_off, self.nv, self.nu, self.thin_flat, self.cell_xy, self.cell_z, float(x), float(y),
+            self.optical_z, self.el_min, self.el_max, self.cell_reach_m, sc.p0, sc.normal, sc.slab_m,
+            float(pl.origin_xy[0]), float(pl.origin_xy[1]), pl.voxel_size, pl.lo_z, pl.hi_z, self.plan_check,
         )  # fmt: skip
         if idx.size:
             origin = np.array([x, y, self.optical_z])
@@ -388,27 +540,13 @@ class PoseScorer:
         if cand.size == 0:
             return out
         usable = self.usable_cells(x, y, cand)
-        m = cand.size
-        size = np.empty((m, k), np.int64)
-        r0 = np.empty((m, k), np.int64)
-        c0 = np.empty((m, k), np.int64)
-        factor = np.empty((m, k), np.float64)
         _search_walls(
             cand, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
             self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov, self.vfov,
-            self.sizes_rows, self.sizes_cols, self.d_opt, self.d_tol, self.autofocus, size, r0, c0, factor,
+            self.sizes_rows, self.sizes_cols, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
+            self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
+            out["wall"], out["size"], out["r0"], out["c0"], out["factor"], out["score"],
         )  # fmt: skip
-        area = np.where(size >= 0, self.sizes_area_m2[np.maximum(size, 0)], 0.0)
-        score = area * factor
-        best = np.argmax(score, axis=0)  # first maximum: lowest wall id
-        cols = np.arange(k)
-        has = score[best, cols] > 0
-        out["wall"] = np.where(has, cand[best], -1)
-        out["size"] = np.where(has, size[best, cols], -1)
-        out["r0"] = np.where(has, r0[best, cols], -1)
-        out["c0"] = np.where(has, c0[best, cols], -1)
-        out["factor"] = np.where(has, factor[best, cols], 0.0)
-        out["score"] = np.where(has, score[best, cols], 0.0)
         return out
 
     def surfaces(self, x: float, y: float, best: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

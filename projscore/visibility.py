@@ -256,3 +256,161 @@ def visible_cells(
                 sel = idx[a:b]
                 blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
     return ~blocked
+
+
+# ------------------------------------------------------------ floor-plan pre-check
+
+PLAN_MARGIN_M = 1e-3
+"""How far inside an obstacle voxel a segment point must be for the floor-plan test to call it blocked, metres."""
+
+
+@dataclass(frozen=True)
+class PlanOccluders:
+    """Floor-plan columns of obstacle voxels that are solid at one height (a cheap, conservative occlusion test).
+
+    Column ``(ix, iy)`` covers ``x in origin_x + [ix, ix + 1] * voxel_size`` (and y alike).  Where the
+    column's obstacle voxels (B_other and every wall's thick cells) form an unbroken run through height
+    ``z_m``, ``lo_z``/``hi_z`` are the bottom and top of that run; elsewhere ``lo_z = +inf``,
+    ``hi_z = -inf``.  A segment from a point at ``z_m`` that passes through the inside of such a column
+    while its height is inside the run goes through an obstacle box: it is blocked, whatever else the
+    scene holds.  Only "blocked" is ever concluded from it; everything else is left to the ray casts.
+    """
+
+    origin_xy: np.ndarray
+    voxel_size: float
+    lo_z: np.ndarray
+    """(nx, ny) float64, metres."""
+    hi_z: np.ndarray
+    """(nx, ny) float64, metres."""
+    z_m: float
+
+
+def build_plan_occluders(walls: WallSet, z_m: float) -> PlanOccluders:
+    """The :class:`PlanOccluders` of ``walls`` at height ``z_m`` (the projector's optical centre)."""
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
+    parts += [np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3) for w in walls.walls]
+    ijk = np.unique(np.concatenate(parts), axis=0)
+    if ijk.shape[0] == 0:
+        empty = np.zeros((0, 0))
+        return PlanOccluders(origin[:2].copy(), vs, empty, empty.copy(), float(z_m))
+    lo_ij = ijk[:, :2].min(0)
+    nx, ny = (ijk[:, :2].max(0) - lo_ij + 1).tolist()
+    k0 = math.floor((float(z_m) - origin[2]) / vs)
+    keys = np.sort(_pack(ijk))
+    # Columns with a voxel at the height, then the run grown down and up one layer at a time.
+    cols = np.unique(ijk[ijk[:, 2] == k0, :2], axis=0)
+    lo_z = np.full((nx, ny), np.inf)
+    hi_z = np.full((nx, ny), -np.inf)
+    if cols.shape[0]:
+
+        def present(k: np.ndarray) -> np.ndarray:
+            q = _pack(np.column_stack([cols, k]))
+            pos = np.minimum(np.searchsorted(keys, q), keys.size - 1)
+            return keys[pos] == q
+
+        k_lo = np.full(cols.shape[0], k0, dtype=np.int64)
+        k_hi = k_lo.copy()
+        grow = np.ones(cols.shape[0], dtype=bool)
+        while grow.any():
+            grow &= present(k_lo - 1)
+            k_lo -= grow
+        grow = np.ones(cols.shape[0], dtype=bool)
+        while grow.any():
+            grow &= present(k_hi + 1)
+            k_hi += grow
+        ix, iy = (cols - lo_ij).T
+        lo_z[ix, iy] = origin[2] + k_lo * vs
+        hi_z[ix, iy] = origin[2] + (k_hi + 1) * vs
+    return PlanOccluders(origin[:2] + lo_ij * vs, vs, lo_z, hi_z, float(z_m))
+
+
+@njit(cache=True)
+def plan_blocked_heights(px, py, zo, tx, ty, z_need_lo, z_need_hi, p0x, p0y, nx, ny, slab, ox, oy, vs, lo_z, hi_z):
+    """Target heights ``[lo, hi]`` whose segment from ``(px, py, zo)`` to ``(tx, ty, z)`` is surely blocked.
+
+    The target lies on a wall line (``p0``, unit normal ``n``, slab half-width ``slab``); only plan columns
+    entirely outside that slab count, so the wall's own thick cells never block.  A column counts when the
+    segment's point halfway through it lies at least PLAN_MARGIN_M inside the column and inside its solid
+    run.  The walk stops once ``[z_need_lo, z_need_hi]`` is covered.  ``lo > hi``: nothing is surely blocked.
+    """
+    m = PLAN_MARGIN_M
+    blo = math.inf
+    bhi = -math.inf
+    d0 = (px - p0x) * nx + (py - p0y) * ny
+    n_x, n_y = lo_z.shape[0], lo_z.shape[1]
+    if d0 <= slab or n_x == 0:
+        return blo, bhi
+    t_stop = 1.0 - slab / d0
+    dx = tx - px
+    dy = ty - py
+    # Clip the 2D segment to the raster box.
+    t0 = 0.0
+    t1 = t_stop
+    for a in range(2):
+        p = px if a == 0 else py
+        d = dx if a == 0 else dy
+        lo_b = ox if a == 0 else oy
+        hi_b = lo_b + (n_x if a == 0 else n_y) * vs
+        if d == 0.0:
+            if p < lo_b or p > hi_b:
+                return blo, bhi
+        else:
+            ta = (lo_b - p) / d
+            tb = (hi_b - p) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+    if t0 >= t1:
+        return blo, bhi
+    xs = px + dx * t0
+    ys = py + dy * t0
+    ix = min(max(int(math.floor((xs - ox) / vs)), 0), n_x - 1)
+    iy = min(max(int(math.floor((ys - oy) / vs)), 0), n_y - 1)
+    step_x = 1 if dx > 0 else -1
+    step_y = 1 if dy > 0 else -1
+    if dx != 0.0:
+        tmax_x = (ox + (ix + (1 if dx > 0 else 0)) * vs - px) / dx
+        tdelta_x = vs / abs(dx)
+    else:
+        tmax_x = math.inf
+        tdelta_x = math.inf
+    if dy != 0.0:
+        tmax_y = (oy + (iy + (1 if dy > 0 else 0)) * vs - py) / dy
+        tdelta_y = vs / abs(dy)
+    else:
+        tmax_y = math.inf
+        tdelta_y = math.inf
+    corner_lo = vs * (min(0.0, nx) + min(0.0, ny))
+    t = t0
+    while t < t1:
+        t_next = min(tmax_x, tmax_y, t1)
+        lo = lo_z[ix, iy]
+        hi = hi_z[ix, iy]
+        if lo + m <= zo and zo <= hi - m and t_next > t:
+            cx0 = ox + ix * vs
+            cy0 = oy + iy * vs
+            if (cx0 - p0x) * nx + (cy0 - p0y) * ny + corner_lo > slab:
+                s = 0.5 * (t + t_next)
+                qx = px + dx * s
+                qy = py + dy * s
+                if s > 0.0 and cx0 + m <= qx <= cx0 + vs - m and cy0 + m <= qy <= cy0 + vs - m:
+                    blo = min(blo, zo + (lo + m - zo) / s)
+                    bhi = max(bhi, zo + (hi - m - zo) / s)
+                    if blo <= z_need_lo and bhi >= z_need_hi:
+                        break
+        if tmax_x < tmax_y:
+            ix += step_x
+            t = tmax_x
+            tmax_x += tdelta_x
+            if ix < 0 or ix >= n_x:
+                break
+        else:
+            iy += step_y
+            t = tmax_y
+            tmax_y += tdelta_y
+            if iy < 0 or iy >= n_y:
+                break
+    return blo, bhi

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 
 import numpy as np
@@ -112,7 +113,7 @@ def test_occupancy_slice_inflation_and_start():
         return occ[r, c]
 
     assert at(1.5, 1.5) == OCCUPIED and at(3.6, 3.1) == FREE
-    assert at(3.5, 1.0) == UNKNOWN  # the rug is below the slice (not an obstacle) but hides the floor
+    assert at(3.5, 1.0) == FREE  # the rug is below the slice: observed ground, not an obstacle
     assert at(-0.05, 2.0) == UNKNOWN and at(0.05, 2.0) == OCCUPIED  # outside the room / the wall
     assert np.allclose(
         reach.grid.origin_xy / CFG.resolution_m, np.round(reach.grid.origin_xy / CFG.resolution_m)
@@ -198,3 +199,21 @@ def test_reach_stage_batch_goes_on(tmp_path):
     assert report.done["scannet/room"]["reachable_m2"] > 10
     for f in (*reach_stage.OUTPUTS, "walls.png"):
         assert (run / "scannet" / "room" / f).is_file()
+
+
+def test_start_avoids_a_closed_pocket_at_the_floor_centroid():
+    # A closed ring of cabinets around the room centre: the paper's literal rule starts inside it.
+    ring = [
+        Box((2.0, 1.5, 0.0, 3.0, 1.6, 1.0), 3, 20),
+        Box((2.0, 2.4, 0.0, 3.0, 2.5, 1.0), 3, 21),
+        Box((2.0, 1.5, 0.0, 2.1, 2.5, 1.0), 3, 22),
+        Box((2.9, 1.5, 0.0, 3.0, 2.5, 1.0), 3, 23),
+    ]
+    pocket = dataclasses.replace(CFG, robot_radius_m=0.1)
+    vmap = build_voxel_map(box_room(objects=ring))
+    literal = build_reach(vmap, dataclasses.replace(pocket, start_in_largest_region=False))
+    default = build_reach(vmap, pocket)
+    assert 2.1 < literal.start_xy[0] < 2.9 and 1.6 < literal.start_xy[1] < 2.4
+    assert np.isfinite(literal.cost_m).sum() <= 64  # at most the 0.8 x 0.8 m inside of the ring
+    assert not (2.0 < default.start_xy[0] < 3.0 and 1.5 < default.start_xy[1] < 2.5)
+    assert np.isfinite(default.cost_m).sum() > 1000

@@ -41,7 +41,7 @@ from ...io import atomic_path, write_text_atomic
 
 HFOV_RAD = math.pi / 3.0
 """Horizontal field of view of the rendered camera (Hypersim's 60 degrees)."""
-PITCH_PATTERN_RAD = (-0.45, -0.15, 0.15)
+PITCH_PATTERN_RAD = (-0.8, -0.45, -0.15, 0.15)
 """Camera pitch cycles through these values frame by frame, so floor, walls and upper walls are all seen."""
 PITCH_JITTER_RAD = 0.05
 """Seeded uniform jitter added to each frame's pitch, radians."""
