@@ -412,8 +412,12 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     def fill(ac: Any) -> bool:
         """Submit queued jobs to idle workers; True if the manifest was saved (new scenes started)."""
         free = free_workers() if queue else []
-        if queue and not free and not kind_of:
-            free = list(client.nthreads())[:1] or [""]  # every worker is restarting: queue on one
+        if queue and not free and not kind_of:  # every worker is restarting after a death
+            try:
+                client.wait_for_workers(1, timeout=6 * SCHEDULER_TIMEOUT_S)
+            except (OSError, TimeoutError):
+                raise ProjscoreError(f"stage {run.stage}: no Dask worker came back after a worker died") from None
+            free = free_workers()
         new = []
         while queue and len(new) < len(free):
             job = queue.popleft()

@@ -425,7 +425,10 @@ def camera_trajectories(
         # Waypoints by farthest-point sampling from a seeded start, visited in order.
         idx = [int(rng.integers(len(free)))]
         dist = np.linalg.norm(free - free[idx[0]], axis=1)
-        for _ in range(3):
+        # About one waypoint per 6 m^2 of free space (at least 4): large rooms need more viewpoints
+        # for their floor to be seen past the furniture.
+        n_way = int(np.clip(len(free) * res * res / 6.0, 4, 12))
+        for _ in range(n_way - 1):
             idx.append(int(np.argmax(dist)))
             dist = np.minimum(dist, np.linalg.norm(free - free[idx[-1]], axis=1))
         way = free[idx]
