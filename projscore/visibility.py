@@ -91,6 +91,8 @@ def _raycasting_scene(
         return None
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(verts), o3d.core.Tensor(tris))
+    # The BVH is built on the first query: do it now, so that scoring never pays for it.
+    scene.test_occlusions(o3d.core.Tensor(np.zeros((1, 6), np.float32)), tnear=0.0, tfar=1.0, nthreads=1)
     return scene
 
 

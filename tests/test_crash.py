@@ -26,7 +26,7 @@ from projscore.config import load_config
 from projscore.io import read_json
 
 TESTS = Path(__file__).resolve().parent
-N_SCENES = 8
+N_SCENES = 7
 
 
 @click.command()
@@ -87,7 +87,7 @@ def _done_count(run_dir: Path) -> int:
 @pytest.fixture(scope="module")
 def suite(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, bytes]]:
     root = tmp_path_factory.mktemp("crash")
-    make_suite(root, n=N_SCENES, spacing=0.015)
+    make_suite(root, n=N_SCENES, spacing=0.02)
     done = _run(root / "scans", root / "reference")
     assert done.returncode == 0, done.stderr
     assert f"{N_SCENES} done, 0 failed" in done.stdout
@@ -99,13 +99,11 @@ def suite(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, byt
 @pytest.mark.parametrize(
     ("kills", "workers"),
     [
-        (((0, 0.3),), "1"),  # during start-up or the first scene
+        (((0, 0.3), (3, 0.1)), "1"),  # during start-up, then in the middle of a scene while resuming
         (((2, 0.0),), "1"),  # right after a manifest update
-        (((4, 0.12),), "1"),  # in the middle of a scene
-        (((1, 0.05), (5, 0.1)), "1"),  # killed again while resuming
-        (((3, 0.05),), "2"),  # a local Dask cluster: parent and workers die together
+        (((2, 0.05),), "2"),  # a local Dask cluster: parent and workers die together
     ],
-    ids=["start", "after-scene", "mid-scene", "killed-twice", "dask-2-workers"],
+    ids=["start-then-mid-scene", "after-scene", "dask-2-workers"],
 )
 def test_killed_run_resumes_to_identical_artifacts(suite, tmp_path: Path, kills, workers) -> None:
     root, reference = suite

@@ -57,8 +57,8 @@ def known_room() -> tuple[trimesh.Trimesh, np.ndarray, np.ndarray]:
 def trajectories() -> tuple[list[np.ndarray], list[np.ndarray]]:
     centre = np.tile([2.5, 2.0, 1.5], (8, 1))
     yaws = np.arange(8) * math.pi / 4
-    facing_picture = np.tile([2.5, 1.0, 1.5], (3, 1))  # frames 1 and 2 (pitch -0.15, +0.15) see the picture
-    return [centre, facing_picture], [yaws, np.full(3, math.pi / 2)]
+    facing_picture = np.tile([2.5, 1.0, 1.5], (4, 1))  # frames 2 and 3 (pitch -0.15, +0.15) see the picture
+    return [centre, facing_picture], [yaws, np.full(4, math.pi / 2)]
 
 
 def render(root: Path, mpau: float, name: str = "ai_001_001") -> Path:
@@ -114,8 +114,8 @@ def test_known_room_backprojects_onto_the_wall_planes(tmp_path: Path, mpau: floa
     assert np.allclose(stored[0], np.array([2.5, 2.0, 1.5]) / mpau, rtol=1e-12)
     stats = LoadStats()
     frames = list(iter_scene_frames(scene, stats=stats))
-    assert len(frames) == 11 and stats.frames_skipped == 0
-    assert stats.valid_pixels == 11 * W * H  # a closed room: every ray hits
+    assert len(frames) == 12 and stats.frames_skipped == 0
+    assert stats.valid_pixels == 12 * W * H  # a closed room: every ray hits
     check_room_points(
         np.concatenate([f.xyz_m for f in frames]),
         np.concatenate([f.semantic for f in frames]),
@@ -136,7 +136,7 @@ def test_written_pixels_match_hand_computed_rays(rendered: Path) -> None:
     tx, ty = math.tan(math.pi / 6), math.tan(math.pi / 6) * H / W
     target = np.array([2.5, PICTURE[1], 1.5])  # picture centre
     seen = 0
-    for frame in (1, 2):
+    for frame in (2, 3):  # the frames with pitch -0.15 and +0.15 rad, which see the picture
         r = rots[frame]
         assert np.allclose(r.T @ r, np.eye(3)) and np.isclose(np.linalg.det(r), 1.0)
         p = r.T @ (target - centre[frame])  # camera frame, looking along -z
@@ -195,7 +195,7 @@ def test_frame_step_per_trajectory_and_file_list(rendered: Path) -> None:
     assert per_cam.list_scenes(rendered) == ["ai_001_001/cam_00", "ai_001_001/cam_01"]
     assert per_cam.scene_dir(rendered, "ai_001_001/cam_01") == rendered / "ai_001_001"
     pts, stats = per_cam.load_with_stats(rendered, "ai_001_001/cam_01", Config())
-    assert stats.frames_total == 3 and pts.scene_id == "ai_001_001/cam_01"
+    assert stats.frames_total == 4 and pts.scene_id == "ai_001_001/cam_01"
     _, stats = HypersimAdapter(frame_step=2).load_with_stats(rendered, "ai_001_001", Config())
     assert stats.frames_total == 4 + 2
     files = HypersimAdapter(frame_step=2).scene_files(rendered, "ai_001_001")
@@ -214,9 +214,9 @@ def test_output_is_deterministic_and_small(rendered: Path, tmp_path: Path) -> No
         }
 
     a, b = digest(rendered), digest(again)
-    assert a == b and len(a) == 11 * 3 + 2 * 3 + 2 + 1
+    assert a == b and len(a) == 12 * 3 + 2 * 3 + 2 + 1
     size = sum((rendered / k).stat().st_size for k in a)
-    assert size < 11 * 3 * W * H * 4  # compressed below raw float32 for every file
+    assert size < 12 * 3 * W * H * 4  # compressed below raw float32 for every file
 
 
 def test_global_camera_parameters_file(tmp_path: Path) -> None:
@@ -282,8 +282,8 @@ def test_wrong_shape_frames_are_skipped_and_logged(
         fh.create_dataset("dataset", data=np.ones((H, W, 2), np.float32))
     with caplog.at_level(logging.WARNING, logger="projscore.datasets.hypersim"):
         pts, stats = HypersimAdapter().load_with_stats(scene_copy, "ai_001_001", Config())
-    assert stats.frames_total == 11 and stats.frames_skipped == 2 and stats.frames_used == 9
-    assert stats.valid_pixels == 9 * W * H
+    assert stats.frames_total == 12 and stats.frames_skipped == 2 and stats.frames_used == 10
+    assert stats.valid_pixels == 10 * W * H
     assert str(bad_sem) in caplog.text and str(bad_depth) in caplog.text
     check_room_points(pts.xyz.astype(np.float64), pts.semantic, pts.instance)
 

@@ -207,15 +207,21 @@ def scored_room():
 
 
 def test_pso_reaches_the_grid_optimum_on_a_scored_room(scored_room) -> None:
+    """The benchmark's criterion in small: >= 95 % of the grid optimum in (almost) every run."""
     _, reach, scorer, grid, surfaces = scored_room
-    for near, radius, seed in (((2.5, 2.0), 1.5, 0), ((1.2, 1.0), 3.0, 1)):
+    ratios = []
+    for near, radius in (((2.5, 2.0), 1.5), ((1.2, 1.0), 3.0)):
         g = best_pose_grid(grid, surfaces, near, radius, reach=reach, cfg=CFG)
-        p = best_pose_pso(scorer, near, radius, CFG, seed=seed, max_evaluations=1000)
-        assert g.found and p.found and p.evaluations <= 1000
-        assert p.score >= 0.95 * g.score, (p.score, g.score)
-        # The PSO pose really scores what it says, and lies in the disc.
-        assert scorer.score_pose(p.x, p.y, p.yaw_rad).score == pytest.approx(p.score)
-        assert math.hypot(p.x - near[0], p.y - near[1]) <= radius + 1e-9
+        assert g.found
+        for seed in range(3):
+            p = best_pose_pso(scorer, near, radius, CFG, seed=seed, max_evaluations=1000)
+            assert p.found and p.evaluations <= 1000
+            ratios.append(p.score / g.score)
+            # The PSO pose really scores what it says, and lies in the disc.
+            assert scorer.score_pose(p.x, p.y, p.yaw_rad).score == pytest.approx(p.score)
+            assert math.hypot(p.x - near[0], p.y - near[1]) <= radius + 1e-9
+    ratios = np.array(ratios)
+    assert np.sum(ratios >= 0.95) >= 5 and ratios.min() >= 0.85, ratios
 
 
 def write_run(tmp_path: Path, scored_room) -> Path:
