@@ -97,6 +97,29 @@ def synthetic_floor(n: int, seed: int = 0) -> LabelledPoints:
     return LabelledPoints(xyz.astype(np.float32), sem, ins, scene_id=f"floor{n}x{n}", source="bench")
 
 
+def _morphia_full_grid(cfg: Config) -> dict:
+    """Full grid (0.2 m, 36 yaws) of a seeded synthetic MORPHIA-profile home, amortised ms per pose."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from check_reference import prepare, synthetic_points
+
+    walls, reach = prepare(synthetic_points("morphia", 0, cfg.seed), cfg, "morphia")
+    t0 = time.perf_counter()
+    scorer = PoseScorer(walls, reach, cfg)
+    setup_s = time.perf_counter() - t0
+    scorer.best_per_yaw(*reach.start_xy, np.zeros(1))  # compile / warm up
+    t0 = time.perf_counter()
+    grid, _table = score_grid(scorer, cfg)
+    full_s = time.perf_counter() - t0
+    return {
+        "walls": len(walls.walls),
+        "reachable_m2": round(float(reach.reachable().sum()) * reach.grid.resolution**2, 1),
+        "scorer_setup_s": round(setup_s, 3),
+        "full_grid_poses": int(grid.score.size),
+        "full_grid_s": round(full_s, 3),
+        "ms_per_pose_full_grid": 1000 * full_s / grid.score.size,
+    }
+
+
 def _peak_rss_mb() -> float:
     kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
@@ -134,7 +157,8 @@ def run(
     for n in sizes:
         vmap, walls, reach, scorer, prep_s, setup_s = _prepare(n, cfg)
         pos = _sample_positions(reach, sample_positions, rng)
-        scorer.best_per_yaw(*pos[0], yaws)  # compile / warm up
+        for x, y in pos[:10]:  # compile / warm up every code path
+            scorer.best_per_yaw(x, y, yaws)
         t0 = time.perf_counter()
         for x, y in pos:
             scorer.best_per_yaw(x, y, yaws)
@@ -178,6 +202,7 @@ def run(
             floor["reference_agreement"] = f"{agree}/{len(rp) * len(yaws)}"
         result["floors"].append(floor)
         del vmap, walls, reach, scorer
+    result["morphia_home"] = _morphia_full_grid(cfg)
     base = result["floors"][0]["ms_per_pose_sampled"]
     for f in result["floors"]:
         f["ratio_to_smallest"] = f["ms_per_pose_sampled"] / base
@@ -207,6 +232,12 @@ def format_result(result: dict) -> str:
                 f"    reference {f['reference_ms_per_pose']:.2f} ms/pose vs fast {f['fast_ms_per_pose_same_poses']:.4f}"
                 f" ms/pose: x{f['reference_over_fast']:.0f}; agreement {f['reference_agreement']}"
             )
+    if "morphia_home" in result:
+        m = result["morphia_home"]
+        lines.append(
+            f"synthetic MORPHIA home ({m['walls']} walls, {m['reachable_m2']} m^2 reachable): full grid "
+            f"{m['full_grid_poses']} poses in {m['full_grid_s']:.2f} s: {m['ms_per_pose_full_grid']:.4f} ms/pose"
+        )
     lines.append(f"peak memory {result['peak_rss_mb']} MB")
     return "\n".join(lines)
 

@@ -362,10 +362,11 @@ def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
 
 
 def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, client: Any) -> None:
-    """Keep at most one job per worker thread in flight.
+    """Run the jobs on Dask, at most one per worker thread, each sent to an idle worker.
 
-    Dask counts a task as suspicious when the worker holding it dies; with one
-    job per thread, only the scene that was actually running is blamed.
+    Dask blames every job a dying worker holds; with one job per worker thread
+    only the scene that was actually running is blamed, and a job lost with a
+    worker is run once more (``WORKER_DEATH_RETRIES``) before its scene fails.
     """
     from dask.distributed import as_completed
 
@@ -377,7 +378,7 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     deaths: dict[str, list[str]] = {}
     # The config goes with every job (it is small): scattered data would die with the last worker
     # holding it, and every later job would fail with it.
-    config_future = config
+    stage_config = config
     fn_name = getattr(fn, "__name__", "stage")
 
     placed: dict[Any, str] = {}
@@ -397,13 +398,13 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
         # that may die; if that worker is gone by then, any other may take it.
         where = {"key": name, "pure": False, "workers": [worker], "allow_other_workers": True}
         if kind == "whole":
-            fut = client.submit(_whole_scene, fn, task, config_future, **where)
+            fut = client.submit(_whole_scene, fn, task, stage_config, **where)
         elif kind == "plan":
-            fut = client.submit(_plan_job, fn, task, config_future, **where)
+            fut = client.submit(_plan_job, fn, task, stage_config, **where)
         elif kind == "chunk":
-            fut = client.submit(_chunk_job, fn, task, config_future, job[2], **where)
+            fut = client.submit(_chunk_job, fn, task, stage_config, job[2], **where)
         else:  # merge: the parts stay on the workers until merge needs them
-            fut = client.submit(_merge_job, fn, task, config_future, *job[2], **where)
+            fut = client.submit(_merge_job, fn, task, stage_config, *job[2], **where)
         kind_of[fut] = job
         placed[fut] = worker
         busy[worker] = busy.get(worker, 0) + 1
@@ -416,7 +417,9 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
             try:
                 client.wait_for_workers(1, timeout=6 * SCHEDULER_TIMEOUT_S)
             except (OSError, TimeoutError):
-                raise ProjscoreError(f"stage {run.stage}: no Dask worker came back after a worker died") from None
+                raise ProjscoreError(
+                    f"stage {run.stage}: no Dask worker came back after a worker died"
+                ) from None
             free = free_workers()
         new = []
         while queue and len(new) < len(free):

@@ -244,7 +244,11 @@ def search_wall_bounded(
     feas = np.zeros(nu + 1, dtype=np.int32)  # prefix counts of feasible c0
     for s in range(sizes_rows.shape[0]):
         for k in range(n_yaw):
-            if out_size[k] < 0 and win_hi[k] >= win_lo[k] and sizes_area[s] * factor_bound[k] < score_floor[k]:
+            if (
+                out_size[k] < 0
+                and win_hi[k] >= win_lo[k]
+                and sizes_area[s] * factor_bound[k] < score_floor[k]
+            ):
                 win_hi[k] = win_lo[k] - 1
                 unresolved -= 1
         if unresolved == 0:

@@ -37,6 +37,17 @@ def _call(args: list[str], workers: int) -> int:
     return 0
 
 
+def _warp_example_scene(run_dir: Path) -> tuple[str, tuple[float, float]] | None:
+    """The first scored scene (MORPHIA-like first) and its start position, for the warp example."""
+    from .io.reach import load_reach
+
+    scored = sorted(run_dir.glob("*/*/scores.npz"), key=lambda p: (p.parent.parent.name != "morphia", str(p)))
+    for path in scored:
+        reach = load_reach(path.parent / "reach.npz")
+        return f"{path.parent.parent.name}/{path.parent.name}", (float(reach.start_xy[0]), float(reach.start_xy[1]))
+    return None
+
+
 def _parse_datasets(text: str) -> list[tuple[str, Path]]:
     pairs = []
     for item in text.split():
@@ -70,6 +81,11 @@ def main(run_dir: Path, out_dir: Path, synth_dir: Path, datasets: str, workers: 
     failures += _call(["score", "--run", str(run_dir), *extra], workers) != 0
     if _call(["report", "--run", str(run_dir), "--out", str(out_dir)], 0) != 0:
         sys.exit("reproduce: the report failed")
+    example = _warp_example_scene(run_dir)
+    if example is not None:
+        scene, (x, y) = example
+        args = ["warp", "--run", str(run_dir), "--scene", scene, "--near", f"{x:.2f},{y:.2f}", "--radius", "3"]
+        failures += _call([*args, "--out", str(out_dir / "warp_example"), *extra], 0) != 0
     minutes = (time.perf_counter() - t0) / 60
     note = f" ({failures} stage(s) reported failed scenes; see projscore status --run {run_dir})" if failures else ""
     click.echo(f"\nreproduce: done in {minutes:.1f} min{note}. Report: {out_dir / 'report.md'}")

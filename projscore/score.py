@@ -110,8 +110,29 @@ def wall_grid(wall, origin: np.ndarray, voxel_size: float) -> WallGrid:
 
 
 @njit(cache=True)
-def _wall_bounds(i, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off, geo_walls,
-                 px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo, win_hi, fub):
+def _wall_bounds(
+    i,
+    usable_flat,
+    grid_off,
+    nv_arr,
+    nu_arr,
+    rowz_flat,
+    rowz_off,
+    colu_flat,
+    colu_off,
+    geo_walls,
+    px,
+    py,
+    zo,
+    yaws,
+    half_hfov,
+    d_opt,
+    d_tol,
+    autofocus,
+    win_lo,
+    win_hi,
+    fub,
+):
     """Crop box of wall ``i``'s usable cells, each yaw's window in it and a bound of the factor there.
 
     Fills ``win_lo/win_hi (K,)`` (columns of the crop; empty: hi < lo) and ``fub (K,)`` (an upper bound
@@ -189,6 +210,59 @@ def _wall_bounds(i, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, 
 
 
 @njit(cache=True)
+def _score_bounds(
+    cand,
+    usable_flat,
+    grid_off,
+    nv_arr,
+    nu_arr,
+    rowz_flat,
+    rowz_off,
+    colu_flat,
+    colu_off,
+    geo_walls,
+    px,
+    py,
+    zo,
+    yaws,
+    half_hfov,
+    aspect_wh,
+    cell_area,
+    d_opt,
+    d_tol,
+    autofocus,
+    crop,
+    win_lo,
+    win_hi,
+    fub,
+    ub,
+):
+    """Per wall of ``cand``: crop box, windows, factor bounds (:func:`_wall_bounds`) and ``ub (m, K)``.
+
+    ``ub[j, k]`` bounds the score of wall ``cand[j]`` at yaw ``k`` from above (0: nothing can fit): the
+    largest 16:9 image the window's part of the crop box can hold, times the factor bound.  Fewer usable
+    cells never raise it, so a bound from a superset of the usable cells holds too.
+    """
+    n_yaw = yaws.shape[0]
+    for j in range(cand.shape[0]):
+        r_lo, r_hi, c_lo, c_hi = _wall_bounds(
+            cand[j], usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off,
+            geo_walls, px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
+        )  # fmt: skip
+        crop[j, 0] = r_lo
+        crop[j, 1] = r_hi
+        crop[j, 2] = c_lo
+        crop[j, 3] = c_hi
+        n_rows = r_hi - r_lo + 1
+        for k in range(n_yaw):
+            if win_hi[j, k] < win_lo[j, k]:
+                ub[j, k] = 0.0
+                continue
+            width = min(float(win_hi[j, k] - win_lo[j, k] + 1), aspect_wh * n_rows)
+            ub[j, k] = width * width / aspect_wh * cell_area * fub[j, k] * (1.0 + 1e-9)
+
+
+@njit(cache=True)
 def _search_walls(
     cand,
     usable_flat,
@@ -221,7 +295,9 @@ def _search_walls(
     out_factor,
     out_score,
 ):
-    """Best wall and image per yaw over the walls ``cand`` (ties: lowest wall id), branch and bound.
+    """Best wall and image per yaw over the walls ``cand`` and the ``out_*`` found before (ties: lowest id).
+
+    The ``out_*`` arrays hold the best so far (wall -1 and score 0 at the start) and are updated.
 
     Walls are searched in order of their largest score bound; a wall is searched only for the yaws where
     its bound reaches the best score found so far, and gives a yaw up as soon as its images get too small
@@ -230,35 +306,18 @@ def _search_walls(
     """
     n_yaw = yaws.shape[0]
     m = cand.shape[0]
-    for k in range(n_yaw):
-        out_wall[k] = -1
-        out_size[k] = -1
-        out_r0[k] = -1
-        out_c0[k] = -1
-        out_factor[k] = 0.0
-        out_score[k] = 0.0
     crop = np.empty((m, 4), dtype=np.int64)
     win_lo = np.empty((m, n_yaw), dtype=np.int64)
     win_hi = np.empty((m, n_yaw), dtype=np.int64)
     fub = np.empty((m, n_yaw))
     ub = np.empty((m, n_yaw))
+    _score_bounds(
+        cand, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off, geo_walls,
+        px, py, zo, yaws, half_hfov, aspect_wh, cell_area, d_opt, d_tol, autofocus, crop, win_lo, win_hi, fub, ub,
+    )  # fmt: skip
     top = np.zeros(m)
     for j in range(m):
-        r_lo, r_hi, c_lo, c_hi = _wall_bounds(
-            cand[j], usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off,
-            geo_walls, px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
-        )  # fmt: skip
-        crop[j, 0] = r_lo
-        crop[j, 1] = r_hi
-        crop[j, 2] = c_lo
-        crop[j, 3] = c_hi
-        n_rows = r_hi - r_lo + 1
         for k in range(n_yaw):
-            if win_hi[j, k] < win_lo[j, k]:
-                ub[j, k] = 0.0
-                continue
-            width = min(float(win_hi[j, k] - win_lo[j, k] + 1), aspect_wh * n_rows)
-            ub[j, k] = width * width / aspect_wh * cell_area * fub[j, k] * (1.0 + 1e-9)
             top[j] = max(top[j], ub[j, k])
     order = np.argsort(-top, kind="mergesort")
     sz = np.empty(n_yaw, dtype=np.int64)
@@ -342,8 +401,30 @@ def _search_walls(
 
 
 @njit(cache=True)
-def _select_cells(cand, grid_off, nv_arr, nu_arr, thin_flat, cell_xy, cell_z, px, py, zo, el_min, el_max, reach_m,
-                  plan_p0, plan_normal, plan_slab, plan_ox, plan_oy, plan_vs, plan_lo, plan_hi, use_plan):
+def _select_cells(
+    cand,
+    grid_off,
+    nv_arr,
+    nu_arr,
+    thin_flat,
+    cell_xy,
+    cell_z,
+    px,
+    py,
+    zo,
+    el_min,
+    el_max,
+    reach_m,
+    plan_p0,
+    plan_normal,
+    plan_slab,
+    plan_ox,
+    plan_oy,
+    plan_vs,
+    plan_lo,
+    plan_hi,
+    use_plan,
+):
     """Flat indices, target points and owners of the thin cells of ``cand`` that may be usable.
 
     Kept: inside the tilt range and reach, and (with ``use_plan``) not surely hidden behind a solid plan
@@ -506,24 +587,42 @@ class PoseScorer:
             ok &= (d_min < self.d_opt + self.d_tol) & (d_max > self.d_opt - self.d_tol)
         return np.flatnonzero(ok).astype(np.int64)
 
+    def _candidate_cells(self, x: float, y: float, cand: np.ndarray):
+        """(flat indices, targets, owners) of the cells of ``cand`` that may be usable (no rays cast yet)."""
+        sc, pl = self.scene, self.plan
+        return _select_cells(
+            cand, self.grid_off, self.nv, self.nu, self.thin_flat, self.cell_xy, self.cell_z, float(x), float(y),
+            self.optical_z, self.el_min, self.el_max, self.cell_reach_m, sc.p0, sc.normal, sc.slab_m,
+            float(pl.origin_xy[0]), float(pl.origin_xy[1]), pl.voxel_size, pl.lo_z, pl.hi_z, self.plan_check,
+        )  # fmt: skip
+
     def usable_cells(self, x: float, y: float, cand: np.ndarray) -> np.ndarray:
         """Flat bool over all walls' cells: usable from (x, y) (only cells of ``cand`` can be True)."""
         usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
         if cand.size == 0:
             return usable
-        sc, pl = self.scene, self.plan
-        idx, targets, owner = _select_cells(
-            cand, self.grid_off, self.nv, self.nu, self.thin_flat, self.cell_xy, self.cell_z, float(x), float(y),
-            self.optical_z, self.el_min, self.el_max, self.cell_reach_m, sc.p0, sc.normal, sc.slab_m,
-            float(pl.origin_xy[0]), float(pl.origin_xy[1]), pl.voxel_size, pl.lo_z, pl.hi_z, self.plan_check,
-        )  # fmt: skip
+        idx, targets, owner = self._candidate_cells(x, y, cand)
         if idx.size:
             origin = np.array([x, y, self.optical_z])
             usable[idx] = visible_cells(origin, targets, self.scene, owner)
         return usable
 
+    def _search(self, walls: np.ndarray, usable: np.ndarray, x: float, y: float, yaws, out) -> None:
+        _search_walls(
+            walls, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
+            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov, self.vfov,
+            self.sizes_rows, self.sizes_cols, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
+            self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
+            out["wall"], out["size"], out["r0"], out["c0"], out["factor"], out["score"],
+        )  # fmt: skip
+
     def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> dict[str, np.ndarray]:
-        """Best wall and image per yaw as arrays (K,): wall, size, r0, c0, factor, score."""
+        """Best wall and image per yaw as arrays (K,): wall, size, r0, c0, factor, score.
+
+        Rays are cast in two rounds: first to the walls with the highest score bound of some yaw (bounds
+        from the cells that may be usable), then to the walls whose bound still reaches the best score of
+        some yaw.  Every other wall provably scores less than the best, so it needs no rays.
+        """
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
         out = {
@@ -539,14 +638,40 @@ class PoseScorer:
         cand = self.candidate_walls(x, y)
         if cand.size == 0:
             return out
-        usable = self.usable_cells(x, y, cand)
-        _search_walls(
-            cand, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
-            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov, self.vfov,
-            self.sizes_rows, self.sizes_cols, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
-            self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
-            out["wall"], out["size"], out["r0"], out["c0"], out["factor"], out["score"],
+        idx, targets, owner = self._candidate_cells(x, y, cand)
+        if idx.size == 0:
+            return out
+        maybe = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        maybe[idx] = True
+        m = cand.size
+        crop = np.empty((m, 4), np.int64)
+        win_lo = np.empty((m, k), np.int64)
+        win_hi = np.empty((m, k), np.int64)
+        fub = np.empty((m, k))
+        ub = np.empty((m, k))
+        _score_bounds(
+            cand, maybe, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
+            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov,
+            self.aspect[0] / self.aspect[1], self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
+            crop, win_lo, win_hi, fub, ub,
         )  # fmt: skip
+        usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        origin = np.array([x, y, self.optical_z])
+        done = np.zeros(m, dtype=bool)
+        first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
+        for round_ in range(2):
+            if round_ == 0:
+                js = first
+            else:
+                js = np.flatnonzero(((ub > 0) & (ub >= out["score"][None, :])).any(axis=1) & ~done)
+            if js.size == 0:
+                continue
+            done[js] = True
+            walls = cand[js]
+            sel = np.isin(owner, walls)
+            if sel.any():
+                usable[idx[sel]] = visible_cells(origin, targets[sel], self.scene, owner[sel])
+            self._search(walls, usable, x, y, yaws, out)
         return out
 
     def surfaces(self, x: float, y: float, best: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

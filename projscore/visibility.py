@@ -329,7 +329,9 @@ def build_plan_occluders(walls: WallSet, z_m: float) -> PlanOccluders:
 
 
 @njit(cache=True)
-def plan_blocked_heights(px, py, zo, tx, ty, z_need_lo, z_need_hi, p0x, p0y, nx, ny, slab, ox, oy, vs, lo_z, hi_z):
+def plan_blocked_heights(
+    px, py, zo, tx, ty, z_need_lo, z_need_hi, p0x, p0y, nx, ny, slab, ox, oy, vs, lo_z, hi_z
+):
     """Target heights ``[lo, hi]`` whose segment from ``(px, py, zo)`` to ``(tx, ty, z)`` is surely blocked.
 
     The target lies on a wall line (``p0``, unit normal ``n``, slab half-width ``slab``); only plan columns

@@ -1,8 +1,10 @@
 """The batch engine: identical artifacts in every mode, fault isolation, resume, chunking.
 
-The stage used here is a real one: it reads a labelled scan written by the test
-(``tests/rooms.py`` box rooms), builds the NDT map with ``projscore.ndt`` and
-writes ``map.npz`` and ``summary.json`` through ``projscore.io``.
+The mode comparison runs the real build-maps stage (``projscore.stages.build_maps``)
+on box rooms (``tests/rooms.py``) written in the ScanNet export layout.  The
+other tests use ``build_map_stage`` below, a compact stage of the same kind: it
+reads a labelled scan file, builds the NDT map with ``projscore.ndt`` and writes
+``map.npz`` and ``summary.json`` through ``projscore.io``.
 """
 
 from __future__ import annotations
@@ -128,10 +130,33 @@ def temporaries(run_dir: Path) -> list[Path]:
 # ------------------------------------------------------------------ tests
 
 
+def write_scannet_export(root: Path, n: int = 4, spacing: float = 0.04) -> list[str]:
+    """``n`` box rooms in the votenet ScanNet layout (``<scene>_vert_all.npy`` + labels)."""
+    root.mkdir(parents=True, exist_ok=True)
+    names = []
+    for i in range(n):
+        objects = [Box((0.5 + 0.3 * i, 0.5, 0.0, 1.2 + 0.3 * i, 1.0, 0.8), label=3, instance=7)]
+        pts = box_room(
+            (3.0 + 0.5 * i, 3.0 + 0.25 * i, 2.5), spacing=spacing, objects=objects, noise_m=0.005, seed=i
+        )
+        name = f"scene{i:04d}_00"
+        rgb = np.full((len(pts), 3), 128.0, dtype=np.float32)
+        np.save(root / f"{name}_vert_all.npy", np.concatenate([pts.xyz, rgb], axis=1))
+        np.save(root / f"{name}_sem_label_all.npy", pts.semantic.astype(np.int64))
+        np.save(root / f"{name}_ins_label_all.npy", pts.instance.astype(np.int64))
+        names.append(name)
+    return names
+
+
 def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> None:
+    """The build-maps stage (projscore.stages.build_maps.run) in the three modes, byte for byte."""
     from dask.distributed import LocalCluster
 
+    from projscore.stages import build_maps
+
     cfg = load_config()
+    data = tmp_path / "data"
+    names = write_scannet_export(data)
     results = {}
     with LocalCluster(
         n_workers=2, processes=True, dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"}
@@ -141,24 +166,21 @@ def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> No
             "local2": {"workers": 2},
             "address": {"scheduler": cluster.scheduler_address},
         }.items():
-            tasks = make_suite(tmp_path / mode)
+            run_dir = tmp_path / mode
+            tasks = build_maps.scene_tasks("scannet-export", data, run_dir)
             report = run_stage(
-                "build-maps",
-                tasks,
-                build_map_stage,
-                cfg,
-                run_dir=tmp_path / mode / "run",
-                progress=False,
-                **kwargs,
+                "build-maps", tasks, build_maps.run, cfg, run_dir=run_dir, progress=False, **kwargs
             )
-            assert report.ok and sorted(report.done) == sorted(t.key for t in tasks), report.summary()
-            results[mode] = artifacts(tmp_path / mode / "run")
-    assert len(results["serial"]) == 2 * len(tasks)
+            assert report.ok and sorted(report.done) == [f"scannet-export/{n}" for n in names], (
+                report.summary()
+            )
+            results[mode] = artifacts(run_dir)
+    assert len(results["serial"]) == 2 * len(names)
     assert results["local2"] == results["serial"]
     assert results["address"] == results["serial"]
     # The maps are the real thing: every box room has its floor at z = 0 and its walls.
-    for i in range(len(tasks)):
-        vmap = load_voxel_map(tmp_path / "serial" / "run" / "test" / f"room{i}" / "map.npz")
+    for name in names:
+        vmap = load_voxel_map(tmp_path / "serial" / "scannet-export" / name / "map.npz")
         assert abs(vmap.floor_z) < 0.05
         assert (vmap.semantic == 1).sum() > 100
 

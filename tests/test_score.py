@@ -329,3 +329,57 @@ def test_scene_without_walls_scores_zero_with_a_message(tmp_path):
     timing = json.loads((d / "timing.json").read_text())
     assert timing["message"] and info["best_score_m2"] == 0.0
     assert (d / "scores.npz").is_file() and (d / "heatmap.png").is_file()
+
+
+def _check_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "check_reference.py"
+    spec = importlib.util.spec_from_file_location("check_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _assert_agree(res):
+    assert res["poses"] > 0
+    assert res["mismatches"] == [] and res["agree"] == res["poses"]
+
+
+@pytest.mark.parametrize("profile", ["hypersim", "scannet", "morphia"])
+def test_fast_equals_reference_on_synthetic_homes(profile):
+    # A seeded synthetic home of each profile through the real pipeline; one position x 24 random yaws
+    # (benchmarks/check_reference.py runs 540+ poses).
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.synthetic_points(profile, 0, 11), cfg, profile)
+    res = mod.compare_scene(walls, reach, cfg, 1, 24, np.random.default_rng(5))
+    _assert_agree(res)
+    assert res["scored"] > 0
+
+
+def test_fast_equals_reference_on_a_real_scan(realdata_scannet):
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.real_points(realdata_scannet, "scene0000_00"), cfg, "scannet")
+    res = mod.compare_scene(walls, reach, cfg, 2, 24, np.random.default_rng(6))
+    _assert_agree(res)
+
+
+def test_plan_check_changes_nothing_but_the_ray_count():
+    # Rooms behind a full-height partition: the floor-plan test skips their rays, results stay identical.
+    objs = [Box((2.4, 0.0, 0.0, 2.6, 2.6, 2.6), label=1, instance=30)]  # a partition wall with a gap
+    walls = hand_walls(objects=objs)
+    reach = hand_reach(blocked=[(2.2, -1.0, 2.8, 2.8)])
+    cfg = Config()
+    on, off = PoseScorer(walls, reach, cfg), PoseScorer(walls, reach, cfg, plan_check=False)
+    yaws = np.linspace(0, 2 * math.pi, 36, endpoint=False)
+    fewer = 0
+    for x, y in ((1.0, 1.0), (4.0, 1.2), (1.2, 3.5), (3.8, 3.4)):
+        cand = on.candidate_walls(x, y)
+        assert np.array_equal(on.usable_cells(x, y, cand), off.usable_cells(x, y, cand))
+        fewer += len(on._candidate_cells(x, y, cand)[0]) < len(off._candidate_cells(x, y, cand)[0])
+        a, b = on.best_per_yaw(x, y, yaws), off.best_per_yaw(x, y, yaws)
+        assert all(np.array_equal(a[key], b[key]) for key in a)
+    assert fewer >= 2
