@@ -25,8 +25,8 @@ from projscore.io.reach import (
 )
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
+from projscore.stages import find_scene_tasks
 from projscore.stages import reach as reach_stage
-from projscore.stages.walls import find_scene_tasks
 from projscore.types import FREE, NYU40_FLOOR, NYU40_WALL, OCCUPIED, UNKNOWN, LabelledPoints
 
 CFG = ReachConfig()  # 0.1 m cells, robot radius 0.25 m

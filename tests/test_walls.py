@@ -13,6 +13,7 @@ from projscore.io import write_json_atomic
 from projscore.io.maps import save_voxel_map
 from projscore.io.walls import load_walls, save_walls
 from projscore.ndt import build_voxel_map
+from projscore.stages import find_scene_tasks
 from projscore.stages import walls as walls_stage
 from projscore.types import NYU40_WALL, LabelledPoints
 from projscore.walls import extract_walls
@@ -167,7 +168,7 @@ def test_no_wall_cells_is_a_scene_error_and_the_batch_goes_on(tmp_path):
     save_voxel_map(run / "scannet" / "bare" / "map.npz", build_voxel_map(bad))
     save_voxel_map(run / "scannet" / "room" / "map.npz", build_voxel_map(room))
     write_json_atomic(run / "scannet" / "room" / "summary.json", {"profile": "hypersim"})
-    tasks = walls_stage.find_scene_tasks(run)
+    tasks = find_scene_tasks(run, None, walls_stage.OUTPUTS)
     assert [t.key for t in tasks] == ["scannet/bare", "scannet/room"]
     report = run_stage("walls", tasks, walls_stage.run, Config(), progress=False)
     assert list(report.failed) == ["scannet/bare"] and "no cells labelled" in report.failed["scannet/bare"]
@@ -175,7 +176,7 @@ def test_no_wall_cells_is_a_scene_error_and_the_batch_goes_on(tmp_path):
     assert report.done["scannet/room"]["alpha_m"] == 0.1  # the profile in summary.json selects alpha
     for f in (*walls_stage.OUTPUTS, "walls.png"):
         assert (run / "scannet" / "room" / f).is_file()
-    assert walls_stage.find_scene_tasks(run, ["room"])[0].key == "scannet/room"
+    assert find_scene_tasks(run, ["room"])[0].key == "scannet/room"
 
 
 def test_ensure_walls_and_reach_computes_then_reuses(tmp_path):

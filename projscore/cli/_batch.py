@@ -62,8 +62,11 @@ def run_and_report(
     scheduler: str | None = None,
     force: bool = False,
     progress: bool = True,
+    describe: Callable[[dict[str, Any]], str] | None = None,
 ) -> int:
     """Run the stage, print its summary line and each failed scene's reason; return the exit code.
+
+    ``describe(info)`` turns a finished scene's facts into one line printed under its key.
 
     0 when every scene is done or skipped, 1 when any scene failed (the
     failures are on stderr, one line per scene, and in ``RUN/manifest.json``).
@@ -79,6 +82,9 @@ def run_and_report(
         force=force,
         progress=progress,
     )
+    if describe is not None:
+        for key in sorted(report.done):
+            click.echo(f"  {key}: {describe(report.done[key])}")
     click.echo(report.summary())
     for key in sorted(report.failed):
         click.echo(f"  {key}: {report.failed[key]}", err=True)

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 
-from ..config import Config, config_hash, dump_config, load_config
+from ..config import BatchConfig, Config, config_hash, dump_config, load_config
 from ..io import write_text_atomic
 
 
@@ -32,9 +33,28 @@ def resolve_config(config_path: Path | None, overrides: dict[str, Any]) -> Confi
     return load_config(config_path, overrides)
 
 
+def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any]) -> Config:
+    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags."""
+    if config_path is None and (Path(run_dir) / "config.yaml").is_file():
+        config_path = Path(run_dir) / "config.yaml"
+    return resolve_config(config_path, overrides)
+
+
+def parse_scenes(scenes: str | None) -> list[str] | None:
+    """``a,b`` -> ``["a", "b"]``; None or empty -> None (every scene)."""
+    return [s.strip() for s in scenes.split(",") if s.strip()] if scenes else None
+
+
 def write_run_config(run_dir: Path, cfg: Config) -> str:
-    """Write ``RUN/config.yaml`` (resolved config with its hash); return the hash."""
+    """Write ``RUN/config.yaml`` (the resolved config with its hash); return the hash.
+
+    The ``batch`` section (how many workers, which scheduler) is written as its
+    defaults: it does not change any result, and a later stage that reads this
+    file should not inherit another command's worker count.
+    """
+    cfg = dataclasses.replace(cfg, batch=BatchConfig())
     digest = config_hash(cfg)
+    Path(run_dir).mkdir(parents=True, exist_ok=True)
     write_text_atomic(Path(run_dir) / "config.yaml", f"# config hash: {digest}\n" + dump_config(cfg))
     return digest
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Any
 
 import click
 import numpy as np
@@ -14,14 +13,7 @@ from ..config import Config
 from ..errors import InputError, SceneError
 from ..io import dumps_json
 from ..query import QueryResult, best_pose_grid, best_pose_pso
-from ._common import config_option, parse_xy, resolve_config, seed_option
-
-
-def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any]) -> Config:
-    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags."""
-    if config_path is None and (run_dir / "config.yaml").is_file():
-        config_path = run_dir / "config.yaml"
-    return resolve_config(config_path, overrides)
+from ._common import config_option, parse_xy, run_config, seed_option
 
 
 def scene_folder(run_dir: Path, scene: str) -> Path:

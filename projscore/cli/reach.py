@@ -1,4 +1,4 @@
-"""``projscore reach``: occupancy grid, start pose and geodesic reachability for every scene of a run folder."""
+"""``projscore reach``: occupancy, start pose and reachability for every scene of a run folder."""
 
 from __future__ import annotations
 
@@ -7,12 +7,17 @@ from pathlib import Path
 
 import click
 
-from ..batch import run_stage
+from ..stages import find_scene_tasks
 from ..stages import reach as reach_stage
-from ..stages.walls import find_scene_tasks
-from ._batch import batch_options, batch_overrides
-from ._common import config_option, seed_option
-from .walls import parse_scenes, run_config
+from ._batch import batch_options, batch_overrides, run_and_report
+from ._common import config_option, parse_scenes, run_config, seed_option, write_run_config
+
+
+def _describe(info: dict) -> str:
+    return (
+        f"{info['reachable_m2']:.1f} of {info['free_m2']:.1f} m^2 free reachable, "
+        f"start {info['start_xy']}, farthest {info['max_cost_m']:.1f} m, {info['reach_seconds']:.2f} s"
+    )
 
 
 @click.command("reach")
@@ -47,14 +52,5 @@ def command(run_dir, scenes, robot_radius, resolution, config_path, seed, worker
         },
     )
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes), reach_stage.OUTPUTS)
-    report = run_stage("reach", tasks, reach_stage.run, cfg, run_dir=run_dir, force=force)
-    for key, info in report.done.items():
-        click.echo(
-            f"  {key}: {info['reachable_m2']:.1f} of {info['free_m2']:.1f} m^2 free reachable, "
-            f"start {info['start_xy']}, farthest {info['max_cost_m']:.1f} m, {info['reach_seconds']:.2f} s"
-        )
-    for key, err in report.failed.items():
-        click.echo(f"  {key}: FAILED: {err}", err=True)
-    click.echo(report.summary())
-    if not report.ok:
-        sys.exit(1)
+    write_run_config(run_dir, cfg)
+    sys.exit(run_and_report("reach", tasks, reach_stage.run, cfg, run_dir, force=force, describe=_describe))

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import click
 
+from ..stages import find_scene_tasks
 from ..stages import score as score_stage
-from ..stages.walls import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
-from ._common import config_option, resolve_config
+from ._common import config_option, parse_scenes, run_config, write_run_config
 
 
 @click.command("score")
@@ -34,12 +34,10 @@ from ._common import config_option, resolve_config
 @batch_options
 def command(run_dir, step, angles, scenes, config_path, workers, scheduler, force) -> None:
     """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN."""
-    if config_path is None and (run_dir / "config.yaml").is_file():
-        config_path = run_dir / "config.yaml"
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
-    cfg = resolve_config(config_path, overrides)
-    wanted = [s.strip() for s in scenes.split(",") if s.strip()] if scenes else None
-    tasks = find_scene_tasks(run_dir, wanted, score_stage.OUTPUTS)
+    cfg = run_config(run_dir, config_path, overrides)
+    tasks = find_scene_tasks(run_dir, parse_scenes(scenes), score_stage.OUTPUTS)
+    write_run_config(run_dir, cfg)
     show = sys.stderr.isatty()
     tasks = [dataclasses.replace(t, params=(*t.params, ("progress", show))) for t in tasks]
     code = run_and_report("score", tasks, score_stage.run, cfg, run_dir, force=force, progress=show)

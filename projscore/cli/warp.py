@@ -25,8 +25,8 @@ import yaml
 from ..errors import InputError, SceneError
 from ..io import atomic_path, write_json_atomic, write_text_atomic
 from ..projector import plan_projection, robot_message, test_pattern, warp_content
-from ._common import config_option, parse_xy, seed_option
-from .query import load_walls_reach, run_config, run_query, scene_folder
+from ._common import config_option, parse_xy, run_config, seed_option
+from .query import load_walls_reach, run_query, scene_folder
 
 
 def parse_pose(text: str) -> tuple[float, float, float]:

@@ -1,8 +1,7 @@
 """walls stage: ``map.npz`` (+ ``summary.json``) -> ``walls.json``, ``walls.npz`` and the ``walls.png`` diagnostic.
 
-Also home to :func:`find_scene_tasks` (the scenes of a run folder) and
-:func:`ensure_walls_and_reach`, which later stages call to get both artifacts,
-computing whichever is missing or stale.
+Also home to :func:`ensure_walls_and_reach`, which later stages call to get
+both artifacts, computing whichever is missing or stale.
 """
 
 from __future__ import annotations
@@ -12,7 +11,6 @@ from pathlib import Path
 
 from ..batch import SceneTask
 from ..config import Config, config_hash, to_dict
-from ..errors import InputError
 from ..io import read_json
 from ..io.maps import load_voxel_map
 from ..io.reach import load_reach
@@ -21,38 +19,6 @@ from ..types import ReachMap, VoxelMap, WallSet
 from ..walls import extract_walls
 
 OUTPUTS = ("walls.json", "walls.npz")  # walls.png is a diagnostic both walls and reach rewrite: not tracked
-
-
-def find_scene_tasks(
-    run_dir: str | Path, scenes: list[str] | None = None, outputs: tuple[str, ...] = OUTPUTS
-) -> list[SceneTask]:
-    """One task per ``RUN/<dataset>/<scene>/map.npz``, sorted; ``scenes`` filters by ``scene`` or ``dataset/scene``."""
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise InputError(f"{run_dir}: run folder not found")
-    maps = sorted(run_dir.glob("*/*/map.npz"))
-    tasks = []
-    for m in maps:
-        scene_dir = m.parent
-        dataset, scene_id = scene_dir.parent.name, scene_dir.name
-        tasks.append(
-            SceneTask(
-                dataset=dataset,
-                scene_id=scene_id,
-                scene_dir=scene_dir,
-                inputs=(m, scene_dir / "summary.json"),
-                outputs=outputs,
-            )
-        )
-    if not tasks:
-        raise InputError(f"{run_dir}: no <dataset>/<scene>/map.npz found; run build-maps first")
-    if scenes:
-        wanted = set(scenes)
-        unknown = wanted - {t.key for t in tasks} - {t.scene_id for t in tasks}
-        if unknown:
-            raise InputError(f"{run_dir}: no scene(s) {', '.join(sorted(unknown))} in this run")
-        tasks = [t for t in tasks if t.key in wanted or t.scene_id in wanted]
-    return tasks
 
 
 def scene_profile(scene_dir: Path, default: str) -> str:
