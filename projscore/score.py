@@ -441,21 +441,33 @@ def _select_cells(
         nu = nu_arr[i]
         g0 = grid_off[i]
         reach2 = reach_m[i] ** 2
+        # Row range of the previous column: the start of the walks below (neighbours differ little).
+        ra = 0
+        rb = nv
         for c in range(nu):
             dx = cell_xy[g0 + c, 0] - px
             dy = cell_xy[g0 + c, 1] - py
             rho = math.sqrt(dx * dx + dy * dy)
+            if rho * rho > reach2:  # then rho^2 + dz^2 > reach^2 for every row
+                continue
+            # The elevation atan2(z_r - zo, rho) grows with the row, so the rows inside the tilt range are
+            # one run [ra, rb): walk its ends from the previous column's instead of testing every row.
+            while ra > 0 and math.atan2(cell_z[g0 + (ra - 1) * nu + c] - zo, rho) >= el_min:
+                ra -= 1
+            while ra < nv and math.atan2(cell_z[g0 + ra * nu + c] - zo, rho) < el_min:
+                ra += 1
+            while rb > 0 and math.atan2(cell_z[g0 + (rb - 1) * nu + c] - zo, rho) > el_max:
+                rb -= 1
+            while rb < nv and math.atan2(cell_z[g0 + rb * nu + c] - zo, rho) <= el_max:
+                rb += 1
             first = n
             z_lo = math.inf
             z_hi = -math.inf
-            for r in range(nv):
+            for r in range(ra, rb):
                 j = g0 + r * nu + c
                 if not thin_flat[j]:
                     continue
                 dz = cell_z[j] - zo
-                el = math.atan2(dz, rho)
-                if el < el_min or el > el_max:
-                    continue
                 if rho * rho + dz * dz > reach2:
                     continue
                 idx[n] = j

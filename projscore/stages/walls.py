@@ -107,6 +107,6 @@ def ensure_walls_and_reach(scene_dir: str | Path, config: Config) -> tuple[WallS
         vmap = vmap or load_voxel_map(map_path)
         reach = reach_stage.compute_reach(scene_dir, vmap, config)
         changed = True
-    if changed:
+    if changed or not (scene_dir / "walls.png").is_file():  # a run killed before the diagnostic was written
         write_diagnostic(scene_dir, walls, reach, f"{dataset}/{scene_dir.name}")
     return walls, reach
