@@ -23,6 +23,20 @@ def config_option(fn: Callable) -> Callable:
     )(fn)
 
 
+def run_scenes_options(fn: Callable) -> Callable:
+    """``--run RUN`` (a run folder made by build-maps) and ``--scenes a,b`` for the per-scene stages."""
+    fn = click.option(
+        "--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all)."
+    )(fn)
+    return click.option(
+        "--run",
+        "run_dir",
+        required=True,
+        type=click.Path(path_type=Path),
+        help="Run folder (from build-maps).",
+    )(fn)
+
+
 def seed_option(fn: Callable) -> Callable:
     return click.option("--seed", type=int, default=None, help="Seed of every random choice [config: seed].")(
         fn

@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import sys
-from pathlib import Path
 
 import click
 
 from ..stages import find_scene_tasks
 from ..stages import score as score_stage
 from ._batch import batch_options, batch_overrides, run_and_report
-from ._common import config_option, parse_scenes, run_config, write_run_config
+from ._common import config_option, parse_scenes, run_config, run_scenes_options, write_run_config
 
 
 @click.command("score")
-@click.option(
-    "--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps)."
-)
+@run_scenes_options
 @click.option(
     "--step",
     type=float,
@@ -26,9 +23,6 @@ from ._common import config_option, parse_scenes, run_config, write_run_config
 )
 @click.option(
     "--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36]."
-)
-@click.option(
-    "--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all)."
 )
 @config_option
 @batch_options

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import click
 
 from ..stages import find_scene_tasks
 from ..stages import walls as walls_stage
 from ._batch import batch_options, batch_overrides, run_and_report
-from ._common import config_option, parse_scenes, run_config, seed_option, write_run_config
+from ._common import (
+    config_option,
+    parse_scenes,
+    run_config,
+    run_scenes_options,
+    seed_option,
+    write_run_config,
+)
 
 
 def _describe(info: dict) -> str:
@@ -21,12 +27,7 @@ def _describe(info: dict) -> str:
 
 
 @click.command("walls")
-@click.option(
-    "--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder (from build-maps)."
-)
-@click.option(
-    "--scenes", default=None, help="Comma-separated scene ids or dataset/scene keys (default: all)."
-)
+@run_scenes_options
 @click.option(
     "--alpha",
     type=float,
