@@ -171,7 +171,15 @@ def _wall_bounds(
     u_foot = -(ax * tx + ay * ty)
     dz_min = max(0.0, row_z[r_lo] - zo, zo - row_z[r_hi])
     dz_max = max(abs(row_z[r_lo] - zo), abs(row_z[r_hi] - zo))
+    # Seen from the lit side, the azimuth runs monotonically from az[0] to az[nu - 1] (an arc shorter than
+    # pi), so a yaw whose window misses that arc by a margin has no column in it: skip the scan.
+    arc = (az[nu - 1] - az[0] + math.pi) % (2.0 * math.pi) - math.pi
+    arc_mid = az[0] + 0.5 * arc
+    arc_half = 0.5 * abs(arc)
     for k in range(n_yaw):
+        gap_mid = abs((arc_mid - yaws[k] + math.pi) % (2.0 * math.pi) - math.pi)
+        if gap_mid - arc_half > half_hfov + 1e-9:
+            continue
         lo = -1
         hi = -2
         for c in range(nu):
