@@ -1,33 +1,58 @@
-"""``projscore bench``: the pose-scoring speed benchmark (``benchmarks/bench_score.py``)."""
+"""``projscore bench``: run the speed benchmarks in ``benchmarks/`` (one process each, one core each).
+
+Speed is measured here, not in timed tests.  Each benchmark is a script of the
+source tree; ``--only`` picks some, ``--out`` collects their JSON figures.
+Figures are single runs on a shared machine: compare ratios measured in one run.
+"""
 
 from __future__ import annotations
 
-import importlib.util
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import click
 
 from ..errors import InputError
 
-BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_score.py"
-
-
-def _load_bench():
-    if not BENCH.is_file():
-        raise InputError(f"{BENCH}: benchmark script not found (it ships with the source tree)")
-    spec = importlib.util.spec_from_file_location("bench_score", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
+BENCH_DIR = Path(__file__).resolve().parents[2] / "benchmarks"
+BENCHMARKS: dict[str, tuple[str, bool]] = {
+    "ndt": ("bench_ndt.py", True),
+    "walls-reach": ("bench_walls_reach.py", False),
+    "score": ("bench_score.py", True),
+    "reference": ("check_reference.py", True),
+    "query": ("bench_query.py", False),
+    "batch": ("bench_batch.py", False),
+}
+"""name -> (script, whether it takes ``--out DIR``)."""
 
 
 @click.command("bench")
+@click.option(
+    "--only",
+    "names",
+    multiple=True,
+    type=click.Choice(sorted(BENCHMARKS)),
+    help="Run only these benchmarks (repeatable; default: ndt, walls-reach, score).",
+)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Folder for bench_score.json (default: print only).")  # fmt: skip
-@click.option("--quick", is_flag=True, default=False, help="Only the two smaller floors, fewer positions.")
-def command(out_dir, quick) -> None:
-    """Time the fast scorer and the reference on the same poses, and per-pose time as maps grow."""
-    bench = _load_bench()
-    kwargs = {"sizes": (2, 4), "sample_positions": 50, "ref_positions": 2} if quick else {}
-    click.echo(bench.format_result(bench.run(out_dir, **kwargs)))
+              help="Folder for the benchmarks' JSON figures (default: print only).")  # fmt: skip
+def command(names, out_dir) -> None:
+    """Time the NDT build, wall extraction + reachability, and the pose scorer (fast vs reference, map growth)."""
+    names = names or ("ndt", "walls-reach", "score")
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    failed = []
+    for name in names:
+        script, takes_out = BENCHMARKS[name]
+        path = BENCH_DIR / script
+        if not path.is_file():
+            raise InputError(f"{path}: benchmark script not found (benchmarks ship with the source tree)")
+        args = [sys.executable, str(path)]
+        if takes_out and out_dir is not None:
+            args += ["--out", str(out_dir)]
+        click.echo(f"== {name}: {script}")
+        if subprocess.run(args, env=env).returncode != 0:
+            failed.append(name)
+    if failed:
+        raise InputError(f"benchmark(s) failed: {', '.join(failed)}")
