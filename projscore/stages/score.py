@@ -18,9 +18,7 @@ from ..batch import SceneTask, results_config_hash
 from ..config import Config
 from ..errors import SceneError
 from ..io import write_json_atomic
-from ..io.reach import load_reach
 from ..io.scores import save_score_grid, save_surfaces
-from ..io.walls import load_walls
 from ..score import PoseScorer, grid_spec, score_grid
 from ..types import UNKNOWN, Grid2D, ReachMap, WallSet
 
@@ -51,9 +49,8 @@ def run(task: SceneTask, config: Config) -> dict:
     messages = []
     t0 = time.perf_counter()
     try:
+        # As stored on disk (walls.json rounds), so a fresh run and a resumed one score identical inputs.
         walls, reach = _walls_and_reach(scene_dir, config)
-        # Score from the artifacts as stored, so a fresh run and a rerun see identical (rounded) inputs.
-        walls, reach = load_walls(scene_dir), load_reach(scene_dir / "reach.npz")
     except SceneError as err:
         # A scene that has no walls or no floor to stand on scores 0 everywhere; that is a result.
         messages.append(f"walls/reach could not be built ({err}): every score is 0")

@@ -42,7 +42,9 @@ def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str)
     save_walls(
         scene_dir, walls, walls_hash(config, alpha), extra={"alpha_m": alpha, "scene_id": vmap.scene_id}
     )
-    return walls, alpha
+    # Hand on the walls as saved (walls.json rounds its numbers): every later use, in this run or a
+    # resumed one, then sees the same walls, and artifacts do not depend on where a run was killed.
+    return load_walls(scene_dir), alpha
 
 
 def write_diagnostic(scene_dir: Path, walls: WallSet | None, reach: ReachMap | None, title: str) -> None:
