@@ -361,6 +361,11 @@ def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
         cluster.close()
 
 
+def _input_bytes(task: SceneTask) -> int:
+    """Total size of a task's input files (0 for missing ones)."""
+    return sum(p.stat().st_size for p in map(Path, task.inputs) if p.is_file())
+
+
 def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, client: Any) -> None:
     """Run the jobs on Dask, at most one per worker thread, each sent to an idle worker.
 
@@ -371,6 +376,9 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     from dask.distributed import as_completed
 
     chunked = callable(getattr(fn, "chunks", None))
+    # Largest scenes first (input bytes as the cost estimate): the last scene to start is then a small
+    # one, so workers finish together.  Each scene's artifacts do not depend on the order.
+    todo = sorted(todo, key=lambda task: -_input_bytes(task))
     queue: deque[tuple] = deque(("plan" if chunked else "whole", task) for task in todo)
     kind_of: dict[Any, tuple] = {}
     scene_state: dict[str, dict[str, Any]] = {}

@@ -153,7 +153,7 @@ class ScoreConfig:
     autofocus: bool = False
     """True: the distance factor is 1 (a projector with auto-focus)."""
     raycast_threads: int = 0
-    """Threads per Open3D ray-casting call (0 = all cores; 1 for per-core benchmarks)."""
+    """Threads per Open3D ray-casting call (0 = OMP_NUM_THREADS if set, else all cores; results never depend on it)."""
 
 
 @dataclass(frozen=True)

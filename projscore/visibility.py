@@ -25,6 +25,7 @@ crosses the union crosses its boundary).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -166,7 +167,16 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
             & (u.min(1) <= hi)
         )
         near.append(_raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
-    return ObstacleScene(full, near, p0, normal, slab, int(all_ijk.shape[0]), threads)
+    return ObstacleScene(full, near, p0, normal, slab, int(all_ijk.shape[0]), threads or default_threads())
+
+
+def default_threads() -> int:
+    """Threads for ``threads = 0``: ``OMP_NUM_THREADS`` when set (Dask workers set it to 1, so two
+    worker processes do not fight over two cores), else 0 = Open3D's choice (all cores)."""
+    try:
+        return max(0, int(os.environ.get("OMP_NUM_THREADS", "0")))
+    except ValueError:
+        return 0
 
 
 def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, threads: int) -> np.ndarray:
