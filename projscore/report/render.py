@@ -282,14 +282,20 @@ def _pr_text(res: StudyResults) -> list[str]:
     return lines
 
 
+def _speedup(s_per_pose: float) -> str:
+    if not (s_per_pose > 0):
+        return "not comparable with"
+    return f"{PAPER_S_PER_POSE / s_per_pose:.0f} times faster than"
+
+
 def _timing_text(res: StudyResults) -> list[str]:
     lines = []
     for _, row in res.timing.iterrows():
         s = row["s_per_pose"]
         lines.append(
             f"- **{row['dataset']}**: {int(row['scenes'])} scenes, mean extent {fmt(row['mean_extent_x_m'])} x "
-            f"{fmt(row['mean_extent_y_m'])} m, {int(row['poses'])} grid poses; {fmt(s, 4)} s per pose, "
-            f"{_diff(s, PAPER_S_PER_POSE, 's', 4)} (0.015 s, MORPHIA, the paper's own machine and implementation; "
+            f"{fmt(row['mean_extent_y_m'])} m, {int(row['poses'])} grid poses; {fmt(s * 1000, 3)} ms per pose, "
+            f"{_speedup(s)} the paper's 15 ms (MORPHIA, the paper's own machine and implementation; "
             f"ours is measured on this run's machine, shared with other work, so it is indicative only)."
         )
     return lines
@@ -431,7 +437,7 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
                     "s per pose",
                     "paper s per pose",
                 ],
-                digits={"scenes": 0, "poses": 0, "s_per_pose": 4, "paper_s_per_pose": 3},
+                digits={"scenes": 0, "poses": 0, "s_per_pose": 6, "paper_s_per_pose": 3},
             ),
             "",
         ]
