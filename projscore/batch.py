@@ -20,7 +20,9 @@ not depend on how many workers ran the stage or in which order.
 * Resume (with ``run_dir``): the run manifest (:mod:`projscore.manifest`) says
   which scenes are done for which config hash and input fingerprint.  A scene
   is skipped when it is done for the same config hash, task parameters and
-  input bytes and all its outputs exist; ``force=True`` redoes everything.
+  input bytes, all its outputs exist and, if the stage function has an
+  ``is_fresh(task, config) -> bool`` attribute, that says yes (another stage
+  may have rewritten the artifacts since); ``force=True`` redoes everything.
   Before a scene starts its entry is saved as ``pending``, so a scene whose
   run was killed half-way is never mistaken for done; stale temporaries in
   the scene folders are removed at the start.
@@ -74,7 +76,8 @@ class SceneTask:
     scene_dir: Path
     """The scene's folder in the run: ``RUN/<dataset>/<scene_id>``."""
     params: tuple[tuple[str, Any], ...] = ()
-    """Stage-specific parameters (hashable key/value pairs)."""
+    """Stage-specific parameters (hashable key/value pairs); names starting with ``_`` are presentation
+    only and do not take part in the resume check."""
     inputs: tuple[Path, ...] = ()
     """Files whose content decides whether the stage's artifacts are up to date."""
     outputs: tuple[str, ...] = ()
@@ -218,8 +221,17 @@ def _json_safe(info: dict[str, Any]) -> dict[str, Any]:
 class _Run:
     """Bookkeeping of one stage run in the parent: report, manifest, progress bar."""
 
-    def __init__(self, stage: str, config: Config, manifest: RunManifest | None, bar: tqdm) -> None:
+    def __init__(
+        self,
+        stage: str,
+        config: Config,
+        manifest: RunManifest | None,
+        bar: tqdm,
+        is_fresh: Callable | None = None,
+    ) -> None:
         self.stage = stage
+        self.config = config
+        self.is_fresh = is_fresh
         self.config_hash = results_config_hash(config)
         self.manifest = manifest
         self.bar = bar
@@ -244,6 +256,8 @@ class _Run:
             or entry.get("config_hash") != base["config_hash"]
             or entry.get("params_hash") != base["params_hash"]
             or not all((Path(task.scene_dir) / name).is_file() for name in task.outputs)
+            # The stage's own check: another stage may have rewritten these artifacts since.
+            or (self.is_fresh is not None and not self.is_fresh(task, self.config))
         ):
             return False
         return self.manifest.is_up_to_date(
@@ -582,7 +596,7 @@ def run_stage(
 
     bar = tqdm(total=len(tasks), desc=stage, unit="scene", disable=not progress, leave=False)
     try:
-        run = _Run(stage, config, manifest, bar)
+        run = _Run(stage, config, manifest, bar, getattr(fn, "is_fresh", None))
         todo = []
         for task in tasks:
             if not force and run.up_to_date(task):

@@ -24,6 +24,17 @@ import yaml
 from .errors import ConfigError
 
 
+def _require(ok: bool, key: str, rule: str, value: Any) -> None:
+    if not ok:
+        raise ConfigError(f"config key '{key}' must be {rule}, got {value!r}")
+
+
+def _positive(section: str, obj: Any, *names: str) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        _require(v > 0, f"{section}.{name}", "> 0", v)
+
+
 @dataclass(frozen=True)
 class NdtConfig:
     """Building the NDT voxel map from labelled points."""
@@ -36,6 +47,12 @@ class NdtConfig:
     """Floor height = this percentile of the z of floor-labelled cell means (low: warped or noisy floors)."""
     min_points_per_cell: int = 1
     """Cells with fewer points are dropped."""
+
+    def __post_init__(self) -> None:
+        _positive("ndt", self, "voxel_size_m")
+        _require(
+            0 <= self.floor_percentile <= 100, "ndt.floor_percentile", "in [0, 100]", self.floor_percentile
+        )
 
 
 @dataclass(frozen=True)
@@ -86,6 +103,13 @@ class ReachConfig:
     """Start at the cell nearest the floor centroid within the largest connected traversable region
     (False: nearest over all traversable cells, the paper's literal rule, which can pick a closed pocket)."""
 
+    def __post_init__(self) -> None:
+        _positive("reach", self, "resolution_m")
+        _require(self.robot_radius_m >= 0, "reach.robot_radius_m", ">= 0", self.robot_radius_m)
+        _require(
+            self.slice_min_m < self.slice_max_m, "reach.slice_min_m", "< reach.slice_max_m", self.slice_min_m
+        )
+
 
 @dataclass(frozen=True)
 class ProjectorConfig:
@@ -133,6 +157,18 @@ class ProjectorConfig:
         off = self.lens_offset * half
         return (math.atan(-half + off), math.atan(half + off))
 
+    def __post_init__(self) -> None:
+        _positive("projector", self, "width_px", "height_px", "throw_ratio", "height_m")
+        _require(
+            self.tilt_min_deg <= self.tilt_max_deg,
+            "projector.tilt_min_deg",
+            "<= tilt_max_deg",
+            self.tilt_min_deg,
+        )
+        _require(
+            self.pan_min_deg <= self.pan_max_deg, "projector.pan_min_deg", "<= pan_max_deg", self.pan_min_deg
+        )
+
 
 @dataclass(frozen=True)
 class ScoreConfig:
@@ -155,6 +191,9 @@ class ScoreConfig:
     raycast_threads: int = 0
     """Threads per Open3D ray-casting call (0 = OMP_NUM_THREADS if set, else all cores; results never depend on it)."""
 
+    def __post_init__(self) -> None:
+        _positive("score", self, "step_m", "angles", "d_tol_m", "aspect_w", "aspect_h")
+
 
 @dataclass(frozen=True)
 class QueryConfig:
@@ -175,6 +214,10 @@ class QueryConfig:
     user_min_distance_m: float = 0.5
     """With ``--user``: the robot keeps at least this distance from the user, metres."""
 
+    def __post_init__(self) -> None:
+        _require(self.method in ("grid", "pso"), "query.method", "grid or pso", self.method)
+        _positive("query", self, "radius_m", "pso_particles", "pso_iterations")
+
 
 @dataclass(frozen=True)
 class StudyConfig:
@@ -193,6 +236,12 @@ class StudyConfig:
     """Rectangles on one wall with IoU above this merge into one surface."""
     pr_min_diagonal_m: float = 0.76708
     """A missed free region needs room for this diagonal to be a false negative, metres."""
+
+    def __post_init__(self) -> None:
+        _positive("study", self, "radius_min_m", "radius_step_m", "samples_per_radius")
+        _require(
+            self.radius_min_m <= self.radius_max_m, "study.radius_min_m", "<= radius_max_m", self.radius_min_m
+        )
 
 
 @dataclass(frozen=True)
@@ -233,6 +282,10 @@ class BatchConfig:
     """Address of an existing Dask scheduler (overrides workers)."""
     chunk_rows: int = 0
     """Split a scene's scoring into chunks of this many grid rows (0 = whole scene)."""
+
+    def __post_init__(self) -> None:
+        _require(self.workers >= 1, "batch.workers", ">= 1", self.workers)
+        _require(self.chunk_rows >= 0, "batch.chunk_rows", ">= 0", self.chunk_rows)
 
 
 @dataclass(frozen=True)

@@ -76,8 +76,13 @@ def fingerprint_inputs(paths: Iterable[str | Path]) -> str | None:
 
 
 def params_hash(params: Iterable[tuple[str, Any]]) -> str:
-    """16 hex digits identifying a task's stage parameters (order of keys does not matter)."""
-    text = json.dumps(sorted((str(k), v) for k, v in params), default=str, separators=(",", ":"))
+    """16 hex digits identifying a task's stage parameters (order of keys does not matter).
+
+    Names starting with ``_`` are presentation only (a progress bar, say) and never change a result,
+    so they are left out: resuming in another terminal does not redo finished scenes.
+    """
+    kept = sorted((str(k), v) for k, v in params if not str(k).startswith("_"))
+    text = json.dumps(kept, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -21,7 +21,7 @@ _OFFSET = 1 << 20  # cell indices are shifted into [0, 2^21) per axis before pac
 def _pack(ijk: np.ndarray) -> np.ndarray:
     shifted = ijk.astype(np.int64) + _OFFSET
     if shifted.min(initial=0) < 0 or shifted.max(initial=0) >= (1 << 21):
-        raise SceneError("scene extent exceeds +-10^5 cells per axis; check the units of the input")
+        raise SceneError("scene extent exceeds +-2^20 cells per axis; check the units of the input")
     return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
 
 

@@ -84,7 +84,8 @@ def occupancy_grid(vmap: VoxelMap, cfg: ReachConfig) -> tuple[Grid2D, np.ndarray
     seen_floor = _rasterise(grid, vmap, floor | (z < cfg.slice_min_m))
     if cfg.floor_fill_cells > 0:
         # Sparse scans leave one-cell holes in the floor; a hole in an observed floor is not a cavity.
-        seen_floor = ndimage.binary_closing(
+        # Closing erodes against the grid edge; OR with the observed floor so that no seen cell is lost.
+        seen_floor = seen_floor | ndimage.binary_closing(
             seen_floor, np.ones((3, 3), bool), iterations=cfg.floor_fill_cells
         )
     occ = np.full(grid.shape, UNKNOWN, dtype=np.int8)

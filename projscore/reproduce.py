@@ -39,12 +39,22 @@ def _call(args: list[str], workers: int) -> int:
 
 def _warp_example_scene(run_dir: Path) -> tuple[str, tuple[float, float]] | None:
     """The first scored scene (MORPHIA-like first) and its start position, for the warp example."""
+    from .errors import ProjscoreError
     from .io.reach import load_reach
+    from .io.scores import load_score_grid
 
     scored = sorted(run_dir.glob("*/*/scores.npz"), key=lambda p: (p.parent.parent.name != "morphia", str(p)))
     for path in scored:
-        reach = load_reach(path.parent / "reach.npz")
-        return f"{path.parent.parent.name}/{path.parent.name}", (float(reach.start_xy[0]), float(reach.start_xy[1]))
+        try:
+            if not load_score_grid(path).score.any():
+                continue  # nothing to project on in this scene
+            reach = load_reach(path.parent / "reach.npz")
+        except ProjscoreError:
+            continue
+        return f"{path.parent.parent.name}/{path.parent.name}", (
+            float(reach.start_xy[0]),
+            float(reach.start_xy[1]),
+        )
     return None
 
 
@@ -65,7 +75,9 @@ def _parse_datasets(text: str) -> list[tuple[str, Path]]:
 @click.option("--datasets", default="", help='Real dataset roots: "scannet=/data/scannet hypersim=/data/h".')
 @click.option("--workers", type=int, default=2, help="Parallel worker processes.")
 @click.option("--config", "config_path", default=None, help="Config YAML for every stage.")
-def main(run_dir: Path, out_dir: Path, synth_dir: Path, datasets: str, workers: int, config_path: str | None) -> None:
+def main(
+    run_dir: Path, out_dir: Path, synth_dir: Path, datasets: str, workers: int, config_path: str | None
+) -> None:
     """Run the whole study and write the report."""
     t0 = time.perf_counter()
     extra = ["--config", config_path] if config_path else []
@@ -77,17 +89,36 @@ def main(run_dir: Path, out_dir: Path, synth_dir: Path, datasets: str, workers: 
         roots = [(p, synth_dir / p) for p in SYNTH_PROFILES]
     failures = 0
     for name, root in roots:
-        failures += _call(["build-maps", "--dataset", name, "--root", str(root), "--out", str(run_dir), *extra], workers) != 0
+        failures += (
+            _call(
+                ["build-maps", "--dataset", name, "--root", str(root), "--out", str(run_dir), *extra], workers
+            )
+            != 0
+        )
     failures += _call(["score", "--run", str(run_dir), *extra], workers) != 0
     if _call(["report", "--run", str(run_dir), "--out", str(out_dir)], 0) != 0:
         sys.exit("reproduce: the report failed")
     example = _warp_example_scene(run_dir)
     if example is not None:
         scene, (x, y) = example
-        args = ["warp", "--run", str(run_dir), "--scene", scene, "--near", f"{x:.2f},{y:.2f}", "--radius", "3"]
+        args = [
+            "warp",
+            "--run",
+            str(run_dir),
+            "--scene",
+            scene,
+            "--near",
+            f"{x:.2f},{y:.2f}",
+            "--radius",
+            "3",
+        ]
         failures += _call([*args, "--out", str(out_dir / "warp_example"), *extra], 0) != 0
     minutes = (time.perf_counter() - t0) / 60
-    note = f" ({failures} stage(s) reported failed scenes; see projscore status --run {run_dir})" if failures else ""
+    note = (
+        f" ({failures} stage(s) reported failed scenes; see projscore status --run {run_dir})"
+        if failures
+        else ""
+    )
     click.echo(f"\nreproduce: done in {minutes:.1f} min{note}. Report: {out_dir / 'report.md'}")
 
 

@@ -65,3 +65,20 @@ def test_shipped_configs_load(name: str) -> None:
 
 def test_default_yaml_matches_code() -> None:
     assert load_config(REPO / "configs" / "default.yaml") == Config()
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "words"),
+    [
+        ("score.step_m", 0, "> 0"),
+        ("reach.resolution_m", -0.1, "> 0"),
+        ("score.angles", 0, "> 0"),
+        ("query.method", "foo", "grid or pso"),
+        ("reach.slice_min_m", 2.0, "slice_max_m"),
+        ("ndt.voxel_size_m", 0.0, "> 0"),
+    ],
+)
+def test_out_of_range_values_are_refused(key: str, value, words: str) -> None:
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")) as err:
+        load_config(None, {key: value})
+    assert words in str(err.value)

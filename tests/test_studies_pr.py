@@ -114,7 +114,8 @@ def test_pr_counts_by_hand():
     assert (r.tp, r.fp, r.fn) == (1, 3, 1)  # A; C, D, E; the region right of the door
     assert list(r.surfaces.label) == ["TP", "FP", "FP", "FP"]
     assert list(r.surfaces.gt_wall) == [0, 0, 0, -1]
-    p, rc, f = prf_pct(r.tp, r.fp, r.fn)
+    assert r.found == 1
+    p, rc, f = prf_pct(r.tp, r.fp, r.fn, r.found)
     assert (p, rc) == (25.0, 50.0) and f == pytest.approx(100 / 3)
 
     # F: 0.08 of its 0.8 m width on the door (10 % <= 15 %) -> TP, and it covers the right region.
@@ -220,3 +221,13 @@ def test_real_scan_ground_truth_and_pr(realdata_scannet):
     rows = [on_wall(u0 + 0.01, u0 + mw - 0.01, z0 + 0.01, z0 + mh - 0.01, 5.0), on_wall(0, 0.5, 0, 0.3, 0.1)]
     r = run_real_scan_pr(pts, walls, pd.DataFrame(rows), StudyConfig())
     assert r.tp == 1 and r.fp == 0 and r.fn == sum(len(free_regions(g, mw, mh)[1]) for g in gt.walls) - 1
+
+
+def test_recall_counts_regions_not_surfaces():
+    # Two true positives side by side on the left free region (IoU 0: not merged) find one region.
+    extra = [rect_row(0.1, 0.9, 1.8, 2.25, 12.0)]
+    r = evaluate_surfaces(surfaces(extra), gt_scene(), StudyConfig())
+    assert (r.tp, r.fp, r.found, r.fn) == (2, 3, 1, 1)
+    p, rc, f = prf_pct(r.tp, r.fp, r.fn, r.found)
+    assert (p, rc) == (40.0, 50.0) and f == pytest.approx(2 * 40 * 50 / 90)
+    assert prf_pct(0, 0, 0, 0)[1] != prf_pct(0, 0, 0, 0)[1]  # no regions: recall undefined (NaN)

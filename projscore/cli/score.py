@@ -33,6 +33,6 @@ def command(run_dir, step, angles, scenes, config_path, workers, scheduler, forc
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes), score_stage.OUTPUTS)
     write_run_config(run_dir, cfg)
     show = sys.stderr.isatty()
-    tasks = [dataclasses.replace(t, params=(*t.params, ("progress", show))) for t in tasks]
+    tasks = [dataclasses.replace(t, params=(*t.params, ("_progress", show))) for t in tasks]
     code = run_and_report("score", tasks, score_stage.run, cfg, run_dir, force=force, progress=show)
     sys.exit(code)

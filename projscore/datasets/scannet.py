@@ -351,10 +351,12 @@ class ScannetAdapter(Adapter):
             )
         table = read_scannet_label_map(table_path).id_to_nyu40
         uniq, inverse = np.unique(labels, return_inverse=True)
-        missing = [int(u) for u in uniq if int(u) not in table and u > NYU40_MAX_ID]
+        # Ids above 40 mean the file holds ScanNet label ids, so every id is one (2 = chair, not floor):
+        # map them all, keeping only 0 = unlabelled.
+        missing = [int(u) for u in uniq if u != 0 and int(u) not in table]
         if missing:
             raise input_error(mesh_path, f"ScanNet label id {missing[0]} is not in {table_path.name}")
-        mapped = np.array([table.get(int(u), int(u)) for u in uniq], dtype=np.int64)
+        mapped = np.array([0 if u == 0 else table[int(u)] for u in uniq], dtype=np.int64)
         return mapped[inverse.ravel()]
 
     def _semantic_from_aggregation(self, p: dict[str, Path], n: int) -> np.ndarray:

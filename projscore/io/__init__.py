@@ -99,7 +99,9 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
             if arr.dtype == object:
                 raise TypeError(f"array {name!r} has dtype object; npz artifacts hold no pickles")
             member = io.BytesIO()
-            np.lib.format.write_array(member, arr if arr.flags.c_contiguous else arr.copy(), allow_pickle=False)
+            np.lib.format.write_array(
+                member, arr if arr.flags.c_contiguous else arr.copy(), allow_pickle=False
+            )
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16

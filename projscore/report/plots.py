@@ -162,7 +162,7 @@ def plot_distance(distance: pd.DataFrame, profiles: Mapping[str, str], stem: str
     )
     ax.set_ylim(0, max(3.4, top * 1.08))
     ax.grid(alpha=0.3)
-    ax.set_title("Figure 3b reproduction: driven distance vs search radius")
+    ax.set_title("Figure 3b reproduction: distance start -> selected pose vs search radius")
     ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
     return save_figure(fig, stem)
 

@@ -202,8 +202,9 @@ def _fig3a_text(res: StudyResults) -> list[str]:
         else:
             head += " The paper has no such dataset."
         head += (
-            f" Measured as driven path the success at 1.2 m is {fmt(g12)} %: a geodesic radius admits only poses "
-            f"the robot can drive to within r, never more than the straight-line radius."
+            f" Measured as driven path the success at 1.2 m is {fmt(g12)} %: a geodesic radius admits only the "
+            f"poses the robot can drive to within r (a subset of the straight-line disc; the 8-connected grid path "
+            f"is up to about 8 % longer than the true shortest path)."
         )
         lines.append(head)
     return lines
@@ -271,7 +272,9 @@ def _pr_text(res: StudyResults) -> list[str]:
             f"- **{ds}**: precision {fmt(row['precision_pct'])} % ({_diff(row['precision_pct'], PAPER_PRECISION_PCT, 'points')}), "
             f"recall {fmt(row['recall_pct'])} % ({_diff(row['recall_pct'], PAPER_RECALL_PCT, 'points')}), "
             f"F1 {fmt(row['f1_pct'])} % ({_diff(row['f1_pct'], PAPER_F1_PCT, 'points')}) over {int(row['scenes'])} scene(s) "
-            f"(TP {int(row['tp'])}, FP {int(row['fp'])}, FN {int(row['fn'])}). Of the false positives {obstructed} are more "
+            f"(TP {int(row['tp'])}, FP {int(row['fp'])}; {int(row['found'])} ground-truth regions found, FN {int(row['fn'])}). "
+            f"Precision counts surfaces, recall counts free regions (a region with several true positives counts once). "
+            f"Of the false positives {obstructed} are more "
             f"than 15 % obstructed or off the wall's real extent and {nowall} lie on no real wall (a wall extracted "
             f"where the ground truth has none); the false negatives are free regions on walls that no true positive covers."
         )
@@ -294,7 +297,7 @@ def _timing_text(res: StudyResults) -> list[str]:
         s = row["s_per_pose"]
         lines.append(
             f"- **{row['dataset']}**: {int(row['scenes'])} scenes, mean extent {fmt(row['mean_extent_x_m'])} x "
-            f"{fmt(row['mean_extent_y_m'])} m, {int(row['poses'])} grid poses; {fmt(s * 1000, 3)} ms per pose, "
+            f"{fmt(row['mean_extent_y_m'])} m, {int(row['poses'])} grid poses; {fmt(s * 1000, 3)} ms per reachable pose, "
             f"{_speedup(s)} the paper's 15 ms (MORPHIA, the paper's own machine and implementation; "
             f"ours is measured on this run's machine, shared with other work, so it is indicative only)."
         )
@@ -379,9 +382,9 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
         out += [
             markdown_table(
                 t,
-                ["dataset", "scenes", "tp", "fp", "fn", "precision_pct", "recall_pct", "f1_pct"],
-                ["dataset", "scenes", "TP", "FP", "FN", "precision %", "recall %", "F1 %"],
-                digits={"scenes": 0, "tp": 0, "fp": 0, "fn": 0},
+                ["dataset", "scenes", "tp", "fp", "found", "fn", "precision_pct", "recall_pct", "f1_pct"],
+                ["dataset", "scenes", "TP", "FP", "regions found", "FN", "precision %", "recall %", "F1 %"],
+                digits={"scenes": 0, "tp": 0, "fp": 0, "found": 0, "fn": 0},
             ),
             "",
             f"Paper: precision {PAPER_PRECISION_PCT} %, recall {PAPER_RECALL_PCT} %, F1 {PAPER_F1_PCT} %.",
@@ -396,13 +399,25 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
                     "surfaces",
                     "tp",
                     "fp",
+                    "found",
                     "fn",
                     "precision_pct",
                     "recall_pct",
                     "f1_pct",
                 ],
-                ["dataset", "scene", "surfaces", "TP", "FP", "FN", "precision %", "recall %", "F1 %"],
-                digits={"surfaces": 0, "tp": 0, "fp": 0, "fn": 0},
+                [
+                    "dataset",
+                    "scene",
+                    "surfaces",
+                    "TP",
+                    "FP",
+                    "regions found",
+                    "FN",
+                    "precision %",
+                    "recall %",
+                    "F1 %",
+                ],
+                digits={"surfaces": 0, "tp": 0, "fp": 0, "found": 0, "fn": 0},
             ),
             "",
         ]
@@ -434,7 +449,7 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
                     "mean y extent m",
                     "mean reachable m²",
                     "grid poses",
-                    "s per pose",
+                    "s per reachable pose",
                     "paper s per pose",
                 ],
                 digits={"scenes": 0, "poses": 0, "s_per_pose": 6, "paper_s_per_pose": 3},
@@ -466,7 +481,7 @@ def render_markdown(run: RunData, res: StudyResults) -> str:
                 "walls",
                 "grid poses",
                 "scoring poses",
-                "ms per pose",
+                "ms per reachable pose",
             ],
             digits={"walls": 0, "poses": 0, "scoring_poses": 0, "ms_per_pose": 2},
         ),

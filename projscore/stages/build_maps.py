@@ -22,7 +22,7 @@ OUTPUTS = ("map.npz", "summary.json")
 def scene_tasks(dataset: str, root: Path, run_dir: Path, scenes: list[str] | None = None) -> list[SceneTask]:
     """One task per scene of ``dataset`` under ``root`` (all, or the ``scenes`` named)."""
     adapter = get_adapter(dataset)
-    root = adapter.check_root(Path(root))
+    root = adapter.check_root(Path(root)).resolve()  # absolute: the same scene hashes alike from any folder
     found = adapter.list_scenes(root)
     if scenes:
         missing = [s for s in scenes if s not in found]

@@ -54,3 +54,10 @@ def run(task: SceneTask, config: Config) -> dict:
         "start_xy": [round(float(v), 3) for v in reach.start_xy],
         "reach_seconds": round(seconds, 3),
     }
+
+
+def _reach_is_fresh(task: SceneTask, config: Config) -> bool:
+    return is_fresh(Path(task.scene_dir) / "reach.npz", Path(task.scene_dir) / "map.npz", config)
+
+
+run.is_fresh = _reach_is_fresh

@@ -40,6 +40,16 @@ def _empty_scene() -> tuple[WallSet, ReachMap]:
     return WallSet((), np.zeros((0, 3), np.int32), 1.0, np.zeros(3), 0.0), reach
 
 
+def _reachable_positions(grid, reach: ReachMap) -> int:
+    """Grid points that lie in a reachable reach cell (the poses that cost real scoring work)."""
+    xs, ys = grid.positions()
+    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
+    inside = reach.grid.contains(row, col)
+    ok = np.zeros(xs.shape, dtype=bool)
+    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
+    return int(ok.sum())
+
+
 def run(task: SceneTask, config: Config) -> dict:
     """Score every pose of one scene and write its artifacts; returns counts and seconds."""
     from ..report.heatmap import write_heatmap
@@ -67,7 +77,7 @@ def run(task: SceneTask, config: Config) -> dict:
     if n_reachable == 0 and not messages:
         messages.append("empty reachable area: every score is 0")
     _, (h, w) = grid_spec(reach, config.score.step_m)
-    show = bool(task.param("progress", False))
+    show = bool(task.param("_progress", False))
     bar = tqdm(total=h * w, desc=task.key, unit="pos", disable=not show, leave=False)
     t0 = time.perf_counter()
     try:
@@ -87,14 +97,19 @@ def run(task: SceneTask, config: Config) -> dict:
 
     n_pos = int(h * w)
     poses = n_pos * grid.yaw_rad.size
+    n_reach_pos = _reachable_positions(grid, reach)
+    reach_poses = n_reach_pos * grid.yaw_rad.size
     timing = {
         "scene": task.key,
         "config_hash": digest,
         "positions": n_pos,
-        "reachable_positions": int(np.count_nonzero(grid.score.max(axis=2) > 0)) if poses else 0,
+        "reachable_positions": n_reach_pos,
+        "scoring_positions": int(np.count_nonzero(grid.score.max(axis=2) > 0)) if poses else 0,
         "poses": int(poses),
+        "reachable_poses": int(reach_poses),
         "walls": len(walls.walls),
         "ms_per_pose": 1000.0 * times["score_s"] / poses if poses else 0.0,
+        "ms_per_reachable_pose": 1000.0 * times["score_s"] / reach_poses if reach_poses else 0.0,
         "seconds": {k: round(v, 4) for k, v in times.items()},
         "surfaces": len(table),
         "message": "; ".join(messages),
@@ -108,3 +123,16 @@ def run(task: SceneTask, config: Config) -> dict:
         "ms_per_pose": round(timing["ms_per_pose"], 5),
         "message": timing["message"],
     }
+
+
+def scores_are_fresh(task: SceneTask, config: Config) -> bool:
+    """False when walls or reach were rewritten after ``scores.npz`` (by the walls or reach command)."""
+    scene_dir = Path(task.scene_dir)
+    made = (scene_dir / "scores.npz").stat().st_mtime
+    return all(
+        not p.is_file() or p.stat().st_mtime <= made
+        for p in (scene_dir / "walls.json", scene_dir / "reach.npz")
+    )
+
+
+run.is_fresh = scores_are_fresh

@@ -59,6 +59,12 @@ def write_diagnostic(scene_dir: Path, walls: WallSet | None, reach: ReachMap | N
     plot_scene_topview(scene_dir / "walls.png", walls, reach, title)
 
 
+def walls_are_fresh(task: SceneTask, config: Config) -> bool:
+    """True when ``walls.json`` was made with this config's walls settings (``score`` may have redone it)."""
+    alpha = config.walls.alpha_for(scene_profile(task.scene_dir, task.dataset))
+    return walls_config_hash(task.scene_dir) == walls_hash(config, alpha)
+
+
 def run(task: SceneTask, config: Config) -> dict:
     """Walls of one scene: read ``map.npz``, write ``walls.json``/``walls.npz`` and ``walls.png``."""
     t0 = time.perf_counter()
@@ -112,3 +118,6 @@ def ensure_walls_and_reach(scene_dir: str | Path, config: Config) -> tuple[WallS
     if changed or not (scene_dir / "walls.png").is_file():  # a run killed before the diagnostic was written
         write_diagnostic(scene_dir, walls, reach, f"{dataset}/{scene_dir.name}")
     return walls, reach
+
+
+run.is_fresh = walls_are_fresh

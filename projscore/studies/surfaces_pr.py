@@ -28,9 +28,12 @@ leaves open:
    positive covers.  A true positive covers a region when at least
    ``cover_fraction`` (default half) of its own area lies in that region.
 
-precision = TP / (TP + FP), recall = TP / (TP + FN), F1 their harmonic mean
-(counts summed over scenes for a dataset).  Like the paper's valuers, TP and
-FP count surfaces and FN counts missed regions.
+precision = TP / (TP + FP) over surfaces; recall = found / (found + FN) over the
+qualifying ground-truth regions, where ``found`` counts the regions some true
+positive covers; F1 is their harmonic mean (counts summed over scenes for a
+dataset).  Recall counts regions, not surfaces: several true positives often
+land on one free region (merging only joins rectangles with IoU above
+``study.pr_merge_iou``), and counting each of them would inflate recall.
 """
 
 from __future__ import annotations
@@ -75,12 +78,17 @@ class ScenePR:
     def fn(self) -> int:
         return int((~self.regions["covered"]).sum()) if len(self.regions) else 0
 
+    @property
+    def found(self) -> int:
+        """Qualifying ground-truth regions that some true positive covers."""
+        return int(self.regions["covered"].sum()) if len(self.regions) else 0
 
-def prf_pct(tp: int, fp: int, fn: int) -> tuple[float, float, float]:
-    """(precision, recall, F1) in percent; NaN where the denominator is 0."""
+
+def prf_pct(tp: int, fp: int, fn: int, found: int) -> tuple[float, float, float]:
+    """(precision over surfaces, recall over regions, F1) in percent; NaN where a denominator is 0."""
     p = 100.0 * tp / (tp + fp) if tp + fp else math.nan
-    r = 100.0 * tp / (tp + fn) if tp + fn else math.nan
-    f = 100.0 * 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else math.nan  # = harmonic mean of p and r
+    r = 100.0 * found / (found + fn) if found + fn else math.nan
+    f = 2 * p * r / (p + r) if (p + r) > 0 else (0.0 if p == 0 or r == 0 else math.nan)
     return p, r, f
 
 
@@ -300,7 +308,7 @@ def evaluate_surfaces(
 
 def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-scene table, per-dataset table) from (dataset, ScenePR) pairs; paper values beside them."""
-    cols = ["dataset", "scene_id", "candidates", "surfaces", "regions", "tp", "fp", "fn"]
+    cols = ["dataset", "scene_id", "candidates", "surfaces", "regions", "tp", "fp", "found", "fn"]
     rows = []
     for dataset, r in results:
         rows.append(
@@ -312,6 +320,7 @@ def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.
                 "regions": len(r.regions),
                 "tp": r.tp,
                 "fp": r.fp,
+                "found": r.found,
                 "fn": r.fn,
             }
         )
@@ -332,7 +341,10 @@ def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.
 
 def _with_prf(df: pd.DataFrame) -> pd.DataFrame:
     df = df.copy()
-    vals = [prf_pct(int(a), int(b), int(c)) for a, b, c in zip(df["tp"], df["fp"], df["fn"])]
+    vals = [
+        prf_pct(int(a), int(b), int(c), int(d))
+        for a, b, c, d in zip(df["tp"], df["fp"], df["fn"], df["found"])
+    ]
     df["precision_pct"] = [v[0] for v in vals]
     df["recall_pct"] = [v[1] for v in vals]
     df["f1_pct"] = [v[2] for v in vals]

@@ -70,9 +70,24 @@ def _find_key(obj: Any, key: str) -> Any:
     return None
 
 
+def _timed_poses(timing: dict[str, Any], grid_poses: int) -> int:
+    """The poses that ``ms_per_pose`` divides by: reachable poses when counted, else every grid pose."""
+    v = _find_key(timing, "reachable_poses")
+    ms = _find_key(timing, "ms_per_reachable_pose")
+    if isinstance(v, int) and v > 0 and isinstance(ms, (int, float)) and ms > 0:
+        return v
+    return grid_poses
+
+
 def ms_per_pose(timing: dict[str, Any]) -> float:
-    """Scoring milliseconds per pose from a timing.json document (NaN when it has none)."""
-    v = _find_key(timing, "ms_per_pose")
+    """Scoring milliseconds per reachable pose from a timing.json document (per grid pose when the
+    document does not count reachable poses; NaN when it has neither).
+
+    Unreachable poses score 0 at once, so the time per reachable pose is the one to compare with the
+    paper's 15 ms per pose."""
+    v = _find_key(timing, "ms_per_reachable_pose")
+    if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
+        v = _find_key(timing, "ms_per_pose")
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         return float(v)
     poses, secs = _find_key(timing, "poses"), _find_key(timing, "seconds")
@@ -102,6 +117,7 @@ def scene_table(scenes: Sequence[SceneData]) -> pd.DataFrame:
                 "positions": h * w,
                 "poses": h * w * k,
                 "scoring_poses": int((sc.scores.score > 0).sum()),
+                "timed_poses": _timed_poses(sc.timing, h * w * k),
                 "ms_per_pose": ms_per_pose(sc.timing),
             }
         )
@@ -116,6 +132,7 @@ def scene_table(scenes: Sequence[SceneData]) -> pd.DataFrame:
         "positions",
         "poses",
         "scoring_poses",
+        "timed_poses",
         "ms_per_pose",
     ]
     return (
@@ -130,8 +147,8 @@ def dataset_timing(scenes: pd.DataFrame) -> pd.DataFrame:
     out = []
     for dataset, g in scenes.groupby("dataset", sort=True):
         timed = g[np.isfinite(g["ms_per_pose"])]
-        wsum = float(timed["poses"].sum())
-        ms = float((timed["ms_per_pose"] * timed["poses"]).sum() / wsum) if wsum > 0 else math.nan
+        wsum = float(timed["timed_poses"].sum())
+        ms = float((timed["ms_per_pose"] * timed["timed_poses"]).sum() / wsum) if wsum > 0 else math.nan
         out.append(
             {
                 "dataset": dataset,
