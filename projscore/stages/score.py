@@ -50,13 +50,11 @@ def _reachable_positions(grid, reach: ReachMap) -> int:
     return int(ok.sum())
 
 
-def run(task: SceneTask, config: Config) -> dict:
-    """Score every pose of one scene and write its artifacts; returns counts and seconds."""
-    from ..report.heatmap import write_heatmap
-
+def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseScorer, list[str], dict]:
+    """Walls and reach (computed if missing or stale) and the scorer of one scene."""
     scene_dir = Path(task.scene_dir)
     times: dict[str, float] = {}
-    messages = []
+    messages: list[str] = []
     t0 = time.perf_counter()
     try:
         # As stored on disk (walls.json rounds), so a fresh run and a resumed one score identical inputs.
@@ -66,28 +64,34 @@ def run(task: SceneTask, config: Config) -> dict:
         messages.append(f"walls/reach could not be built ({err}): every score is 0")
         walls, reach = _empty_scene()
     times["walls_and_reach_s"] = time.perf_counter() - t0
-
     t0 = time.perf_counter()
     scorer = PoseScorer(walls, reach, config)
     times["setup_s"] = time.perf_counter() - t0
-
     if not walls.walls and not messages:
         messages.append("no walls: every score is 0")
-    n_reachable = int(reach.reachable().sum())
-    if n_reachable == 0 and not messages:
+    if int(reach.reachable().sum()) == 0 and not messages:
         messages.append("empty reachable area: every score is 0")
+    return walls, reach, scorer, messages, times
+
+
+def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
     _, (h, w) = grid_spec(reach, config.score.step_m)
+    n = h * w if rows is None else len(range(h)[rows]) * w
     show = bool(task.param("_progress", False))
-    bar = tqdm(total=h * w, desc=task.key, unit="pos", disable=not show, leave=False)
-    t0 = time.perf_counter()
+    bar = tqdm(total=n, desc=task.key, unit="pos", disable=not show, leave=False)
     try:
-        grid, table = score_grid(scorer, config, progress=bar.update)
+        return score_grid(scorer, config, progress=bar.update, rows=rows)
     finally:
         bar.close()
-    times["score_s"] = time.perf_counter() - t0
+
+
+def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
+    """Write the scene's artifacts and timing.json; return the stage's facts."""
+    from ..report.heatmap import write_heatmap
+
+    scene_dir = Path(task.scene_dir)
     if grid.score.max(initial=0.0) <= 0 and not messages:
         messages.append("no pose scores above 0 (no wall in range or none visible)")
-
     t0 = time.perf_counter()
     digest = results_config_hash(config)
     save_score_grid(scene_dir / "scores.npz", grid, digest)
@@ -95,6 +99,7 @@ def run(task: SceneTask, config: Config) -> dict:
     write_heatmap(scene_dir / "heatmap.png", grid, walls, reach, title=f"{task.key}: best score over yaws")
     times["write_s"] = time.perf_counter() - t0
 
+    h, w = grid.score.shape[:2]
     n_pos = int(h * w)
     poses = n_pos * grid.yaw_rad.size
     n_reach_pos = _reachable_positions(grid, reach)
@@ -123,6 +128,61 @@ def run(task: SceneTask, config: Config) -> dict:
         "ms_per_pose": round(timing["ms_per_pose"], 5),
         "message": timing["message"],
     }
+
+
+def run(task: SceneTask, config: Config) -> dict:
+    """Score every pose of one scene and write its artifacts; returns counts and seconds."""
+    walls, reach, scorer, messages, times = _prepare(task, config)
+    t0 = time.perf_counter()
+    grid, table = _score_rows(task, config, scorer, reach, None)
+    times["score_s"] = time.perf_counter() - t0
+    return _write(task, config, grid, table, walls, reach, messages, times)
+
+
+# ------------------------------------------------ chunks of grid rows (projscore.batch protocol)
+
+
+def chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
+    """Row ranges of ``config.batch.chunk_rows`` grid rows ([] = score the scene whole)."""
+    if config.batch.chunk_rows <= 0:
+        return []
+    try:
+        _, reach = _walls_and_reach(Path(task.scene_dir), config)
+    except SceneError:
+        return []  # nothing to split: run() writes the all-zero result
+    _, (h, _w) = grid_spec(reach, config.score.step_m)
+    step = int(config.batch.chunk_rows)
+    return [(r, min(h, r + step)) for r in range(0, h, step)] if h > step else []
+
+
+def run_chunk(task: SceneTask, config: Config, chunk: tuple[int, int]) -> dict:
+    """Score grid rows ``chunk[0]:chunk[1]``; writes nothing."""
+    walls, reach, scorer, messages, times = _prepare(task, config)
+    t0 = time.perf_counter()
+    grid, table = _score_rows(task, config, scorer, reach, slice(*chunk))
+    times["score_s"] = time.perf_counter() - t0
+    return {"grid": grid, "table": table, "messages": messages, "times": times}
+
+
+def merge(task: SceneTask, config: Config, parts: list[dict]) -> dict:
+    """Join the chunks (in row order) into the same artifacts a whole-scene run writes."""
+    import dataclasses
+
+    import pandas as pd
+
+    walls, reach = _walls_and_reach(Path(task.scene_dir), config)
+    first = parts[0]["grid"]
+    score = np.maximum.reduce([p["grid"].score for p in parts])  # rows outside a chunk are 0 ...
+    wall_id = np.maximum.reduce([p["grid"].wall_id for p in parts])  # ... and -1
+    grid = dataclasses.replace(first, score=score, wall_id=wall_id)
+    table = pd.concat([p["table"] for p in parts], ignore_index=True)
+    times = {k: sum(p["times"].get(k, 0.0) for p in parts) for k in parts[0]["times"]}
+    return _write(task, config, grid, table, walls, reach, list(parts[0]["messages"]), times)
+
+
+run.chunks = chunks
+run.run_chunk = run_chunk
+run.merge = merge
 
 
 def scores_are_fresh(task: SceneTask, config: Config) -> bool:
