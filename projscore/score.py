@@ -18,11 +18,14 @@ A cell is *usable* from a position when
   largest half-diagonal a block on that wall can have (no farther cell can be
   part of an image whose centre is in focus range; skipped with auto-focus).
 
-Per yaw, the horizontal field of view keeps the columns whose centre azimuth is
-within ``hfov / 2`` of the yaw, and :mod:`projscore.rectangle` finds the largest
-16:9 image (exact rule there; one image must fit in one projector frame: its
-columns all inside the horizontal window and its elevation span within the
-vertical field of view).  Its score is ``area * |sin(wall_angle - pose_angle)|
+Per yaw, :mod:`projscore.rectangle` finds the largest 16:9 image (exact rule
+there; one image must fit in one projector frame: with the pan along the yaw,
+some tilt in the PTU range puts its four corners inside the pinhole image of
+:mod:`projscore.projector`, so :func:`projscore.projector.plan_projection`
+accepts it unshrunk).  The search looks only at a window of columns per yaw:
+those whose centre can be inside the frame at some tilt for some image height
+on the wall (``|l| <= tan_h * max depth`` in the panned frame, over the tilt
+range and the wall's rows), which holds every column of every image that fits.  Its score is ``area * |sin(wall_angle - pose_angle)|
 * (1 - min(1, |d - d_opt| / d_tol))`` with ``pose_angle`` the direction from
 the base to the image centre and ``d`` the 3D distance from the optical centre
 to it; the pose score is the maximum over walls (ties: lowest wall id), 0 when
@@ -42,7 +45,7 @@ import pandas as pd
 from numba import njit
 
 from .config import Config
-from .rectangle import image_sizes, search_wall_bounded
+from .rectangle import fit_params, image_sizes, search_wall_bounded
 from .types import ReachMap, ScoreGrid, WallSet
 from .visibility import build_obstacle_scene, build_plan_occluders, plan_blocked_heights, visible_cells
 
@@ -125,7 +128,7 @@ def _wall_bounds(
     py,
     zo,
     yaws,
-    half_hfov,
+    fit,
     d_opt,
     d_tol,
     autofocus,
@@ -161,9 +164,6 @@ def _wall_bounds(
     row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
     col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
     p0x, p0y, tx, ty, nx, ny = geo_walls[i]
-    az = np.empty(nu)
-    for c in range(nu):
-        az[c] = math.atan2(p0y + ty * col_u[c] - py, p0x + tx * col_u[c] - px)
     ax = p0x - px
     ay = p0y - py
     a_n = ax * nx + ay * ny
@@ -171,21 +171,36 @@ def _wall_bounds(
     u_foot = -(ax * tx + ay * ty)
     dz_min = max(0.0, row_z[r_lo] - zo, zo - row_z[r_hi])
     dz_max = max(abs(row_z[r_lo] - zo), abs(row_z[r_hi] - zo))
-    # Seen from the lit side, the azimuth runs monotonically from az[0] to az[nu - 1] (an arc shorter than
-    # pi), so a yaw whose window misses that arc by a margin has no column in it: skip the scan.
-    arc = (az[nu - 1] - az[0] + math.pi) % (2.0 * math.pi) - math.pi
-    arc_mid = az[0] + 0.5 * arc
-    arc_half = 0.5 * abs(arc)
+    # A block's column centres lie inside its image, and an image point (f, l, v) in the panned frame is
+    # in the frame at tilt t only if |l| <= tan_h * (f cos t + v sin t).  The image's v lies within the
+    # crop rows' outer edges [v_lo, v_hi]; the depth is linear in v, so its largest value over v and the
+    # tilt range is at v_lo or v_hi: hypot(f, v) if the direction (f, v) is inside the tilt range, else
+    # at the nearer tilt limit.  Columns failing that for every v cannot be in any image that fits.
+    half_cell = 0.5 * fit[5]
+    v_lo = row_z[r_lo] - half_cell - zo
+    v_hi = row_z[r_hi] + half_cell - zo
+    c_lo_t = math.cos(fit[3])
+    s_lo_t = math.sin(fit[3])
+    c_hi_t = math.cos(fit[4])
+    s_hi_t = math.sin(fit[4])
+    tan_h = fit[0] * (1.0 + 1e-9)
     for k in range(n_yaw):
-        gap_mid = abs((arc_mid - yaws[k] + math.pi) % (2.0 * math.pi) - math.pi)
-        if gap_mid - arc_half > half_hfov + 1e-9:
-            continue
+        cyaw = math.cos(yaws[k])
+        syaw = math.sin(yaws[k])
         lo = -1
         hi = -2
         for c in range(nu):
-            rel = az[c] - yaws[k]
-            rel = (rel + math.pi) % (2.0 * math.pi) - math.pi
-            if abs(rel) <= half_hfov:
+            dx = ax + tx * col_u[c]
+            dy = ay + ty * col_u[c]
+            f = dx * cyaw + dy * syaw
+            left = dy * cyaw - dx * syaw
+            depth = -math.inf
+            for v in (v_lo, v_hi):
+                if c_lo_t * v - s_lo_t * f >= 0.0 and f * s_hi_t - v * c_hi_t >= 0.0:
+                    depth = max(depth, math.sqrt(f * f + v * v))
+                else:
+                    depth = max(depth, f * c_lo_t + v * s_lo_t, f * c_hi_t + v * s_hi_t)
+            if abs(left) <= tan_h * depth + 1e-12:
                 if lo < 0:
                     lo = c
                 hi = c
@@ -233,7 +248,7 @@ def _score_bounds(
     py,
     zo,
     yaws,
-    half_hfov,
+    fit,
     aspect_wh,
     cell_area,
     d_opt,
@@ -255,7 +270,7 @@ def _score_bounds(
     for j in range(cand.shape[0]):
         r_lo, r_hi, c_lo, c_hi = _wall_bounds(
             cand[j], usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off,
-            geo_walls, px, py, zo, yaws, half_hfov, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
+            geo_walls, px, py, zo, yaws, fit, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
         )  # fmt: skip
         crop[j, 0] = r_lo
         crop[j, 1] = r_hi
@@ -286,10 +301,10 @@ def _search_walls(
     py,
     zo,
     yaws,
-    half_hfov,
-    vfov,
+    fit,
     sizes_rows,
     sizes_cols,
+    sizes_width,
     sizes_area,
     aspect_wh,
     cell_area,
@@ -321,7 +336,7 @@ def _search_walls(
     ub = np.empty((m, n_yaw))
     _score_bounds(
         cand, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off, geo_walls,
-        px, py, zo, yaws, half_hfov, aspect_wh, cell_area, d_opt, d_tol, autofocus, crop, win_lo, win_hi, fub, ub,
+        px, py, zo, yaws, fit, aspect_wh, cell_area, d_opt, d_tol, autofocus, crop, win_lo, win_hi, fub, ub,
     )  # fmt: skip
     top = np.zeros(m)
     for j in range(m):
@@ -357,31 +372,20 @@ def _search_walls(
         row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
         col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
         p0x, p0y, tx, ty, nx, ny = geo_walls[i]
-        hc = r_hi - r_lo + 1
-        wc = c_hi - c_lo + 1
-        el = np.empty((hc, wc))
-        for c in range(wc):
-            cx = p0x + tx * col_u[c_lo + c] - px
-            cy = p0y + ty * col_u[c_lo + c] - py
-            rho = math.sqrt(cx * cx + cy * cy)
-            for r in range(hc):
-                el[r, c] = math.atan2(row_z[r_lo + r] - zo, rho)
-        u_foot = (px - p0x) * tx + (py - p0y) * ty
-        foot_c = (u_foot - col_u[0]) / (col_u[1] - col_u[0]) if nu > 1 else 0.0
         geo = np.array([px, py, p0x, p0y, tx, ty, nx, ny])
         search_wall_bounded(
             usable[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
-            el,
             row_z[r_lo : r_hi + 1].copy(),
             col_u[c_lo : c_hi + 1].copy(),
             lo_k,
             hi_k,
+            yaws,
             sizes_rows,
             sizes_cols,
-            foot_c - c_lo,
+            sizes_width,
             zo,
-            vfov,
             geo,
+            fit,
             d_opt,
             d_tol,
             autofocus,
@@ -520,9 +524,7 @@ class PoseScorer:
         self.voxel_size = float(walls.voxel_size)
         floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)
         self.optical_z = floor_z + float(pc.height_m)
-        self.half_hfov = 0.5 * pc.hfov_rad
         vlo, vhi = pc.vfov_bounds_rad
-        self.vfov = vhi - vlo
         self.el_min = math.radians(pc.tilt_min_deg) + vlo
         self.el_max = math.radians(pc.tilt_max_deg) + vhi
         self.d_opt, self.d_tol, self.autofocus = float(sc.d_opt_m), float(sc.d_tol_m), bool(sc.autofocus)
@@ -573,6 +575,7 @@ class PoseScorer:
         self.plan_check = bool(plan_check)
         self.plan = build_plan_occluders(walls, self.optical_z)
         self.sizes_area_m2 = np.ascontiguousarray(self.sizes_area_m2, dtype=np.float64)
+        self.fit = fit_params(pc, vs, *self.aspect)
         # Bounds of the cell centres per wall, for culling.
         self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
         self.u_hi = np.array([g.col_u[-1] if g.col_u.size else -1.0 for g in self.grids])
@@ -630,8 +633,8 @@ class PoseScorer:
     def _search(self, walls: np.ndarray, usable: np.ndarray, x: float, y: float, yaws, out) -> None:
         _search_walls(
             walls, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
-            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov, self.vfov,
-            self.sizes_rows, self.sizes_cols, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
+            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.fit,
+            self.sizes_rows, self.sizes_cols, self.sizes_width, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
             self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
             out["wall"], out["size"], out["r0"], out["c0"], out["factor"], out["score"],
         )  # fmt: skip
@@ -671,7 +674,7 @@ class PoseScorer:
         ub = np.empty((m, k))
         _score_bounds(
             cand, maybe, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
-            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.half_hfov,
+            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.fit,
             self.aspect[0] / self.aspect[1], self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
             crop, win_lo, win_hi, fub, ub,
         )  # fmt: skip

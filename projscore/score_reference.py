@@ -3,8 +3,9 @@
 Same definitions (module docs of :mod:`projscore.score` and
 :mod:`projscore.rectangle`), none of the speed-ups: every wall, every cell,
 every obstacle box tested with a segment/box slab test in numpy, and an
-exhaustive search over every minimal block size and position with explicit
-elevation maxima and minima.  No wall or cell is culled by distance (the fast
+exhaustive search over every minimal block size and position, each image tested
+for the projector frame (:func:`tilt_interval`, written here in numpy from the
+pinhole model of :mod:`projscore.projector`) without any column window.  No wall or cell is culled by distance (the fast
 scorer's culling must not change any result), no ray-casting library is used.
 """
 
@@ -15,7 +16,7 @@ import math
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .config import Config
+from .config import Config, ProjectorConfig
 from .rectangle import FACTOR_TIE_REL
 from .score import PoseScore, wall_grid
 from .types import ReachMap, WallSet
@@ -53,6 +54,49 @@ def segments_hit_boxes(
     return out
 
 
+def tilt_interval(
+    points: np.ndarray, eye: np.ndarray, yaw_rad: float, cfg: ProjectorConfig
+) -> tuple[float, float]:
+    """(lowest, highest) tilt, radians, that puts all ``points (N, 3)`` inside the projector image.
+
+    The pan heads the optical axis along ``yaw_rad``; ``lowest > highest`` when no tilt in the PTU range
+    (clipped to [-pi/2, pi/2]) does.  Per point, in the panned frame (forward f, left l, up v) and after a
+    tilt t: optical depth ``z = f cos t + v sin t = r cos(phi - t)``, image up ``r sin(phi - t)``, image
+    right ``-l``, with ``r = hypot(f, v)``, ``phi = atan2(v, f)``.  The image spans image-up / depth in
+    ``[tan_lo, tan_hi]`` (:attr:`ProjectorConfig.vfov_bounds_rad`) and |right| / depth up to
+    ``width_px / 2 / fx``, so ``phi - t`` must lie in ``[atan(tan_lo), atan(tan_hi)]`` and
+    ``cos(phi - t) >= |l| / (tan_h r)``.
+    """
+    t_lo, t_hi = tilt_intervals(np.asarray(points, dtype=np.float64)[None], eye, yaw_rad, cfg)
+    return float(t_lo[0]), float(t_hi[0])
+
+
+def tilt_intervals(
+    points: np.ndarray, eye: np.ndarray, yaw_rad: float, cfg: ProjectorConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`tilt_interval` of each of ``points (B, N, 3)``: arrays (B,) of lowest and highest tilt."""
+    d = np.asarray(points, dtype=np.float64) - np.asarray(eye, dtype=np.float64)
+    f = d[..., 0] * math.cos(yaw_rad) + d[..., 1] * math.sin(yaw_rad)
+    left = d[..., 1] * math.cos(yaw_rad) - d[..., 0] * math.sin(yaw_rad)
+    v = d[..., 2]
+    tan_h = 0.5 * cfg.width_px / cfg.fx_px
+    lo_b, hi_b = cfg.vfov_bounds_rad  # atan of the lower and upper image edges
+    r = np.sqrt(f * f + v * v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.abs(left) / (tan_h * r)
+    bad = ~(r > 0.0) | ~(q <= 1.0)
+    half = np.arccos(np.where(bad, 0.0, q))
+    phi = np.arctan2(v, f)
+    t_lo = np.maximum(
+        max(-math.pi / 2, math.radians(cfg.tilt_min_deg)), (phi - np.minimum(hi_b, half)).max(axis=-1)
+    )
+    t_hi = np.minimum(
+        min(math.pi / 2, math.radians(cfg.tilt_max_deg)), (phi - np.maximum(lo_b, -half)).min(axis=-1)
+    )
+    empty = bad.any(axis=-1)
+    return np.where(empty, 1.0, t_lo), np.where(empty, 0.0, t_hi)
+
+
 class ReferenceScorer:
     """The reference: same output as :class:`projscore.score.PoseScorer`, orders of magnitude slower."""
 
@@ -63,9 +107,8 @@ class ReferenceScorer:
         self.vs = vs
         floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)
         self.zo = floor_z + pc.height_m
-        self.hfov = pc.hfov_rad
         vlo, vhi = pc.vfov_bounds_rad
-        self.vfov = vhi - vlo
+        self.projector = pc
         self.el_lo = math.radians(pc.tilt_min_deg) + vlo
         self.el_hi = math.radians(pc.tilt_max_deg) + vhi
         self.sc = sc
@@ -149,22 +192,33 @@ class ReferenceScorer:
 
     def _wall_best(self, i, usable0, el, az, yaw, x, y) -> PoseScore | None:
         g = self.grids[i]
-        rel = np.angle(np.exp(1j * (az - yaw)))
-        in_window = np.abs(rel) <= self.hfov / 2
-        usable = usable0 & in_window[None, :]
+        usable = usable0
         nv, nu = usable.shape
+        eye = np.array([x, y, self.zo])
         if not usable.any():
             return None
         for img, h, w in self._blocks(nv, nu):
             full = sliding_window_view(usable, (h, w)).all(axis=(2, 3))
             cands = []
-            for r0, c0 in zip(*np.nonzero(full)):
-                block = el[r0 : r0 + h, c0 : c0 + w]
-                if block.max() - block.min() > self.vfov:
-                    continue
-                uc = 0.5 * (g.col_u[c0] + g.col_u[c0 + w - 1])
-                zc = 0.5 * (g.row_z[r0] + g.row_z[r0 + h - 1])
-                angle_f, dist_f, d = self._factor(g, uc, zc, x, y)
+            half_w = 0.5 * img * self.vs
+            half_h = half_w * self.sc.aspect_h / self.sc.aspect_w
+            rr, cc = np.nonzero(full)
+            if rr.size == 0:
+                continue
+            uc_all = 0.5 * (g.col_u[cc] + g.col_u[cc + w - 1])
+            zc_all = 0.5 * (g.row_z[rr] + g.row_z[rr + h - 1])
+            # Each image's four outer corners, as 3D points on the wall plane.
+            corners = np.empty((rr.size, 4, 3))
+            for j, (du, dz) in enumerate(((-1, -1), (1, -1), (-1, 1), (1, 1))):
+                u = uc_all + du * half_w
+                corners[:, j, 0] = g.p0[0] + g.tangent[0] * u
+                corners[:, j, 1] = g.p0[1] + g.tangent[1] * u
+                corners[:, j, 2] = zc_all + dz * half_h
+            t_lo, t_hi = tilt_intervals(corners, eye, yaw, self.projector)
+            for r0, c0, uc, zc in zip(
+                rr[t_lo <= t_hi], cc[t_lo <= t_hi], uc_all[t_lo <= t_hi], zc_all[t_lo <= t_hi]
+            ):
+                angle_f, dist_f, d = self._factor(g, float(uc), float(zc), x, y)
                 if dist_f <= 0:
                     continue
                 cands.append((angle_f * dist_f, int(r0), int(c0), uc, zc, d, angle_f))

@@ -109,6 +109,16 @@ def test_bare_wall_head_on_at_3m(bare):
     width, height = c[0, 0] - c[1, 0], c[3, 2] - c[0, 2]
     assert width / height == pytest.approx(16 / 9)
     assert width * height == pytest.approx(pose.area_m2)
+    # The pinhole fit by hand: head-on at tilt 0 every corner has depth 3 m, image right = its offset along
+    # the wall from the foot (x = 2.5) and image up = z - 1.2 m; the image is 2.4 x 1.35 m centred on the
+    # foot at z = 1.2, inside tan_h = 960 / 2304 and half_v = 540 / 2304.  The next larger image (14 rows,
+    # 25 columns: 2.489 x 1.4 m) centres on a column centre, 0.05 m beside the foot, so its far edge needs
+    # (0.05 + 1.2444) / 3 = 0.431 > tan_h at tilt 0 and, as depth r cos(phi - t) <= hypot(3, 0.7) = 3.08 m,
+    # 1.2944 / 3.08 = 0.420 > tan_h = 0.4167 at every tilt: the centre-based count above is exact here.
+    pc = cfg.projector
+    assert abs(c[:, 0] - 2.5).max() / 3.0 <= 0.5 * pc.width_px / pc.fx_px
+    assert abs(c[:, 2] - pc.height_m).max() / 3.0 <= 0.5 * pc.height_px / pc.fx_px
+    assert (0.05 + 24.89 * VS / 2) / math.hypot(3.0, 0.7) > 0.5 * pc.width_px / pc.fx_px
 
 
 def test_wider_fov_is_limited_by_the_wall(bare):
@@ -383,3 +393,35 @@ def test_plan_check_changes_nothing_but_the_ray_count():
         a, b = on.best_per_yaw(x, y, yaws), off.best_per_yaw(x, y, yaws)
         assert all(np.array_equal(a[key], b[key]) for key in a)
     assert fewer >= 2
+
+
+@pytest.mark.parametrize("lens_offset", [0.0, 0.6])
+def test_every_rectangle_fits_the_projector_unshrunk(lens_offset):
+    # Random poses in a furnished box room: plan_projection (the pinhole model with pan and tilt) must take
+    # every rectangle the scorer returns at scale 1.0 (no shrink).
+    from projscore.projector import UnreachableProjection, plan_projection
+
+    _, walls, reach = list(_scenes())[1]
+    proj = ProjectorConfig(throw_ratio=0.9, lens_offset=lens_offset, tilt_min_deg=-30, tilt_max_deg=50)
+    cfg = Config(projector=proj, score=ScoreConfig(d_opt_m=2.5, d_tol_m=2.0))
+    scorer = PoseScorer(walls, reach, cfg)
+    rng = np.random.default_rng(11)
+    lo = reach.grid.origin_xy
+    hi = lo + np.array(reach.grid.shape[::-1]) * reach.grid.resolution
+    checked = 0
+    while checked < 40:
+        x, y = rng.uniform(lo, hi)
+        yaws = rng.uniform(-math.pi, math.pi, 4)
+        for yaw, pose in zip(yaws, scorer.score_position(x, y, yaws)):
+            if pose.wall_id < 0:
+                continue
+            checked += 1
+            try:
+                plan = plan_projection((x, y, yaw), pose.corners, proj, floor_z=float(walls.floor_z))
+            except UnreachableProjection:
+                # Numeric slack only: a rectangle on the border of the frame may need a 1e-6 shrink.
+                plan = plan_projection(
+                    (x, y, yaw), pose.corners, proj, floor_z=float(walls.floor_z), min_scale=1.0 - 1e-6
+                )
+            assert plan.rect_scale >= 1.0 - 1e-6
+            assert plan.image_margin_px >= 0.0

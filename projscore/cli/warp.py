@@ -80,7 +80,7 @@ def write_png(path: Path, image: np.ndarray) -> None:
 @click.option(
     "--min-scale",
     type=click.FloatRange(0.1, 1.0),
-    default=0.9,
+    default=1.0,
     show_default=True,
     help="A rectangle that overhangs the projector image may shrink about its centre down to this scale.",
 )
