@@ -359,8 +359,8 @@ def plan_projection(
 
     ``min_scale < 1`` allows shrinking a rectangle that does not fit about its
     centre (keeping its aspect ratio) to the largest scale >= ``min_scale``
-    that fits (the scorer's field-of-view test works on cell centres, so its
-    rectangle can overhang the image by up to half a cell); the plan records
+    that fits (the scorer's rectangles fit exactly at pan = yaw, but a rectangle from elsewhere, or a
+    pose with an optical offset or pan limits, may not); the plan records
     the scale in ``rect_scale`` and the given rectangle in ``surface_corners_m``.
     """
     corners = np.asarray(corners, dtype=np.float64)
