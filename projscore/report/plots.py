@@ -66,32 +66,19 @@ def _curves(ax: plt.Axes, table: pd.DataFrame, ycol: str, colours: Mapping[str, 
         ax.plot(g["radius_m"], g[ycol], ls, color=colours[dataset], lw=1.8, label=f"ours: {dataset}, {name}")
 
 
+def _paper_marker(ax, x: float, y: float, marker: str, colour, size: int, label: str) -> None:
+    """One of the paper's reference values: an open marker in the dataset's colour."""
+    ax.plot([x], [y], marker, mfc="none", mec=colour, ms=size, mew=1.6, label=label)
+
+
 def plot_success(success: pd.DataFrame, profiles: Mapping[str, str], stem: str | Path) -> list[Path]:
     """Figure 3a: success percentage vs search radius, with the paper's reference values."""
     colours = dataset_colours(profiles)
     fig, ax = plt.subplots(figsize=(8.0, 5.2))
     _curves(ax, success, "success_pct", colours)
     c = PROFILE_COLOURS
-    ax.plot(
-        [0.2],
-        [88.0],
-        "D",
-        mfc="none",
-        mec=c["morphia"],
-        ms=8,
-        mew=1.6,
-        label="paper MORPHIA: just below 90 % at 0.2 m",
-    )
-    ax.plot(
-        [1.2],
-        [100.0],
-        "s",
-        mfc="none",
-        mec=c["morphia"],
-        ms=9,
-        mew=1.6,
-        label="paper MORPHIA: 100 % at 1.2 m",
-    )
+    _paper_marker(ax, 0.2, 88.0, "D", c["morphia"], 8, "paper MORPHIA: just below 90 % at 0.2 m")
+    _paper_marker(ax, 1.2, 100.0, "s", c["morphia"], 9, "paper MORPHIA: 100 % at 1.2 m")
     ax.hlines(
         76.0,
         2.0,
@@ -122,36 +109,9 @@ def plot_distance(distance: pd.DataFrame, profiles: Mapping[str, str], stem: str
     ax.hlines(
         3.0, 6.0, 10.0, colors=c["morphia"], linestyles=":", lw=2.0, label="paper MORPHIA: approaches 3.0 m"
     )
-    ax.plot(
-        [5.0],
-        [2.5],
-        "D",
-        mfc="none",
-        mec=c["morphia"],
-        ms=8,
-        mew=1.6,
-        label="paper MORPHIA: 2.5 m at r = 5.0 m",
-    )
-    ax.plot(
-        [10.0],
-        [1.3],
-        "s",
-        mfc="none",
-        mec=c["scannet"],
-        ms=9,
-        mew=1.6,
-        label="paper ScanNet: 1.3 m at r = 10 m",
-    )
-    ax.plot(
-        [4.2],
-        [2.5],
-        "o",
-        mfc="none",
-        mec=c["hypersim"],
-        ms=9,
-        mew=1.6,
-        label="paper Hypersim: 2.5 m at r = 4.2 m",
-    )
+    _paper_marker(ax, 5.0, 2.5, "D", c["morphia"], 8, "paper MORPHIA: 2.5 m at r = 5.0 m")
+    _paper_marker(ax, 10.0, 1.3, "s", c["scannet"], 9, "paper ScanNet: 1.3 m at r = 10 m")
+    _paper_marker(ax, 4.2, 2.5, "o", c["hypersim"], 9, "paper Hypersim: 2.5 m at r = 4.2 m")
     ax.set_xlabel("search radius r [m]")
     ax.set_ylabel("mean distance start -> selected pose [m]")
     ax.set_xlim(0.0, max(10.0, float(distance["radius_m"].max()) if len(distance) else 10.0) + 0.2)
