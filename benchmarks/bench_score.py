@@ -22,6 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from rooms import plane_lattice  # noqa: E402
+
 from projscore.config import Config, ReachConfig, ScoreConfig, WallsConfig
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
@@ -36,23 +40,16 @@ DOOR_M = 0.9
 SPACING_M = 0.04
 
 
-def _plane(a0, a1, b0, b1, spacing):
-    a = np.arange(a0 + spacing / 2, a1, spacing)
-    b = np.arange(b0 + spacing / 2, b1, spacing)
-    aa, bb = np.meshgrid(a, b, indexing="ij")
-    return aa.ravel(), bb.ravel()
-
-
 def _box(bounds, spacing):
     x0, y0, z0, x1, y1, z1 = bounds
     out = []
     for x in (x0, x1):
-        u, v = _plane(y0, y1, z0, z1, spacing)
+        u, v = plane_lattice(y0, y1, z0, z1, spacing)
         out.append(np.stack([np.full_like(u, x), u, v], 1))
     for y in (y0, y1):
-        u, v = _plane(x0, x1, z0, z1, spacing)
+        u, v = plane_lattice(x0, x1, z0, z1, spacing)
         out.append(np.stack([u, np.full_like(u, y), v], 1))
-    u, v = _plane(x0, x1, y0, y1, spacing)
+    u, v = plane_lattice(x0, x1, y0, y1, spacing)
     out.append(np.stack([u, v, np.full_like(u, z1)], 1))
     return np.concatenate(out)
 
@@ -73,12 +70,12 @@ def synthetic_floor(n: int, seed: int = 0) -> LabelledPoints:
                     mid = (lo + hi) / 2 + rng.uniform(-0.8, 0.8)
                     spans = [(lo, mid - DOOR_M / 2), (mid + DOOR_M / 2, hi)]
                 for a, b in spans:
-                    u, v = _plane(a, b, 0.0, HEIGHT_M, SPACING_M)
+                    u, v = plane_lattice(a, b, 0.0, HEIGHT_M, SPACING_M)
                     w = np.full_like(u, line)
                     xyz = np.stack([w, u, v], 1) if axis == 0 else np.stack([u, w, v], 1)
                     parts.append((xyz, NYU40_WALL, inst))
                     inst += 1
-    u, v = _plane(0, size, 0, size, SPACING_M)
+    u, v = plane_lattice(0, size, 0, size, SPACING_M)
     parts.append((np.stack([u, v, np.zeros_like(u)], 1), NYU40_FLOOR, inst))
     parts.append((np.stack([u, v, np.full_like(u, HEIGHT_M)], 1), NYU40_CEILING, inst + 1))
     inst += 2

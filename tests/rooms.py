@@ -24,7 +24,10 @@ class Box:
     instance: int
 
 
-def _grid(a0: float, a1: float, b0: float, b1: float, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+def plane_lattice(
+    a0: float, a1: float, b0: float, b1: float, spacing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Flattened (a, b) cell centres of a lattice of ``spacing`` over [a0, a1) x [b0, b1)."""
     a = np.arange(a0 + spacing / 2, a1, spacing)
     b = np.arange(b0 + spacing / 2, b1, spacing)
     aa, bb = np.meshgrid(a, b, indexing="ij")
@@ -35,13 +38,13 @@ def _box_surface(bounds: Sequence[float], spacing: float) -> np.ndarray:
     x0, y0, z0, x1, y1, z1 = bounds
     faces = []
     for x in (x0, x1):
-        u, v = _grid(y0, y1, z0, z1, spacing)
+        u, v = plane_lattice(y0, y1, z0, z1, spacing)
         faces.append(np.stack([np.full_like(u, x), u, v], 1))
     for y in (y0, y1):
-        u, v = _grid(x0, x1, z0, z1, spacing)
+        u, v = plane_lattice(x0, x1, z0, z1, spacing)
         faces.append(np.stack([u, np.full_like(u, y), v], 1))
     for z in (z0, z1):
-        u, v = _grid(x0, x1, y0, y1, spacing)
+        u, v = plane_lattice(x0, x1, y0, y1, spacing)
         faces.append(np.stack([u, v, np.full_like(u, z)], 1))
     return np.concatenate(faces)
 
@@ -58,13 +61,13 @@ def box_room(
     """Points of a room [0, L] x [0, W] x [0, H] with walls (instances 1-4), floor (5), ceiling (6)."""
     length, width, height = size
     parts: list[tuple[np.ndarray, int, int]] = []
-    u, v = _grid(0, width, 0, height, spacing)
+    u, v = plane_lattice(0, width, 0, height, spacing)
     parts.append((np.stack([np.zeros_like(u), u, v], 1), NYU40_WALL, 1))
     parts.append((np.stack([np.full_like(u, length), u, v], 1), NYU40_WALL, 2))
-    u, v = _grid(0, length, 0, height, spacing)
+    u, v = plane_lattice(0, length, 0, height, spacing)
     parts.append((np.stack([u, np.zeros_like(u), v], 1), NYU40_WALL, 3))
     parts.append((np.stack([u, np.full_like(u, width), v], 1), NYU40_WALL, 4))
-    u, v = _grid(0, length, 0, width, spacing)
+    u, v = plane_lattice(0, length, 0, width, spacing)
     parts.append((np.stack([u, v, np.zeros_like(u)], 1), NYU40_FLOOR, 5))
     if ceiling:
         parts.append((np.stack([u, v, np.full_like(u, height)], 1), NYU40_CEILING, 6))

@@ -42,3 +42,9 @@ def find_scene_tasks(
             raise InputError(f"{run_dir}: no scene(s) {', '.join(sorted(unknown))} in this run")
         tasks = [t for t in tasks if t.key in wanted or t.scene_id in wanted]
     return tasks
+
+
+def made_after(artifact: Path, source: Path) -> bool:
+    """True when ``artifact`` exists and is not older than ``source`` (or ``source`` is absent)."""
+    artifact, source = Path(artifact), Path(source)
+    return artifact.is_file() and (not source.is_file() or artifact.stat().st_mtime >= source.stat().st_mtime)

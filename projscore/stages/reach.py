@@ -13,6 +13,7 @@ from ..io.maps import load_voxel_map
 from ..io.reach import reach_config_hash, save_reach, write_map_server
 from ..reach import build_reach
 from ..types import ReachMap, VoxelMap
+from . import made_after
 from .walls import write_diagnostic
 
 OUTPUTS = ("reach.npz", "occupancy.pgm", "occupancy.yaml")  # walls.png: see stages.walls
@@ -25,9 +26,7 @@ def reach_hash(config: Config) -> str:
 
 def is_fresh(reach_path: Path, map_path: Path, config: Config) -> bool:
     """True when ``reach.npz`` exists, was made with this config and is not older than ``map.npz``."""
-    if reach_config_hash(reach_path) != reach_hash(config):
-        return False
-    return not map_path.is_file() or reach_path.stat().st_mtime >= map_path.stat().st_mtime
+    return reach_config_hash(reach_path) == reach_hash(config) and made_after(reach_path, map_path)
 
 
 def compute_reach(scene_dir: Path, vmap: VoxelMap, config: Config) -> ReachMap:

@@ -17,6 +17,7 @@ from ..io.reach import load_reach
 from ..io.walls import load_walls, save_walls, walls_config_hash
 from ..types import ReachMap, VoxelMap, WallSet
 from ..walls import extract_walls
+from . import made_after
 
 OUTPUTS = ("walls.json", "walls.npz")  # walls.png is a diagnostic both walls and reach rewrite: not tracked
 
@@ -59,10 +60,18 @@ def write_diagnostic(scene_dir: Path, walls: WallSet | None, reach: ReachMap | N
     plot_scene_topview(scene_dir / "walls.png", walls, reach, title)
 
 
+def walls_fresh(scene_dir: Path, dataset: str, config: Config) -> bool:
+    """True when ``walls.json`` was made with this config's walls settings and is not older than ``map.npz``."""
+    scene_dir = Path(scene_dir)
+    alpha = config.walls.alpha_for(scene_profile(scene_dir, dataset))
+    return walls_config_hash(scene_dir) == walls_hash(config, alpha) and made_after(
+        scene_dir / "walls.json", scene_dir / "map.npz"
+    )
+
+
 def walls_are_fresh(task: SceneTask, config: Config) -> bool:
-    """True when ``walls.json`` was made with this config's walls settings (``score`` may have redone it)."""
-    alpha = config.walls.alpha_for(scene_profile(task.scene_dir, task.dataset))
-    return walls_config_hash(task.scene_dir) == walls_hash(config, alpha)
+    """The walls stage's resume check (``score`` may have redone the walls under another config)."""
+    return walls_fresh(task.scene_dir, task.dataset, config)
 
 
 def run(task: SceneTask, config: Config) -> dict:
@@ -93,16 +102,8 @@ def ensure_walls_and_reach(scene_dir: str | Path, config: Config) -> tuple[WallS
     dataset = scene_dir.parent.name
     vmap: VoxelMap | None = None
 
-    def fresh(artifact: Path, stored: str | None, want: str) -> bool:
-        return (
-            artifact.is_file()
-            and stored == want
-            and (not map_path.is_file() or artifact.stat().st_mtime >= map_path.stat().st_mtime)
-        )
-
-    alpha = config.walls.alpha_for(scene_profile(scene_dir, dataset))
     changed = False
-    if fresh(scene_dir / "walls.json", walls_config_hash(scene_dir), walls_hash(config, alpha)):
+    if walls_fresh(scene_dir, dataset, config):
         walls = load_walls(scene_dir)
     else:
         vmap = load_voxel_map(map_path)
