@@ -9,7 +9,8 @@ not depend on how many workers ran the stage or in which order.
 :func:`run_stage` gives every stage the same behaviour:
 
 * ``workers=1``: in this process; ``workers=N > 1``: a local Dask cluster of N
-  single-threaded worker processes, started for the call; ``scheduler=ADDRESS``:
+  single-threaded worker processes, started for the call (set up for throughput:
+  :data:`LOCAL_CLUSTER_SETTINGS`, :func:`_start_method`); ``scheduler=ADDRESS``:
   an existing Dask scheduler (its workers must have projscore installed and see
   the run folder at the same path).  One tqdm bar over scenes in every mode.
 * Fault isolation: a :class:`ProjscoreError` marks the scene failed with its
@@ -331,8 +332,47 @@ def _run_serial(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config) -
             run.flush()
 
 
+LOCAL_CLUSTER_SETTINGS: dict[str, Any] = {
+    "distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES,
+    # Dask sets MALLOC_TRIM_THRESHOLD_ in its workers; that turns off glibc's adaptive mmap
+    # threshold and makes numpy-heavy stages ~1.6x slower than in this process (measured).
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    # The statistical profiler samples the running job's stack every 10 ms and takes the GIL to do
+    # it: scoring the default synthetic suite spent ~20 % more time per scene with it (measured).
+    "distributed.worker.profile.enabled": False,
+    # Housekeeping timers wake every process (the scheduler and nannies run in this one): at their
+    # defaults an idle 2-worker cluster used ~10 % of one core, ~1.5 % at these (measured over 10 s).
+    "distributed.admin.tick.interval": "1s",  # only times event-loop stalls for a log warning
+    "distributed.admin.system-monitor.interval": "5s",  # dashboard figures
+    "distributed.worker.memory.monitor-interval": "1s",  # memory limits still act within a second
+}
+"""Dask settings of the local cluster (a remote cluster keeps its own)."""
+
+
+def _start_method(stage_module: str | None) -> dict[str, Any]:
+    """Start local workers by forking a clean server process that has imported the stage already.
+
+    ``spawn`` (Dask's default) makes each worker import projscore, Open3D and numba itself and
+    run a full interpreter shutdown at the end; the fork server imports them once, in a process
+    with no threads of ours, and its children start ready and exit at once.
+    """
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return {}
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        ctx = get_mp_context()  # Dask's own preload list is set here, once per process ...
+    if stage_module and stage_module != "__main__":
+        # ... and ours replaces it (it has no effect once the server runs, e.g. a second cluster).
+        ctx.set_forkserver_preload(["distributed", stage_module])
+    return {"distributed.worker.multiprocessing-method": "forkserver"}
+
+
 @contextlib.contextmanager
-def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
+def _dask_client(n_workers: int, address: str | None, stage_module: str | None = None) -> Iterator[Any]:
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -352,13 +392,8 @@ def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
         finally:
             client.close()
         return
-    local_settings = {
-        "distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES,
-        # Dask sets MALLOC_TRIM_THRESHOLD_ in its workers; that turns off glibc's adaptive mmap
-        # threshold and makes numpy-heavy stages ~1.6x slower than in this process (measured).
-        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-    }
-    with dask.config.set(local_settings):
+    # The settings hold for the cluster's whole life: a worker that died is restarted with them too.
+    with dask.config.set({**LOCAL_CLUSTER_SETTINGS, **_start_method(stage_module)}):
         cluster = LocalCluster(
             n_workers=n_workers,
             processes=True,
@@ -368,11 +403,11 @@ def _dask_client(n_workers: int, address: str | None) -> Iterator[Any]:
             scheduler_kwargs={"dashboard_address": ":0"},
             silence_logs=logging.CRITICAL,  # a killed worker is reported per scene, not as log noise
         )
-    try:
-        with Client(cluster, set_as_default=False) as client:
-            yield client
-    finally:
-        cluster.close()
+        try:
+            with Client(cluster, set_as_default=False) as client:
+                yield client
+        finally:
+            cluster.close()
 
 
 def _input_bytes(task: SceneTask) -> int:
@@ -608,7 +643,7 @@ def run_stage(
         elif address is None and n_workers == 1:
             _run_serial(run, todo, fn, config)
         else:
-            with _dask_client(n_workers, address) as client:
+            with _dask_client(n_workers, address, getattr(fn, "__module__", None)) as client:
                 _run_dask(run, todo, fn, config, client)
     finally:
         bar.close()

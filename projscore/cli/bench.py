@@ -24,6 +24,7 @@ BENCHMARKS: dict[str, tuple[str, bool]] = {
     "reference": ("check_reference.py", True),
     "query": ("bench_query.py", False),
     "batch": ("bench_batch.py", False),
+    "throughput": ("bench_suite_throughput.py", True),
 }
 """name -> (script, whether it takes ``--out DIR``)."""
 
