@@ -365,8 +365,10 @@ def _start_method(stage_module: str | None) -> dict[str, Any]:
 
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         ctx = get_mp_context()  # Dask's own preload list is set here, once per process ...
+    # ... and ours replaces it (it has no effect once the server runs, e.g. a second cluster).
+    # Each child still runs the main script again, as spawned ones do: the projscore entry point
+    # imports only the command it runs (projscore.cli), so that is cheap.
     if stage_module and stage_module != "__main__":
-        # ... and ours replaces it (it has no effect once the server runs, e.g. a second cluster).
         ctx.set_forkserver_preload(["distributed", stage_module])
     return {"distributed.worker.multiprocessing-method": "forkserver"}
 

@@ -23,7 +23,7 @@ def _call(args: list[str], workers: int) -> int:
     from .cli import cli
 
     name = args[0]
-    command = cli.commands[name]
+    command = cli.get_command(None, name)
     if workers and any(p.name == "workers" for p in command.params):
         args = [*args, "--workers", str(workers)]
     click.echo(f"\n$ projscore {' '.join(args)}")

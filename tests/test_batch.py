@@ -224,6 +224,28 @@ def test_fault_isolation_under_two_workers(tmp_path: Path) -> None:
     assert artifacts(tmp_path / "run") == artifacts(tmp_path / "ref" / "run")
 
 
+def worker_facts_stage(task: SceneTask, config: Config) -> dict:
+    """Writes nothing; reports how the worker process running it was started and configured."""
+    import dask
+
+    return {
+        "pid": os.getpid(),
+        "ppid": os.getppid(),
+        "profiler": dask.config.get("distributed.worker.profile.enabled"),
+        "tick": dask.config.get("distributed.admin.tick.interval"),
+        "omp_threads": os.environ.get("OMP_NUM_THREADS"),
+    }
+
+
+def test_local_workers_are_forked_from_a_server_with_profiler_off(tmp_path: Path) -> None:
+    tasks = [SceneTask("test", f"s{i}", tmp_path / "run" / "test" / f"s{i}") for i in range(4)]
+    report = run_stage("facts", tasks, worker_facts_stage, load_config(), workers=2, progress=False)
+    facts = list(report.done.values())
+    assert len(facts) == 4 and len({f["pid"] for f in facts}) == 2
+    assert all(f["ppid"] != os.getpid() for f in facts)  # children of the fork server, not of this process
+    assert all(f["profiler"] is False and f["tick"] == "1s" and f["omp_threads"] == "1" for f in facts)
+
+
 def test_serial_fault_isolation(tmp_path: Path) -> None:
     cfg = load_config()
     tasks = make_suite(tmp_path, n=3, params={0: {"mode": "bug"}, 1: {"mode": "user"}})

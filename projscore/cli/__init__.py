@@ -1,9 +1,13 @@
 """The ``projscore`` command: a click group whose commands are the modules of this package.
 
 Each module ``projscore/cli/<name>.py`` defines one thin click command named
-``command``: it parses options, resolves the config, calls one library
-function and prints.  Known errors (:class:`ProjscoreError`) become one line on
-stderr and exit code 1; anything else keeps its traceback.
+``command``, called ``<name>`` with ``_`` spelt ``-`` (``build_maps.py`` is
+``build-maps``): it parses options, resolves the config, calls one library
+function and prints.  A module is imported only when its command runs (or
+``--help`` lists them all), so ``projscore status`` does not load Open3D and
+matplotlib, and neither do Dask workers, which run the main script again.
+Known errors (:class:`ProjscoreError`) become one line on stderr and exit code
+1; anything else keeps its traceback.
 """
 
 from __future__ import annotations
@@ -18,7 +22,31 @@ from .. import __version__
 from ..errors import ProjscoreError
 
 
+def _command_modules() -> dict[str, str]:
+    """Command name -> module name, for every public module of this package."""
+    return {
+        mod.name.replace("_", "-"): mod.name
+        for mod in pkgutil.iter_modules(__path__)
+        if not mod.name.startswith("_")
+    }
+
+
 class _Group(click.Group):
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*_command_modules(), *self.commands})
+
+    def get_command(self, ctx: click.Context | None, name: str) -> click.Command | None:
+        if name in self.commands:
+            return self.commands[name]
+        module_name = _command_modules().get(name)
+        if module_name is None:
+            return None
+        command = getattr(importlib.import_module(f"{__name__}.{module_name}"), "command", None)
+        if not isinstance(command, click.Command) or command.name != name:
+            raise RuntimeError(f"{__name__}.{module_name} must define a click command named {name!r}")
+        self.add_command(command)
+        return command
+
     def invoke(self, ctx: click.Context):  # type: ignore[override]
         try:
             return super().invoke(ctx)
@@ -40,19 +68,6 @@ def cli() -> None:
       projscore query --run runs/demo --scene scannet/scene0000_00 --near 1,2 --radius 2
       projscore report --run runs/demo --out results/demo
     """
-
-
-def _register() -> None:
-    for mod in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if mod.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{__name__}.{mod.name}")
-        command = getattr(module, "command", None)
-        if isinstance(command, click.Command):
-            cli.add_command(command)
-
-
-_register()
 
 
 def main() -> None:
