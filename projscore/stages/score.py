@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from tqdm import tqdm
@@ -18,9 +19,13 @@ from ..batch import SceneTask, results_config_hash
 from ..config import Config
 from ..errors import SceneError
 from ..io import write_json_atomic
-from ..io.scores import save_score_grid, save_surfaces
-from ..score import PoseScorer, grid_spec, score_grid
 from ..types import UNKNOWN, Grid2D, ReachMap, WallSet
+
+if TYPE_CHECKING:
+    from ..score import PoseScorer
+
+# The scorer (Open3D, numba) and the table writer (pandas) are imported where they are used: a
+# parent process that hands scenes to Dask workers never scores, so it starts the cluster sooner.
 
 OUTPUTS = ("scores.npz", "surfaces.parquet", "heatmap.png", "timing.json")
 
@@ -64,6 +69,8 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
         messages.append(f"walls/reach could not be built ({err}): every score is 0")
         walls, reach = _empty_scene()
     times["walls_and_reach_s"] = time.perf_counter() - t0
+    from ..score import PoseScorer
+
     t0 = time.perf_counter()
     scorer = PoseScorer(walls, reach, config)
     times["setup_s"] = time.perf_counter() - t0
@@ -75,6 +82,8 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
 
 
 def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
+    from ..score import grid_spec, score_grid
+
     _, (h, w) = grid_spec(reach, config.score.step_m)
     n = h * w if rows is None else len(range(h)[rows]) * w
     show = bool(task.param("_progress", False))
@@ -87,6 +96,7 @@ def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: Reac
 
 def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     """Write the scene's artifacts and timing.json; return the stage's facts."""
+    from ..io.scores import save_score_grid, save_surfaces
     from ..report.heatmap import write_heatmap
 
     scene_dir = Path(task.scene_dir)
@@ -150,6 +160,8 @@ def chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
         _, reach = _walls_and_reach(Path(task.scene_dir), config)
     except SceneError:
         return []  # nothing to split: run() writes the all-zero result
+    from ..score import grid_spec
+
     _, (h, _w) = grid_spec(reach, config.score.step_m)
     step = int(config.batch.chunk_rows)
     return [(r, min(h, r + step)) for r in range(0, h, step)] if h > step else []
