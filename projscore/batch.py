@@ -122,6 +122,8 @@ LOCAL_ALLOWED_FAILURES = 0
 """Dask's own retries after a worker death on a local cluster (its count also blames queued jobs)."""
 WORKER_DEATH_RETRIES = 1
 """A job whose worker died is run once more before its scene counts as failed."""
+INTERRUPT_CLOSE_S = 2.0
+"""After Ctrl-C, how long the client and the local cluster may take to close (their workers are killed)."""
 SCHEDULER_TIMEOUT_S = 10.0
 """How long to wait for a remote scheduler to answer, and for it to have at least one worker (x6)."""
 
@@ -370,7 +372,27 @@ def _start_method(stage_module: str | None) -> dict[str, Any]:
     # imports only the command it runs (projscore.cli), so that is cheap.
     if stage_module and stage_module != "__main__":
         ctx.set_forkserver_preload(["distributed", stage_module])
+    _start_fork_server_deaf_to_ctrl_c()
     return {"distributed.worker.multiprocessing-method": "forkserver"}
+
+
+def _start_fork_server_deaf_to_ctrl_c() -> None:
+    """Start the fork server (if not running) with SIGINT ignored, and so its worker children.
+
+    Ctrl-C reaches the whole process group. The workers need not hear it: this process kills them
+    (:func:`_stop_local_workers`); a fork server hearing it mid-import would print a traceback.
+    """
+    import multiprocessing.forkserver
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return  # signal dispositions can only be changed from the main thread; Dask starts it later
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextlib.contextmanager
@@ -396,8 +418,10 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
         return
     # The settings hold for the cluster's whole life: a worker that died is restarted with them too.
     with dask.config.set({**LOCAL_CLUSTER_SETTINGS, **_start_method(stage_module)}):
+        # Started empty, with its client, and then scaled: a Ctrl-C while the workers start then
+        # finds them in ``cluster.workers`` to stop (and no half-made client to close for 60 s).
         cluster = LocalCluster(
-            n_workers=n_workers,
+            n_workers=0,
             processes=True,
             threads_per_worker=1,
             dashboard_address=None,
@@ -405,11 +429,43 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
             scheduler_kwargs={"dashboard_address": ":0"},
             silence_logs=logging.CRITICAL,  # a killed worker is reported per scene, not as log noise
         )
+        client, interrupted = None, False
         try:
-            with Client(cluster, set_as_default=False) as client:
-                yield client
+            client = Client(cluster, set_as_default=False)
+            cluster.scale(n_workers)
+            client.wait_for_workers(n_workers, timeout=6 * SCHEDULER_TIMEOUT_S)
+            yield client
+        except KeyboardInterrupt:
+            interrupted = True
+            _stop_local_workers(cluster)
+            raise
         finally:
-            cluster.close()
+            for closing in (client, cluster):
+                if closing is None:
+                    continue
+                if interrupted:  # stop now: after Ctrl-C the interrupt is the news, not how Dask took it
+                    with contextlib.suppress(Exception):
+                        closing.close(timeout=INTERRUPT_CLOSE_S)
+                else:
+                    closing.close()
+
+
+def _stop_local_workers(cluster: Any) -> None:
+    """Kill a local cluster's worker processes now and do not restart them (after Ctrl-C).
+
+    A worker inside a long call that holds the GIL (numba, Open3D) answers no request to close, so
+    Dask would wait seconds for it; every artifact is written atomically (a killed job leaves only a
+    temporary, removed by the next run), and the manifest marks unfinished scenes ``pending``.
+    """
+    import signal
+
+    for nanny in list(cluster.workers.values()):
+        with contextlib.suppress(Exception):
+            nanny.close_gracefully(reason="interrupted")  # a nanny closing gracefully restarts nothing
+        pid = getattr(nanny, "pid", None)
+        if pid:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _input_bytes(task: SceneTask) -> int:
@@ -640,13 +696,17 @@ def run_stage(
                 run.skip(task)
             else:
                 todo.append(task)
-        if not todo:
-            run.flush()
-        elif address is None and n_workers == 1:
-            _run_serial(run, todo, fn, config)
-        else:
-            with _dask_client(n_workers, address, getattr(fn, "__module__", None)) as client:
-                _run_dask(run, todo, fn, config, client)
+        try:
+            if not todo:
+                run.flush()
+            elif address is None and n_workers == 1:
+                _run_serial(run, todo, fn, config)
+            else:
+                with _dask_client(n_workers, address, getattr(fn, "__module__", None)) as client:
+                    _run_dask(run, todo, fn, config, client)
+        except KeyboardInterrupt:
+            run.flush()  # keep every scene finished so far; the unfinished ones stay "pending"
+            raise
     finally:
         bar.close()
     return run.report

@@ -9,7 +9,9 @@ job scheduler or the OOM killer of a container would.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -22,24 +24,40 @@ from test_batch import OUTPUTS, artifacts, build_map_stage, make_suite, temporar
 
 from projscore.batch import SceneTask
 from projscore.cli._batch import batch_options, batch_overrides, run_and_report
-from projscore.config import load_config
+from projscore.config import Config, load_config
 from projscore.io import read_json
 
 TESTS = Path(__file__).resolve().parent
 N_SCENES = 7
 
 
+def slow_build_map_stage(task: SceneTask, config: Config) -> dict:
+    """The build-map stage after a long wait: in one call that holds the GIL (as numba code does),
+    or asleep."""
+    if task.param("hold") == "gil":
+        # A regular expression that backtracks for a long time: one C call that never releases the GIL.
+        re.match(r"(a|aa)+$", "a" * 40 + "b")
+    elif task.param("hold") == "sleep":
+        time.sleep(30)
+    return build_map_stage(task, config)
+
+
 @click.command()
 @click.option("--scans", type=click.Path(path_type=Path), required=True)
 @click.option("--run", "run_dir", type=click.Path(path_type=Path), required=True)
+@click.option("--hold", type=click.Choice(["gil", "sleep"]), default=None, help="make every scene slow")
 @batch_options
-def crash_cli(scans: Path, run_dir: Path, workers: int | None, scheduler: str | None, force: bool) -> None:
+def crash_cli(
+    scans: Path, run_dir: Path, hold: str | None, workers: int | None, scheduler: str | None, force: bool
+) -> None:
     cfg = load_config(overrides=batch_overrides(workers, scheduler))
+    params = (("hold", hold),) if hold else ()
     tasks = [
-        SceneTask("test", p.stem, run_dir / "test" / p.stem, inputs=(p,), outputs=OUTPUTS)
+        SceneTask("test", p.stem, run_dir / "test" / p.stem, params=params, inputs=(p,), outputs=OUTPUTS)
         for p in sorted(scans.glob("*.npz"))
     ]
-    sys.exit(run_and_report("build-maps", tasks, build_map_stage, cfg, run_dir, force=force, progress=False))
+    stage = slow_build_map_stage if hold else build_map_stage
+    sys.exit(run_and_report("build-maps", tasks, stage, cfg, run_dir, force=force, progress=False))
 
 
 def _command(scans: Path, run_dir: Path, *extra: str) -> list[str]:
@@ -123,3 +141,50 @@ def test_killed_run_resumes_to_identical_artifacts(suite, tmp_path: Path, kills,
     manifest = read_json(run_dir / "manifest.json")["scenes"]
     assert sorted(manifest) == [f"test/room{i}" for i in range(N_SCENES)]
     assert {s["build-maps"]["status"] for s in manifest.values()} <= {"done", "skipped"}
+
+
+@pytest.mark.parametrize(
+    ("workers", "hold"), [("2", "gil"), ("1", "sleep")], ids=["2-workers-holding-the-gil", "serial"]
+)
+def test_ctrl_c_stops_the_run_at_once(suite, tmp_path: Path, workers: str, hold: str) -> None:
+    """SIGINT to the group (Ctrl-C) while the scenes are in long calls; then the run resumes."""
+    root, reference = suite
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen(
+        _command(root / "scans", run_dir, "--workers", workers, "--hold", hold),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        manifest = run_dir / "manifest.json"
+        if manifest.exists() and read_json(manifest)["scenes"]:  # the first scenes have started
+            break
+        time.sleep(0.05)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    try:
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    stopped_s = time.monotonic() - t0
+    assert proc.returncode == 130, stderr
+    assert stopped_s < 5.0, f"the run took {stopped_s:.1f} s to stop after Ctrl-C"
+    assert "Traceback" not in stderr, stderr
+    assert "build-maps: interrupted; the scenes finished so far are kept" in stderr
+    for _ in range(100):  # every worker process is gone too
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError("worker processes outlived the interrupted run")
+    finished = _run(root / "scans", run_dir)
+    assert finished.returncode == 0, finished.stderr
+    assert artifacts(run_dir) == reference
+    assert temporaries(run_dir) == []

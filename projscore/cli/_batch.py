@@ -46,6 +46,10 @@ def batch_options(fn: Callable) -> Callable:
     return fn
 
 
+INTERRUPTED = 130
+"""Exit code after Ctrl-C (128 + SIGINT, as shells report it)."""
+
+
 def batch_overrides(workers: int | None, scheduler: str | None) -> dict[str, Any]:
     """Dotted config overrides for the batch flags (None = not given on the command line)."""
     return {"batch.workers": workers, "batch.scheduler": scheduler}
@@ -69,19 +73,28 @@ def run_and_report(
     ``describe(info)`` turns a finished scene's facts into one line printed under its key.
 
     0 when every scene is done or skipped, 1 when any scene failed (the
-    failures are on stderr, one line per scene, and in ``RUN/manifest.json``).
+    failures are on stderr, one line per scene, and in ``RUN/manifest.json``),
+    :data:`INTERRUPTED` after Ctrl-C.
     """
-    report = run_stage(
-        stage,
-        tasks,
-        fn,
-        config,
-        run_dir=run_dir,
-        workers=workers,
-        scheduler=scheduler,
-        force=force,
-        progress=progress,
-    )
+    try:
+        report = run_stage(
+            stage,
+            tasks,
+            fn,
+            config,
+            run_dir=run_dir,
+            workers=workers,
+            scheduler=scheduler,
+            force=force,
+            progress=progress,
+        )
+    except KeyboardInterrupt:
+        click.echo(
+            f"\n{stage}: interrupted; the scenes finished so far are kept, "
+            "and the same command resumes the run",
+            err=True,
+        )
+        return INTERRUPTED
     if describe is not None:
         for key in sorted(report.done):
             click.echo(f"  {key}: {describe(report.done[key])}")
