@@ -372,27 +372,41 @@ def _start_method(stage_module: str | None) -> dict[str, Any]:
     # imports only the command it runs (projscore.cli), so that is cheap.
     if stage_module and stage_module != "__main__":
         ctx.set_forkserver_preload(["distributed", stage_module])
-    _start_fork_server_deaf_to_ctrl_c()
+    _start_fork_server()
     return {"distributed.worker.multiprocessing-method": "forkserver"}
 
 
-def _start_fork_server_deaf_to_ctrl_c() -> None:
-    """Start the fork server (if not running) with SIGINT ignored, and so its worker children.
+def _start_fork_server() -> None:
+    """Start the fork server (if not running) as Dask would start a worker, but deaf to Ctrl-C.
 
-    Ctrl-C reaches the whole process group. The workers need not hear it: this process kills them
-    (:func:`_stop_local_workers`); a fork server hearing it mid-import would print a traceback.
+    Its environment has Dask's pre-spawn variables (``OMP_NUM_THREADS=1`` and the like), which
+    libraries read once, when the server imports them.  SIGINT is ignored by it and so by its
+    worker children: Ctrl-C reaches the whole process group, this process kills the workers
+    (:func:`_stop_local_workers`), and a server hearing it mid-import would print a traceback.
     """
     import multiprocessing.forkserver
     import signal
     import threading
 
+    import dask
+
     if threading.current_thread() is not threading.main_thread():
         return  # signal dispositions can only be changed from the main thread; Dask starts it later
+    # As distributed.nanny reads them: a variable the user has set wins.
+    pre_spawn = dask.config.get("distributed.nanny.pre-spawn-environ")
+    env = {k: os.environ.get(k, str(v)) for k, v in pre_spawn.items() if v is not None}
+    saved = {k: os.environ.get(k) for k in env}
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
+        os.environ.update(env)
         multiprocessing.forkserver.ensure_running()
     finally:
         signal.signal(signal.SIGINT, previous)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 @contextlib.contextmanager
@@ -417,7 +431,7 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
             client.close()
         return
     # The settings hold for the cluster's whole life: a worker that died is restarted with them too.
-    with dask.config.set({**LOCAL_CLUSTER_SETTINGS, **_start_method(stage_module)}):
+    with dask.config.set(LOCAL_CLUSTER_SETTINGS), dask.config.set(_start_method(stage_module)):
         # Started empty, with its client, and then scaled: a Ctrl-C while the workers start then
         # finds them in ``cluster.workers`` to stop (and no half-made client to close for 60 s).
         cluster = LocalCluster(

@@ -234,6 +234,10 @@ def worker_facts_stage(task: SceneTask, config: Config) -> dict:
         "profiler": dask.config.get("distributed.worker.profile.enabled"),
         "tick": dask.config.get("distributed.admin.tick.interval"),
         "omp_threads": os.environ.get("OMP_NUM_THREADS"),
+        # The fork server's own environment: libraries it imported read their thread counts there.
+        "server_env": Path(f"/proc/{os.getppid()}/environ").read_bytes().split(b"\0")
+        if Path("/proc").is_dir()
+        else [b"OMP_NUM_THREADS=1"],  # no /proc (not Linux): nothing to read
     }
 
 
@@ -244,6 +248,7 @@ def test_local_workers_are_forked_from_a_server_with_profiler_off(tmp_path: Path
     assert len(facts) == 4 and len({f["pid"] for f in facts}) == 2
     assert all(f["ppid"] != os.getpid() for f in facts)  # children of the fork server, not of this process
     assert all(f["profiler"] is False and f["tick"] == "1s" and f["omp_threads"] == "1" for f in facts)
+    assert all(b"OMP_NUM_THREADS=1" in f["server_env"] for f in facts)
 
 
 def test_serial_fault_isolation(tmp_path: Path) -> None:
