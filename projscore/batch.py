@@ -51,6 +51,7 @@ import json
 import logging
 import os
 import resource
+import sys
 import time
 import traceback
 from collections import deque
@@ -340,7 +341,7 @@ LOCAL_CLUSTER_SETTINGS: dict[str, Any] = {
     # threshold and makes numpy-heavy stages ~1.6x slower than in this process (measured).
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     # The statistical profiler samples the running job's stack every 10 ms and takes the GIL to do
-    # it: scoring the default synthetic suite spent ~20 % more time per scene with it (measured).
+    # it: scoring three synthetic scenes took ~7 % longer with it (measured, benchmarks/README.md).
     "distributed.worker.profile.enabled": False,
     # Housekeeping timers wake every process (the scheduler and nannies run in this one): at their
     # defaults an idle 2-worker cluster used ~10 % of one core, ~1.5 % at these (measured over 10 s).
@@ -360,8 +361,8 @@ def _start_method(stage_module: str | None) -> dict[str, Any]:
     """
     import multiprocessing
 
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return {}
+    if not sys.platform.startswith("linux") or "forkserver" not in multiprocessing.get_all_start_methods():
+        return {}  # elsewhere Dask's spawn: forking after Open3D has been imported is Linux-tested only
     import dask
     from distributed.utils import get_mp_context
 
@@ -432,8 +433,8 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
         return
     # The settings hold for the cluster's whole life: a worker that died is restarted with them too.
     with dask.config.set(LOCAL_CLUSTER_SETTINGS), dask.config.set(_start_method(stage_module)):
-        # Started empty, with its client, and then scaled: a Ctrl-C while the workers start then
-        # finds them in ``cluster.workers`` to stop (and no half-made client to close for 60 s).
+        # Started empty, with its client, and then scaled: a Ctrl-C while the workers start meets no
+        # half-made client (whose clean-up would wait 60 s).
         cluster = LocalCluster(
             n_workers=0,
             processes=True,
@@ -443,25 +444,36 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
             scheduler_kwargs={"dashboard_address": ":0"},
             silence_logs=logging.CRITICAL,  # a killed worker is reported per scene, not as log noise
         )
-        client, interrupted = None, False
+        interrupted = False
         try:
             client = Client(cluster, set_as_default=False)
-            cluster.scale(n_workers)
-            client.wait_for_workers(n_workers, timeout=6 * SCHEDULER_TIMEOUT_S)
-            yield client
-        except KeyboardInterrupt:
-            interrupted = True
-            _stop_local_workers(cluster)
-            raise
+            try:
+                cluster.scale(n_workers)
+                try:
+                    client.wait_for_workers(n_workers, timeout=6 * SCHEDULER_TIMEOUT_S)
+                except TimeoutError:
+                    raise ProjscoreError(
+                        f"the local Dask cluster did not start {n_workers} workers within "
+                        f"{6 * SCHEDULER_TIMEOUT_S:.0f} s"
+                    ) from None
+                yield client
+            except KeyboardInterrupt:
+                interrupted = True
+                _stop_local_workers(cluster)
+                raise
+            finally:
+                _close(client, interrupted)
         finally:
-            for closing in (client, cluster):
-                if closing is None:
-                    continue
-                if interrupted:  # stop now: after Ctrl-C the interrupt is the news, not how Dask took it
-                    with contextlib.suppress(Exception):
-                        closing.close(timeout=INTERRUPT_CLOSE_S)
-                else:
-                    closing.close()
+            _close(cluster, interrupted)
+
+
+def _close(closing: Any, interrupted: bool) -> None:
+    """Close a Dask client or cluster; after Ctrl-C quickly and quietly (the interrupt is the news)."""
+    if not interrupted:
+        closing.close()
+        return
+    with contextlib.suppress(Exception):
+        closing.close(timeout=INTERRUPT_CLOSE_S)
 
 
 def _stop_local_workers(cluster: Any) -> None:
@@ -470,16 +482,35 @@ def _stop_local_workers(cluster: Any) -> None:
     A worker inside a long call that holds the GIL (numba, Open3D) answers no request to close, so
     Dask would wait seconds for it; every artifact is written atomically (a killed job leaves only a
     temporary, removed by the next run), and the manifest marks unfinished scenes ``pending``.
+    The fork server's children are killed too: workers still starting are not yet in
+    ``cluster.workers``.
     """
     import signal
 
+    pids = set()
     for nanny in list(cluster.workers.values()):
         with contextlib.suppress(Exception):
             nanny.close_gracefully(reason="interrupted")  # a nanny closing gracefully restarts nothing
-        pid = getattr(nanny, "pid", None)
-        if pid:
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
+        pids.add(getattr(nanny, "pid", None))
+    pids |= _fork_server_children()
+    for pid in pids - {None}:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+
+
+def _fork_server_children() -> set[int]:
+    """Process ids of the fork server's children (this process's local workers), if it runs."""
+    import multiprocessing.forkserver
+
+    import psutil  # a dependency of distributed
+
+    server = getattr(multiprocessing.forkserver._forkserver, "_forkserver_pid", None)
+    if not server:
+        return set()
+    try:
+        return {child.pid for child in psutil.Process(server).children()}
+    except psutil.Error:
+        return set()
 
 
 def _input_bytes(task: SceneTask) -> int:

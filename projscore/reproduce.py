@@ -21,6 +21,7 @@ SYNTH_PROFILES = ("hypersim", "scannet", "morphia")
 
 def _call(args: list[str], workers: int) -> int:
     from .cli import cli
+    from .cli._batch import INTERRUPTED
 
     name = args[0]
     command = cli.get_command(None, name)
@@ -30,6 +31,8 @@ def _call(args: list[str], workers: int) -> int:
     try:
         cli.main(args, prog_name="projscore", standalone_mode=False)
     except SystemExit as stop:
+        if stop.code == INTERRUPTED:  # Ctrl-C stops the whole study, not only this stage
+            raise
         return int(stop.code or 0)
     except click.ClickException as err:
         err.show()

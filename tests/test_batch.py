@@ -10,6 +10,7 @@ reads a labelled scan file, builds the NDT map with ``projscore.ndt`` and writes
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -235,12 +236,11 @@ def worker_facts_stage(task: SceneTask, config: Config) -> dict:
         "tick": dask.config.get("distributed.admin.tick.interval"),
         "omp_threads": os.environ.get("OMP_NUM_THREADS"),
         # The fork server's own environment: libraries it imported read their thread counts there.
-        "server_env": Path(f"/proc/{os.getppid()}/environ").read_bytes().split(b"\0")
-        if Path("/proc").is_dir()
-        else [b"OMP_NUM_THREADS=1"],  # no /proc (not Linux): nothing to read
+        "server_env": Path(f"/proc/{os.getppid()}/environ").read_bytes().split(b"\0"),
     }
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fork server is used on Linux only")
 def test_local_workers_are_forked_from_a_server_with_profiler_off(tmp_path: Path) -> None:
     tasks = [SceneTask("test", f"s{i}", tmp_path / "run" / "test" / f"s{i}") for i in range(4)]
     report = run_stage("facts", tasks, worker_facts_stage, load_config(), workers=2, progress=False)

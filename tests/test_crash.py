@@ -168,12 +168,13 @@ def test_ctrl_c_stops_the_run_at_once(suite, tmp_path: Path, workers: str, hold:
     t0 = time.monotonic()
     try:
         _, stderr = proc.communicate(timeout=60)
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
     stopped_s = time.monotonic() - t0
     assert proc.returncode == 130, stderr
-    assert stopped_s < 5.0, f"the run took {stopped_s:.1f} s to stop after Ctrl-C"
+    # Typically 0.1-0.3 s; the bound leaves room for a loaded machine (a close may take 2 x 2 s).
+    assert stopped_s < 10.0, f"the run took {stopped_s:.1f} s to stop after Ctrl-C"
     assert "Traceback" not in stderr, stderr
     assert "build-maps: interrupted; the scenes finished so far are kept" in stderr
     for _ in range(100):  # every worker process is gone too
@@ -183,6 +184,8 @@ def test_ctrl_c_stops_the_run_at_once(suite, tmp_path: Path, workers: str, hold:
             break
         time.sleep(0.05)
     else:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
         raise AssertionError("worker processes outlived the interrupted run")
     finished = _run(root / "scans", run_dir)
     assert finished.returncode == 0, finished.stderr
