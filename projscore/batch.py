@@ -393,21 +393,15 @@ def _start_fork_server() -> None:
 
     if threading.current_thread() is not threading.main_thread():
         return  # signal dispositions can only be changed from the main thread; Dask starts it later
-    # As distributed.nanny reads them: a variable the user has set wins.
+    # Set here as Dask's nanny sets them here itself a moment later, for good (a variable the user
+    # has set wins), so there is nothing to restore.
     pre_spawn = dask.config.get("distributed.nanny.pre-spawn-environ")
-    env = {k: os.environ.get(k, str(v)) for k, v in pre_spawn.items() if v is not None}
-    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update({k: os.environ.get(k, str(v)) for k, v in pre_spawn.items() if v is not None})
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        os.environ.update(env)
         multiprocessing.forkserver.ensure_running()
     finally:
         signal.signal(signal.SIGINT, previous)
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 @contextlib.contextmanager
