@@ -23,12 +23,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from rooms import box_room  # noqa: E402
 
-from projscore.batch import SceneTask, run_stage  # noqa: E402
 from projscore.config import Config, load_config  # noqa: E402
 from projscore.io import read_npz, write_npz_atomic  # noqa: E402
 from projscore.io.maps import voxel_map_arrays  # noqa: E402
-from projscore.manifest import RunManifest  # noqa: E402
 from projscore.ndt import build_voxel_map  # noqa: E402
+from projscore.pipeline.engine import SceneTask, run_stage  # noqa: E402
+from projscore.pipeline.manifest import RunManifest  # noqa: E402
 from projscore.types import LabelledPoints  # noqa: E402
 
 VOXEL_SIZES_M = (0.05, 0.07, 0.1, 0.14, 0.2)

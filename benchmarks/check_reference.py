@@ -1,7 +1,7 @@
 """Fast pose scorer against the reference on random poses of synthetic homes and real scans.
 
 Scenes: seeded synthetic homes of every profile (hypersim, scannet, morphia; built with
-:func:`projscore.datasets.synthetic.generator.generate_scene`, their mesh sampled into labelled
+:func:`projscore.synth.generator.generate_scene`, their mesh sampled into labelled
 points) and the real ScanNet scans in ``../shared/realdata/scannet`` where present.  Each goes
 through build_voxel_map -> extract_walls -> build_reach; then on random reachable positions (and a
 few unreachable ones) with random yaws, :class:`projscore.score.PoseScorer` and
@@ -43,8 +43,8 @@ def realdata_root() -> Path:
 
 def synthetic_points(profile: str, index: int, seed: int) -> LabelledPoints:
     """Labelled points sampled uniformly (about one per POINT_SPACING_M^2) on a synthetic home's mesh."""
-    from projscore.datasets.synthetic.generator import generate_scene, scene_seed
-    from projscore.datasets.synthetic.mesh import build_mesh
+    from projscore.synth.generator import generate_scene, scene_seed
+    from projscore.synth.mesh import build_mesh
 
     sid = f"{profile}_{index:03d}"
     scene = generate_scene(profile, sid, scene_seed(seed, profile, index))

@@ -15,7 +15,7 @@ from test_build_maps import _write_morphia_scene
 from test_hypersim import known_room, trajectories
 
 from projscore.cli import cli
-from projscore.datasets.synthetic.hypersim_writer import write_hypersim_scene
+from projscore.synth.hypersim_writer import write_hypersim_scene
 
 
 def _invoke(*args: str):

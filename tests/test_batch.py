@@ -1,6 +1,6 @@
 """The batch engine: identical artifacts in every mode, fault isolation, resume, chunking.
 
-The mode comparison runs the real build-maps stage (``projscore.stages.build_maps``)
+The mode comparison runs the real build-maps stage (``projscore.pipeline.stages.build_maps``)
 on box rooms (``tests/rooms.py``) written in the ScanNet export layout.  The
 other tests use ``build_map_stage`` below, a compact stage of the same kind: it
 reads a labelled scan file, builds the NDT map with ``projscore.ndt`` and writes
@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 from rooms import Box, box_room
 
-from projscore.batch import WORKER_DIED, SceneTask, run_stage
 from projscore.config import Config, load_config
 from projscore.errors import SceneError
 from projscore.io import TMP_MARK, read_json, read_npz, write_json_atomic, write_npz_atomic
 from projscore.io.maps import load_voxel_map, save_voxel_map
-from projscore.manifest import RunManifest, fingerprint_inputs
 from projscore.ndt import build_voxel_map
+from projscore.pipeline.engine import WORKER_DIED, SceneTask, run_stage
+from projscore.pipeline.manifest import RunManifest, fingerprint_inputs
 from projscore.types import LabelledPoints
 
 OUTPUTS = ("map.npz", "summary.json")
@@ -150,10 +150,10 @@ def write_scannet_export(root: Path, n: int = 4, spacing: float = 0.04) -> list[
 
 
 def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> None:
-    """The build-maps stage (projscore.stages.build_maps.run) in the three modes, byte for byte."""
+    """The build-maps stage (projscore.pipeline.stages.build_maps.run) in the three modes, byte for byte."""
     from dask.distributed import LocalCluster
 
-    from projscore.stages import build_maps
+    from projscore.pipeline.stages import build_maps
 
     cfg = load_config()
     data = tmp_path / "data"

@@ -22,10 +22,10 @@ import click
 import pytest
 from test_batch import OUTPUTS, artifacts, build_map_stage, make_suite, temporaries
 
-from projscore.batch import SceneTask
 from projscore.cli._batch import batch_options, batch_overrides, run_and_report
 from projscore.config import Config, load_config
 from projscore.io import read_json
+from projscore.pipeline.engine import SceneTask
 
 TESTS = Path(__file__).resolve().parent
 N_SCENES = 7

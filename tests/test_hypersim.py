@@ -24,8 +24,8 @@ from projscore.datasets.hypersim import (
     iter_scene_frames,
     read_hdf5,
 )
-from projscore.datasets.synthetic.hypersim_writer import write_hypersim_scene
 from projscore.errors import InputError
+from projscore.synth.hypersim_writer import write_hypersim_scene
 
 W, H = 64, 48
 ROOM = (5.0, 4.0, 2.6)

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from projscore.cli import cli
 from projscore.errors import InputError
 from projscore.io import TMP_MARK
-from projscore.manifest import MANIFEST_NAME, RunManifest, fingerprint_inputs, params_hash
+from projscore.pipeline.manifest import MANIFEST_NAME, RunManifest, fingerprint_inputs, params_hash
 
 
 def test_fingerprint_is_sha256_of_sizes_and_bytes(tmp_path: Path) -> None:

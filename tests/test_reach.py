@@ -10,7 +10,6 @@ import pytest
 import yaml
 from rooms import Box, box_room
 
-from projscore.batch import run_stage
 from projscore.config import Config, ReachConfig
 from projscore.errors import SceneError
 from projscore.io.maps import save_voxel_map
@@ -24,9 +23,10 @@ from projscore.io.reach import (
     write_map_server,
 )
 from projscore.ndt import build_voxel_map
+from projscore.pipeline.engine import run_stage
+from projscore.pipeline.stages import find_scene_tasks
+from projscore.pipeline.stages import reach as reach_stage
 from projscore.reach import build_reach
-from projscore.stages import find_scene_tasks
-from projscore.stages import reach as reach_stage
 from projscore.types import FREE, NYU40_FLOOR, NYU40_WALL, OCCUPIED, UNKNOWN, LabelledPoints
 
 CFG = ReachConfig()  # 0.1 m cells, robot radius 0.25 m

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from test_build_maps import _write_morphia_scene
 
 from projscore.cli import cli
-from projscore.manifest import params_hash
+from projscore.pipeline.manifest import params_hash
 
 
 def _run(*args: str):

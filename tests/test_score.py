@@ -327,8 +327,8 @@ def test_cli_score_writes_artifacts_deterministically(tmp_path):
 def test_scene_without_walls_scores_zero_with_a_message(tmp_path):
     import json
 
-    from projscore.batch import SceneTask
-    from projscore.stages import score as score_stage
+    from projscore.pipeline.engine import SceneTask
+    from projscore.pipeline.stages import score as score_stage
 
     pts = box_room((4.0, 3.0, 2.5), spacing=0.04)
     sem = pts.semantic.copy()

@@ -12,8 +12,8 @@ from test_build_maps import _write_morphia_scene
 
 from projscore.cli import cli
 from projscore.config import load_config
-from projscore.stages import find_scene_tasks
-from projscore.stages import score as score_stage
+from projscore.pipeline.stages import find_scene_tasks
+from projscore.pipeline.stages import score as score_stage
 
 
 def _artifacts(run: Path) -> dict[str, bytes]:

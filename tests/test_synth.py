@@ -13,18 +13,18 @@ from click.testing import CliRunner
 from projscore.cli import cli
 from projscore.config import Config, SynthConfig
 from projscore.datasets import get_adapter
-from projscore.datasets.synthetic.generator import PROFILES, _obb_overlap, generate_scene, point_in_polygon
-from projscore.datasets.synthetic.ground_truth import (
+from projscore.errors import InputError
+from projscore.ndt import build_voxel_map
+from projscore.synth.generator import PROFILES, _obb_overlap, generate_scene, point_in_polygon
+from projscore.synth.ground_truth import (
     read_ground_truth,
     scene_truth,
     wall_map_agreement,
     write_ground_truth,
 )
-from projscore.datasets.synthetic.mesh import build_mesh
-from projscore.datasets.synthetic.scene import Opening, Room, SceneDescription, SceneObject, WallFace
-from projscore.datasets.synthetic.suite import plan, run
-from projscore.errors import InputError
-from projscore.ndt import build_voxel_map
+from projscore.synth.mesh import build_mesh
+from projscore.synth.scene import Opening, Room, SceneDescription, SceneObject, WallFace
+from projscore.synth.suite import plan, run
 
 SMALL = SynthConfig(image_width_px=48, image_height_px=36, frames_per_camera=6, morphia_points_per_m2=150.0)
 CLEAN = dataclasses.replace(SMALL, scan_noise_scale=0.0, scan_defects=False)
@@ -170,7 +170,7 @@ def test_scan_round_trip_walls_present_and_noise_visible(tmp_path: Path, profile
 
 
 def test_hypersim_round_trip_walls_on_planes_and_cells_agree(tmp_path: Path) -> None:
-    from projscore.datasets.synthetic.mesh import voxel_label_agreement
+    from projscore.synth.mesh import voxel_label_agreement
 
     cfg = dataclasses.replace(SMALL, image_width_px=96, image_height_px=72, frames_per_camera=16)
     got = _agreement(tmp_path, "hypersim", cfg)

@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from rooms import Box, box_room
 
-from projscore.batch import run_stage
 from projscore.config import Config, WallsConfig
 from projscore.errors import SceneError
 from projscore.io import write_json_atomic
 from projscore.io.maps import save_voxel_map
 from projscore.io.walls import load_walls, save_walls
 from projscore.ndt import build_voxel_map
-from projscore.stages import find_scene_tasks
-from projscore.stages import walls as walls_stage
+from projscore.pipeline.engine import run_stage
+from projscore.pipeline.stages import find_scene_tasks
+from projscore.pipeline.stages import walls as walls_stage
 from projscore.types import NYU40_WALL, LabelledPoints
 from projscore.walls import extract_walls
 

@@ -1,6 +1,6 @@
 """Options and the run helper shared by every stage command (build-maps, walls, reach, score, synth).
 
-A stage command builds its list of :class:`~projscore.batch.SceneTask` and
+A stage command builds its list of :class:`~projscore.pipeline.engine.SceneTask` and
 hands it to :func:`run_and_report`::
 
     @click.command("score")
@@ -18,8 +18,8 @@ from typing import Any
 
 import click
 
-from ..batch import SceneTask, StageFn, run_stage
 from ..config import Config
+from ..pipeline.engine import SceneTask, StageFn, run_stage
 
 
 def batch_options(fn: Callable) -> Callable:

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..datasets import ADAPTERS
-from ..stages import build_maps
+from ..pipeline.stages import build_maps
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import config_option, parse_scenes, resolve_config, seed_option, write_run_config
 

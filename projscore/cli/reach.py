@@ -6,8 +6,8 @@ import sys
 
 import click
 
-from ..stages import find_scene_tasks
-from ..stages import reach as reach_stage
+from ..pipeline.stages import find_scene_tasks
+from ..pipeline.stages import reach as reach_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
     config_option,

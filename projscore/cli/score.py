@@ -7,8 +7,8 @@ import sys
 
 import click
 
-from ..stages import find_scene_tasks
-from ..stages import score as score_stage
+from ..pipeline.stages import find_scene_tasks
+from ..pipeline.stages import score as score_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import config_option, parse_scenes, run_config, run_scenes_options, write_run_config
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 import pandas as pd
 
-from ..manifest import RunManifest
+from ..pipeline.manifest import RunManifest
 
 COLUMNS = ("scene", "stage", "status", "seconds", "peak_rss_mb", "config_hash", "input_fingerprint", "error")
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from ..datasets.synthetic.generator import PROFILES
-from ..datasets.synthetic.suite import plan, plan_suite, run
 from ..errors import ConfigError
+from ..synth.generator import PROFILES
+from ..synth.suite import plan, plan_suite, run
 from ._common import config_option, resolve_config, seed_option
 
 

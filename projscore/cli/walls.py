@@ -6,8 +6,8 @@ import sys
 
 import click
 
-from ..stages import find_scene_tasks
-from ..stages import walls as walls_stage
+from ..pipeline.stages import find_scene_tasks
+from ..pipeline.stages import walls as walls_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
     config_option,

@@ -20,11 +20,11 @@ import numpy as np  # noqa: E402
 import open3d as o3d  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from ..datasets.synthetic.ground_truth import scene_truth  # noqa: E402
-from ..datasets.synthetic.mesh import SceneMesh, build_mesh  # noqa: E402
-from ..datasets.synthetic.scene import SceneDescription  # noqa: E402
-from ..datasets.synthetic.writers import camera_trajectories, class_colours  # noqa: E402
 from ..io import atomic_path  # noqa: E402
+from ..synth.ground_truth import scene_truth  # noqa: E402
+from ..synth.mesh import SceneMesh, build_mesh  # noqa: E402
+from ..synth.scene import SceneDescription  # noqa: E402
+from ..synth.writers import camera_trajectories, class_colours  # noqa: E402
 
 
 def render_view(
@@ -216,7 +216,7 @@ def write_profile_pictures(jobs: list, folder: Path, data_root: Path | None = No
     """
     from ..config import Config
     from ..datasets import get_adapter
-    from ..datasets.synthetic.generator import generate_scene
+    from ..synth.generator import generate_scene
 
     written = []
     seen: set[str] = set()

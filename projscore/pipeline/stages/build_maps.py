@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch import SceneTask
-from ..config import Config
-from ..datasets import GROUND_TRUTH_FILES, get_adapter
-from ..errors import SceneError
-from ..io import atomic_path, write_json_atomic
-from ..io.maps import save_voxel_map
-from ..ndt import build_voxel_map
-from ..types import NYU40_NAMES, VoxelMap
+from ...config import Config
+from ...datasets import GROUND_TRUTH_FILES, get_adapter
+from ...errors import SceneError
+from ...io import atomic_path, write_json_atomic
+from ...io.maps import save_voxel_map
+from ...ndt import build_voxel_map
+from ...types import NYU40_NAMES, VoxelMap
+from ..engine import SceneTask
 
 OUTPUTS = ("map.npz", "summary.json")
 

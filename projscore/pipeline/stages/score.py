@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm import tqdm
 
-from ..batch import SceneTask, results_config_hash
-from ..config import Config
-from ..errors import SceneError
-from ..io import write_json_atomic
-from ..types import UNKNOWN, Grid2D, ReachMap, WallSet
+from ...config import Config
+from ...errors import SceneError
+from ...io import write_json_atomic
+from ...types import UNKNOWN, Grid2D, ReachMap, WallSet
+from ..engine import SceneTask, results_config_hash
 
 if TYPE_CHECKING:
-    from ..score import PoseScorer
+    from ...score import PoseScorer
 
 # The scorer (Open3D, numba) and the table writer (pandas) are imported where they are used: a
 # parent process that hands scenes to Dask workers never scores, so it starts the cluster sooner.
@@ -69,7 +69,7 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
         messages.append(f"walls/reach could not be built ({err}): every score is 0")
         walls, reach = _empty_scene()
     times["walls_and_reach_s"] = time.perf_counter() - t0
-    from ..score import PoseScorer
+    from ...score import PoseScorer
 
     t0 = time.perf_counter()
     scorer = PoseScorer(walls, reach, config)
@@ -82,7 +82,7 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
 
 
 def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
-    from ..score import grid_spec, score_grid
+    from ...score import grid_spec, score_grid
 
     _, (h, w) = grid_spec(reach, config.score.step_m)
     n = h * w if rows is None else len(range(h)[rows]) * w
@@ -96,8 +96,8 @@ def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: Reac
 
 def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     """Write the scene's artifacts and timing.json; return the stage's facts."""
-    from ..io.scores import save_score_grid, save_surfaces
-    from ..report.heatmap import write_heatmap
+    from ...io.scores import save_score_grid, save_surfaces
+    from ...report.heatmap import write_heatmap
 
     scene_dir = Path(task.scene_dir)
     if grid.score.max(initial=0.0) <= 0 and not messages:
@@ -149,7 +149,7 @@ def run(task: SceneTask, config: Config) -> dict:
     return _write(task, config, grid, table, walls, reach, messages, times)
 
 
-# ------------------------------------------------ chunks of grid rows (projscore.batch protocol)
+# ------------------------------------------------ chunks of grid rows (projscore.pipeline.engine protocol)
 
 
 def chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
@@ -160,7 +160,7 @@ def chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
         _, reach = _walls_and_reach(Path(task.scene_dir), config)
     except SceneError:
         return []  # nothing to split: run() writes the all-zero result
-    from ..score import grid_spec
+    from ...score import grid_spec
 
     _, (h, _w) = grid_spec(reach, config.score.step_m)
     step = int(config.batch.chunk_rows)

@@ -9,14 +9,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..batch import SceneTask
-from ..config import Config, config_hash, to_dict
-from ..io import read_json
-from ..io.maps import load_voxel_map
-from ..io.reach import load_reach
-from ..io.walls import load_walls, save_walls, walls_config_hash
-from ..types import ReachMap, VoxelMap, WallSet
-from ..walls import extract_walls
+from ...config import Config, config_hash, to_dict
+from ...io import read_json
+from ...io.maps import load_voxel_map
+from ...io.reach import load_reach
+from ...io.walls import load_walls, save_walls, walls_config_hash
+from ...types import ReachMap, VoxelMap, WallSet
+from ...walls import extract_walls
+from ..engine import SceneTask
 from . import made_after
 
 OUTPUTS = ("walls.json", "walls.npz")  # walls.png is a diagnostic both walls and reach rewrite: not tracked
@@ -50,7 +50,7 @@ def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str)
 
 def write_diagnostic(scene_dir: Path, walls: WallSet | None, reach: ReachMap | None, title: str) -> None:
     """``walls.png`` from whatever of walls and reach exists (loaded from disk when not given)."""
-    from ..report.scene_plots import plot_scene_topview  # matplotlib only when a figure is made
+    from ...report.scene_plots import plot_scene_topview  # matplotlib only when a figure is made
 
     scene_dir = Path(scene_dir)
     if walls is None and (scene_dir / "walls.json").is_file():

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import ConfigError
+from ..errors import ConfigError
 from .ground_truth import CLEARANCE_M
 from .scene import Opening, Room, SceneDescription, SceneObject, WallFace
 

@@ -18,7 +18,7 @@ not depend on how many workers ran the stage or in which order.
   ``internal error: <last line>`` (the traceback goes to the manifest); a worker
   process that dies (killed, out of memory, segfault) fails the scene it was
   running with a clear message.  The other scenes go on in every case.
-* Resume (with ``run_dir``): the run manifest (:mod:`projscore.manifest`) says
+* Resume (with ``run_dir``): the run manifest (:mod:`projscore.pipeline.manifest`) says
   which scenes are done for which config hash and input fingerprint.  A scene
   is skipped when it is done for the same config hash, task parameters and
   input bytes, all its outputs exist and, if the stage function has an
@@ -62,9 +62,9 @@ from typing import Any
 
 from tqdm import tqdm
 
-from .config import BatchConfig, Config, config_hash
-from .errors import ConfigError, ProjscoreError
-from .io import clean_stale_temporaries, dumps_json
+from ..config import BatchConfig, Config, config_hash
+from ..errors import ConfigError, ProjscoreError
+from ..io import clean_stale_temporaries, dumps_json
 from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
 
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ...io import write_json_atomic, write_npz_atomic
+from ..io import write_json_atomic, write_npz_atomic
 from .scene import SceneDescription, WallFace
 
 GT_SCHEMA = "ground_truth/1"
@@ -156,7 +156,7 @@ def write_ground_truth(scene: SceneDescription, scene_dir: Path, clearance_m: fl
 
 def read_ground_truth(scene_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """``ground_truth.json`` and its masks from a scene folder (schema-checked)."""
-    from ...io import check_schema, read_json, read_npz
+    from ..io import check_schema, read_json, read_npz
 
     scene_dir = Path(scene_dir)
     doc = read_json(scene_dir / "ground_truth.json")

@@ -42,8 +42,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from .errors import input_error
-from .io import TMP_MARK, read_json, write_json_atomic
+from ..errors import input_error
+from ..io import TMP_MARK, read_json, write_json_atomic
 
 MANIFEST_NAME = "manifest.json"
 SCHEMA = "manifest/1"

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import InputError
-from ...types import NYU40_NAMES
+from ..errors import InputError
+from ..types import NYU40_NAMES
 
 SCENE_SCHEMA = "synthetic_scene/1"
 

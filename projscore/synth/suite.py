@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ...config import SynthConfig, config_hash
-from ...errors import ConfigError, ProjscoreError
-from ...io import read_json, write_json_atomic
+from ..config import SynthConfig, config_hash
+from ..errors import ConfigError, ProjscoreError
+from ..io import read_json, write_json_atomic
 from .generator import PROFILES, generate_scene, scene_seed
 
 MARKER = ".synth_complete.json"

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..batch import SceneTask
-from ..errors import InputError
+from ...errors import InputError
+from ..engine import SceneTask
 
 
 def find_scene_tasks(

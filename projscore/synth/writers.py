@@ -34,10 +34,10 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ...config import SynthConfig
-from ...io import write_json_atomic, write_text_atomic
-from ...types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
-from .._ply import write_ply
+from ..config import SynthConfig
+from ..datasets._ply import write_ply
+from ..io import write_json_atomic, write_text_atomic
+from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
 from .generator import point_in_polygon
 from .ground_truth import write_ground_truth
 from .mesh import SceneMesh, build_mesh

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from ...types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL
+from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL
 from .scene import SceneDescription, SceneObject
 
 

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..batch import SceneTask
-from ..config import Config, config_hash, to_dict
-from ..io.maps import load_voxel_map
-from ..io.reach import reach_config_hash, save_reach, write_map_server
-from ..reach import build_reach
-from ..types import ReachMap, VoxelMap
+from ...config import Config, config_hash, to_dict
+from ...io.maps import load_voxel_map
+from ...io.reach import reach_config_hash, save_reach, write_map_server
+from ...reach import build_reach
+from ...types import ReachMap, VoxelMap
+from ..engine import SceneTask
 from . import made_after
 from .walls import write_diagnostic
 

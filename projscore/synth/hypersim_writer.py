@@ -37,7 +37,7 @@ import numpy as np
 import open3d as o3d
 import trimesh
 
-from ...io import atomic_path, write_text_atomic
+from ..io import atomic_path, write_text_atomic
 
 HFOV_RAD = math.pi / 3.0
 """Horizontal field of view of the rendered camera (Hypersim's 60 degrees)."""
