@@ -26,10 +26,11 @@ setup: $(STAMP) ## create .venv and install projscore with its test extras (and 
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest tests
 
-check: $(STAMP) ## ruff lint + format check, then the tests
+check: $(STAMP) ## what CI runs: ruff lint + format check, the import contracts (lint-imports), then make test
 	$(BIN)/ruff check projscore tests benchmarks
 	$(BIN)/ruff format --check projscore tests benchmarks
-	$(BIN)/python -m pytest tests
+	$(BIN)/lint-imports
+	$(MAKE) test
 
 synth: $(STAMP) ## generate the default synthetic suite into datasets/synthetic (if missing)
 	$(BIN)/projscore synth --suite default --out $(SYNTH) --workers $(WORKERS)
