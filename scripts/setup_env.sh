@@ -8,8 +8,18 @@ if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
     echo "setup: installing libusb-1.0-0 (needed by open3d)"
     SUDO=""
     if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
-    $SUDO apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libusb-1.0-0 >/dev/null
+    # Another apt (an unattended upgrade, a second make) may hold the lock: wait for it, up to 5 minutes.
+    apt_retry() {
+        for _ in $(seq 60); do
+            "$@" -o DPkg::Lock::Timeout=5 && return 0
+            # a failure with no apt holding a lock is a real one (where fuser exists to tell)
+            if command -v fuser >/dev/null && ! fuser /var/lib/apt/lists/lock /var/lib/dpkg/lock-frontend >/dev/null 2>&1; then return 1; fi
+            sleep 5
+        done
+        return 1
+    }
+    apt_retry $SUDO apt-get update -qq
+    apt_retry $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null
 fi
 if [ ! -x "$VENV/bin/python" ]; then
     echo "setup: creating $VENV"
