@@ -1,13 +1,15 @@
 """Options and the run helper shared by every stage command (build-maps, walls, reach, score, synth).
 
-A stage command builds its list of :class:`~projscore.pipeline.engine.SceneTask` and
-hands it to :func:`run_and_report`::
+A stage command builds its list of :class:`~projscore.pipeline.stage.SceneTask` and
+hands it, with the stage names to run, to :func:`run_and_report`::
 
     @click.command("score")
     @batch_options
     def command(run_dir, workers, scheduler, force, ...):
         cfg = resolve_config(config_path, {**overrides, **batch_overrides(workers, scheduler)})
-        sys.exit(run_and_report("score", tasks, score.run, cfg, run_dir, force=force))
+        sys.exit(run_and_report(["score"], tasks, cfg, run_dir, force=force))
+
+The stages they need run first (:func:`projscore.pipeline.graph.run_pipeline`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ from typing import Any
 import click
 
 from ..config import Config
-from ..pipeline.engine import SceneTask, StageFn, run_stage
+from ..pipeline.engine import StageReport
+from ..pipeline.graph import run_pipeline
+from ..pipeline.stage import SceneTask
 
 
 def batch_options(fn: Callable) -> Callable:
@@ -55,50 +59,48 @@ def batch_overrides(workers: int | None, scheduler: str | None) -> dict[str, Any
     return {"batch.workers": workers, "batch.scheduler": scheduler}
 
 
-def run_and_report(
-    stage: str,
-    tasks: Sequence[SceneTask],
-    fn: StageFn,
-    config: Config,
-    run_dir: str | Path,
-    *,
-    workers: int | None = None,
-    scheduler: str | None = None,
-    force: bool = False,
-    progress: bool = True,
-    describe: Callable[[dict[str, Any]], str] | None = None,
-) -> int:
-    """Run the stage, print its summary line and each failed scene's reason; return the exit code.
-
-    ``describe(info)`` turns a finished scene's facts into one line printed under its key.
-
-    0 when every scene is done or skipped, 1 when any scene failed (the
-    failures are on stderr, one line per scene, and in ``RUN/manifest.json``),
-    :data:`INTERRUPTED` after Ctrl-C.
-    """
-    try:
-        report = run_stage(
-            stage,
-            tasks,
-            fn,
-            config,
-            run_dir=run_dir,
-            workers=workers,
-            scheduler=scheduler,
-            force=force,
-            progress=progress,
-        )
-    except KeyboardInterrupt:
-        click.echo(
-            f"\n{stage}: interrupted; the scenes finished so far are kept, "
-            "and the same command resumes the run",
-            err=True,
-        )
-        return INTERRUPTED
+def print_report(report: StageReport, describe: Callable[[dict[str, Any]], str] | None = None) -> None:
+    """A stage's summary line (after one line per finished scene with ``describe``) and its failures."""
     if describe is not None:
         for key in sorted(report.done):
             click.echo(f"  {key}: {describe(report.done[key])}")
     click.echo(report.summary())
     for key in sorted(report.failed):
         click.echo(f"  {key}: {report.failed[key]}", err=True)
-    return 0 if report.ok else 1
+
+
+def run_and_report(
+    stages: Sequence[str],
+    tasks: Sequence[SceneTask],
+    config: Config,
+    run_dir: str | Path | None,
+    *,
+    force: bool = False,
+    progress: bool = True,
+    describe: Callable[[dict[str, Any]], str] | None = None,
+) -> int:
+    """Run the stages (after those they need), print each one's summary and failures; return the exit code.
+
+    ``describe(info)`` turns a finished scene's facts into one line printed under its key (for the
+    stages asked for).  0 when every scene of the stages asked for is done or skipped, 1 when any
+    scene of any stage failed (the failures are on stderr, one line per scene, and in
+    ``RUN/manifest.json``), :data:`INTERRUPTED` after Ctrl-C.
+    """
+    try:
+        reports = run_pipeline(
+            stages,
+            tasks,
+            config,
+            run_dir=run_dir,
+            force=force,
+            progress=progress,
+            on_report=lambda r: print_report(r, describe if r.stage in stages else None),
+        )
+    except KeyboardInterrupt:
+        click.echo(
+            f"\n{stages[-1]}: interrupted; the scenes finished so far are kept, "
+            "and the same command resumes the run",
+            err=True,
+        )
+        return INTERRUPTED
+    return 0 if all(r.ok for r in reports if r.stage in stages) else 1

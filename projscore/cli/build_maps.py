@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..datasets import ADAPTERS
+from ..pipeline.lock import run_lock
 from ..pipeline.stages import build_maps
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import config_option, parse_scenes, resolve_config, seed_option, write_run_config
@@ -25,15 +26,26 @@ def _describe(info: dict) -> str:
 @click.option(
     "--voxel-size", type=float, default=None, help="NDT cell size, metres [config: ndt.voxel_size_m, 0.1]."
 )
+@click.option(
+    "--per-trajectory",
+    is_flag=True,
+    default=False,
+    help="Hypersim only: one scene per camera trajectory (ai_VVV_NNN/cam_XX, folder ai_VVV_NNN%2Fcam_XX).",
+)
 @config_option
 @seed_option
 @batch_options
-def command(dataset, root, run_dir, scenes, voxel_size, config_path, seed, workers, scheduler, force) -> None:
+def command(
+    dataset, root, run_dir, scenes, voxel_size, per_trajectory, config_path, seed, workers, scheduler, force
+) -> None:
     """Build RUN/<dataset>/<scene>/map.npz and summary.json for every scene of a dataset."""
+    if per_trajectory and dataset != "hypersim":
+        raise click.UsageError("--per-trajectory applies to --dataset hypersim only")
     overrides = {"ndt.voxel_size_m": voxel_size, "seed": seed, **batch_overrides(workers, scheduler)}
     cfg = resolve_config(config_path, overrides)
-    tasks = build_maps.scene_tasks(dataset, root, run_dir, parse_scenes(scenes))
-    write_run_config(run_dir, cfg)
-    sys.exit(
-        run_and_report("build-maps", tasks, build_maps.run, cfg, run_dir, force=force, describe=_describe)
-    )
+    options = (("per_trajectory", True),) if per_trajectory else ()
+    tasks = build_maps.scene_tasks(dataset, root, run_dir, parse_scenes(scenes), adapter_options=options)
+    with run_lock(run_dir):
+        write_run_config(run_dir, cfg)
+        code = run_and_report(["build-maps"], tasks, cfg, run_dir, force=force, describe=_describe)
+    sys.exit(code)

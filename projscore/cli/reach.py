@@ -6,8 +6,8 @@ import sys
 
 import click
 
+from ..pipeline.lock import run_lock
 from ..pipeline.stages import find_scene_tasks
-from ..pipeline.stages import reach as reach_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
     config_option,
@@ -41,7 +41,10 @@ def _describe(info: dict) -> str:
 @seed_option
 @batch_options
 def command(run_dir, scenes, robot_radius, resolution, config_path, seed, workers, scheduler, force) -> None:
-    """Write reach.npz, occupancy.pgm/.yaml (ROS map_server) and walls.png for every scene of RUN."""
+    """Write reach.npz, occupancy.pgm/.yaml (ROS map_server) and walls.png for every scene of RUN.
+
+    The walls stage runs first where its artifacts are missing or out of date (walls.png shows them).
+    """
     cfg = run_config(
         run_dir,
         config_path,
@@ -52,6 +55,8 @@ def command(run_dir, scenes, robot_radius, resolution, config_path, seed, worker
             **batch_overrides(workers, scheduler),
         },
     )
-    tasks = find_scene_tasks(run_dir, parse_scenes(scenes), reach_stage.OUTPUTS)
-    write_run_config(run_dir, cfg)
-    sys.exit(run_and_report("reach", tasks, reach_stage.run, cfg, run_dir, force=force, describe=_describe))
+    tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
+    with run_lock(run_dir):
+        write_run_config(run_dir, cfg)
+        code = run_and_report(["reach"], tasks, cfg, run_dir, force=force, describe=_describe)
+    sys.exit(code)

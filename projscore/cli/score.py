@@ -7,8 +7,8 @@ import sys
 
 import click
 
+from ..pipeline.lock import run_lock
 from ..pipeline.stages import find_scene_tasks
-from ..pipeline.stages import score as score_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import config_option, parse_scenes, run_config, run_scenes_options, write_run_config
 
@@ -27,12 +27,16 @@ from ._common import config_option, parse_scenes, run_config, run_scenes_options
 @config_option
 @batch_options
 def command(run_dir, step, angles, scenes, config_path, workers, scheduler, force) -> None:
-    """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN."""
+    """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN.
+
+    The walls and reach stages run first where their artifacts are missing or out of date.
+    """
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
     cfg = run_config(run_dir, config_path, overrides)
-    tasks = find_scene_tasks(run_dir, parse_scenes(scenes), score_stage.OUTPUTS)
-    write_run_config(run_dir, cfg)
+    tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
     show = sys.stderr.isatty()
     tasks = [dataclasses.replace(t, params=(*t.params, ("_progress", show))) for t in tasks]
-    code = run_and_report("score", tasks, score_stage.run, cfg, run_dir, force=force, progress=show)
+    with run_lock(run_dir):
+        write_run_config(run_dir, cfg)
+        code = run_and_report(["score"], tasks, cfg, run_dir, force=force, progress=show)
     sys.exit(code)

@@ -6,8 +6,8 @@ import sys
 
 import click
 
+from ..pipeline.lock import run_lock
 from ..pipeline.stages import find_scene_tasks
-from ..pipeline.stages import walls as walls_stage
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
     config_option,
@@ -38,9 +38,11 @@ def _describe(info: dict) -> str:
 @seed_option
 @batch_options
 def command(run_dir, scenes, alpha, config_path, seed, workers, scheduler, force) -> None:
-    """Write walls.json, walls.npz and walls.png for every scene of RUN."""
+    """Write walls.json and walls.npz for every scene of RUN (walls.png: see projscore reach)."""
     overrides = {"seed": seed, "walls.alpha_m": alpha, **batch_overrides(workers, scheduler)}
     cfg = run_config(run_dir, config_path, overrides)
-    tasks = find_scene_tasks(run_dir, parse_scenes(scenes), walls_stage.OUTPUTS)
-    write_run_config(run_dir, cfg)
-    sys.exit(run_and_report("walls", tasks, walls_stage.run, cfg, run_dir, force=force, describe=_describe))
+    tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
+    with run_lock(run_dir):
+        write_run_config(run_dir, cfg)
+        code = run_and_report(["walls"], tasks, cfg, run_dir, force=force, describe=_describe)
+    sys.exit(code)

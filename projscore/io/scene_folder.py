@@ -29,6 +29,17 @@ ARTIFACTS: dict[str, str] = {
 }
 """Artifact name -> file name inside the scene folder."""
 
+def folder_name(scene_id: str) -> str:
+    """The folder name of a scene id: ``/`` (as in Hypersim's per-trajectory ``ai_001_001/cam_00``) and
+    ``%`` are percent-encoded, so every scene id is one folder and the name maps back exactly."""
+    return scene_id.replace("%", "%25").replace("/", "%2F")
+
+
+def scene_id_of(name: str) -> str:
+    """The scene id of a scene folder name (the inverse of :func:`folder_name`)."""
+    return name.replace("%2F", "/").replace("%25", "%")
+
+
 RUN_FILES: dict[str, str] = {"manifest": "manifest.json", "config": "config.yaml", "lock": ".lock"}
 """Run-level file name by name (in ``RUN/``)."""
 
@@ -45,11 +56,11 @@ class SceneFolder:
     def at(cls, scene_dir: str | Path) -> SceneFolder:
         """The scene folder at ``scene_dir`` (its parent's name is the dataset)."""
         scene_dir = Path(scene_dir)
-        return cls(scene_dir.parent.parent, scene_dir.parent.name, scene_dir.name)
+        return cls(scene_dir.parent.parent, scene_dir.parent.name, scene_id_of(scene_dir.name))
 
     @property
     def dir(self) -> Path:
-        return Path(self.run_dir) / self.dataset / self.scene_id
+        return Path(self.run_dir) / self.dataset / folder_name(self.scene_id)
 
     @property
     def key(self) -> str:

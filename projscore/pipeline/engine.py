@@ -1,10 +1,10 @@
 """Run one stage over many scenes: serially, on a local Dask cluster, or on a remote one.
 
-A stage is a module-level function ``fn(task, config) -> dict`` that reads its
-inputs and writes its artifacts for one scene (atomically, through
-``projscore.io``) and returns a small dict of facts (timings, counts).  Every
-scene's artifacts are written only by that scene's own call, so the bytes do
-not depend on how many workers ran the stage or in which order.
+A stage is a :class:`~projscore.pipeline.stage.Stage`: a declaration (inputs,
+outputs, config sections, needs) and module-level functions that read one
+scene's inputs and write its artifacts (atomically, through ``projscore.io``).
+Every scene's artifacts are written only by that scene's own call, so the bytes
+do not depend on how many workers ran the stage or in which order.
 
 :func:`run_stage` gives every stage the same behaviour:
 
@@ -17,30 +17,26 @@ not depend on how many workers ran the stage or in which order.
   one-line message; any other exception is a bug and fails the scene with
   ``internal error: <last line>`` (the traceback goes to the manifest); a worker
   process that dies (killed, out of memory, segfault) fails the scene it was
-  running with a clear message.  The other scenes go on in every case.
-* Resume (with ``run_dir``): the run manifest (:mod:`projscore.pipeline.manifest`) says
-  which scenes are done for which config hash and input fingerprint.  A scene
-  is skipped when it is done for the same config hash, task parameters and
-  input bytes, all its outputs exist and, if the stage function has an
-  ``is_fresh(task, config) -> bool`` attribute, that says yes (another stage
-  may have rewritten the artifacts since); ``force=True`` redoes everything.
-  Before a scene starts its entry is saved as ``pending``, so a scene whose
-  run was killed half-way is never mistaken for done; stale temporaries in
-  the scene folders are removed at the start.
+  running with a clear message.  The other scenes go on in every case.  A scene
+  whose needed stage failed fails too, without running, unless the stage
+  ``accepts_failed_needs``.
+* Resume (with ``run_dir``): one rule.  A scene is skipped when the run
+  manifest (:mod:`projscore.pipeline.manifest`) records it done for the same
+  hash of the stage's config sections (:func:`~projscore.pipeline.stage.stage_config_hash`),
+  task parameters and input fingerprint, and all its declared outputs exist;
+  ``force=True`` redoes everything.  Before a scene starts its entry is saved as
+  ``pending``, so a scene whose run was killed half-way is never mistaken for
+  done; stale temporaries in the scene folders are removed at the start.  The
+  run folder is locked (:mod:`projscore.pipeline.lock`) while a stage runs.
 
 Chunked stages
 --------------
-A stage whose single scenes are large can also offer three attributes on
-``fn`` (module-level functions, so that workers can import them)::
-
-    fn.chunks(task, config) -> list[chunk]            # e.g. ranges of grid rows; [] = run fn whole
-    fn.run_chunk(task, config, chunk) -> part         # computes, writes no files, returns arrays
-    fn.merge(task, config, parts) -> dict             # parts in chunk order; writes the artifacts
-
-Then the chunks of one scene run as separate jobs (in parallel with other
-scenes' jobs) and ``merge`` runs once all parts are there.  A serial run calls
-the same three functions in the same order, so the artifacts are identical as
-long as ``run_chunk`` is a pure function of its arguments.
+A stage whose single scenes are large declares ``chunks``, ``run_chunk`` and
+``merge``.  Then the chunks of one scene run as separate jobs (in parallel with
+other scenes' jobs) and ``merge`` runs once all parts are there.  A serial run
+calls the same three functions in the same order, so the artifacts are
+identical as long as ``run_chunk`` is a pure function of its arguments.  Shared
+inputs (``prepare``) are loaded once per worker process and scene, not per chunk.
 """
 
 from __future__ import annotations
@@ -54,8 +50,8 @@ import resource
 import sys
 import time
 import traceback
-from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections import OrderedDict, deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -65,32 +61,11 @@ from tqdm import tqdm
 from ..config import BatchConfig, Config, config_hash
 from ..errors import ConfigError, ProjscoreError
 from ..io import clean_stale_temporaries, dumps_json
+from .lock import run_lock
 from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
+from .stage import NeedFailure, SceneTask, Stage, stage_config_hash
 
-
-@dataclass(frozen=True)
-class SceneTask:
-    """One scene for one stage."""
-
-    dataset: str
-    """Dataset (profile) name, e.g. ``scannet``."""
-    scene_id: str
-    scene_dir: Path
-    """The scene's folder in the run: ``RUN/<dataset>/<scene_id>``."""
-    params: tuple[tuple[str, Any], ...] = ()
-    """Stage-specific parameters (hashable key/value pairs); names starting with ``_`` are presentation
-    only and do not take part in the resume check."""
-    inputs: tuple[Path, ...] = ()
-    """Files whose content decides whether the stage's artifacts are up to date."""
-    outputs: tuple[str, ...] = ()
-    """Artifact file names (relative to ``scene_dir``) that the stage writes."""
-
-    @property
-    def key(self) -> str:
-        return f"{self.dataset}/{self.scene_id}"
-
-    def param(self, name: str, default: Any = None) -> Any:
-        return dict(self.params).get(name, default)
+__all__ = ["DaskSession", "SceneTask", "Stage", "StageReport", "results_config_hash", "run_stage"]
 
 
 @dataclass
@@ -101,6 +76,8 @@ class StageReport:
     done: dict[str, dict[str, Any]] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
+    error_types: dict[str, str] = field(default_factory=dict)
+    """Class name of each failed scene's error (``SceneError``, ``InputError``, ...)."""
 
     @property
     def ok(self) -> bool:
@@ -112,8 +89,13 @@ class StageReport:
             text += " (failed: " + ", ".join(sorted(self.failed)) + ")"
         return text
 
+    def failures(self) -> dict[str, NeedFailure]:
+        """Failed scene key -> what a dependent stage is told about it."""
+        return {
+            key: NeedFailure(self.stage, error, self.error_types.get(key, "ProjscoreError"))
+            for key, error in self.failed.items()
+        }
 
-StageFn = Callable[[SceneTask, Config], dict]
 
 WORKER_DIED = (
     "worker process died while running this scene (killed, out of memory or crashed); "
@@ -127,6 +109,8 @@ INTERRUPT_CLOSE_S = 2.0
 """After Ctrl-C, how long the client and the local cluster may take to close (their workers are killed)."""
 SCHEDULER_TIMEOUT_S = 10.0
 """How long to wait for a remote scheduler to answer, and for it to have at least one worker (x6)."""
+PREPARED_PER_WORKER = 2
+"""Scenes whose prepared inputs a worker process keeps (chunks of two scenes may interleave on it)."""
 
 
 # ------------------------------------------------------------------ worker side
@@ -146,14 +130,16 @@ def _last_line(err: BaseException) -> str:
 def _guarded(call: Callable[[], Any]) -> dict[str, Any]:
     """Run ``call``; never raise: return value or the one-line error (and traceback for bugs)."""
     t0, cpu0 = time.perf_counter(), time.process_time()
-    out: dict[str, Any] = {"ok": False, "value": None, "error": None, "traceback": None}
+    out: dict[str, Any] = {"ok": False, "value": None, "error": None, "error_type": None, "traceback": None}
     try:
         out["value"] = call()
         out["ok"] = True
     except ProjscoreError as err:
         out["error"] = str(err)
+        out["error_type"] = type(err).__name__
     except Exception as err:  # a bug in the stage: keep the traceback for the manifest
         out["error"] = f"internal error: {_last_line(err)}"
+        out["error_type"] = "InternalError"
         out["traceback"] = traceback.format_exc()
     out["seconds"] = time.perf_counter() - t0
     out["cpu_seconds"] = time.process_time() - cpu0
@@ -161,55 +147,98 @@ def _guarded(call: Callable[[], Any]) -> dict[str, Any]:
     return out
 
 
-def _check_outputs(task: SceneTask, info: Any) -> dict[str, Any]:
+def _check_outputs(stage: Stage, task: SceneTask, info: Any) -> dict[str, Any]:
     if info is None:
         info = {}
     if not isinstance(info, dict):
-        raise TypeError(f"stage function returned {type(info).__name__}, expected dict")
-    missing = [name for name in task.outputs if not (Path(task.scene_dir) / name).is_file()]
+        raise TypeError(f"stage {stage.name} returned {type(info).__name__}, expected dict")
+    missing = stage.missing_outputs(task)
     if missing:
         raise RuntimeError(f"stage finished without writing {', '.join(missing)}")
     return info
 
 
-def _chunks_of(fn: StageFn, task: SceneTask, config: Config) -> list[Any]:
-    """The chunk list of a chunked stage, [] for a plain one."""
-    if not callable(getattr(fn, "chunks", None)):
-        return []
-    return list(fn.chunks(task, config))  # type: ignore[attr-defined]
+_PREPARED: OrderedDict[tuple, Any] = OrderedDict()
+"""This process's prepared inputs, by (stage, scene, config, parameters, input fingerprint)."""
 
 
-def _whole_scene(fn: StageFn, task: SceneTask, config: Config) -> dict[str, Any]:
+def _prepared(stage: Stage, task: SceneTask, config: Config, fingerprint: str | None) -> tuple:
+    """The extra argument of the stage's functions: ``(prepare(task, config),)``, or ``()`` without prepare."""
+    if stage.prepare is None:
+        return ()
+    key = (
+        stage.name,
+        task.key,
+        config_hash(config),
+        params_hash(task.params),
+        fingerprint,
+        task.failed_needs,
+    )
+    if key not in _PREPARED:
+        value = stage.prepare(task, config)
+        _PREPARED[key] = value
+        while len(_PREPARED) > PREPARED_PER_WORKER:
+            _PREPARED.popitem(last=False)
+    _PREPARED.move_to_end(key)
+    return (_PREPARED[key],)
+
+
+def _forget_prepared(stage: Stage, task: SceneTask) -> None:
+    for key in [k for k in _PREPARED if k[0] == stage.name and k[1] == task.key]:
+        del _PREPARED[key]
+
+
+def _whole_scene(stage: Stage, task: SceneTask, config: Config) -> dict[str, Any]:
     """Worker job: the fingerprint of the inputs, then the whole stage for one scene."""
-    fingerprint = fingerprint_inputs(task.inputs)
+    fingerprint = fingerprint_inputs(stage.input_paths(task))
 
     def call() -> dict[str, Any]:
-        chunks = _chunks_of(fn, task, config)
-        if chunks:  # serial path of a chunked stage: the same calls, in order, in one process
-            parts = [fn.run_chunk(task, config, c) for c in chunks]  # type: ignore[attr-defined]
-            return _check_outputs(task, fn.merge(task, config, parts))  # type: ignore[attr-defined]
-        return _check_outputs(task, fn(task, config))
+        try:
+            extra = _prepared(stage, task, config, fingerprint)
+            chunks = list(stage.chunks(task, config, *extra)) if stage.chunked else []
+            if chunks:  # serial path of a chunked stage: the same calls, in order, in one process
+                parts = [stage.run_chunk(task, config, c, *extra) for c in chunks]
+                return _check_outputs(stage, task, stage.merge(task, config, parts, *extra))
+            return _check_outputs(stage, task, stage.run(task, config, *extra))
+        finally:
+            _forget_prepared(stage, task)
 
     out = _guarded(call)
     out["input_fingerprint"] = fingerprint
     return out
 
 
-def _plan_job(fn: StageFn, task: SceneTask, config: Config) -> dict[str, Any]:
+def _plan_job(stage: Stage, task: SceneTask, config: Config) -> dict[str, Any]:
     """Worker job: fingerprint and chunk list of one scene (``value`` = list of chunks)."""
-    fingerprint = fingerprint_inputs(task.inputs)
-    out = _guarded(lambda: _chunks_of(fn, task, config))
+    fingerprint = fingerprint_inputs(stage.input_paths(task))
+
+    def call() -> list[Any]:
+        return list(stage.chunks(task, config, *_prepared(stage, task, config, fingerprint)))
+
+    out = _guarded(call)
     out["input_fingerprint"] = fingerprint
     return out
 
 
-def _chunk_job(fn: StageFn, task: SceneTask, config: Config, chunk: Any) -> dict[str, Any]:
-    return _guarded(lambda: fn.run_chunk(task, config, chunk))  # type: ignore[attr-defined]
+def _chunk_job(stage: Stage, task: SceneTask, config: Config, chunk: Any, fingerprint: str | None) -> dict:
+    return _guarded(
+        lambda: stage.run_chunk(task, config, chunk, *_prepared(stage, task, config, fingerprint))
+    )
 
 
-def _merge_job(fn: StageFn, task: SceneTask, config: Config, *parts: dict[str, Any]) -> dict[str, Any]:
+def _merge_job(
+    stage: Stage, task: SceneTask, config: Config, fingerprint: str | None, *parts: dict[str, Any]
+) -> dict[str, Any]:
     values = [p["value"] for p in parts]
-    return _guarded(lambda: _check_outputs(task, fn.merge(task, config, values)))  # type: ignore[attr-defined]
+
+    def call() -> dict[str, Any]:
+        try:
+            extra = _prepared(stage, task, config, fingerprint)
+            return _check_outputs(stage, task, stage.merge(task, config, values, *extra))
+        finally:
+            _forget_prepared(stage, task)
+
+    return _guarded(call)
 
 
 # ------------------------------------------------------------------ parent side
@@ -225,33 +254,25 @@ def _json_safe(info: dict[str, Any]) -> dict[str, Any]:
 class _Run:
     """Bookkeeping of one stage run in the parent: report, manifest, progress bar."""
 
-    def __init__(
-        self,
-        stage: str,
-        config: Config,
-        manifest: RunManifest | None,
-        bar: tqdm,
-        is_fresh: Callable | None = None,
-    ) -> None:
+    def __init__(self, stage: Stage, config: Config, manifest: RunManifest | None, bar: tqdm) -> None:
         self.stage = stage
-        self.config = config
-        self.is_fresh = is_fresh
-        self.config_hash = results_config_hash(config)
+        self.config_hash = stage_config_hash(stage, config)
         self.manifest = manifest
         self.bar = bar
-        self.report = StageReport(stage)
+        self.report = StageReport(stage.name)
 
     def _base(self, task: SceneTask) -> dict[str, Any]:
         return {
             "config_hash": self.config_hash,
             "params_hash": params_hash(task.params),
-            "outputs": list(task.outputs),
+            "outputs": list(self.stage.output_files()),
         }
 
     def up_to_date(self, task: SceneTask) -> bool:
-        if self.manifest is None:
+        """The one freshness rule: outputs exist and (sections, parameters, inputs) hash as recorded."""
+        if self.manifest is None or task.failed_needs:
             return False
-        entry = self.manifest.get(task.key, self.stage)
+        entry = self.manifest.get(task.key, self.stage.name)
         base = self._base(task)
         # Cheap checks first; the fingerprint reads every input byte.
         if (
@@ -259,25 +280,23 @@ class _Run:
             or entry.get("status") not in UP_TO_DATE
             or entry.get("config_hash") != base["config_hash"]
             or entry.get("params_hash") != base["params_hash"]
-            or not all((Path(task.scene_dir) / name).is_file() for name in task.outputs)
-            # The stage's own check: another stage may have rewritten these artifacts since.
-            or (self.is_fresh is not None and not self.is_fresh(task, self.config))
+            or self.stage.missing_outputs(task)
         ):
             return False
         return self.manifest.is_up_to_date(
             task.key,
-            self.stage,
+            self.stage.name,
             config_hash=base["config_hash"],
-            input_fingerprint=fingerprint_inputs(task.inputs),
+            input_fingerprint=fingerprint_inputs(self.stage.input_paths(task)),
             params_hash=base["params_hash"],
         )
 
     def skip(self, task: SceneTask) -> None:
         self.report.skipped[task.key] = "up to date"
         if self.manifest is not None:
-            entry = dict(self.manifest.get(task.key, self.stage) or {})
+            entry = dict(self.manifest.get(task.key, self.stage.name) or {})
             entry.update(status="skipped", skipped_at=utc_now())
-            self.manifest.set(task.key, self.stage, entry)
+            self.manifest.set(task.key, self.stage.name, entry)
         self.bar.update(1)
 
     def start(self, tasks: Sequence[SceneTask]) -> None:
@@ -286,7 +305,9 @@ class _Run:
             return
         for task in tasks:
             self.manifest.set(
-                task.key, self.stage, {"status": "pending", "started_at": utc_now(), **self._base(task)}
+                task.key,
+                self.stage.name,
+                {"status": "pending", "started_at": utc_now(), **self._base(task)},
             )
         self.manifest.save()
 
@@ -298,6 +319,7 @@ class _Run:
             self.report.done[task.key] = info
         else:
             self.report.failed[task.key] = outcome["error"]
+            self.report.error_types[task.key] = outcome.get("error_type") or "InternalError"
         if self.manifest is not None:
             entry = {
                 **self._base(task),
@@ -307,11 +329,12 @@ class _Run:
                 "cpu_seconds": round(float(outcome.get("cpu_seconds") or 0.0), 3),
                 "peak_rss_mb": outcome.get("peak_rss_mb"),
                 "error": None if outcome["ok"] else outcome["error"],
+                "error_type": None if outcome["ok"] else self.report.error_types[task.key],
                 "traceback": outcome.get("traceback"),
                 "info": _json_safe(outcome["value"] or {}) if outcome["ok"] else {},
                 "finished_at": utc_now(),
             }
-            self.manifest.set(task.key, self.stage, entry)
+            self.manifest.set(task.key, self.stage.name, entry)
             if save:
                 self.manifest.save()
         self.bar.set_postfix_str(task.key, refresh=False)
@@ -322,11 +345,11 @@ class _Run:
             self.manifest.save()
 
 
-def _run_serial(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config) -> None:
+def _run_serial(run: _Run, todo: list[SceneTask], stage: Stage, config: Config) -> None:
     for i, task in enumerate(todo):
         if i == 0:
             run.start([task])
-        outcome = _whole_scene(fn, task, config)
+        outcome = _whole_scene(stage, task, config)
         run.finish(task, outcome, save=False)
         # One manifest write per scene: this scene's result together with the next one's start.
         if i + 1 < len(todo):
@@ -461,6 +484,39 @@ def _dask_client(n_workers: int, address: str | None, stage_module: str | None =
             _close(cluster, interrupted)
 
 
+class DaskSession:
+    """One Dask client for several stages (a pipeline), started when a stage first has work for it.
+
+    Use as a context manager; it closes the client (and a local cluster) at the end, after
+    Ctrl-C as :func:`run_stage` does.
+    """
+
+    def __init__(self, workers: int, scheduler: str | None, stage_module: str | None = None) -> None:
+        self.workers = int(workers)
+        self.scheduler = (scheduler or "").strip() or None
+        self.stage_module = stage_module
+        self._stack = contextlib.ExitStack()
+        self._client: Any = None
+
+    @property
+    def serial(self) -> bool:
+        return self.scheduler is None and self.workers == 1
+
+    def client(self) -> Any:
+        if self._client is None:
+            self._client = self._stack.enter_context(
+                _dask_client(self.workers, self.scheduler, self.stage_module)
+            )
+        return self._client
+
+    def __enter__(self) -> DaskSession:
+        self._stack.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> bool | None:
+        return self._stack.__exit__(*exc)
+
+
 def _close(closing: Any, interrupted: bool) -> None:
     """Close a Dask client or cluster; after Ctrl-C quickly and quietly (the interrupt is the news)."""
     if not interrupted:
@@ -507,12 +563,12 @@ def _fork_server_children() -> set[int]:
         return set()
 
 
-def _input_bytes(task: SceneTask) -> int:
+def _input_bytes(stage: Stage, task: SceneTask) -> int:
     """Total size of a task's input files (0 for missing ones)."""
-    return sum(p.stat().st_size for p in map(Path, task.inputs) if p.is_file())
+    return sum(p.stat().st_size for p in stage.input_paths(task) if p.is_file())
 
 
-def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, client: Any) -> None:
+def _run_dask(run: _Run, todo: list[SceneTask], stage: Stage, config: Config, client: Any) -> None:
     """Run the jobs on Dask, at most one per worker thread, each sent to an idle worker.
 
     Dask blames every job a dying worker holds; with one job per worker thread
@@ -521,10 +577,10 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     """
     from dask.distributed import as_completed
 
-    chunked = callable(getattr(fn, "chunks", None))
+    chunked = stage.chunked
     # Largest scenes first (input bytes as the cost estimate): the last scene to start is then a small
     # one, so workers finish together.  Each scene's artifacts do not depend on the order.
-    todo = sorted(todo, key=lambda task: -_input_bytes(task))
+    todo = sorted(todo, key=lambda task: -_input_bytes(stage, task))
     queue: deque[tuple] = deque(("plan" if chunked else "whole", task) for task in todo)
     kind_of: dict[Any, tuple] = {}
     scene_state: dict[str, dict[str, Any]] = {}
@@ -533,7 +589,6 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
     # The config goes with every job (it is small): scattered data would die with the last worker
     # holding it, and every later job would fail with it.
     stage_config = config
-    fn_name = getattr(fn, "__name__", "stage")
 
     placed: dict[Any, str] = {}
     busy: dict[str, int] = {}  # worker address -> jobs given to it and not yet back
@@ -552,13 +607,15 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
         # that may die; if that worker is gone by then, any other may take it.
         where = {"key": name, "pure": False, "workers": [worker], "allow_other_workers": True}
         if kind == "whole":
-            fut = client.submit(_whole_scene, fn, task, stage_config, **where)
+            fut = client.submit(_whole_scene, stage, task, stage_config, **where)
         elif kind == "plan":
-            fut = client.submit(_plan_job, fn, task, stage_config, **where)
+            fut = client.submit(_plan_job, stage, task, stage_config, **where)
         elif kind == "chunk":
-            fut = client.submit(_chunk_job, fn, task, stage_config, job[2], **where)
+            fingerprint = scene_state[task.key].get("input_fingerprint")
+            fut = client.submit(_chunk_job, stage, task, stage_config, job[2], fingerprint, **where)
         else:  # merge: the parts stay on the workers until merge needs them
-            fut = client.submit(_merge_job, fn, task, stage_config, *job[2], **where)
+            fingerprint = scene_state[task.key].get("input_fingerprint")
+            fut = client.submit(_merge_job, stage, task, stage_config, fingerprint, *job[2], **where)
         kind_of[fut] = job
         placed[fut] = worker
         busy[worker] = busy.get(worker, 0) + 1
@@ -637,12 +694,19 @@ def _run_dask(run: _Run, todo: list[SceneTask], fn: StageFn, config: Config, cli
                 if _is_lost(err):
                     error = WORKER_DIED
                 else:  # the job never returned: e.g. the stage cannot be imported on the worker
-                    error = f"internal error: {_last_line(err)} (running {fn_name} on a Dask worker)"
+                    error = f"internal error: {_last_line(err)} (running stage {stage.name} on a Dask worker)"
                 detail = "; ".join([*deaths.get(task.key, []), _last_line(err)])  # Dask's own words
                 handle(
                     job,
                     fut,
-                    {"ok": False, "value": None, "error": error, "traceback": detail, "seconds": 0.0},
+                    {
+                        "ok": False,
+                        "value": None,
+                        "error": error,
+                        "error_type": "InternalError",
+                        "traceback": detail,
+                        "seconds": 0.0,
+                    },
                 )
         del fut, result
         saved = fill(ac)
@@ -683,18 +747,45 @@ def _totals(state: dict[str, Any]) -> dict[str, Any]:
 
 
 def results_config_hash(config: Config) -> str:
-    """The config hash recorded per scene: of everything but the ``batch`` section.
+    """The config hash of everything but the ``batch`` section (written into the score artifacts).
 
-    How a stage is run (workers, scheduler, chunk rows) never changes what it
-    writes, so a run started with ``--workers 4`` resumes serially and vice versa.
+    How a stage is run (workers, scheduler, chunk rows) never changes what it writes.
     """
     return config_hash(dataclasses.replace(config, batch=BatchConfig()))
 
 
+def _failed_needs(
+    stage: Stage, task: SceneTask, given: Mapping[str, Sequence[NeedFailure]], manifest: RunManifest | None
+) -> tuple[NeedFailure, ...]:
+    """The needed stages that failed for ``task``: as given (this pipeline run), else as recorded."""
+    if task.key in given:
+        return tuple(given[task.key])
+    if manifest is None:
+        return ()
+    out = []
+    for need in stage.needs:
+        entry = manifest.get(task.key, need) or {}
+        if entry.get("status") == "failed":
+            out.append(NeedFailure(need, str(entry.get("error")), str(entry.get("error_type") or "")))
+    return tuple(out)
+
+
+def _not_run(failures: Sequence[NeedFailure]) -> dict[str, Any]:
+    """The outcome of a scene that does not run because a stage it needs failed."""
+    first = failures[0]
+    return {
+        "ok": False,
+        "value": None,
+        "error": f"not run: {first.stage} failed ({first.error})",
+        "error_type": first.error_type,
+        "input_fingerprint": None,
+        "seconds": 0.0,
+    }
+
+
 def run_stage(
-    stage: str,
+    stage: Stage,
     tasks: Sequence[SceneTask],
-    fn: StageFn,
     config: Config,
     *,
     run_dir: str | Path | None = None,
@@ -702,50 +793,65 @@ def run_stage(
     scheduler: str | None = None,
     force: bool = False,
     progress: bool = True,
+    failed_needs: Mapping[str, Sequence[NeedFailure]] | None = None,
+    session: DaskSession | None = None,
 ) -> StageReport:
-    """Run ``fn`` on every task; one bad scene (or a dying worker) never stops the others.
+    """Run ``stage`` on every task; one bad scene (or a dying worker) never stops the others.
 
     ``workers`` defaults to ``config.batch.workers`` and ``scheduler`` to
     ``config.batch.scheduler`` (a non-empty address wins over ``workers``).
     With ``run_dir`` the manifest ``run_dir/manifest.json`` is read for
-    resuming and updated after every scene; without it every task runs.
+    resuming and updated after every scene, and the run folder is locked;
+    without it every task runs.  ``failed_needs`` (scene key -> failures of
+    needed stages in this run) overrides what the manifest records; ``session``
+    (a :class:`DaskSession`) is the Dask client to share with other stages
+    (its workers and scheduler then win over ``workers`` and ``scheduler``).
     """
     tasks = list(tasks)
     keys = [t.key for t in tasks]
     if len(set(keys)) != len(keys):
         dup = sorted({k for k in keys if keys.count(k) > 1})
-        raise ValueError(f"duplicate scene keys in stage {stage}: {', '.join(dup)}")
+        raise ValueError(f"duplicate scene keys in stage {stage.name}: {', '.join(dup)}")
     n_workers = config.batch.workers if workers is None else int(workers)
     if n_workers < 1:
         raise ConfigError(f"number of workers must be at least 1, got {n_workers}")
     address = (config.batch.scheduler if scheduler is None else scheduler).strip() or None
 
-    manifest = RunManifest.load(run_dir) if run_dir is not None else None
-    if manifest is not None:
-        manifest.clean_stale_temporaries()
-    for task in tasks:
-        clean_stale_temporaries(task.scene_dir)
-
-    bar = tqdm(total=len(tasks), desc=stage, unit="scene", disable=not progress, leave=False)
-    try:
-        run = _Run(stage, config, manifest, bar, getattr(fn, "is_fresh", None))
-        todo = []
+    with run_lock(run_dir) if run_dir is not None else contextlib.nullcontext():
+        manifest = RunManifest.load(run_dir) if run_dir is not None else None
+        if manifest is not None:
+            manifest.clean_stale_temporaries()
         for task in tasks:
-            if not force and run.up_to_date(task):
-                run.skip(task)
-            else:
-                todo.append(task)
+            clean_stale_temporaries(task.scene_dir)
+        bar = tqdm(total=len(tasks), desc=stage.name, unit="scene", disable=not progress, leave=False)
         try:
-            if not todo:
-                run.flush()
-            elif address is None and n_workers == 1:
-                _run_serial(run, todo, fn, config)
-            else:
-                with _dask_client(n_workers, address, getattr(fn, "__module__", None)) as client:
-                    _run_dask(run, todo, fn, config, client)
-        except KeyboardInterrupt:
-            run.flush()  # keep every scene finished so far; the unfinished ones stay "pending"
-            raise
-    finally:
-        bar.close()
+            run = _Run(stage, config, manifest, bar)
+            todo = []
+            for task in tasks:
+                failures = _failed_needs(stage, task, failed_needs or {}, manifest)
+                if failures and not stage.accepts_failed_needs:
+                    run.finish(task, _not_run(failures), save=False)
+                    continue
+                task = dataclasses.replace(task, failed_needs=failures)
+                if not force and run.up_to_date(task):
+                    run.skip(task)
+                else:
+                    todo.append(task)
+            try:
+                if not todo:
+                    run.flush()
+                elif session is not None and session.serial:
+                    _run_serial(run, todo, stage, config)
+                elif session is not None:
+                    _run_dask(run, todo, stage, config, session.client())
+                elif address is None and n_workers == 1:
+                    _run_serial(run, todo, stage, config)
+                else:
+                    with _dask_client(n_workers, address, stage.run.__module__) as client:
+                        _run_dask(run, todo, stage, config, client)
+            except KeyboardInterrupt:
+                run.flush()  # keep every scene finished so far; the unfinished ones stay "pending"
+                raise
+        finally:
+            bar.close()
     return run.report

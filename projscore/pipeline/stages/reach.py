@@ -1,4 +1,8 @@
-"""reach stage: ``map.npz`` -> ``reach.npz``, ``occupancy.pgm``/``.yaml`` and the ``walls.png`` diagnostic."""
+"""reach stage: ``map.npz`` -> ``reach.npz``, ``occupancy.pgm``/``.yaml``, and the ``walls.png`` diagnostic.
+
+The diagnostic (a top view of the walls on the reach map) is this stage's: it
+runs after the walls stage, whose artifacts it reads for the figure only.
+"""
 
 from __future__ import annotations
 
@@ -9,41 +13,30 @@ import numpy as np
 
 from ...config import Config, config_hash, to_dict
 from ...io.maps import load_voxel_map
-from ...io.reach import reach_config_hash, save_reach, write_map_server
+from ...io.reach import save_reach, write_map_server
+from ...io.scene_folder import ARTIFACTS
+from ...io.walls import load_walls
 from ...reach import build_reach
-from ...types import ReachMap, VoxelMap
-from ..engine import SceneTask
-from . import made_after
-from .walls import write_diagnostic
-
-OUTPUTS = ("reach.npz", "occupancy.pgm", "occupancy.yaml")  # walls.png: see stages.walls
+from ..stage import SceneTask, Stage
 
 
 def reach_hash(config: Config) -> str:
-    """Hash of everything that decides the reach map of a given map."""
+    """The provenance hash written into ``reach.npz``: the reach settings."""
     return config_hash({"reach": to_dict(config.reach)})
-
-
-def is_fresh(reach_path: Path, map_path: Path, config: Config) -> bool:
-    """True when ``reach.npz`` exists, was made with this config and is not older than ``map.npz``."""
-    return reach_config_hash(reach_path) == reach_hash(config) and made_after(reach_path, map_path)
-
-
-def compute_reach(scene_dir: Path, vmap: VoxelMap, config: Config) -> ReachMap:
-    """Build and write one scene's reach map and its map_server pair."""
-    reach = build_reach(vmap, config.reach)
-    save_reach(Path(scene_dir) / "reach.npz", reach, reach_hash(config))
-    write_map_server(Path(scene_dir) / "occupancy", reach)
-    return reach
 
 
 def run(task: SceneTask, config: Config) -> dict:
     """Reachability of one scene: read ``map.npz``, write ``reach.npz``, the map_server pair, ``walls.png``."""
+    from ...report.scene_plots import plot_scene_topview  # matplotlib only when a figure is made
+
+    scene_dir = Path(task.scene_dir)
     t0 = time.perf_counter()
-    vmap = load_voxel_map(task.scene_dir / "map.npz")
-    reach = compute_reach(task.scene_dir, vmap, config)
+    vmap = load_voxel_map(scene_dir / ARTIFACTS["map"])
+    reach = build_reach(vmap, config.reach)
+    save_reach(scene_dir / ARTIFACTS["reach"], reach, reach_hash(config))
+    write_map_server(scene_dir / Path(ARTIFACTS["occupancy_image"]).stem, reach)
     seconds = time.perf_counter() - t0
-    write_diagnostic(task.scene_dir, None, reach, task.key)
+    plot_scene_topview(scene_dir / ARTIFACTS["walls_figure"], load_walls(scene_dir), reach, task.key)
     reachable = reach.reachable()
     cell_m2 = reach.grid.resolution**2
     return {
@@ -55,8 +48,11 @@ def run(task: SceneTask, config: Config) -> dict:
     }
 
 
-def _reach_is_fresh(task: SceneTask, config: Config) -> bool:
-    return is_fresh(Path(task.scene_dir) / "reach.npz", Path(task.scene_dir) / "map.npz", config)
-
-
-run.is_fresh = _reach_is_fresh
+STAGE = Stage(
+    name="reach",
+    run=run,
+    inputs=("map", "walls", "walls_cells"),  # the walls only for the diagnostic figure
+    outputs=("reach", "occupancy_image", "occupancy_yaml", "walls_figure"),
+    config_sections=("reach",),
+    needs=("walls",),
+)

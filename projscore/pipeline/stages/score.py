@@ -1,14 +1,17 @@
-"""Stage runner ``score``: walls and reach if missing, then every pose of the grid for one scene.
+"""score stage: every pose of the grid for one scene, from its walls and reach map.
 
 Writes ``scores.npz``, ``surfaces.parquet``, ``heatmap.png`` and ``timing.json``
 (seconds per part, poses, ms per pose, and a message when nothing can score).
-A scene without walls or without a reachable cell gets all-zero scores and a
-message, not an error.
+It needs the walls and reach stages; a scene whose walls or reach map cannot be
+built (a :class:`SceneError` there: no walls, no floor) gets all-zero scores
+and a message, not an error.  In chunks of grid rows, each worker loads the
+walls and reach and builds the scorer once per scene (:func:`prepare`).
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,24 +19,20 @@ import numpy as np
 from tqdm import tqdm
 
 from ...config import Config
-from ...errors import SceneError
+from ...errors import ProjscoreError
 from ...io import write_json_atomic
+from ...io.reach import load_reach
+from ...io.scene_folder import ARTIFACTS
+from ...io.walls import load_walls
 from ...types import UNKNOWN, Grid2D, ReachMap, WallSet
-from ..engine import SceneTask, results_config_hash
+from ..engine import results_config_hash
+from ..stage import SceneTask, Stage
 
 if TYPE_CHECKING:
     from ...score import PoseScorer
 
 # The scorer (Open3D, numba) and the table writer (pandas) are imported where they are used: a
 # parent process that hands scenes to Dask workers never scores, so it starts the cluster sooner.
-
-OUTPUTS = ("scores.npz", "surfaces.parquet", "heatmap.png", "timing.json")
-
-
-def _walls_and_reach(scene_dir: Path, config: Config):
-    from . import walls as walls_stage  # lazily: the walls stage pulls in RANSAC and the reach stage
-
-    return walls_stage.ensure_walls_and_reach(scene_dir, config)
 
 
 def _empty_scene() -> tuple[WallSet, ReachMap]:
@@ -45,29 +44,35 @@ def _empty_scene() -> tuple[WallSet, ReachMap]:
     return WallSet((), np.zeros((0, 3), np.int32), 1.0, np.zeros(3), 0.0), reach
 
 
-def _reachable_positions(grid, reach: ReachMap) -> int:
-    """Grid points that lie in a reachable reach cell (the poses that cost real scoring work)."""
-    xs, ys = grid.positions()
-    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
-    inside = reach.grid.contains(row, col)
-    ok = np.zeros(xs.shape, dtype=bool)
-    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
-    return int(ok.sum())
+@dataclass
+class Prepared:
+    """One scene's shared scoring inputs: loaded once per worker, used by every chunk."""
+
+    walls: WallSet
+    reach: ReachMap
+    scorer: PoseScorer
+    messages: list[str] = field(default_factory=list)
+    times: dict[str, float] = field(default_factory=dict)
 
 
-def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseScorer, list[str], dict]:
-    """Walls and reach (computed if missing or stale) and the scorer of one scene."""
-    scene_dir = Path(task.scene_dir)
+def _walls_and_reach(task: SceneTask) -> tuple[WallSet, ReachMap, list[str]]:
+    """The scene's walls and reach map as saved, or the empty scene when a needed stage could not build them."""
+    if not task.failed_needs:
+        scene_dir = Path(task.scene_dir)
+        return load_walls(scene_dir), load_reach(scene_dir / ARTIFACTS["reach"]), []
+    faults = [f for f in task.failed_needs if f.error_type != "SceneError"]
+    if faults:  # a bad file or a bug upstream: not a result
+        raise ProjscoreError(f"not run: {faults[0].stage} failed ({faults[0].error})")
+    # A scene that has no walls or no floor to stand on scores 0 everywhere; that is a result.
+    walls, reach = _empty_scene()
+    return walls, reach, [f"walls/reach could not be built ({task.failed_needs[0].error}): every score is 0"]
+
+
+def prepare(task: SceneTask, config: Config) -> Prepared:
+    """Walls and reach of one scene and its scorer."""
     times: dict[str, float] = {}
-    messages: list[str] = []
     t0 = time.perf_counter()
-    try:
-        # As stored on disk (walls.json rounds), so a fresh run and a resumed one score identical inputs.
-        walls, reach = _walls_and_reach(scene_dir, config)
-    except SceneError as err:
-        # A scene that has no walls or no floor to stand on scores 0 everywhere; that is a result.
-        messages.append(f"walls/reach could not be built ({err}): every score is 0")
-        walls, reach = _empty_scene()
+    walls, reach, messages = _walls_and_reach(task)
     times["walls_and_reach_s"] = time.perf_counter() - t0
     from ...score import PoseScorer
 
@@ -78,7 +83,17 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
         messages.append("no walls: every score is 0")
     if int(reach.reachable().sum()) == 0 and not messages:
         messages.append("empty reachable area: every score is 0")
-    return walls, reach, scorer, messages, times
+    return Prepared(walls, reach, scorer, messages, times)
+
+
+def _reachable_positions(grid, reach: ReachMap) -> int:
+    """Grid points that lie in a reachable reach cell (the poses that cost real scoring work)."""
+    xs, ys = grid.positions()
+    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
+    inside = reach.grid.contains(row, col)
+    ok = np.zeros(xs.shape, dtype=bool)
+    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
+    return int(ok.sum())
 
 
 def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
@@ -104,9 +119,11 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
         messages.append("no pose scores above 0 (no wall in range or none visible)")
     t0 = time.perf_counter()
     digest = results_config_hash(config)
-    save_score_grid(scene_dir / "scores.npz", grid, digest)
-    save_surfaces(scene_dir / "surfaces.parquet", table)
-    write_heatmap(scene_dir / "heatmap.png", grid, walls, reach, title=f"{task.key}: best score over yaws")
+    save_score_grid(scene_dir / ARTIFACTS["scores"], grid, digest)
+    save_surfaces(scene_dir / ARTIFACTS["surfaces"], table)
+    write_heatmap(
+        scene_dir / ARTIFACTS["heatmap"], grid, walls, reach, title=f"{task.key}: best score over yaws"
+    )
     times["write_s"] = time.perf_counter() - t0
 
     h, w = grid.score.shape[:2]
@@ -129,7 +146,7 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
         "surfaces": len(table),
         "message": "; ".join(messages),
     }
-    write_json_atomic(scene_dir / "timing.json", timing)
+    write_json_atomic(scene_dir / ARTIFACTS["timing"], timing)
     return {
         "positions": n_pos,
         "poses": int(poses),
@@ -140,71 +157,61 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     }
 
 
-def run(task: SceneTask, config: Config) -> dict:
+def run(task: SceneTask, config: Config, prepared: Prepared) -> dict:
     """Score every pose of one scene and write its artifacts; returns counts and seconds."""
-    walls, reach, scorer, messages, times = _prepare(task, config)
+    times = dict(prepared.times)
     t0 = time.perf_counter()
-    grid, table = _score_rows(task, config, scorer, reach, None)
+    grid, table = _score_rows(task, config, prepared.scorer, prepared.reach, None)
     times["score_s"] = time.perf_counter() - t0
-    return _write(task, config, grid, table, walls, reach, messages, times)
+    return _write(task, config, grid, table, prepared.walls, prepared.reach, list(prepared.messages), times)
 
 
-# ------------------------------------------------ chunks of grid rows (projscore.pipeline.engine protocol)
+# ------------------------------------------------ chunks of grid rows
 
 
-def chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
+def chunks(task: SceneTask, config: Config, prepared: Prepared) -> list[tuple[int, int]]:
     """Row ranges of ``config.batch.chunk_rows`` grid rows ([] = score the scene whole)."""
-    if config.batch.chunk_rows <= 0:
-        return []
-    try:
-        _, reach = _walls_and_reach(Path(task.scene_dir), config)
-    except SceneError:
-        return []  # nothing to split: run() writes the all-zero result
+    if config.batch.chunk_rows <= 0 or task.failed_needs:
+        return []  # nothing to split for the all-zero result
     from ...score import grid_spec
 
-    _, (h, _w) = grid_spec(reach, config.score.step_m)
+    _, (h, _w) = grid_spec(prepared.reach, config.score.step_m)
     step = int(config.batch.chunk_rows)
     return [(r, min(h, r + step)) for r in range(0, h, step)] if h > step else []
 
 
-def run_chunk(task: SceneTask, config: Config, chunk: tuple[int, int]) -> dict:
+def run_chunk(task: SceneTask, config: Config, chunk: tuple[int, int], prepared: Prepared) -> dict:
     """Score grid rows ``chunk[0]:chunk[1]``; writes nothing."""
-    walls, reach, scorer, messages, times = _prepare(task, config)
     t0 = time.perf_counter()
-    grid, table = _score_rows(task, config, scorer, reach, slice(*chunk))
-    times["score_s"] = time.perf_counter() - t0
-    return {"grid": grid, "table": table, "messages": messages, "times": times}
+    grid, table = _score_rows(task, config, prepared.scorer, prepared.reach, slice(*chunk))
+    return {"grid": grid, "table": table, "score_s": time.perf_counter() - t0}
 
 
-def merge(task: SceneTask, config: Config, parts: list[dict]) -> dict:
+def merge(task: SceneTask, config: Config, parts: list[dict], prepared: Prepared) -> dict:
     """Join the chunks (in row order) into the same artifacts a whole-scene run writes."""
     import dataclasses
 
     import pandas as pd
 
-    walls, reach = _walls_and_reach(Path(task.scene_dir), config)
     first = parts[0]["grid"]
     score = np.maximum.reduce([p["grid"].score for p in parts])  # rows outside a chunk are 0 ...
     wall_id = np.maximum.reduce([p["grid"].wall_id for p in parts])  # ... and -1
     grid = dataclasses.replace(first, score=score, wall_id=wall_id)
     table = pd.concat([p["table"] for p in parts], ignore_index=True)
-    times = {k: sum(p["times"].get(k, 0.0) for p in parts) for k in parts[0]["times"]}
-    return _write(task, config, grid, table, walls, reach, list(parts[0]["messages"]), times)
+    times = {**prepared.times, "score_s": sum(p["score_s"] for p in parts)}
+    return _write(task, config, grid, table, prepared.walls, prepared.reach, list(prepared.messages), times)
 
 
-run.chunks = chunks
-run.run_chunk = run_chunk
-run.merge = merge
-
-
-def scores_are_fresh(task: SceneTask, config: Config) -> bool:
-    """False when walls or reach were rewritten after ``scores.npz`` (by the walls or reach command)."""
-    scene_dir = Path(task.scene_dir)
-    made = (scene_dir / "scores.npz").stat().st_mtime
-    return all(
-        not p.is_file() or p.stat().st_mtime <= made
-        for p in (scene_dir / "walls.json", scene_dir / "reach.npz")
-    )
-
-
-run.is_fresh = scores_are_fresh
+STAGE = Stage(
+    name="score",
+    run=run,
+    inputs=("walls", "walls_cells", "reach"),
+    outputs=("scores", "surfaces", "heatmap", "timing"),
+    config_sections=("score", "projector"),
+    needs=("walls", "reach"),
+    accepts_failed_needs=True,
+    prepare=prepare,
+    chunks=chunks,
+    run_chunk=run_chunk,
+    merge=merge,
+)

@@ -1,0 +1,159 @@
+"""What a stage is: a declaration the batch engine, the manifest and resume work from.
+
+A :class:`Stage` names the artifacts it reads and writes, the config sections
+its results depend on, the stages whose artifacts it reads (``needs``) and the
+functions that do the work for one scene.  Nothing else about a stage is
+looked up anywhere: the engine (:func:`projscore.pipeline.engine.run_stage`)
+calls ``run`` (or ``chunks`` / ``run_chunk`` / ``merge``), checks the declared
+outputs, and records the stage's hash in the run manifest.
+
+Freshness is one rule (:func:`stage_config_hash`, :meth:`Stage.input_paths`): a
+scene's stage is up to date when its declared outputs exist and the hash of its
+declared config sections (with the task's parameters) and the fingerprint of
+its input files equal what the manifest recorded when it last ran.
+
+Stages are registered by name in :data:`STAGES` (import paths, loaded on first
+use, so that a command imports only the stages it runs).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..config import config_hash, to_dict
+from ..errors import ConfigError
+from ..io.scene_folder import ARTIFACTS, SceneFolder
+
+
+@dataclass(frozen=True)
+class NeedFailure:
+    """A needed stage that failed for a scene (what a dependent stage is told)."""
+
+    stage: str
+    error: str
+    """The one-line reason recorded for it."""
+    error_type: str
+    """Class name of the error (``SceneError``: the scene cannot be processed; a result, not a fault)."""
+
+
+@dataclass(frozen=True)
+class SceneTask:
+    """One scene for one stage."""
+
+    dataset: str
+    """Dataset (profile) name, e.g. ``scannet``."""
+    scene_id: str
+    scene_dir: Path
+    """The scene's folder: ``RUN/<dataset>/<scene folder>`` (see :class:`~projscore.io.scene_folder.SceneFolder`)."""
+    params: tuple[tuple[str, Any], ...] = ()
+    """Stage-specific parameters (hashable key/value pairs); names starting with ``_`` are presentation
+    only and do not take part in the resume check."""
+    inputs: tuple[Path, ...] = ()
+    """Input files outside the run layout (e.g. a dataset's scan files), besides the stage's declared
+    input artifacts; their bytes decide, with those, whether the stage's artifacts are up to date."""
+    failed_needs: tuple[NeedFailure, ...] = ()
+    """Needed stages that failed for this scene (set by the engine; only for stages that accept them)."""
+
+    @property
+    def key(self) -> str:
+        return f"{self.dataset}/{self.scene_id}"
+
+    def param(self, name: str, default: Any = None) -> Any:
+        return dict(self.params).get(name, default)
+
+
+def artifact_file(name: str) -> str:
+    """The file name of an artifact (a key of ``ARTIFACTS``); any other name is a file name already."""
+    return ARTIFACTS.get(name, name)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: its declaration and the module-level functions that run it for one scene.
+
+    Functions must be module-level (Dask workers import them by name).  With ``prepare``,
+    every function gets its result as a last argument: ``run(task, config, prepared)``,
+    ``chunks(task, config, prepared)``, ``run_chunk(task, config, chunk, prepared)`` and
+    ``merge(task, config, parts, prepared)``; a worker process computes it once per
+    (stage, scene, config, input fingerprint) and keeps it while it works on that scene.
+    """
+
+    name: str
+    """Name in the manifest and on the command line, e.g. ``score``."""
+    run: Callable[..., dict]
+    """``run(task, config[, prepared]) -> dict``: read the inputs, write the outputs, return small facts."""
+    outputs: tuple[str, ...]
+    """Artifacts it writes (keys of ``io.scene_folder.ARTIFACTS``; other names are file names)."""
+    inputs: tuple[str, ...] = ()
+    """Artifacts of the scene folder it reads (whose bytes enter the freshness check)."""
+    config_sections: tuple[str, ...] = ()
+    """Names of the :class:`~projscore.config.Config` fields its results depend on, e.g. ``("walls", "seed")``."""
+    needs: tuple[str, ...] = ()
+    """Stages that write its input artifacts; :func:`~projscore.pipeline.graph.run_pipeline` runs them first."""
+    accepts_failed_needs: bool = False
+    """False: a scene whose needed stage failed fails here too, without running.  True: ``run`` is called
+    with ``task.failed_needs`` set and decides (the score stage writes an all-zero result)."""
+    prepare: Callable[..., Any] | None = None
+    """``prepare(task, config) -> object``: shared inputs of one scene, loaded once per worker."""
+    chunks: Callable[..., list] | None = None
+    """``chunks(task, config[, prepared]) -> list``: pieces of one scene ([] = run it whole)."""
+    run_chunk: Callable[..., Any] | None = None
+    """``run_chunk(task, config, chunk[, prepared]) -> part``: computes one piece, writes nothing."""
+    merge: Callable[..., dict] | None = None
+    """``merge(task, config, parts[, prepared]) -> dict``: parts in chunk order; writes the outputs."""
+
+    def __post_init__(self) -> None:
+        chunked = (self.chunks, self.run_chunk, self.merge)
+        if any(f is not None for f in chunked) and not all(f is not None for f in chunked):
+            raise ValueError(f"stage {self.name}: chunks, run_chunk and merge come together")
+
+    @property
+    def chunked(self) -> bool:
+        return self.chunks is not None
+
+    def output_files(self) -> tuple[str, ...]:
+        return tuple(artifact_file(a) for a in self.outputs)
+
+    def input_paths(self, task: SceneTask) -> tuple[Path, ...]:
+        """Every file whose bytes decide the stage's result for ``task``, in a fixed order."""
+        folder = Path(task.scene_dir)
+        return (*(folder / artifact_file(a) for a in self.inputs), *map(Path, task.inputs))
+
+    def missing_outputs(self, task: SceneTask) -> list[str]:
+        return [name for name in self.output_files() if not (Path(task.scene_dir) / name).is_file()]
+
+
+def stage_config_hash(stage: Stage, config: Any) -> str:
+    """16 hex digits over the stage's declared config sections (and its name)."""
+    unknown = [name for name in stage.config_sections if not hasattr(config, name)]
+    if unknown:
+        raise ConfigError(f"stage {stage.name} depends on unknown config section(s) {', '.join(unknown)}")
+    sections = {name: to_dict(getattr(config, name)) for name in stage.config_sections}
+    return config_hash({"stage": stage.name, "sections": sections})
+
+
+def scene_tasks_of(folders: list[SceneFolder], **kwargs: Any) -> list[SceneTask]:
+    """One task per scene folder."""
+    return [SceneTask(f.dataset, f.scene_id, f.dir, **kwargs) for f in folders]
+
+
+STAGES: dict[str, str] = {
+    "synth": "projscore.pipeline.stages.synth:STAGE",
+    "build-maps": "projscore.pipeline.stages.build_maps:STAGE",
+    "walls": "projscore.pipeline.stages.walls:STAGE",
+    "reach": "projscore.pipeline.stages.reach:STAGE",
+    "score": "projscore.pipeline.stages.score:STAGE",
+}
+"""Stage name -> ``module:attribute`` of its :class:`Stage`."""
+
+
+def get_stage(name: str) -> Stage:
+    """The stage registered under ``name``."""
+    if name not in STAGES:
+        raise ConfigError(f"unknown stage '{name}'; known: {', '.join(STAGES)}")
+    module, attr = STAGES[name].split(":")
+    return getattr(importlib.import_module(module), attr)
