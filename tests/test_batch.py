@@ -2,7 +2,7 @@
 
 The mode comparison runs the real build-maps stage (``projscore.pipeline.stages.build_maps``)
 on box rooms (``tests/rooms.py``) written in the ScanNet export layout.  The
-other tests use ``build_map_stage`` below, a compact stage of the same kind: it
+other tests use ``BUILD_MAP`` below, a compact stage of the same kind: it
 reads a labelled scan file, builds the NDT map with ``projscore.ndt`` and writes
 ``map.npz`` and ``summary.json`` through ``projscore.io``.
 """
@@ -22,8 +22,9 @@ from projscore.errors import SceneError
 from projscore.io import TMP_MARK, read_json, read_npz, write_json_atomic, write_npz_atomic
 from projscore.io.maps import load_voxel_map, save_voxel_map
 from projscore.ndt import build_voxel_map
-from projscore.pipeline.engine import WORKER_DIED, SceneTask, run_stage
+from projscore.pipeline.engine import WORKER_DIED, run_stage
 from projscore.pipeline.manifest import RunManifest, fingerprint_inputs
+from projscore.pipeline.stage import SceneTask, Stage
 from projscore.types import LabelledPoints
 
 OUTPUTS = ("map.npz", "summary.json")
@@ -59,8 +60,7 @@ def faulty_stage(task: SceneTask, config: Config) -> dict:
     return build_map_stage(task, config)
 
 
-def _part_sum(task: SceneTask, config: Config, rows: tuple[int, int]) -> np.ndarray:
-    scan = read_npz(task.inputs[0])
+def _part_sum(task: SceneTask, config: Config, rows: tuple[int, int], scan: dict) -> np.ndarray:
     xyz = scan["xyz"].astype(np.float64)
     lo, hi = rows
     # A per-row reduction over the points (order-fixed), standing in for a row-chunked score grid.
@@ -68,25 +68,41 @@ def _part_sum(task: SceneTask, config: Config, rows: tuple[int, int]) -> np.ndar
     return np.array([np.sort(xyz[y_cell == r, 0] * xyz[y_cell == r, 2]).sum() for r in range(lo, hi)])
 
 
-def chunked_stage(task: SceneTask, config: Config) -> dict:
-    merged = chunked_stage.merge(task, config, [_part_sum(task, config, (0, 8))])
-    return merged
+PREPARE_CALLS: list[str] = []
+"""Scenes whose inputs this process prepared (one entry per prepare call)."""
 
 
-def _chunks(task: SceneTask, config: Config) -> list[tuple[int, int]]:
+def _read_scan(task: SceneTask, config: Config) -> dict:
+    PREPARE_CALLS.append(task.key)
+    return read_npz(task.inputs[0])
+
+
+def rows_stage(task: SceneTask, config: Config, scan: dict) -> dict:
+    return _merge(task, config, [_part_sum(task, config, (0, 8), scan)], scan)
+
+
+def _chunks(task: SceneTask, config: Config, scan: dict) -> list[tuple[int, int]]:
     rows = config.batch.chunk_rows
     return [(lo, min(lo + rows, 8)) for lo in range(0, 8, rows)] if rows > 0 else []
 
 
-def _merge(task: SceneTask, config: Config, parts: list[np.ndarray]) -> dict:
+def _merge(task: SceneTask, config: Config, parts: list[np.ndarray], scan: dict) -> dict:
     rows = np.concatenate(parts)
     write_npz_atomic(Path(task.scene_dir) / "rows.npz", {"row_sum": rows, "n_parts": np.array(len(parts))})
-    return {"rows": int(rows.size)}
+    return {"rows": int(rows.size), "prepared": PREPARE_CALLS.count(task.key)}
 
 
-chunked_stage.chunks = _chunks  # type: ignore[attr-defined]
-chunked_stage.run_chunk = _part_sum  # type: ignore[attr-defined]
-chunked_stage.merge = _merge  # type: ignore[attr-defined]
+BUILD_MAP = Stage("build-maps", build_map_stage, outputs=OUTPUTS, config_sections=("ndt",))
+FAULTY = Stage("build-maps", faulty_stage, outputs=OUTPUTS, config_sections=("ndt",))
+ROWS = Stage(
+    "rows",
+    rows_stage,
+    outputs=("rows.npz",),
+    prepare=_read_scan,
+    chunks=_chunks,
+    run_chunk=_part_sum,
+    merge=_merge,
+)
 
 
 # ------------------------------------------------------------------ suite
@@ -109,7 +125,6 @@ def make_suite(root: Path, n: int = 4, spacing: float = 0.04, params: dict[int, 
                 scene_dir=root / "run" / "test" / f"room{i}",
                 params=tuple(sorted((params or {}).get(i, {}).items())),
                 inputs=(scan,),
-                outputs=OUTPUTS,
             )
         )
     return tasks
@@ -169,9 +184,7 @@ def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> No
         }.items():
             run_dir = tmp_path / mode
             tasks = build_maps.scene_tasks("scannet-export", data, run_dir)
-            report = run_stage(
-                "build-maps", tasks, build_maps.run, cfg, run_dir=run_dir, progress=False, **kwargs
-            )
+            report = run_stage(build_maps.STAGE, tasks, cfg, run_dir=run_dir, progress=False, **kwargs)
             assert report.ok and sorted(report.done) == [f"scannet-export/{n}" for n in names], (
                 report.summary()
             )
@@ -189,7 +202,7 @@ def test_serial_local_and_address_give_identical_artifacts(tmp_path: Path) -> No
 def test_manifest_records_every_scene(tmp_path: Path) -> None:
     cfg = load_config()
     tasks = make_suite(tmp_path, n=2)
-    run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    run_stage(BUILD_MAP, tasks, cfg, run_dir=tmp_path / "run", progress=False)
     data = read_json(tmp_path / "run" / "manifest.json")
     assert data["schema"] == "manifest/1"
     for task in tasks:
@@ -206,9 +219,7 @@ def test_fault_isolation_under_two_workers(tmp_path: Path) -> None:
     cfg = load_config()
     modes = {1: {"mode": "user"}, 2: {"mode": "bug"}, 3: {"mode": "die"}}
     tasks = make_suite(tmp_path, n=6, params=modes)
-    report = run_stage(
-        "build-maps", tasks, faulty_stage, cfg, run_dir=tmp_path / "run", workers=2, progress=False
-    )
+    report = run_stage(FAULTY, tasks, cfg, run_dir=tmp_path / "run", workers=2, progress=False)
     assert sorted(report.done) == ["test/room0", "test/room4", "test/room5"]
     assert report.failed["test/room1"] == "scene test/room1: no walls found"
     assert report.failed["test/room2"] == "internal error: KeyError: 'missing'"
@@ -221,7 +232,7 @@ def test_fault_isolation_under_two_workers(tmp_path: Path) -> None:
     assert "KeyError" in manifest.get("test/room2", "build-maps")["traceback"].splitlines()[-1]
     # The good scenes are exactly what a serial run of the good scenes writes.
     good = [t for t in make_suite(tmp_path / "ref", n=6) if t.scene_id in ("room0", "room4", "room5")]
-    run_stage("build-maps", good, build_map_stage, cfg, run_dir=tmp_path / "ref" / "run", progress=False)
+    run_stage(BUILD_MAP, good, cfg, run_dir=tmp_path / "ref" / "run", progress=False)
     assert artifacts(tmp_path / "run") == artifacts(tmp_path / "ref" / "run")
 
 
@@ -243,7 +254,9 @@ def worker_facts_stage(task: SceneTask, config: Config) -> dict:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fork server is used on Linux only")
 def test_local_workers_are_forked_from_a_server_with_profiler_off(tmp_path: Path) -> None:
     tasks = [SceneTask("test", f"s{i}", tmp_path / "run" / "test" / f"s{i}") for i in range(4)]
-    report = run_stage("facts", tasks, worker_facts_stage, load_config(), workers=2, progress=False)
+    report = run_stage(
+        Stage("facts", worker_facts_stage, outputs=()), tasks, load_config(), workers=2, progress=False
+    )
     facts = list(report.done.values())
     assert len(facts) == 4 and len({f["pid"] for f in facts}) == 2
     assert all(f["ppid"] != os.getpid() for f in facts)  # children of the fork server, not of this process
@@ -254,7 +267,7 @@ def test_local_workers_are_forked_from_a_server_with_profiler_off(tmp_path: Path
 def test_serial_fault_isolation(tmp_path: Path) -> None:
     cfg = load_config()
     tasks = make_suite(tmp_path, n=3, params={0: {"mode": "bug"}, 1: {"mode": "user"}})
-    report = run_stage("build-maps", tasks, faulty_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    report = run_stage(FAULTY, tasks, cfg, run_dir=tmp_path / "run", progress=False)
     assert sorted(report.done) == ["test/room2"] and sorted(report.failed) == ["test/room0", "test/room1"]
 
 
@@ -262,11 +275,11 @@ def test_resume_skips_up_to_date_and_redoes_changed(tmp_path: Path) -> None:
     cfg = load_config()
     run_dir = tmp_path / "run"
     tasks = make_suite(tmp_path, n=4)
-    first = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    first = run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     assert len(first.done) == 4
     reference = artifacts(run_dir)
 
-    again = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    again = run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     assert len(again.skipped) == 4 and not again.done
     assert RunManifest.load(run_dir).get("test/room0", "build-maps")["status"] == "skipped"
 
@@ -278,7 +291,7 @@ def test_resume_skips_up_to_date_and_redoes_changed(tmp_path: Path) -> None:
     (tasks[2].scene_dir / "summary.json").unlink()
     stale = tasks[3].scene_dir / f".map{TMP_MARK}deadbeef.npz"
     stale.write_bytes(b"half a file")
-    third = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    third = run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     assert sorted(third.done) == ["test/room1", "test/room2"]
     assert sorted(third.skipped) == ["test/room0", "test/room3"]
     assert not stale.exists()
@@ -288,16 +301,9 @@ def test_resume_skips_up_to_date_and_redoes_changed(tmp_path: Path) -> None:
 
     # Another config hash redoes everything; so does force.
     other = load_config(overrides={"ndt.voxel_size_m": 0.2})
-    assert (
-        len(run_stage("build-maps", tasks, build_map_stage, other, run_dir=run_dir, progress=False).done) == 4
-    )
-    assert (
-        len(run_stage("build-maps", tasks, build_map_stage, other, run_dir=run_dir, progress=False).skipped)
-        == 4
-    )
-    forced = run_stage(
-        "build-maps", tasks, build_map_stage, other, run_dir=run_dir, force=True, progress=False
-    )
+    assert len(run_stage(BUILD_MAP, tasks, other, run_dir=run_dir, progress=False).done) == 4
+    assert len(run_stage(BUILD_MAP, tasks, other, run_dir=run_dir, progress=False).skipped) == 4
+    forced = run_stage(BUILD_MAP, tasks, other, run_dir=run_dir, force=True, progress=False)
     assert len(forced.done) == 4
 
 
@@ -305,13 +311,13 @@ def test_failed_and_pending_scenes_are_redone(tmp_path: Path) -> None:
     cfg = load_config()
     run_dir = tmp_path / "run"
     tasks = make_suite(tmp_path, n=2)
-    run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     manifest = RunManifest.load(run_dir)
     entry = dict(manifest.get("test/room0", "build-maps"))
     manifest.set("test/room0", "build-maps", {**entry, "status": "pending"})
     manifest.set("test/room1", "build-maps", {**entry, "status": "failed", "error": "x"})
     manifest.save()
-    report = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    report = run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     assert sorted(report.done) == ["test/room0", "test/room1"]
 
 
@@ -320,7 +326,7 @@ def test_missing_input_fails_the_scene_and_is_never_skipped(tmp_path: Path) -> N
     tasks = make_suite(tmp_path, n=2)
     tasks[0].inputs[0].unlink()
     run_dir = tmp_path / "run"
-    report = run_stage("build-maps", tasks, build_map_stage, cfg, run_dir=run_dir, progress=False)
+    report = run_stage(BUILD_MAP, tasks, cfg, run_dir=run_dir, progress=False)
     assert report.failed["test/room0"].endswith("room0.npz: file not found")
     assert RunManifest.load(run_dir).get("test/room0", "build-maps")["input_fingerprint"] is None
 
@@ -328,10 +334,8 @@ def test_missing_input_fails_the_scene_and_is_never_skipped(tmp_path: Path) -> N
 def test_stage_that_forgets_an_output_fails(tmp_path: Path) -> None:
     cfg = load_config()
     task = make_suite(tmp_path, n=1)[0]
-    task = SceneTask(
-        task.dataset, task.scene_id, task.scene_dir, inputs=task.inputs, outputs=(*OUTPUTS, "x.npz")
-    )
-    report = run_stage("build-maps", [task], build_map_stage, cfg, run_dir=tmp_path / "run", progress=False)
+    stage = Stage("build-maps", build_map_stage, outputs=(*OUTPUTS, "x.npz"))
+    report = run_stage(stage, [task], cfg, run_dir=tmp_path / "run", progress=False)
     assert report.failed[task.key] == "internal error: RuntimeError: stage finished without writing x.npz"
 
 
@@ -342,12 +346,13 @@ def test_chunked_stage_matches_unchunked(tmp_path: Path, workers: int) -> None:
     out = {}
     for name, cfg in {"whole": whole_cfg, "chunked": chunk_cfg}.items():
         tasks = make_suite(tmp_path / name, n=3, spacing=0.08)
-        tasks = [
-            SceneTask(t.dataset, t.scene_id, t.scene_dir, inputs=t.inputs, outputs=("rows.npz",))
-            for t in tasks
-        ]
-        report = run_stage("rows", tasks, chunked_stage, cfg, workers=workers, progress=False)
+        PREPARE_CALLS.clear()
+        report = run_stage(ROWS, tasks, cfg, workers=workers, progress=False)
         assert report.ok, report.summary()
+        if workers == 1:  # one prepare per scene, not one per chunk (on Dask: at most one per worker)
+            assert all(info["prepared"] == 1 for info in report.done.values()), report.done
+        else:  # without it each of a scene's five jobs (plan, three chunks, merge) would prepare
+            assert all(1 <= info["prepared"] <= 3 for info in report.done.values()), report.done
         out[name] = {t.key: read_npz(t.scene_dir / "rows.npz") for t in tasks}
     for key, whole in out["whole"].items():
         chunked = out["chunked"][key]
@@ -364,8 +369,8 @@ def test_duplicate_keys_and_bad_worker_count_are_rejected(tmp_path: Path) -> Non
     cfg = load_config()
     task = make_suite(tmp_path, n=1)[0]
     with pytest.raises(ValueError, match="duplicate"):
-        run_stage("build-maps", [task, task], build_map_stage, cfg, progress=False)
+        run_stage(BUILD_MAP, [task, task], cfg, progress=False)
     from projscore.errors import ConfigError
 
     with pytest.raises(ConfigError, match="at least 1"):
-        run_stage("build-maps", [task], build_map_stage, cfg, workers=0, progress=False)
+        run_stage(BUILD_MAP, [task], cfg, workers=0, progress=False)

@@ -20,12 +20,12 @@ from pathlib import Path
 
 import click
 import pytest
-from test_batch import OUTPUTS, artifacts, build_map_stage, make_suite, temporaries
+from test_batch import BUILD_MAP, OUTPUTS, artifacts, build_map_stage, make_suite, temporaries
 
 from projscore.cli._batch import batch_options, batch_overrides, run_and_report
 from projscore.config import Config, load_config
 from projscore.io import read_json
-from projscore.pipeline.engine import SceneTask
+from projscore.pipeline.stage import SceneTask, Stage
 
 TESTS = Path(__file__).resolve().parent
 N_SCENES = 7
@@ -42,6 +42,9 @@ def slow_build_map_stage(task: SceneTask, config: Config) -> dict:
     return build_map_stage(task, config)
 
 
+SLOW_BUILD_MAP = Stage("build-maps", slow_build_map_stage, outputs=OUTPUTS, config_sections=("ndt",))
+
+
 @click.command()
 @click.option("--scans", type=click.Path(path_type=Path), required=True)
 @click.option("--run", "run_dir", type=click.Path(path_type=Path), required=True)
@@ -53,11 +56,11 @@ def crash_cli(
     cfg = load_config(overrides=batch_overrides(workers, scheduler))
     params = (("hold", hold),) if hold else ()
     tasks = [
-        SceneTask("test", p.stem, run_dir / "test" / p.stem, params=params, inputs=(p,), outputs=OUTPUTS)
+        SceneTask("test", p.stem, run_dir / "test" / p.stem, params=params, inputs=(p,))
         for p in sorted(scans.glob("*.npz"))
     ]
-    stage = slow_build_map_stage if hold else build_map_stage
-    sys.exit(run_and_report("build-maps", tasks, stage, cfg, run_dir, force=force, progress=False))
+    stage = SLOW_BUILD_MAP if hold else BUILD_MAP
+    sys.exit(run_and_report([stage], tasks, cfg, run_dir, force=force, progress=False))
 
 
 def _command(scans: Path, run_dir: Path, *extra: str) -> list[str]:

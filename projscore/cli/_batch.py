@@ -23,7 +23,7 @@ import click
 from ..config import Config
 from ..pipeline.engine import StageReport
 from ..pipeline.graph import run_pipeline
-from ..pipeline.stage import SceneTask
+from ..pipeline.stage import SceneTask, Stage
 
 
 def batch_options(fn: Callable) -> Callable:
@@ -70,7 +70,7 @@ def print_report(report: StageReport, describe: Callable[[dict[str, Any]], str] 
 
 
 def run_and_report(
-    stages: Sequence[str],
+    stages: Sequence[str | Stage],
     tasks: Sequence[SceneTask],
     config: Config,
     run_dir: str | Path | None,
@@ -86,6 +86,7 @@ def run_and_report(
     scene of any stage failed (the failures are on stderr, one line per scene, and in
     ``RUN/manifest.json``), :data:`INTERRUPTED` after Ctrl-C.
     """
+    names = [s if isinstance(s, str) else s.name for s in stages]
     try:
         reports = run_pipeline(
             stages,
@@ -94,13 +95,13 @@ def run_and_report(
             run_dir=run_dir,
             force=force,
             progress=progress,
-            on_report=lambda r: print_report(r, describe if r.stage in stages else None),
+            on_report=lambda r: print_report(r, describe if r.stage in names else None),
         )
     except KeyboardInterrupt:
         click.echo(
-            f"\n{stages[-1]}: interrupted; the scenes finished so far are kept, "
+            f"\n{names[-1]}: interrupted; the scenes finished so far are kept, "
             "and the same command resumes the run",
             err=True,
         )
         return INTERRUPTED
-    return 0 if all(r.ok for r in reports if r.stage in stages) else 1
+    return 0 if all(r.ok for r in reports if r.stage in names) else 1

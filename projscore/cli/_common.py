@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 
-from ..config import BatchConfig, Config, config_hash, dump_config, load_config
-from ..io import write_text_atomic
+from ..config import Config, load_config
+from ..pipeline.run_config import write_run_config
+
+__all__ = ["config_option", "parse_scenes", "parse_xy", "resolve_config", "run_config", "write_run_config"]
 
 
 def config_option(fn: Callable) -> Callable:
@@ -57,20 +58,6 @@ def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any
 def parse_scenes(scenes: str | None) -> list[str] | None:
     """``a,b`` -> ``["a", "b"]``; None or empty -> None (every scene)."""
     return [s.strip() for s in scenes.split(",") if s.strip()] if scenes else None
-
-
-def write_run_config(run_dir: Path, cfg: Config) -> str:
-    """Write ``RUN/config.yaml`` (the resolved config with its hash); return the hash.
-
-    The ``batch`` section (how many workers, which scheduler) is written as its
-    defaults: it does not change any result, and a later stage that reads this
-    file should not inherit another command's worker count.
-    """
-    cfg = dataclasses.replace(cfg, batch=BatchConfig())
-    digest = config_hash(cfg)
-    Path(run_dir).mkdir(parents=True, exist_ok=True)
-    write_text_atomic(Path(run_dir) / "config.yaml", f"# config hash: {digest}\n" + dump_config(cfg))
-    return digest
 
 
 def parse_xy(text: str, name: str) -> tuple[float, float]:

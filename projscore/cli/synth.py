@@ -5,11 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-from tqdm import tqdm
 
 from ..errors import ConfigError
+from ..pipeline.stages.synth import run_synth
 from ..synth.generator import PROFILES
-from ..synth.suite import plan, plan_suite, run
+from ..synth.suite import plan, plan_suite
+from ._batch import INTERRUPTED
 from ._common import config_option, resolve_config, seed_option
 
 
@@ -22,10 +23,14 @@ from ._common import config_option, resolve_config, seed_option
     type=click.Path(file_okay=False, path_type=Path),
     default=Path("datasets/synthetic"),
     show_default=True,
-    help="Output root; scenes go to OUT/<profile>/<scene>.",
+    help="Output root; scenes go to OUT/<profile>/<scene> (build-maps --root OUT/<profile>).",
 )
 @click.option(
-    "--workers", type=int, default=1, show_default=True, help="Scenes generated in parallel processes."
+    "--workers",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="1 = serial; N > 1 = a local Dask cluster of N worker processes.",
 )
 @click.option("--force", is_flag=True, help="Regenerate scenes that are already complete.")
 @click.option(
@@ -42,10 +47,11 @@ def command(profile, scenes, suite, out, workers, force, pictures, seed, config_
     if suite is None and profile is None:
         raise ConfigError("give --profile hypersim|scannet|morphia or --suite default")
     jobs = plan_suite(suite, cfg.seed) if suite else plan(profile, scenes, cfg.seed)
-    with tqdm(total=len(jobs), desc="synth", unit="scene") as bar:
-        report = run(
-            jobs, out, cfg.synth, workers=max(1, workers), force=force, on_done=lambda _: bar.update()
-        )
+    try:
+        report = run_synth(jobs, out, cfg, workers=workers, force=force)
+    except KeyboardInterrupt:
+        click.echo("\nsynth: interrupted; the scenes finished so far are kept", err=True)
+        raise SystemExit(INTERRUPTED) from None
     click.echo(
         f"synth: {len(report.done)} written, {len(report.skipped)} already complete, "
         f"{len(report.failed)} failed -> {out}"

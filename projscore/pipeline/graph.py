@@ -17,29 +17,33 @@ from ..config import Config
 from ..errors import ConfigError
 from .engine import DaskSession, StageReport, run_stage
 from .lock import run_lock
-from .stage import NeedFailure, SceneTask, get_stage
+from .stage import NeedFailure, SceneTask, Stage, get_stage
 
 
-def stage_order(targets: Sequence[str]) -> list[str]:
-    """``targets`` and every stage they need, each once, needed stages first."""
-    order: list[str] = []
+def _resolve(stage: str | Stage) -> Stage:
+    return get_stage(stage) if isinstance(stage, str) else stage
 
-    def visit(name: str, path: tuple[str, ...]) -> None:
-        if name in path:
-            raise ConfigError(f"stage needs form a cycle: {' -> '.join((*path, name))}")
-        if name in order:
+
+def stage_order(targets: Sequence[str | Stage]) -> list[Stage]:
+    """``targets`` (names or stages) and every stage they need, each once, needed stages first."""
+    order: list[Stage] = []
+
+    def visit(stage: Stage, path: tuple[str, ...]) -> None:
+        if stage.name in path:
+            raise ConfigError(f"stage needs form a cycle: {' -> '.join((*path, stage.name))}")
+        if any(s.name == stage.name for s in order):
             return
-        for need in get_stage(name).needs:
-            visit(need, (*path, name))
-        order.append(name)
+        for need in stage.needs:
+            visit(get_stage(need), (*path, stage.name))
+        order.append(stage)
 
     for target in targets:
-        visit(target, ())
+        visit(_resolve(target), ())
     return order
 
 
 def run_pipeline(
-    targets: Sequence[str],
+    targets: Sequence[str | Stage],
     tasks: Sequence[SceneTask],
     config: Config,
     *,
@@ -49,11 +53,13 @@ def run_pipeline(
     force: bool = False,
     progress: bool = True,
     on_report: Callable[[StageReport], None] | None = None,
+    session: DaskSession | None = None,
 ) -> list[StageReport]:
-    """Run ``targets`` (stage names) on ``tasks``, after the stages they need; one report per stage run.
+    """Run ``targets`` (stage names or stages) on ``tasks``, after the stages they need; one report per stage run.
 
     The run folder stays locked for the whole pipeline, and all stages share one Dask
-    client (started only when a stage has work).  ``on_report`` is called after each stage.
+    client (started only when a stage has work; ``session`` to share one with other calls).
+    ``on_report`` is called after each stage.
     """
     order = stage_order(targets)
     n_workers = config.batch.workers if workers is None else int(workers)
@@ -62,26 +68,26 @@ def run_pipeline(
     address = config.batch.scheduler if scheduler is None else scheduler
     failures: dict[str, dict[str, NeedFailure]] = {t.key: {} for t in tasks}
     reports: list[StageReport] = []
-    module = get_stage(order[-1]).run.__module__
+    wanted = {_resolve(t).name for t in targets}
+    module = order[-1].run.__module__
     with (
         run_lock(run_dir) if run_dir is not None else contextlib.nullcontext(),
-        DaskSession(n_workers, address, module) as session,
+        contextlib.nullcontext(session) if session else DaskSession(n_workers, address, module) as session,
     ):
-        for name in order:
-            stage = get_stage(name)
+        for stage in order:
             given = {key: [failed[n] for n in stage.needs if n in failed] for key, failed in failures.items()}
             report = run_stage(
                 stage,
                 tasks,
                 config,
                 run_dir=run_dir,
-                force=force and name in targets,
+                force=force and stage.name in wanted,
                 progress=progress,
                 failed_needs=given,
                 session=session,
             )
             for key, failure in report.failures().items():
-                failures[key][name] = failure
+                failures[key][stage.name] = failure
             reports.append(report)
             if on_report is not None:
                 on_report(report)
