@@ -131,11 +131,11 @@ def make_suite(root: Path, n: int = 4, spacing: float = 0.04, params: dict[int, 
 
 
 def artifacts(run_dir: Path) -> dict[str, bytes]:
-    """Every file of a run except the manifest (which holds timings), by relative path."""
+    """Every file of a run except the manifest (which holds timings) and the lock, by relative path."""
     return {
         str(p.relative_to(run_dir)): p.read_bytes()
         for p in sorted(run_dir.rglob("*"))
-        if p.is_file() and p.name != "manifest.json"
+        if p.is_file() and p.name not in ("manifest.json", ".lock")
     }
 
 

@@ -50,4 +50,6 @@ def test_chunked_scoring_equals_whole(mapped: Path, tmp_path: Path, workers: str
     a, b = _artifacts(whole), _artifacts(chunked)
     assert len(a) == 5 and a == b
     task = find_scene_tasks(chunked)[0]
-    assert len(score_stage.chunks(task, load_config(cfg))) >= 3  # the chunked path really ran in pieces
+    config = load_config(cfg)
+    # The chunked path really ran in pieces.
+    assert len(score_stage.chunks(task, config, score_stage.prepare(task, config))) >= 3

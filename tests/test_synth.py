@@ -15,6 +15,7 @@ from projscore.config import Config, SynthConfig
 from projscore.datasets import get_adapter
 from projscore.errors import InputError
 from projscore.ndt import build_voxel_map
+from projscore.pipeline.stages.synth import run_synth
 from projscore.synth.generator import PROFILES, _obb_overlap, generate_scene, point_in_polygon
 from projscore.synth.ground_truth import (
     read_ground_truth,
@@ -24,10 +25,17 @@ from projscore.synth.ground_truth import (
 )
 from projscore.synth.mesh import build_mesh
 from projscore.synth.scene import Opening, Room, SceneDescription, SceneObject, WallFace
-from projscore.synth.suite import plan, run
+from projscore.synth.suite import plan
 
 SMALL = SynthConfig(image_width_px=48, image_height_px=36, frames_per_camera=6, morphia_points_per_m2=150.0)
 CLEAN = dataclasses.replace(SMALL, scan_noise_scale=0.0, scan_defects=False)
+BOOKKEEPING = ("manifest.json", ".lock")
+"""The synth stage's run files in the output root (timings, the lock), not generated data."""
+
+
+def run(jobs, out: Path, cfg: SynthConfig, workers: int = 1):
+    """The synth stage on ``jobs`` with generator config ``cfg``."""
+    return run_synth(jobs, out, Config(synth=cfg), workers=workers, progress=False)
 
 
 def _hand_scene() -> SceneDescription:
@@ -128,7 +136,11 @@ def test_layouts_are_valid_homes(profile: str) -> None:
 
 
 def _all_bytes(root: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name not in BOOKKEEPING
+    }
 
 
 def test_same_seed_same_bytes_whatever_the_workers(tmp_path: Path) -> None:
@@ -144,6 +156,10 @@ def test_same_seed_same_bytes_whatever_the_workers(tmp_path: Path) -> None:
     assert (tmp_path / "c" / ply).read_bytes() != files_a[ply]
     again = run(jobs, tmp_path / "a", SMALL, workers=1)
     assert len(again.skipped) == len(jobs) and not again.done
+    # Another generator config is another scene: redone, and its bytes change.
+    other = run(jobs[:1], tmp_path / "a", CLEAN)
+    assert list(other.done) == ["scannet/scene0000_00"]
+    assert (tmp_path / "a" / ply).read_bytes() != files_a[ply]
 
 
 def _agreement(root: Path, profile: str, cfg: SynthConfig) -> dict[str, float]:
