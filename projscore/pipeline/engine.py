@@ -291,6 +291,23 @@ class _Run:
             params_hash=base["params_hash"],
         )
 
+    def select(
+        self, tasks: Sequence[SceneTask], failed_needs: Mapping[str, Sequence[NeedFailure]], force: bool
+    ) -> list[SceneTask]:
+        """The tasks to run; the others are recorded as skipped, or failed when a needed stage failed."""
+        todo = []
+        for task in tasks:
+            failures = _failed_needs(self.stage, task, failed_needs, self.manifest)
+            if failures and not self.stage.accepts_failed_needs:
+                self.finish(task, _not_run(failures), save=False)
+                continue
+            task = dataclasses.replace(task, failed_needs=failures)
+            if not force and self.up_to_date(task):
+                self.skip(task)
+            else:
+                todo.append(task)
+        return todo
+
     def skip(self, task: SceneTask) -> None:
         self.report.skipped[task.key] = "up to date"
         if self.manifest is not None:
@@ -823,35 +840,23 @@ def run_stage(
             manifest.clean_stale_temporaries()
         for task in tasks:
             clean_stale_temporaries(task.scene_dir)
-        bar = tqdm(total=len(tasks), desc=stage.name, unit="scene", disable=not progress, leave=False)
-        try:
+        own = session is None
+        with (
+            tqdm(total=len(tasks), desc=stage.name, unit="scene", disable=not progress, leave=False) as bar,
+            DaskSession(n_workers, address, stage.run.__module__)
+            if own
+            else contextlib.nullcontext(session) as session,
+        ):
             run = _Run(stage, config, manifest, bar)
-            todo = []
-            for task in tasks:
-                failures = _failed_needs(stage, task, failed_needs or {}, manifest)
-                if failures and not stage.accepts_failed_needs:
-                    run.finish(task, _not_run(failures), save=False)
-                    continue
-                task = dataclasses.replace(task, failed_needs=failures)
-                if not force and run.up_to_date(task):
-                    run.skip(task)
-                else:
-                    todo.append(task)
+            todo = run.select(tasks, failed_needs or {}, force)
             try:
                 if not todo:
                     run.flush()
-                elif session is not None and session.serial:
-                    _run_serial(run, todo, stage, config)
-                elif session is not None:
-                    _run_dask(run, todo, stage, config, session.client())
-                elif address is None and n_workers == 1:
+                elif session.serial:
                     _run_serial(run, todo, stage, config)
                 else:
-                    with _dask_client(n_workers, address, stage.run.__module__) as client:
-                        _run_dask(run, todo, stage, config, client)
+                    _run_dask(run, todo, stage, config, session.client())
             except KeyboardInterrupt:
                 run.flush()  # keep every scene finished so far; the unfinished ones stay "pending"
                 raise
-        finally:
-            bar.close()
     return run.report
