@@ -29,6 +29,7 @@ ARTIFACTS: dict[str, str] = {
 }
 """Artifact name -> file name inside the scene folder."""
 
+
 def folder_name(scene_id: str) -> str:
     """The folder name of a scene id: ``/`` (as in Hypersim's per-trajectory ``ai_001_001/cam_00``) and
     ``%`` are percent-encoded, so every scene id is one folder and the name maps back exactly."""

@@ -26,7 +26,7 @@ from typing import Any
 
 from ..config import config_hash, to_dict
 from ..errors import ConfigError
-from ..io.scene_folder import ARTIFACTS, SceneFolder
+from ..io.scene_folder import ARTIFACTS
 
 
 @dataclass(frozen=True)
@@ -134,11 +134,6 @@ def stage_config_hash(stage: Stage, config: Any) -> str:
         raise ConfigError(f"stage {stage.name} depends on unknown config section(s) {', '.join(unknown)}")
     sections = {name: to_dict(getattr(config, name)) for name in stage.config_sections}
     return config_hash({"stage": stage.name, "sections": sections})
-
-
-def scene_tasks_of(folders: list[SceneFolder], **kwargs: Any) -> list[SceneTask]:
-    """One task per scene folder."""
-    return [SceneTask(f.dataset, f.scene_id, f.dir, **kwargs) for f in folders]
 
 
 STAGES: dict[str, str] = {
