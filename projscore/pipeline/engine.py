@@ -377,144 +377,165 @@ def _run_dask(run: _Run, todo: list[SceneTask], stage: Stage, config: Config, cl
     only the scene that was actually running is blamed, and a job lost with a
     worker is run once more (``WORKER_DEATH_RETRIES``) before its scene fails.
     """
-    from dask.distributed import as_completed
+    _DaskRun(run, stage, config, client).run(todo)
 
-    chunked = stage.chunked
-    # Largest scenes first (input bytes as the cost estimate): the last scene to start is then a small
-    # one, so workers finish together.  Each scene's artifacts do not depend on the order.
-    todo = sorted(todo, key=lambda task: -_input_bytes(stage, task))
-    queue: deque[tuple] = deque(("plan" if chunked else "whole", task) for task in todo)
-    kind_of: dict[Any, tuple] = {}
-    scene_state: dict[str, dict[str, Any]] = {}
-    finished: set[str] = set()
-    deaths: dict[str, list[str]] = {}
-    # The config goes with every job (it is small): scattered data would die with the last worker
-    # holding it, and every later job would fail with it.
-    stage_config = config
 
-    placed: dict[Any, str] = {}
-    busy: dict[str, int] = {}  # worker address -> jobs given to it and not yet back
+def _lost_outcome(error: str, detail: str) -> dict[str, Any]:
+    return {
+        "ok": False,
+        "value": None,
+        "error": error,
+        "error_type": "InternalError",
+        "traceback": detail,
+        "seconds": 0.0,
+    }
 
-    def free_workers() -> list[str]:
+
+class _DaskRun:
+    """The job queue of one stage on a Dask client: jobs are ``(kind, task, ...)`` tuples.
+
+    Kinds: ``whole`` (a scene in one job), ``plan`` (a chunked scene's chunk list), ``chunk``
+    (with the chunk and its index) and ``merge`` (with the chunk futures, whose parts stay on
+    the workers until the merge needs them).
+    """
+
+    def __init__(self, run: _Run, stage: Stage, config: Config, client: Any) -> None:
+        self.record = run
+        self.stage = stage
+        # The config goes with every job (it is small): scattered data would die with the last worker
+        # holding it, and every later job would fail with it.
+        self.config = config
+        self.client = client
+        self.queue: deque[tuple] = deque()
+        self.kind_of: dict[Any, tuple] = {}
+        self.scene_state: dict[str, dict[str, Any]] = {}
+        self.finished: set[str] = set()
+        self.deaths: dict[str, list[str]] = {}
+        self.placed: dict[Any, str] = {}
+        self.busy: dict[str, int] = {}  # worker address -> jobs given to it and not yet back
+
+    def free_workers(self) -> list[str]:
         """One entry per idle worker thread, least busy workers first."""
         free = []
-        for addr, n in sorted(client.nthreads().items(), key=lambda item: busy.get(item[0], 0)):
-            free.extend([addr] * max(0, n - busy.get(addr, 0)))
+        for addr, n in sorted(self.client.nthreads().items(), key=lambda item: self.busy.get(item[0], 0)):
+            free.extend([addr] * max(0, n - self.busy.get(addr, 0)))
         return free
 
-    def submit(job: tuple, worker: str) -> Any:
+    def submit(self, job: tuple, worker: str) -> Any:
         kind, task = job[0], job[1]
-        name = f"{run.stage}-{kind}-{task.key}-{os.urandom(4).hex()}".replace("/", ":")
+        name = f"{self.stage.name}-{kind}-{task.key}-{os.urandom(4).hex()}".replace("/", ":")
         # Each job goes to an idle worker of our choice, so no job waits behind another on a worker
         # that may die; if that worker is gone by then, any other may take it.
         where = {"key": name, "pure": False, "workers": [worker], "allow_other_workers": True}
+        submit, stage, config = self.client.submit, self.stage, self.config
         if kind == "whole":
-            fut = client.submit(_whole_scene, stage, task, stage_config, **where)
+            fut = submit(_whole_scene, stage, task, config, **where)
         elif kind == "plan":
-            fut = client.submit(_plan_job, stage, task, stage_config, **where)
-        elif kind == "chunk":
-            fingerprint = scene_state[task.key].get("input_fingerprint")
-            fut = client.submit(_chunk_job, stage, task, stage_config, job[2], fingerprint, **where)
-        else:  # merge: the parts stay on the workers until merge needs them
-            fingerprint = scene_state[task.key].get("input_fingerprint")
-            fut = client.submit(_merge_job, stage, task, stage_config, fingerprint, *job[2], **where)
-        kind_of[fut] = job
-        placed[fut] = worker
-        busy[worker] = busy.get(worker, 0) + 1
+            fut = submit(_plan_job, stage, task, config, **where)
+        else:
+            fingerprint = self.scene_state[task.key].get("input_fingerprint")
+            if kind == "chunk":
+                fut = submit(_chunk_job, stage, task, config, job[2], fingerprint, **where)
+            else:  # merge
+                fut = submit(_merge_job, stage, task, config, fingerprint, *job[2], **where)
+        self.kind_of[fut] = job
+        self.placed[fut] = worker
+        self.busy[worker] = self.busy.get(worker, 0) + 1
         return fut
 
-    def fill(ac: Any) -> bool:
+    def fill(self, ac: Any) -> bool:
         """Submit queued jobs to idle workers; True if the manifest was saved (new scenes started)."""
-        free = free_workers() if queue else []
-        if queue and not free and not kind_of:  # every worker is restarting after a death
+        free = self.free_workers() if self.queue else []
+        if self.queue and not free and not self.kind_of:  # every worker is restarting after a death
             try:
-                client.wait_for_workers(1, timeout=6 * SCHEDULER_TIMEOUT_S)
+                self.client.wait_for_workers(1, timeout=6 * SCHEDULER_TIMEOUT_S)
             except (OSError, TimeoutError):
                 raise ProjscoreError(
-                    f"stage {run.stage}: no Dask worker came back after a worker died"
+                    f"stage {self.stage.name}: no Dask worker came back after a worker died"
                 ) from None
-            free = free_workers()
+            free = self.free_workers()
         new = []
-        while queue and len(new) < len(free):
-            job = queue.popleft()
-            if job[1].key not in finished:
+        while self.queue and len(new) < len(free):
+            job = self.queue.popleft()
+            if job[1].key not in self.finished:
                 new.append(job)
         started = [job[1] for job in new if job[0] in ("whole", "plan")]
-        run.start(started)
+        self.record.start(started)
         for job, worker in zip(new, free):
-            ac.add(submit(job, worker))
-        return bool(started) and run.manifest is not None
+            ac.add(self.submit(job, worker))
+        return bool(started) and self.record.manifest is not None
 
-    def finish(task: SceneTask, outcome: dict[str, Any]) -> None:
-        finished.add(task.key)
-        scene_state.pop(task.key, None)  # drops the chunk futures, so their parts leave the workers
-        run.finish(task, outcome, save=False)
+    def finish(self, task: SceneTask, outcome: dict[str, Any]) -> None:
+        self.finished.add(task.key)
+        self.scene_state.pop(task.key, None)  # drops the chunk futures, so their parts leave the workers
+        self.record.finish(task, outcome, save=False)
 
-    def handle(job: tuple, fut: Any, outcome: dict[str, Any]) -> None:
+    def handle(self, job: tuple, fut: Any, outcome: dict[str, Any]) -> None:
         kind, task = job[0], job[1]
         if kind == "whole":
-            finish(task, outcome)
+            self.finish(task, outcome)
             return
-        state = scene_state.setdefault(task.key, {"seconds": 0.0, "peak_rss_mb": 0.0})
+        state = self.scene_state.setdefault(task.key, {"seconds": 0.0, "peak_rss_mb": 0.0})
         _accumulate(state, outcome)
         if kind == "plan":
             state["input_fingerprint"] = outcome.get("input_fingerprint")
         if not outcome["ok"] or kind == "merge":
-            finish(task, {**outcome, **_totals(state)})
+            self.finish(task, {**outcome, **_totals(state)})
         elif kind == "plan" and not outcome["value"]:  # no chunks: run the scene whole
-            scene_state.pop(task.key)
-            queue.appendleft(("whole", task))
+            self.scene_state.pop(task.key)
+            self.queue.appendleft(("whole", task))
         elif kind == "plan":
             chunks = outcome["value"]
             state.update(parts=[None] * len(chunks), left=len(chunks))
             for i in reversed(range(len(chunks))):
-                queue.appendleft(("chunk", task, chunks[i], i))
+                self.queue.appendleft(("chunk", task, chunks[i], i))
         else:  # a chunk: keep its future (the part stays on its worker) until the merge
             state["parts"][job[3]] = fut
             state["left"] -= 1
             if state["left"] == 0:
-                queue.appendleft(("merge", task, list(state["parts"])))
+                self.queue.appendleft(("merge", task, list(state["parts"])))
 
-    # Results are fetched as soon as a job ends: a result left on a worker that dies later is lost.
-    ac = as_completed(loop=client.loop, with_results=True, raise_errors=False)
-    fill(ac)
-    for fut, result in ac:
-        job = kind_of.pop(fut)
-        worker = placed.pop(fut)
-        busy[worker] -= 1
+    def failed_job(self, job: tuple, fut: Any, err: BaseException) -> None:
+        """A job that returned no outcome: retried once after a worker death, else its scene fails."""
         task = job[1]
-        n_finished = len(finished)
-        if task.key not in finished:  # else: a chunk of a scene that has failed already
-            err = _job_error(fut, result)
-            if err is None:
-                handle(job, fut, result)
-            elif _is_lost(err) and len(deaths.get(task.key, ())) < WORKER_DEATH_RETRIES:
-                # The scene may only have shared a dying worker (or lost its result with it): once more.
-                deaths.setdefault(task.key, []).append(_last_line(err))
-                queue.appendleft(job)
-            else:
-                if _is_lost(err):
-                    error = WORKER_DIED
-                else:  # the job never returned: e.g. the stage cannot be imported on the worker
-                    error = f"internal error: {_last_line(err)} (running stage {stage.name} on a Dask worker)"
-                detail = "; ".join([*deaths.get(task.key, []), _last_line(err)])  # Dask's own words
-                handle(
-                    job,
-                    fut,
-                    {
-                        "ok": False,
-                        "value": None,
-                        "error": error,
-                        "error_type": "InternalError",
-                        "traceback": detail,
-                        "seconds": 0.0,
-                    },
-                )
-        del fut, result
-        saved = fill(ac)
-        if len(finished) > n_finished and not saved:
-            run.flush()
-    run.flush()
+        if _is_lost(err) and len(self.deaths.get(task.key, ())) < WORKER_DEATH_RETRIES:
+            # The scene may only have shared a dying worker (or lost its result with it): once more.
+            self.deaths.setdefault(task.key, []).append(_last_line(err))
+            self.queue.appendleft(job)
+            return
+        if _is_lost(err):
+            error = WORKER_DIED
+        else:  # the job never returned: e.g. the stage cannot be imported on the worker
+            error = f"internal error: {_last_line(err)} (running stage {self.stage.name} on a Dask worker)"
+        detail = "; ".join([*self.deaths.get(task.key, []), _last_line(err)])  # Dask's own words
+        self.handle(job, fut, _lost_outcome(error, detail))
+
+    def run(self, todo: list[SceneTask]) -> None:
+        from dask.distributed import as_completed
+
+        # Largest scenes first (input bytes as the cost estimate): the last scene to start is then a
+        # small one, so workers finish together.  Each scene's artifacts do not depend on the order.
+        todo = sorted(todo, key=lambda task: -_input_bytes(self.stage, task))
+        first = "plan" if self.stage.chunked else "whole"
+        self.queue.extend((first, task) for task in todo)
+        # Results are fetched as soon as a job ends: a result left on a worker that dies later is lost.
+        ac = as_completed(loop=self.client.loop, with_results=True, raise_errors=False)
+        self.fill(ac)
+        for fut, result in ac:
+            job = self.kind_of.pop(fut)
+            self.busy[self.placed.pop(fut)] -= 1
+            n_finished = len(self.finished)
+            if job[1].key not in self.finished:  # else: a chunk of a scene that has failed already
+                err = _job_error(fut, result)
+                if err is None:
+                    self.handle(job, fut, result)
+                else:
+                    self.failed_job(job, fut, err)
+            del fut, result
+            saved = self.fill(ac)
+            if len(self.finished) > n_finished and not saved:
+                self.record.flush()
+        self.record.flush()
 
 
 def _job_error(fut: Any, result: Any) -> BaseException | None:
