@@ -18,8 +18,8 @@ from hypothesis.extra import numpy as hnp
 
 from projscore.config import Config
 from projscore.datasets import get_adapter
-from projscore.datasets._ply import read_ply
 from projscore.errors import ProjscoreError
+from projscore.io.ply import read_ply
 from projscore.ndt import build_voxel_map
 
 # More examples for a deeper local run: PROJSCORE_FUZZ_EXAMPLES=1000 pytest tests/test_adapter_properties.py
@@ -187,7 +187,7 @@ def test_random_s3dis_annotations(rows: list[list[float]], name: str) -> None:
 def test_random_points_build_maps_or_fail_cleanly(xyz: np.ndarray, big: bool) -> None:
     """Coordinates up to 10^6 m (far beyond the map's cell range when ``big``) never crash the map build."""
     with _Root() as root:
-        from projscore.datasets._ply import write_ply
+        from projscore.io.ply import write_ply
 
         n = xyz.shape[0]
         scale = np.float32(1.0 if big else 1e-4)

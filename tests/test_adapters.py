@@ -12,7 +12,6 @@ from rooms import box_room
 
 from projscore.config import Config
 from projscore.datasets import get_adapter
-from projscore.datasets._ply import read_ply, write_ply
 from projscore.datasets.labels import S3DIS_TO_NYU40, nyu40_id, read_scannet_label_map
 from projscore.datasets.morphia import MorphiaAdapter
 from projscore.datasets.scannet import (
@@ -22,6 +21,7 @@ from projscore.datasets.scannet import (
 )
 from projscore.errors import InputError, ProjscoreError
 from projscore.io.maps import save_voxel_map
+from projscore.io.ply import read_ply, write_ply
 from projscore.ndt import build_voxel_map
 
 CFG = Config()
@@ -114,6 +114,62 @@ def test_ply_reads_a_million_vertices_quickly(tmp_path: Path) -> None:
     seconds = time.perf_counter() - t0
     np.testing.assert_array_equal(back["face"]["vertex_indices"], faces)
     assert seconds < 3.0, seconds  # one frombuffer per element; generous for a busy machine
+
+
+def test_ply_header_claiming_2e9_vertices_is_refused_before_allocating(tmp_path: Path) -> None:
+    import time
+    import tracemalloc
+
+    path = tmp_path / "huge.ply"
+    header = b"ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\n"
+    header += b"property float x\nproperty float y\nproperty float z\nend_header\n"
+    path.write_bytes(header + bytes(1024))
+    ascii_path = tmp_path / "huge_ascii.ply"
+    ascii_path.write_bytes(header.replace(b"binary_little_endian", b"ascii") + b"0 0 0\n" * 170)
+    for p in (path, ascii_path):
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        with pytest.raises(InputError) as err:
+            read_ply(p)
+        seconds = time.perf_counter() - t0
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        msg = str(err.value)
+        assert msg.startswith(str(p)) and "2000000000" in msg and "\n" not in msg, msg
+        assert seconds < 0.5 and peak < 8 * 2**20, (seconds, peak)  # 2e9 vertices would be 24 GB
+
+
+def test_ply_mixed_list_lengths_in_binary_are_refused(tmp_path: Path) -> None:
+    header = (
+        "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\n"
+        "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    body = np.zeros(4, "<f4").tobytes()
+    body += (
+        bytes([3])
+        + np.array([0, 1, 2], "<i4").tobytes()
+        + bytes([4])
+        + np.array([0, 1, 2, 3], "<i4").tobytes()
+    )
+    (tmp_path / "m.ply").write_bytes(header.encode() + body)
+    with pytest.raises(InputError, match="mixed lengths in 'vertex_indices'"):
+        read_ply(tmp_path / "m.ply")
+
+
+@pytest.mark.parametrize("adapter", ["scannet", "morphia"])
+def test_a_coordinate_of_1e38_m_is_refused_as_wrong_units(tmp_path: Path, adapter: str) -> None:
+    vertex = {k: np.zeros(4, np.float32) for k in "xyz"}
+    vertex["x"][2] = np.float32(1e38)
+    vertex["label"] = np.array([1, 1, 2, 2], np.uint16)
+    scene = tmp_path / "scene0000_00"
+    scene.mkdir()
+    name = "scene0000_00_vh_clean_2.labels.ply" if adapter == "scannet" else "scene0000_00.ply"
+    write_ply(scene / name, {"vertex": vertex})
+    (scene / "label_map.tsv").write_text("id\tname\tnyu40\n1\twall\t\n2\tfloor\t\n")
+    with pytest.raises(InputError) as err:
+        get_adapter(adapter).load(tmp_path, "scene0000_00", CFG)
+    msg = str(err.value)
+    assert name in msg and "1e+38 m" in msg and "wrong units" in msg and "\n" not in msg, msg
 
 
 # ---------------------------------------------------------------------- labels

@@ -67,3 +67,61 @@ def test_export_scenes_load_and_the_floor_height_is_right(realdata_scannet: Path
     vmap = build_voxel_map(pts, Config().ndt)
     floor_p5 = float(np.percentile(pts.xyz[pts.semantic == NYU40_FLOOR, 2].astype(np.float64), 5))
     assert abs(vmap.floor_z - floor_p5) <= 0.05, (vmap.floor_z, floor_p5)
+
+
+def _official_scene(realdata_scannet: Path, tmp_path: Path, labelled: bool) -> Path:
+    """A ``scannet`` root holding the official scene0000_00 files (with or without the .labels.ply)."""
+    raw = realdata_scannet.parent / "scannet_raw" / "scene0000_00"
+    if not (raw / "scene0000_00_vh_clean_2.labels.ply").is_file():
+        pytest.skip(f"official ScanNet files not present at {raw}")
+    scene = tmp_path / "scene0000_00"
+    scene.mkdir()
+    for f in raw.iterdir():
+        if labelled or not f.name.endswith(".labels.ply"):
+            (scene / f.name).symlink_to(f)
+    (tmp_path / "scannetv2-labels.combined.tsv").symlink_to(
+        realdata_scannet / "scannetv2-labels.combined.tsv"
+    )
+    return tmp_path
+
+
+def test_official_labelled_mesh_reads_as_the_export(realdata_scannet: Path, tmp_path: Path) -> None:
+    """The binary .labels.ply through plyfile: every vertex, label and face as the export and trimesh see them."""
+    import trimesh
+
+    from projscore.io.ply import read_ply
+
+    root = _official_scene(realdata_scannet, tmp_path, labelled=True)
+    mesh_path = root / "scene0000_00" / "scene0000_00_vh_clean_2.labels.ply"
+    ply = read_ply(mesh_path)
+    assert ply["vertex"]["label"].dtype == np.uint16 and ply["vertex"]["x"].dtype == np.float32
+    faces = ply["face"]["vertex_indices"]
+    assert faces.shape == (153587, 3) and faces.dtype == np.int32
+    independent = trimesh.load(mesh_path, process=False)
+    np.testing.assert_array_equal(faces, independent.faces)
+    xyz = np.stack([ply["vertex"][a] for a in "xyz"], 1)
+    np.testing.assert_array_equal(xyz, np.asarray(independent.vertices, dtype=np.float32))
+
+    pts = get_adapter("scannet").load(root, "scene0000_00", Config())
+    aligned = np.load(realdata_scannet / "scene0000_00_vert_all.npy", allow_pickle=False)
+    sem = np.load(realdata_scannet / "scene0000_00_sem_label_all.npy", allow_pickle=False)
+    ins = np.load(realdata_scannet / "scene0000_00_ins_label_all.npy", allow_pickle=False)
+    n = len(aligned)
+    assert len(pts) > n  # every vertex, then the surface samples
+    assert np.abs(pts.xyz[:n] - aligned[:, :3]).max() < 1e-4
+    np.testing.assert_array_equal(pts.semantic[:n], sem)
+    # Instances: the same partition of the vertices (the ids themselves may differ).
+    pairs = np.unique(np.stack([pts.instance[:n], ins], 1), axis=0)
+    assert len(pairs) == len(np.unique(ins)) == len(np.unique(pts.instance[:n]))
+
+
+def test_official_plain_mesh_labelled_from_the_aggregation(realdata_scannet: Path, tmp_path: Path) -> None:
+    """Without the .labels.ply: vertex colours from the plain mesh, labels from segs + aggregation + table."""
+    root = _official_scene(realdata_scannet, tmp_path, labelled=False)
+    pts = get_adapter("scannet").load(root, "scene0000_00", Config())
+    aligned = np.load(realdata_scannet / "scene0000_00_vert_all.npy", allow_pickle=False)
+    sem = np.load(realdata_scannet / "scene0000_00_sem_label_all.npy", allow_pickle=False)
+    n = len(aligned)
+    assert np.abs(pts.xyz[:n] - aligned[:, :3]).max() < 1e-4
+    np.testing.assert_array_equal(pts.rgb[:n], aligned[:, 3:].astype(np.uint8))
+    np.testing.assert_array_equal(pts.semantic[:n], sem)

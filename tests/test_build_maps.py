@@ -11,8 +11,8 @@ from click.testing import CliRunner
 from rooms import box_room
 
 from projscore.cli import cli
-from projscore.datasets._ply import write_ply
 from projscore.io.maps import load_voxel_map
+from projscore.io.ply import write_ply
 
 
 def _write_morphia_scene(root: Path, name: str, floor: bool = True) -> None:

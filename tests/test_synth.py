@@ -212,8 +212,8 @@ def test_cli_writes_then_skips_and_rejects_bad_input(tmp_path: Path) -> None:
 
 
 def test_scannet_files_are_in_a_raw_frame(tmp_path: Path) -> None:
-    from projscore.datasets._ply import read_ply
     from projscore.datasets.scannet import read_axis_alignment
+    from projscore.io.ply import read_ply
 
     run(plan("scannet", 1, 2), tmp_path, SMALL)
     folder = tmp_path / "scannet" / "scene0000_00"

@@ -37,7 +37,7 @@ from ..io.maps import load_voxel_map
 from ..types import LabelledPoints, VoxelMap
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz
-from ._ply import read_ply
+from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, nyu40_id
 
 LABEL_MAP = "label_map.tsv"

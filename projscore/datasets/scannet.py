@@ -45,7 +45,7 @@ from ..errors import input_error
 from ..types import LabelledPoints
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz, scene_rng
-from ._ply import read_ply
+from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, read_scannet_label_map
 
 SURFACE_DENSITY_PER_M2 = 1000.0

@@ -35,8 +35,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..config import SynthConfig
-from ..datasets._ply import write_ply
 from ..io import write_json_atomic, write_text_atomic
+from ..io.ply import write_ply
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
 from .generator import point_in_polygon
 from .ground_truth import write_ground_truth
