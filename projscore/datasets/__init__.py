@@ -14,9 +14,10 @@ from pathlib import Path
 
 from ..config import Config
 from ..errors import ConfigError, input_error
+from ..io.artifact_names import ARTIFACTS
 from ..types import LabelledPoints
 
-GROUND_TRUTH_FILES = ("ground_truth.json", "ground_truth_masks.npz")
+GROUND_TRUTH_FILES = (ARTIFACTS["ground_truth"], ARTIFACTS["ground_truth_masks"])
 """Files a synthetic scene folder may hold beside the data; build-maps copies them into the run."""
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from ..config import Config
 from ..errors import input_error
 from ..io.maps import load_voxel_map
+from ..io.artifact_names import ARTIFACTS
 from ..types import LabelledPoints, VoxelMap
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz
@@ -41,7 +42,7 @@ from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, nyu40_id
 
 LABEL_MAP = "label_map.tsv"
-MAP_FILE = "map.npz"
+MAP_FILE = ARTIFACTS["map"]
 
 
 def read_label_map(path: Path) -> dict[int, int]:

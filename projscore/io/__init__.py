@@ -5,7 +5,8 @@ renamed into place (``os.replace``), so a killed run never leaves a
 half-written file under a real name.  ``.npz`` files are written with fixed
 zip timestamps so that the same arrays always give the same bytes.
 Artifact-specific readers and writers live in the submodules
-(``maps``, ``walls``, ``reach``, ``scores``).
+(``maps``, ``walls``, ``reach``, ``scores``, ``ground_truth``, ``ply``); artifact
+file names and the per-scene load/save methods are in ``scene_folder``.
 """
 
 from __future__ import annotations
@@ -88,6 +89,14 @@ def read_json(path: str | Path) -> Any:
         raise input_error(path, "file not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise input_error(path, f"not valid JSON ({err})") from None
+
+
+def read_json_object(path: str | Path) -> dict[str, Any]:
+    """A JSON file that must hold an object (``summary.json``, ``timing.json`` ...)."""
+    doc = read_json(path)
+    if not isinstance(doc, dict):
+        raise input_error(path, f"expected a JSON object, got {type(doc).__name__}")
+    return doc
 
 
 def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:

@@ -71,6 +71,10 @@ def load_reach(path: str | Path) -> ReachMap:
         raise InputError(f"{path}: occupancy, traversable and cost_m must be (H, W) arrays of one shape")
     if not np.isin(occ, (FREE, OCCUPIED, UNKNOWN)).all():
         raise InputError(f"{path}: occupancy holds values other than 0, 100 and -1")
+    if data["origin_xy"].shape != (2,) or data["start_xy"].shape != (2,):
+        raise InputError(f"{path}: origin_xy and start_xy must be (2,) arrays")
+    if data["resolution_m"].shape != () or not float(data["resolution_m"]) > 0:
+        raise InputError(f"{path}: resolution_m must be a positive scalar")
     grid = Grid2D(
         origin_xy=data["origin_xy"].astype(np.float64),
         resolution=float(data["resolution_m"]),

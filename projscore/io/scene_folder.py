@@ -1,36 +1,30 @@
 """One scene's folder in a run, ``RUN/<dataset>/<scene_id>/``: every artifact path by name.
 
-:class:`SceneFolder` is the one place that spells artifact file names; code
-outside ``io/`` asks it for a path (``folder.path("reach")``) or, better, for
-the artifact itself (``folder.load_reach()``).  The formats are documented in
-``docs/artifacts.md``; each reader validates its schema.
+:class:`SceneFolder` turns an artifact name into its path; code outside
+``io/`` asks it for a path (``folder.path("reach")``) or, better, for the
+artifact itself (``folder.load_reach()``, ``folder.save_reach(reach, hash)``).
+The file names themselves are spelled once, in :mod:`projscore.io.artifact_names`
+(:data:`ARTIFACTS`, :data:`RUN_FILES`, re-exported here).
+The formats are documented in ``docs/artifacts.md``; every ``load_*`` method
+validates the artifact's schema and shapes and raises a one-line
+:class:`~projscore.errors.InputError` naming the file.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-ARTIFACTS: dict[str, str] = {
-    "map": "map.npz",
-    "summary": "summary.json",
-    "walls": "walls.json",
-    "walls_cells": "walls.npz",
-    "walls_figure": "walls.png",
-    "reach": "reach.npz",
-    "occupancy_image": "occupancy.pgm",
-    "occupancy_yaml": "occupancy.yaml",
-    "scores": "scores.npz",
-    "surfaces": "surfaces.parquet",
-    "heatmap": "heatmap.png",
-    "timing": "timing.json",
-    "ground_truth": "ground_truth.json",
-    "ground_truth_masks": "ground_truth_masks.npz",
-}
-"""Artifact name -> file name inside the scene folder."""
+import numpy as np
+import pandas as pd
 
-RUN_FILES: dict[str, str] = {"manifest": "manifest.json", "config": "config.yaml", "lock": ".lock"}
-"""Run-level file name by name (in ``RUN/``)."""
+from ..types import ReachMap, ScoreGrid, VoxelMap, WallSet
+from . import ground_truth, maps, reach, read_json_object, scores, walls, write_json_atomic
+from .artifact_names import ARTIFACTS, RUN_FILES
+from .ground_truth import GroundTruth
+
+__all__ = ["ARTIFACTS", "RUN_FILES", "SceneFolder", "run_file", "scene_folders"]
 
 
 @dataclass(frozen=True)
@@ -66,7 +60,93 @@ class SceneFolder:
         """True when every named artifact's file exists."""
         return all(self.path(a).is_file() for a in artifacts)
 
+    # -- map.npz (voxelmap/1)
+    def load_map(self) -> VoxelMap:
+        return maps.load_voxel_map(self.path("map"))
+
+    def save_map(self, vmap: VoxelMap) -> None:
+        maps.save_voxel_map(self.path("map"), vmap)
+
+    # -- summary.json, timing.json (JSON objects)
+    def load_summary(self) -> dict[str, Any]:
+        return read_json_object(self.path("summary"))
+
+    def save_summary(self, summary: dict[str, Any]) -> None:
+        write_json_atomic(self.path("summary"), summary)
+
+    def load_timing(self) -> dict[str, Any]:
+        return read_json_object(self.path("timing"))
+
+    def save_timing(self, timing: dict[str, Any]) -> None:
+        write_json_atomic(self.path("timing"), timing)
+
+    # -- walls.json + walls.npz (walls/1)
+    def load_walls(self) -> WallSet:
+        return walls.load_walls(self.dir)
+
+    def load_wall_lines(self) -> np.ndarray:
+        """(n, 2, 2) wall end points from walls.json alone."""
+        return walls.load_wall_lines(self.dir)
+
+    def save_walls(self, wall_set: WallSet, config_hash: str = "", extra: dict | None = None) -> None:
+        walls.save_walls(self.dir, wall_set, config_hash, extra)
+
+    def walls_config_hash(self) -> str | None:
+        return walls.walls_config_hash(self.dir)
+
+    # -- reach.npz (reach/1) and the map_server pair
+    def load_reach(self) -> ReachMap:
+        return reach.load_reach(self.path("reach"))
+
+    def save_reach(self, reach_map: ReachMap, config_hash: str = "") -> None:
+        reach.save_reach(self.path("reach"), reach_map, config_hash)
+
+    def reach_config_hash(self) -> str | None:
+        return reach.reach_config_hash(self.path("reach"))
+
+    def save_occupancy(self, reach_map: ReachMap) -> tuple[Path, Path]:
+        """``occupancy.pgm`` + ``occupancy.yaml`` (ROS map_server)."""
+        return reach.write_map_server(self.path("occupancy_image").with_suffix(""), reach_map)
+
+    def load_occupancy_image(self) -> np.ndarray:
+        """(H, W) uint8 pixels of ``occupancy.pgm`` (top row = largest y)."""
+        return reach.read_pgm(self.path("occupancy_image"))
+
+    # -- scores.npz (scores/1) and surfaces.parquet
+    def load_scores(self) -> ScoreGrid:
+        return scores.load_score_grid(self.path("scores"))
+
+    def save_scores(self, grid: ScoreGrid, config_hash: str = "") -> None:
+        scores.save_score_grid(self.path("scores"), grid, config_hash)
+
+    def scores_config_hash(self) -> str | None:
+        return scores.score_config_hash(self.path("scores"))
+
+    def load_surfaces(self) -> pd.DataFrame:
+        return scores.load_surfaces(self.path("surfaces"))
+
+    def save_surfaces(self, table: pd.DataFrame) -> None:
+        scores.save_surfaces(self.path("surfaces"), table)
+
+    # -- ground_truth.json + ground_truth_masks.npz (ground_truth/1)
+    def has_ground_truth(self) -> bool:
+        return self.has("ground_truth", "ground_truth_masks")
+
+    def load_ground_truth(self) -> GroundTruth:
+        return ground_truth.load_ground_truth(self.dir)
+
+    def load_ground_truth_document(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        return ground_truth.read_ground_truth_document(self.dir)
+
+    def save_ground_truth(self, doc: dict[str, Any], masks: dict[str, np.ndarray]) -> None:
+        ground_truth.save_ground_truth(self.dir, doc, masks)
+
 
 def run_file(run_dir: str | Path, name: str) -> Path:
     """A run-level file (``manifest``, ``config``, ``lock``) of ``RUN/``."""
     return Path(run_dir) / RUN_FILES[name]
+
+
+def scene_folders(run_dir: str | Path, having: str = "scores") -> list[SceneFolder]:
+    """Every ``RUN/<dataset>/<scene>/`` holding the artifact ``having``, sorted by dataset and scene."""
+    return [SceneFolder.at(p.parent) for p in sorted(Path(run_dir).glob(f"*/*/{ARTIFACTS[having]}"))]

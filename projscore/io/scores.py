@@ -10,11 +10,20 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..score import SURFACE_COLUMNS as _SCORE_SURFACE_COLUMNS
 from ..types import ScoreGrid
 from . import atomic_path, check_schema, read_npz, write_npz_atomic
 
 SCHEMA = "scores"
 VERSION = 1
+SURFACE_COLUMNS: tuple[str, ...] = tuple(_SCORE_SURFACE_COLUMNS)
+"""The columns of ``surfaces.parquet``, in order (defined by :func:`projscore.score.score_grid`'s table)."""
+SURFACE_CORNER_COLUMNS: tuple[str, ...] = tuple(
+    c for c in SURFACE_COLUMNS if len(c) == 3 and c[0] == "c" and c[1].isdigit()
+)
+"""Rectangle corner columns ``c0x c0y c0z ... c3z``: bottom-left, bottom-right, top-right, top-left."""
+SURFACE_INTEGER_COLUMNS: tuple[str, ...] = ("ix", "iy", "k", "wall_id")
+"""Columns that must hold integers (grid indices, yaw index, wall id)."""
 
 
 def save_score_grid(path: str | Path, grid: ScoreGrid, config_hash: str = "") -> None:
@@ -39,10 +48,14 @@ def load_score_grid(path: str | Path) -> ScoreGrid:
     data = read_npz(path, required=("schema", "origin_xy", "step_m", "yaw_rad", "score", "wall_id"))
     check_schema(path, data["schema"], SCHEMA, VERSION)
     score, wall_id, yaw = data["score"], data["wall_id"], data["yaw_rad"]
-    if score.ndim != 3 or wall_id.shape != score.shape or yaw.shape != (score.shape[2],):
+    if score.ndim != 3:
+        raise InputError(f"{path}: score must be (H, W, K), got shape {score.shape}")
+    if wall_id.shape != score.shape or yaw.shape != (score.shape[2],):
         raise InputError(
             f"{path}: inconsistent shapes score {score.shape}, wall_id {wall_id.shape}, yaw_rad {yaw.shape}"
         )
+    if data["origin_xy"].shape != (2,) or data["step_m"].shape != ():
+        raise InputError(f"{path}: origin_xy must be (2,) and step_m a scalar")
     return ScoreGrid(
         origin_xy=data["origin_xy"].astype(np.float64),
         step_m=float(data["step_m"]),
@@ -70,10 +83,19 @@ def save_surfaces(path: str | Path, table: pd.DataFrame) -> None:
 
 
 def load_surfaces(path: str | Path) -> pd.DataFrame:
+    """Read a ``surfaces.parquet`` as stored; every column of :data:`SURFACE_COLUMNS` must be there."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:
-        return pq.read_table(path).to_pandas()
-    except (pa.ArrowInvalid, OSError) as err:
-        raise InputError(f"{path}: not a readable Parquet file ({err})") from None
+        table = pq.read_table(path).to_pandas()
+    except Exception as err:  # pyarrow raises several types for a corrupt file
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError(f"{path}: not a readable Parquet file ({msg})") from None
+    missing = [c for c in SURFACE_COLUMNS if c not in table.columns]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
+    not_int = [c for c in SURFACE_INTEGER_COLUMNS if not pd.api.types.is_integer_dtype(table[c])]
+    if not_int:
+        raise InputError(f"{path}: column(s) {', '.join(not_int)} must hold integers")
+    return table

@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..types import Wall, WallSet
 from . import check_schema, read_json, read_npz, write_json_atomic, write_npz_atomic
+from .artifact_names import ARTIFACTS
 
 SCHEMA = "walls"
 VERSION = 1
@@ -70,13 +71,13 @@ def save_walls(folder: str | Path, walls: WallSet, config_hash: str = "", extra:
     for i, w in enumerate(walls.walls):
         arrays[f"thin_{i}"] = np.asarray(w.thin_ijk, dtype=np.int32).reshape(-1, 3)
         arrays[f"thick_{i}"] = np.asarray(w.thick_ijk, dtype=np.int32).reshape(-1, 3)
-    write_npz_atomic(folder / "walls.npz", arrays)
-    write_json_atomic(folder / "walls.json", walls_json(walls, config_hash, extra))
+    write_npz_atomic(folder / ARTIFACTS["walls_cells"], arrays)
+    write_json_atomic(folder / ARTIFACTS["walls"], walls_json(walls, config_hash, extra))
 
 
 def walls_config_hash(folder: str | Path) -> str | None:
     """The ``config_hash`` recorded in ``folder/walls.json``, or None if absent or unreadable."""
-    path = Path(folder) / "walls.json"
+    path = Path(folder) / ARTIFACTS["walls"]
     if not path.is_file():
         return None
     try:
@@ -85,14 +86,37 @@ def walls_config_hash(folder: str | Path) -> str | None:
         return None
 
 
-def load_walls(folder: str | Path) -> WallSet:
-    """Read ``folder/walls.json`` + ``walls.npz`` back into a :class:`WallSet`."""
-    folder = Path(folder)
-    jpath, npath = folder / "walls.json", folder / "walls.npz"
+def _walls_document(jpath: Path) -> dict:
     doc = read_json(jpath)
     if not isinstance(doc, dict):
         raise InputError(f"{jpath}: expected a JSON object")
     check_schema(jpath, doc.get("schema"), SCHEMA, VERSION)
+    if not isinstance(doc.get("walls"), list):
+        raise InputError(f"{jpath}: expected a 'walls' list")
+    return doc
+
+
+def load_wall_lines(folder: str | Path) -> np.ndarray:
+    """(n, 2, 2) float64 ``(p0, p1)`` of every wall in ``folder/walls.json``, metres (for drawing).
+
+    Reads only the JSON half (schema-checked): figures need the lines, not the cell sets.
+    """
+    jpath = Path(folder) / ARTIFACTS["walls"]
+    doc = _walls_document(jpath)
+    try:
+        lines = np.array([[w["p0"], w["p1"]] for w in doc["walls"]], dtype=np.float64)
+    except (KeyError, TypeError, ValueError):
+        lines = None
+    if lines is None or (lines.size and lines.shape[1:] != (2, 2)):
+        raise InputError(f"{jpath}: walls need p0 and p1 (2 floats each)")
+    return lines.reshape(-1, 2, 2)
+
+
+def load_walls(folder: str | Path) -> WallSet:
+    """Read ``folder/walls.json`` + ``walls.npz`` back into a :class:`WallSet`."""
+    folder = Path(folder)
+    jpath, npath = folder / ARTIFACTS["walls"], folder / ARTIFACTS["walls_cells"]
+    doc = _walls_document(jpath)
     data = read_npz(npath, required=("schema", "voxel_size", "origin", "other"))
     check_schema(npath, data["schema"], SCHEMA, VERSION)
     if str(data.get("config_hash", "")) != str(doc.get("config_hash", "")):

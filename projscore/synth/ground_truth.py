@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from ..io import write_json_atomic, write_npz_atomic
+from ..io.ground_truth import SCHEMA, VERSION, read_ground_truth_document, save_ground_truth
 from .scene import SceneDescription, WallFace
 
-GT_SCHEMA = "ground_truth/1"
+GT_SCHEMA = f"{SCHEMA}/{VERSION}"
 RESOLUTION_M = 0.01
 CLEARANCE_M = 0.6
 
@@ -150,19 +150,12 @@ def truth_document(
 def write_ground_truth(scene: SceneDescription, scene_dir: Path, clearance_m: float = CLEARANCE_M) -> None:
     """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir``."""
     doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m)
-    write_npz_atomic(Path(scene_dir) / "ground_truth_masks.npz", masks)
-    write_json_atomic(Path(scene_dir) / "ground_truth.json", doc)
+    save_ground_truth(scene_dir, doc, masks)
 
 
 def read_ground_truth(scene_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """``ground_truth.json`` and its masks from a scene folder (schema-checked)."""
-    from ..io import check_schema, read_json, read_npz
-
-    scene_dir = Path(scene_dir)
-    doc = read_json(scene_dir / "ground_truth.json")
-    check_schema(scene_dir / "ground_truth.json", doc.get("schema"), "ground_truth", 1)
-    masks = read_npz(scene_dir / "ground_truth_masks.npz", tuple(w["mask_key"] for w in doc["walls"]))
-    return doc, masks
+    """``ground_truth.json`` and its masks from a scene folder (:func:`projscore.io.ground_truth.read_ground_truth_document`)."""
+    return read_ground_truth_document(scene_dir)
 
 
 def wall_map_agreement(
