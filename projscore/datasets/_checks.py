@@ -1,7 +1,7 @@
 """Shared input checks of the point-scan adapters.
 
-Small helpers that load raw arrays (``.npy``, raw ``.bin``) and validate
-coordinates, colours and label arrays, each raising a one-line
+Small helpers that validate coordinates, colours and label arrays (the raw
+arrays are read by :mod:`projscore.io.dataset_files`), each raising a one-line
 :class:`~projscore.errors.InputError` that names the file and the problem.
 """
 
@@ -16,39 +16,6 @@ from ..errors import input_error
 
 MAX_COORDINATE_M = 1.0e5
 """Points farther than this from the origin (100 km) are rejected: a unit or file error, not a room."""
-
-
-def require_file(path: Path, what: str) -> Path:
-    """``path`` if it is a file, else an InputError saying which file is missing."""
-    if not path.is_file():
-        raise input_error(path, f"missing {what}")
-    return path
-
-
-def load_npy(path: Path, what: str) -> np.ndarray:
-    """A ``.npy`` array (no pickles) or an InputError."""
-    require_file(path, what)
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as err:
-        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise input_error(path, f"not a readable .npy file ({msg})") from None
-    if not isinstance(arr, np.ndarray):
-        raise input_error(path, "not a .npy array (an .npz archive?)")
-    return arr
-
-
-def load_raw(path: Path, dtype: str, what: str, columns: int = 1) -> np.ndarray:
-    """A headerless little-endian binary array of ``dtype``, reshaped to ``(-1, columns)``."""
-    require_file(path, what)
-    data = path.read_bytes()
-    item = np.dtype(dtype).itemsize * columns
-    if len(data) % item:
-        raise input_error(
-            path, f"size {len(data)} bytes is not a multiple of {item} ({columns} x {dtype}); truncated?"
-        )
-    arr = np.frombuffer(data, dtype=np.dtype(dtype).newbyteorder("<"))
-    return arr.reshape(-1, columns) if columns > 1 else arr
 
 
 def check_xyz(path: Path, xyz: np.ndarray) -> np.ndarray:

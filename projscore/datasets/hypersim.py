@@ -63,7 +63,6 @@ scene with no valid depth in any frame raises ``InputError("no valid depth")``.
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 import re
@@ -71,11 +70,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from ..config import Config
 from ..errors import input_error
+from ..io.dataset_files import read_csv_records, read_csv_rows, read_hdf5
 from ..types import LabelledPoints
 from . import Adapter
 
@@ -104,31 +103,12 @@ _KEY_OFFSET = 1 << 20  # fine-cell indices are shifted into [0, 2^21) per axis b
 # ----------------------------------------------------------------- file reading
 
 
-def read_hdf5(path: Path) -> np.ndarray:
-    """The array in the ``dataset`` dataset of a Hypersim HDF5 file."""
-    path = Path(path)
-    if not path.is_file():
-        raise input_error(path, "file not found")
-    try:
-        with h5py.File(path, "r") as fh:
-            if "dataset" not in fh or not isinstance(fh["dataset"], h5py.Dataset):
-                raise input_error(path, "HDF5 file has no dataset named 'dataset'")
-            return np.asarray(fh["dataset"][()])
-    except OSError as err:
-        raise input_error(path, f"not a readable HDF5 file ({str(err).splitlines()[0]})") from None
-
-
 def read_meters_per_asset_unit(detail_dir: Path) -> float:
     """``meters_per_asset_unit`` from ``_detail/metadata_scene.csv``."""
     path = Path(detail_dir) / "metadata_scene.csv"
     if not path.is_file():
         raise input_error(path, "file not found (needed for meters_per_asset_unit)")
-    try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise input_error(path, f"not a readable CSV file ({err})") from None
-    for row in rows:
+    for row in read_csv_rows(path):
         if len(row) >= 2 and row[0].strip() == "meters_per_asset_unit":
             try:
                 value = float(row[1])
@@ -168,17 +148,13 @@ def default_m_cam_from_uv(height_px: int, width_px: int, hfov_rad: float = DEFAU
 def read_camera_parameters(path: Path, scene_name: str) -> CameraModel | None:
     """The scene's row of a global ``metadata_camera_parameters.csv``, or None if it has none."""
     path = Path(path)
-    try:
-        with open(path, newline="") as fh:
-            reader = csv.DictReader(fh)
-            names = [f"M_cam_from_uv_{i}{j}" for i in range(3) for j in range(3)]
-            if reader.fieldnames is None or "scene_name" not in reader.fieldnames:
-                raise input_error(path, "no scene_name column")
-            if not set(names) <= set(reader.fieldnames):
-                raise input_error(path, "no M_cam_from_uv_00 .. M_cam_from_uv_22 columns")
-            row = next((r for r in reader if r.get("scene_name") == scene_name), None)
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise input_error(path, f"not a readable CSV file ({err})") from None
+    columns, rows = read_csv_records(path)
+    names = [f"M_cam_from_uv_{i}{j}" for i in range(3) for j in range(3)]
+    if "scene_name" not in columns:
+        raise input_error(path, "no scene_name column")
+    if not set(names) <= set(columns):
+        raise input_error(path, "no M_cam_from_uv_00 .. M_cam_from_uv_22 columns")
+    row = next((r for r in rows if r.get("scene_name") == scene_name), None)
     if row is None:
         return None
     try:

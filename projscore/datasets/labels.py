@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import input_error
+from ..io.dataset_files import read_text, text_rows
 from ..types import NYU40_IDS_BY_NAME, NYU40_NAMES
 
 NYU40_MAX_ID = 40
@@ -88,13 +89,8 @@ class ScannetLabelMap:
 def read_scannet_label_map(path: str | Path) -> ScannetLabelMap:
     """Read ScanNet's label table; columns ``raw_category`` and ``nyu40id`` are required."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise input_error(path, "file not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise input_error(path, f"cannot read the label table ({err})") from None
-    rows = list(csv.reader(text.splitlines(), delimiter="\t"))
+    text = read_text(path, unreadable="cannot read the label table")
+    rows = text_rows(text, "\t")
     if not rows:
         raise input_error(path, "empty label table")
     header = [h.strip() for h in rows[0]]

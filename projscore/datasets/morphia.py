@@ -38,6 +38,7 @@ from ..io.artifact_names import ARTIFACTS
 from ..types import LabelledPoints, VoxelMap
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz
+from ..io.dataset_files import read_text, text_rows
 from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, nyu40_id
 
@@ -47,13 +48,8 @@ MAP_FILE = ARTIFACTS["map"]
 
 def read_label_map(path: Path) -> dict[int, int]:
     """A morphia ``label_map.tsv``: scan label id -> NYU40 id."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise input_error(path, "missing label map") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise input_error(path, f"cannot read the label map ({err})") from None
-    rows = [r for r in csv.reader(text.splitlines(), delimiter="\t") if r and "".join(r).strip()]
+    text = read_text(path, missing="missing label map", unreadable="cannot read the label map")
+    rows = [r for r in text_rows(text, "\t") if r and "".join(r).strip()]
     if not rows:
         raise input_error(path, "empty label map")
     header = [h.strip().lower() for h in rows[0]]

@@ -30,6 +30,7 @@ import pandas as pd
 
 from ..config import Config
 from ..errors import input_error
+from ..io.dataset_files import read_number_table
 from ..types import LabelledPoints
 from . import Adapter
 from ._checks import check_rgb, check_xyz
@@ -41,16 +42,7 @@ _ANNOTATION = re.compile(r"^(.+?)_(\d+)\.txt$")
 
 def read_annotation(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(xyz (N, 3) float64, rgb (N, 3) uint8) of one ``Annotations/<class>_<k>.txt`` file."""
-    try:
-        table = pd.read_csv(path, sep=r"\s+", header=None, dtype=np.float64, engine="c")
-    except pd.errors.EmptyDataError:
-        raise input_error(path, "empty annotation file (no points)") from None
-    except (ValueError, pd.errors.ParserError) as err:
-        msg = str(err).splitlines()[0] if str(err) else "parse error"
-        raise input_error(path, f"corrupt annotation file, expected lines 'x y z r g b' ({msg})") from None
-    except UnicodeDecodeError:
-        raise input_error(path, "corrupt annotation file (not text)") from None
-    values = table.to_numpy()
+    values = read_number_table(path, "annotation file", "lines 'x y z r g b'")
     if values.ndim != 2 or values.shape[1] != 6:
         raise input_error(path, f"expected 6 columns 'x y z r g b', found {values.shape[1]}")
     return check_xyz(path, values[:, :3]), check_rgb(path, values[:, 3:6])

@@ -45,6 +45,8 @@ from ..errors import input_error
 from ..types import LabelledPoints
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz, scene_rng
+from ..io import read_json
+from ..io.dataset_files import read_text
 from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, read_scannet_label_map
 
@@ -62,10 +64,7 @@ MAX_SAMPLED_POINTS = 50_000_000
 def read_axis_alignment(path: str | Path) -> np.ndarray | None:
     """The 4x4 float64 ``axisAlignment`` matrix of a ScanNet ``<scene>.txt``, or None if it has none."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise input_error(path, "file not found") from None
+    text = read_text(path, errors="replace")
     for line in text.splitlines():
         key, sep, value = line.partition("=")
         if key.strip() != "axisAlignment":
@@ -163,17 +162,8 @@ def _per_vertex(seg_index: np.ndarray, table: dict[int, int]) -> np.ndarray:
     return values[inverse.ravel()]
 
 
-def _load_json(path: Path) -> object:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise input_error(path, "file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise input_error(path, f"not valid JSON ({str(err).splitlines()[0]})") from None
-
-
 def _seg_indices(path: Path, n_vertices: int) -> np.ndarray:
-    data = _load_json(path)
+    data = read_json(path)
     if not isinstance(data, dict) or not isinstance(data.get("segIndices"), list):
         raise input_error(path, "no 'segIndices' list")
     try:
@@ -186,7 +176,7 @@ def _seg_indices(path: Path, n_vertices: int) -> np.ndarray:
 
 
 def _seg_groups(path: Path) -> list[tuple[int, list[int], str]]:
-    data = _load_json(path)
+    data = read_json(path)
     if not isinstance(data, dict) or not isinstance(data.get("segGroups"), list):
         raise input_error(path, "no 'segGroups' list")
     out = []

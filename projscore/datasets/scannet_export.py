@@ -39,7 +39,8 @@ from ..config import Config
 from ..errors import input_error
 from ..types import LabelledPoints
 from . import Adapter
-from ._checks import check_labels, check_rgb, check_xyz, load_npy, load_raw
+from ..io.dataset_files import load_npy, load_raw
+from ._checks import check_labels, check_rgb, check_xyz
 from .labels import NYU40_MAX_ID
 from .scannet import apply_axis_alignment, read_axis_alignment
 

@@ -25,19 +25,17 @@ would hide millimetre errors).  Output is byte-for-byte deterministic.
 
 from __future__ import annotations
 
-import csv
 import fcntl
-import io
 import math
 import re
 from pathlib import Path
 
-import h5py
 import numpy as np
 import open3d as o3d
 import trimesh
 
-from ..io import atomic_path, write_text_atomic
+from ..io import write_text_atomic
+from ..io.dataset_files import csv_text, read_csv_records, write_hdf5
 
 HFOV_RAD = math.pi / 3.0
 """Horizontal field of view of the rendered camera (Hypersim's 60 degrees)."""
@@ -79,20 +77,7 @@ def _pixel_rays_cam(width_px: int, height_px: int) -> np.ndarray:
 
 
 def _write_hdf5(path: Path, array: np.ndarray, compress: bool) -> None:
-    opts = (
-        {"compression": COMPRESSION, "compression_opts": COMPRESSION_LEVEL, "shuffle": True}
-        if compress
-        else {}
-    )
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w", libver="earliest") as fh:
-            fh.create_dataset("dataset", data=array, track_times=False, **opts)
-
-
-def _csv_text(rows: list[list[object]]) -> str:
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(rows)
-    return buf.getvalue()
+    write_hdf5(path, array, COMPRESSION if compress else None, COMPRESSION_LEVEL)
 
 
 def _camera_parameter_row(scene: str, width_px: int, height_px: int, mpau: float) -> dict[str, str]:
@@ -127,15 +112,12 @@ def _upsert_camera_parameters(root: Path, row: dict[str, str]) -> None:
         columns = list(row)
         rows: dict[str, dict[str, str]] = {}
         if path.is_file():
-            with open(path, newline="") as fh:
-                reader = csv.DictReader(fh)
-                columns = list(reader.fieldnames or []) + [
-                    c for c in row if c not in (reader.fieldnames or [])
-                ]
-                rows = {r["scene_name"]: r for r in reader if r.get("scene_name")}
+            names, records = read_csv_records(path)
+            columns = names + [c for c in row if c not in names]
+            rows = {r["scene_name"]: r for r in records if r.get("scene_name")}
         rows[row["scene_name"]] = row
         table = [columns] + [[rows[s].get(c, "") or "" for c in columns] for s in sorted(rows)]
-        write_text_atomic(path, _csv_text(table))
+        write_text_atomic(path, csv_text(table))
         fcntl.flock(lock, fcntl.LOCK_UN)
 
 
@@ -243,7 +225,7 @@ def write_hypersim_scene(
 
     write_text_atomic(
         detail / "metadata_scene.csv",
-        _csv_text(
+        csv_text(
             [
                 ["parameter_name", "parameter_value"],
                 ["meters_per_asset_unit", repr(float(meters_per_asset_unit))],
@@ -251,7 +233,7 @@ def write_hypersim_scene(
         ),
     )
     write_text_atomic(
-        detail / "metadata_cameras.csv", _csv_text([["camera_name"], *[[c] for c in camera_names]])
+        detail / "metadata_cameras.csv", csv_text([["camera_name"], *[[c] for c in camera_names]])
     )
     _upsert_camera_parameters(
         out_dir.parent, _camera_parameter_row(scene, width_px, height_px, meters_per_asset_unit)
