@@ -253,3 +253,17 @@ def test_load_run_skips_a_scene_whose_scores_have_no_schema(tmp_path: Path) -> N
     assert "scores.npz: missing array(s) schema" in run.skipped["d/old"]
     surf = run.scenes[0].surfaces
     assert list(surf.columns) == list(SURFACE_COLUMNS) and surf["ix"].dtype == np.int64
+
+
+def test_png_round_trip_and_unreadable_images(tmp_path: Path) -> None:
+    from projscore.io.images import read_image, write_png
+
+    rng = np.random.default_rng(4)
+    img = rng.integers(0, 256, (9, 16, 3)).astype(np.uint8)
+    write_png(tmp_path / "a.png", img)
+    np.testing.assert_array_equal(read_image(tmp_path / "a.png"), img)  # PNG is lossless
+    write_png(tmp_path / "b.png", img)
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG not really")
+    _expect(r"bad\.png: not a readable image", lambda: read_image(tmp_path / "bad.png"))
+    _expect(r"absent\.png: file not found", lambda: read_image(tmp_path / "absent.png"))
