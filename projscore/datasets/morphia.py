@@ -122,7 +122,9 @@ class MorphiaAdapter(Adapter):
         ply_path = d / f"{scene_id}.ply"
         if not ply_path.is_file():
             if (d / MAP_FILE).is_file():
-                raise input_error(ply_path, "scene holds only a built map.npz (use load_map), no point cloud")
+                raise input_error(
+                    ply_path, f"scene holds only a built {MAP_FILE} (use load_map), no point cloud"
+                )
             raise input_error(ply_path, "missing point cloud PLY")
         vertex = read_ply(ply_path).get("vertex")
         if vertex is None or not all(k in vertex for k in ("x", "y", "z")):
