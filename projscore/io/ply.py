@@ -51,7 +51,11 @@ def _header_bytes(path: Path, head: bytes) -> bytes:
 
 
 def _parse_header(path: Path, header: bytes) -> plyfile.PlyData:
-    """The header as a ``PlyData`` without element data (plyfile's own header parser)."""
+    """The header as a ``PlyData`` without element data.
+
+    plyfile's own header parser (``PlyData._parse_header``): its public ``read``
+    would allocate every element from the header's counts before any check.
+    """
     try:
         return plyfile.PlyData._parse_header(io.BytesIO(header))
     except plyfile.PlyParseError as err:
