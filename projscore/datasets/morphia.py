@@ -34,25 +34,22 @@ import numpy as np
 from ..config import Config
 from ..errors import input_error
 from ..io.maps import load_voxel_map
+from ..io.artifact_names import ARTIFACTS
 from ..types import LabelledPoints, VoxelMap
 from . import Adapter
 from ._checks import check_labels, check_rgb, check_xyz
-from ._ply import read_ply
+from ..io.dataset_files import read_text, text_rows
+from ..io.ply import read_ply
 from .labels import NYU40_MAX_ID, nyu40_id
 
 LABEL_MAP = "label_map.tsv"
-MAP_FILE = "map.npz"
+MAP_FILE = ARTIFACTS["map"]
 
 
 def read_label_map(path: Path) -> dict[int, int]:
     """A morphia ``label_map.tsv``: scan label id -> NYU40 id."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise input_error(path, "missing label map") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise input_error(path, f"cannot read the label map ({err})") from None
-    rows = [r for r in csv.reader(text.splitlines(), delimiter="\t") if r and "".join(r).strip()]
+    text = read_text(path, missing="missing label map", unreadable="cannot read the label map")
+    rows = [r for r in text_rows(text, "\t") if r and "".join(r).strip()]
     if not rows:
         raise input_error(path, "empty label map")
     header = [h.strip().lower() for h in rows[0]]
@@ -125,7 +122,9 @@ class MorphiaAdapter(Adapter):
         ply_path = d / f"{scene_id}.ply"
         if not ply_path.is_file():
             if (d / MAP_FILE).is_file():
-                raise input_error(ply_path, "scene holds only a built map.npz (use load_map), no point cloud")
+                raise input_error(
+                    ply_path, f"scene holds only a built {MAP_FILE} (use load_map), no point cloud"
+                )
             raise input_error(ply_path, "missing point cloud PLY")
         vertex = read_ply(ply_path).get("vertex")
         if vertex is None or not all(k in vertex for k in ("x", "y", "z")):
