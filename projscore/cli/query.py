@@ -9,65 +9,13 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ..config import Config
-from ..errors import InputError, SceneError
+from ..errors import SceneError
 from ..io import dumps_json
-from ..query import QueryResult, best_pose_grid, best_pose_pso
+from ..plan.best_pose import best_pose_near
+from ..plan.scene import scene_folder
+from ..query import QueryResult
 from ._common import config_option, parse_xy, run_config, seed_option
-
-
-def scene_folder(run_dir: Path, scene: str) -> Path:
-    folder = Path(run_dir) / scene
-    if "/" not in scene.strip("/"):
-        raise click.BadParameter(f"expected DATASET/SCENE, got {scene!r}", param_hint="--scene")
-    if not folder.is_dir():
-        raise InputError(f"{folder}: scene folder not found in the run")
-    return folder
-
-
-def load_scores(folder: Path):
-    """ScoreGrid and surfaces table of a scene (scores.npz, surfaces.parquet if present)."""
-    from ..io.scores import load_score_grid, load_surfaces
-
-    path = folder / "scores.npz"
-    if not path.is_file():
-        raise InputError(f"{path}: not found (run `projscore score` first, or use --method pso)")
-    surf_path = folder / "surfaces.parquet"
-    surfaces = load_surfaces(surf_path) if surf_path.is_file() else None
-    return load_score_grid(path), surfaces
-
-
-def load_walls_reach(folder: Path):
-    from ..io.reach import load_reach
-    from ..io.walls import load_walls
-
-    return load_walls(folder), load_reach(folder / "reach.npz")
-
-
-def run_query(
-    folder: Path,
-    cfg: Config,
-    near: tuple[float, float],
-    radius: float,
-    method: str,
-    user: tuple[float, float] | None,
-    max_evals: int,
-    scorer=None,
-) -> QueryResult:
-    """Load what the method needs from the scene folder and answer the query."""
-    if method == "grid":
-        grid, surfaces = load_scores(folder)
-        from ..io.reach import load_reach
-
-        reach_path = folder / "reach.npz"
-        reach = load_reach(reach_path) if reach_path.is_file() else None
-        return best_pose_grid(grid, surfaces, near, radius, reach=reach, user_xy=user, cfg=cfg)
-    if scorer is None:
-        from ..score import PoseScorer
-
-        walls, reach = load_walls_reach(folder)
-        scorer = PoseScorer(walls, reach, cfg)
-    return best_pose_pso(scorer, near, radius, cfg, seed=cfg.seed, user_xy=user, max_evaluations=max_evals)
+from ._scene import scene_option
 
 
 def describe(res: QueryResult, scene: str) -> str:
@@ -98,7 +46,7 @@ def describe(res: QueryResult, scene: str) -> str:
 
 @click.command("query")
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
-@click.option("--scene", required=True, help="DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
+@scene_option("DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
 @click.option("--near", required=True, help="Query point X,Y in metres (map frame).")
 @click.option("--radius", type=float, default=None, help="Search radius, metres [config: query.radius_m].")
 @click.option(
@@ -120,7 +68,7 @@ def command(run_dir, scene, near, radius, method, user, max_evals, as_json, conf
     user_xy = parse_xy(user, "--user") if user else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
     folder = scene_folder(run_dir, scene)
-    res = run_query(folder, cfg, near_xy, cfg.query.radius_m, cfg.query.method, user_xy, max_evals)
+    res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
     if as_json:
         click.echo(dumps_json({"scene": scene, **res.to_dict()}).rstrip("\n"))
         if not res.found:

@@ -10,6 +10,9 @@ Writes into ``--out``:
 * ``preview.png``: the wall as seen from the projector with the content on it;
 * ``robot.json`` and ``robot.yaml``: the robot-facing goal message
   (:func:`projscore.projector.robot_message`).
+
+The plan is made by :mod:`projscore.plan.warp` and written by
+:func:`projscore.plan.outputs.write_warp_outputs`.
 """
 
 from __future__ import annotations
@@ -18,15 +21,15 @@ import math
 from pathlib import Path
 
 import click
-import cv2
-import numpy as np
-import yaml
 
-from ..errors import InputError, SceneError
-from ..io import atomic_path, write_json_atomic, write_text_atomic
-from ..projector import plan_projection, robot_message, test_pattern, warp_content
+from ..plan.outputs import WARP_FILES, read_content_image, write_warp_outputs
+from ..plan.scene import scene_folder
+from ..plan.warp import WarpResult, warp_for_pose, warp_near
 from ._common import config_option, parse_xy, run_config, seed_option
-from .query import load_walls_reach, run_query, scene_folder
+from ._scene import scene_option
+
+NEAR_ONLY = ("radius", "method", "user")
+"""Options that choose the pose near ``--near``; with ``--pose`` they would be ignored."""
 
 
 def parse_pose(text: str) -> tuple[float, float, float]:
@@ -37,24 +40,35 @@ def parse_pose(text: str) -> tuple[float, float, float]:
     return x, y, math.radians(yaw_deg)
 
 
-def read_image(path: Path) -> np.ndarray:
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if img is None:
-        raise InputError(f"{path}: not a readable image")
-    return img
+def check_pose_or_near(pose: str | None, near: str | None, given: dict[str, object]) -> None:
+    """Exactly one of --pose and --near; --radius, --method and --user only with --near."""
+    if (pose is None) == (near is None):
+        raise click.UsageError("give exactly one of --pose X,Y,YAW or --near X,Y")
+    stray = [f"--{name}" for name in NEAR_ONLY if given.get(name) is not None]
+    if pose is not None and stray:
+        raise click.UsageError(f"{' and '.join(stray)} only apply with --near (--pose gives the pose itself)")
 
 
-def write_png(path: Path, image: np.ndarray) -> None:
-    ok, buf = cv2.imencode(".png", image)
-    if not ok:
-        raise InputError(f"{path}: could not encode the PNG")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.tobytes())
+def summary(result: WarpResult, out_dir: Path) -> str:
+    """What the command prints: the goal, the PTU angles, the scale, and where the files went."""
+    plan = result.plan
+    x, y, _ = result.base_pose
+    lines = [
+        f"{result.scene}: goal ({x:.2f}, {y:.2f}) m, robot heading {math.degrees(plan.robot_pose[2]):.1f} deg; "
+        f"pan {math.degrees(plan.pan_rad):.1f} deg, tilt {math.degrees(plan.tilt_rad):.1f} deg; "
+        f"{plan.mm_per_px:.2f} mm/px on the wall"
+    ]
+    if plan.rect_scale < 1.0:
+        lines.append(
+            f"  the surface overhangs the projector image: using it at {plan.rect_scale * 100:.1f} % size"
+        )
+    lines.append(f"  wrote {', '.join(WARP_FILES)} to {out_dir}")
+    return "\n".join(lines)
 
 
 @click.command("warp")
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
-@click.option("--scene", required=True, help="DATASET/SCENE inside the run.")
+@scene_option("DATASET/SCENE inside the run.")
 @click.option("--pose", default=None, help="Base pose X,Y,YAW: metres, metres, projector heading in degrees.")
 @click.option("--near", default=None, help="Instead of --pose: take the best pose near X,Y (metres).")
 @click.option(
@@ -88,94 +102,25 @@ def write_png(path: Path, image: np.ndarray) -> None:
 @config_option
 @seed_option
 def command(
-    run_dir,
-    scene,
-    pose,
-    near,
-    radius,
-    method,
-    user,
-    robot_heading,
-    image_path,
-    min_scale,
-    out_dir,
-    config_path,
-    seed,
-) -> None:
+    run_dir, scene, pose, near, radius, method, user, robot_heading, image_path, min_scale, out_dir,
+    config_path, seed,
+) -> None:  # fmt: skip
     """Plan pan/tilt and warp content onto the wall rectangle of a pose."""
-    if (pose is None) == (near is None):
-        raise click.UsageError("give exactly one of --pose X,Y,YAW or --near X,Y")
+    check_pose_or_near(pose, near, {"radius": radius, "method": method, "user": user})
+    base_pose = parse_pose(pose) if pose is not None else None
+    near_xy = parse_xy(near, "--near") if near is not None else None
+    user_xy = parse_xy(user, "--user") if user else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
     folder = scene_folder(run_dir, scene)
-    walls, reach = load_walls_reach(folder)
-    floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)
-    heading = None if robot_heading is None else math.radians(robot_heading)
-    from ..score import PoseScorer
-
-    scorer = None
-    if pose is not None:
-        x, y, yaw = parse_pose(pose)
-        scorer = PoseScorer(walls, reach, cfg)
-        ps = scorer.score_pose(x, y, yaw)
-        if ps.score <= 0 or ps.wall_id < 0:
-            raise SceneError(
-                f"{scene}: pose ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) lights no surface (score 0)"
-            )
-        corners, score, wall_id = np.asarray(ps.corners, dtype=np.float64), float(ps.score), int(ps.wall_id)
-    else:
-        user_xy = parse_xy(user, "--user") if user else None
-        if cfg.query.method == "pso":
-            scorer = PoseScorer(walls, reach, cfg)
-        res = run_query(
-            folder, cfg, parse_xy(near, "--near"), cfg.query.radius_m, cfg.query.method, user_xy, 1000, scorer
-        )
-        if not res.found:
-            raise SceneError(f"{scene}: {res.message}")
-        x, y, yaw = res.x, res.y, res.yaw_rad
-        corners, score, wall_id = res.corners, res.score, res.wall_id
-        if corners is None:
-            ps = PoseScorer(walls, reach, cfg).score_pose(x, y, yaw)
-            corners = np.asarray(ps.corners, dtype=np.float64)
-        if heading is None and user_xy is not None:
-            heading = res.robot_heading_rad
-
-    content = (
-        read_image(image_path)
-        if image_path
-        else test_pattern(cfg.projector.width_px, cfg.projector.height_px)
-    )
-    size = (int(content.shape[1]), int(content.shape[0]))
-    plan = plan_projection(
-        (x, y, yaw), corners, cfg.projector, floor_z, size, robot_heading_rad=heading, min_scale=min_scale
-    )
-    warped = warp_content(content, plan)
-
-    out_dir.mkdir(parents=True, exist_ok=True)
-    context = {
-        "scene": scene,
-        "base_pose": {"x_m": x, "y_m": y, "yaw_rad": yaw, "yaw_deg": math.degrees(yaw)},
-        "score": score,
-        "wall_id": wall_id,
-        "floor_z_m": floor_z,
-        "content": str(image_path) if image_path else "test pattern",
+    shown = {
+        "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
+        "content": read_content_image(image_path) if image_path else None,
+        "content_name": str(image_path) if image_path else None,
+        "min_scale": min_scale,
     }
-    write_json_atomic(out_dir / "warp.json", {"schema": "warp/1", **context, **plan.to_dict()})
-    write_png(out_dir / "warped.png", warped)
-    from ..report.warp_preview import render_warp_preview
-
-    render_warp_preview(
-        out_dir / "preview.png", plan, warped, walls, wall_id, title=f"{scene}: wall {wall_id}"
-    )
-    msg = robot_message(plan, extra={"scene": scene, "score": score, "wall_id": wall_id})
-    write_json_atomic(out_dir / "robot.json", msg)
-    write_text_atomic(out_dir / "robot.yaml", yaml.safe_dump(msg, sort_keys=False, default_flow_style=None))
-    click.echo(
-        f"{scene}: goal ({x:.2f}, {y:.2f}) m, robot heading {math.degrees(plan.robot_pose[2]):.1f} deg; "
-        f"pan {math.degrees(plan.pan_rad):.1f} deg, tilt {math.degrees(plan.tilt_rad):.1f} deg; "
-        f"{plan.mm_per_px:.2f} mm/px on the wall"
-    )
-    if plan.rect_scale < 1.0:
-        click.echo(
-            f"  the surface overhangs the projector image: using it at {plan.rect_scale * 100:.1f} % size"
-        )
-    click.echo(f"  wrote warp.json, warped.png, preview.png, robot.json, robot.yaml to {out_dir}")
+    if base_pose is not None:
+        result = warp_for_pose(folder, cfg, base_pose, **shown)
+    else:
+        result = warp_near(folder, cfg, near_xy, user_xy=user_xy, **shown)
+    write_warp_outputs(result, out_dir)
+    click.echo(summary(result, out_dir))

@@ -1,0 +1,57 @@
+"""One scene of a run, ``RUN/<dataset>/<scene_id>``, and the artifacts a query or a warp reads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from ..errors import InputError
+from ..io.reach import load_reach
+from ..io.scene_folder import SceneFolder
+from ..io.scores import load_score_grid, load_surfaces
+from ..io.walls import load_walls
+from ..types import ReachMap, ScoreGrid, WallSet
+
+
+def split_scene_key(key: str) -> tuple[str, str]:
+    """``"DATASET/SCENE"`` -> ``("DATASET", "SCENE")``; ValueError when there is no ``/`` inside.
+
+    The scene id may itself hold a ``/`` (``hypersim/ai_001_001/cam_00``): only
+    the first one separates the dataset.
+    """
+    dataset, sep, scene_id = key.strip("/").partition("/")
+    if not sep or not dataset or not scene_id:
+        raise ValueError(f"expected DATASET/SCENE, got {key!r}")
+    return dataset, scene_id
+
+
+def scene_folder(run_dir: str | Path, key: str) -> SceneFolder:
+    """The folder of scene ``key`` (``DATASET/SCENE``) in a run; InputError if it is not there."""
+    try:
+        dataset, scene_id = split_scene_key(key)
+    except ValueError as err:
+        raise InputError(f"{run_dir}: {err}") from None
+    folder = SceneFolder(Path(run_dir), dataset, scene_id)
+    if not folder.dir.is_dir():
+        raise InputError(f"{folder.dir}: scene folder not found in the run")
+    return folder
+
+
+def load_walls_reach(folder: SceneFolder) -> tuple[WallSet, ReachMap]:
+    """The scene's walls (walls.json + walls.npz) and reachability (reach.npz)."""
+    return load_walls(folder.dir), load_reach(folder.path("reach"))
+
+
+def load_scores(folder: SceneFolder) -> tuple[ScoreGrid, pd.DataFrame | None]:
+    """The scene's score grid and surfaces table (None when surfaces.parquet is absent)."""
+    path = folder.path("scores")
+    if not path.is_file():
+        raise InputError(f"{path}: not found (run `projscore score` first, or use --method pso)")
+    surfaces = load_surfaces(folder.path("surfaces")) if folder.has("surfaces") else None
+    return load_score_grid(path), surfaces
+
+
+def load_reach_if_present(folder: SceneFolder) -> ReachMap | None:
+    """reach.npz of the scene, or None when the scene has none."""
+    return load_reach(folder.path("reach")) if folder.has("reach") else None
