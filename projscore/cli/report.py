@@ -1,4 +1,10 @@
-"""``projscore report``: the paper's studies as figures, CSV tables and report.md, from a run's artifacts."""
+"""``projscore report``: the paper's studies as figures, CSV tables and report.md, from a run's artifacts.
+
+Load the run (:func:`projscore.studies.loader.load_run`), compute the studies
+(:func:`projscore.studies.run_studies.compute_studies`, with real scans'
+precision/recall from :func:`projscore.studies.dataset_points.real_scan_pr`),
+render them (:func:`projscore.report.render.write_report`).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,10 @@ from pathlib import Path
 
 import click
 
-from ..report.render import build_report
+from ..report.render import write_report
+from ..studies.dataset_points import real_scan_pr
+from ..studies.loader import load_run
+from ..studies.run_studies import compute_studies
 
 
 def _roots(values: tuple[str, ...]) -> dict[str, Path]:
@@ -36,5 +45,8 @@ def _roots(values: tuple[str, ...]) -> dict[str, Path]:
 def command(run_dir: Path, out_dir: Path, points: tuple[str, ...]) -> None:
     """Write Figure 3a/3b, precision/recall, a score gallery, tables and report.md (never recomputes scores)."""
     t0 = time.perf_counter()
-    path = build_report(run_dir, out_dir, points_roots=_roots(points) or None)
-    click.echo(f"report: {path} ({time.perf_counter() - t0:.1f} s)")
+    roots = _roots(points)
+    run = load_run(run_dir)
+    results = compute_studies(run, extra_pr=real_scan_pr(run, roots) if roots else ())
+    paths = write_report(results, out_dir)
+    click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

@@ -10,6 +10,7 @@ NYU40 class and shaded by the angle of incidence.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -21,6 +22,7 @@ import open3d as o3d  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 from ..io import atomic_path  # noqa: E402
+from ..studies.synth_scenes import ProfileScene  # noqa: E402
 from ..synth.ground_truth import scene_truth  # noqa: E402
 from ..synth.mesh import SceneMesh, build_mesh  # noqa: E402
 from ..synth.scene import SceneDescription  # noqa: E402
@@ -208,28 +210,15 @@ def scene_figure(scene: SceneDescription, path: Path, title: str = "", points=No
     plt.close(fig)
 
 
-def write_profile_pictures(jobs: list, folder: Path, data_root: Path | None = None) -> list[Path]:
-    """One PNG per profile (its first job's scene) as ``folder/<profile>_<scene_id>.png``.
+def write_profile_pictures(scenes: Sequence[ProfileScene], folder: Path) -> list[Path]:
+    """One PNG per profile scene as ``folder/<profile>_<scene_id>.png``; return the paths.
 
-    With ``data_root`` (the ``synth --out`` folder) scan profiles also show the
-    written scan as the real adapter reads it.
+    ``scenes`` come from :func:`projscore.studies.synth_scenes.profile_scenes`;
+    a scene that carries its scan's points gets the third panel.
     """
-    from ..config import Config
-    from ..datasets import get_adapter
-    from ..synth.generator import generate_scene
-
     written = []
-    seen: set[str] = set()
-    for job in jobs:
-        if job.profile in seen:
-            continue
-        seen.add(job.profile)
-        scene = generate_scene(job.profile, job.scene_id, job.seed)
-        path = Path(folder) / f"{job.profile}_{job.scene_id}.png"
-        points = None
-        if data_root is not None and job.profile in ("scannet", "morphia"):
-            root = Path(data_root) / job.profile
-            points = get_adapter(job.profile).load(root, job.scene_id, Config())
-        scene_figure(scene, path, points=points)
+    for ps in scenes:
+        path = Path(folder) / f"{ps.profile}_{ps.scene_id}.png"
+        scene_figure(ps.scene, path, points=ps.points)
         written.append(path)
     return written

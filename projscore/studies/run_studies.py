@@ -1,0 +1,130 @@
+"""Every study of a run in one call: :func:`compute_studies` -> :class:`StudyResults` (tables, data only).
+
+The search-radius and distance studies (paper 4.2, 4.3), precision/recall of
+the found surfaces (4.4) and the timing summary, computed from a loaded run
+(:func:`projscore.studies.loader.load_run`).  :mod:`projscore.report` renders
+the result as figures, CSV tables and report.md; it computes nothing itself.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from ..io.scene_folder import run_file
+from .distance import distance_table
+from .loader import RunData
+from .search_radius import dataset_selections, radius_scene, success_table
+from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
+from .timing import dataset_timing, scene_table, table1
+
+
+@dataclass(frozen=True)
+class StudyResults:
+    """Every table the report shows, and the run they were computed from."""
+
+    run: RunData
+    """The loaded run (its scenes' score grids are drawn in the gallery)."""
+    config_label: str
+    """The first line of the run's config.yaml without its ``#`` (``config hash: ...``), "" if none."""
+    profiles: dict[str, str]
+    """dataset -> profile."""
+    selections: pd.DataFrame
+    """One row per (dataset, start, radius, metric): the pose selected within the radius."""
+    success: pd.DataFrame
+    distance: pd.DataFrame
+    pr: list[tuple[str, ScenePR]]
+    """(dataset, scene result) of every scene with ground truth."""
+    pr_scenes: pd.DataFrame
+    pr_datasets: pd.DataFrame
+    pr_surfaces: pd.DataFrame | None
+    """Every judged surface with its dataset and scene_id first; None when no scene has any."""
+    table1: pd.DataFrame
+    scenes: pd.DataFrame
+    timing: pd.DataFrame
+    seconds: dict[str, float] = field(default_factory=dict)
+    """Wall-clock seconds of the studies, by study."""
+
+
+def dataset_profiles(run: RunData) -> dict[str, str]:
+    """dataset -> the most common profile of its scenes (ties: alphabetical)."""
+    out = {}
+    for ds in run.datasets:
+        profs = pd.Series([s.profile for s in run.scenes_of(ds)])
+        counts = profs.value_counts()
+        out[ds] = sorted(counts[counts == counts.max()].index)[0]
+    return out
+
+
+def config_label(run: RunData) -> str:
+    """``config hash: ...``: the first line of ``RUN/config.yaml`` without its ``#`` ("" if absent)."""
+    path = run_file(run.run_dir, "config")
+    if not path.exists():
+        return ""
+    first = path.read_text().splitlines()[:1]
+    return first[0].lstrip("# ").strip() if first else ""
+
+
+def surfaces_table(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame | None:
+    """The judged surfaces of every scene, ``dataset`` and ``scene_id`` first (None if there are none)."""
+    surf = [r.surfaces.assign(dataset=ds, scene_id=r.scene_id) for ds, r in pr if len(r.surfaces)]
+    if not surf:
+        return None
+    df = pd.concat(surf, ignore_index=True)
+    return df[["dataset", "scene_id", *[c for c in df.columns if c not in ("dataset", "scene_id")]]]
+
+
+def radius_selections(run: RunData, weighting: str = "scene") -> pd.DataFrame:
+    """The search-radius study's selections of every dataset of the run (paper 4.2, 4.3)."""
+    sels = []
+    for ds in run.datasets:
+        scenes = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in run.scenes_of(ds)]
+        sels.append(dataset_selections(ds, scenes, run.config.study, run.config.seed, weighting=weighting))
+    return pd.concat(sels, ignore_index=True) if sels else pd.DataFrame()
+
+
+def ground_truth_pr(run: RunData) -> list[tuple[str, ScenePR]]:
+    """Precision/recall of every scene with synthetic ground truth (paper 4.4)."""
+    return [
+        (sc.dataset, evaluate_surfaces(sc.surfaces, sc.ground_truth, run.config.study, scene_id=sc.scene_id))
+        for sc in run.scenes
+        if sc.ground_truth is not None
+    ]
+
+
+def compute_studies(
+    run: RunData, *, extra_pr: Sequence[tuple[str, ScenePR]] = (), weighting: str = "scene"
+) -> StudyResults:
+    """Run the search-radius, distance, precision/recall and timing studies on a loaded run.
+
+    ``extra_pr`` adds scene results computed elsewhere (real scans:
+    :func:`projscore.studies.real_scans.real_scan_pr`).
+    """
+    secs: dict[str, float] = {}
+    t0 = time.perf_counter()
+    selections = radius_selections(run, weighting)
+    secs["radius_and_distance"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pr = ground_truth_pr(run) + list(extra_pr)
+    pr_scenes, pr_datasets = pr_tables(pr)
+    secs["precision_recall"] = time.perf_counter() - t0
+    scenes = scene_table(run.scenes)
+    return StudyResults(
+        run=run,
+        config_label=config_label(run),
+        profiles=dataset_profiles(run),
+        selections=selections,
+        success=success_table(selections),
+        distance=distance_table(selections),
+        pr=pr,
+        pr_scenes=pr_scenes,
+        pr_datasets=pr_datasets,
+        pr_surfaces=surfaces_table(pr),
+        table1=table1(run.config, {s.profile for s in run.scenes}),
+        scenes=scenes,
+        timing=dataset_timing(scenes),
+        seconds=secs,
+    )
