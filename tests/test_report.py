@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +16,9 @@ from click.testing import CliRunner
 from projscore.cli import cli
 from projscore.config import Config, StudyConfig
 from projscore.io import write_json_atomic, write_npz_atomic
+from projscore.report.render import write_report
 from projscore.studies.loader import SURFACE_CORNER_COLUMNS, load_run
+from projscore.studies.run_studies import compute_studies
 from projscore.studies.timing import ms_per_pose
 
 ROOM_X, ROOM_Y = 3.0, 2.0
@@ -208,3 +212,70 @@ def test_config_defaults_match_the_paper():
     st = Config().study
     assert st.samples_per_radius == 100 and st.radius_max_m == 10.0
     assert json.dumps(st.success_diagonal_m)[:5] == "0.767"
+
+
+def test_studies_are_data_and_the_report_renders_them_without_the_run(tiny_run: Path, tmp_path: Path):
+    res = compute_studies(load_run(tiny_run))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.pr = []  # type: ignore[misc]
+    assert res.config_label == "config hash: 0123456789abcdef"
+    assert res.profiles == {"synth-morphia": "morphia", "synth-scannet": "scannet"}
+    pr = res.pr_datasets.set_index("dataset")
+    assert list(pr.loc["synth-morphia", ["tp", "fp", "fn"]]) == [2, 0, 2]
+    assert list(res.pr_surfaces.columns[:2]) == ["dataset", "scene_id"]
+    assert sorted(set(zip(res.pr_surfaces.dataset, res.pr_surfaces.scene_id))) == [
+        ("synth-morphia", "home_a"),
+        ("synth-morphia", "home_b"),
+        ("synth-scannet", "scene_a"),
+    ]
+    # Rendering reads nothing of the run: the results are enough.
+    shutil.rmtree(tiny_run)
+    out = tmp_path / "rendered"
+    paths = write_report(res, out)
+    assert paths[-1] == out / "report.md" and len(set(paths)) == len(paths)
+    assert sorted(p.name for p in paths) == sorted(p.name for p in out.iterdir())
+    assert {p.suffix for p in paths} == {".csv", ".png", ".pdf", ".md"} and len(paths) == 17
+    again = write_report(res, tmp_path / "again")
+    for p, q in zip(paths, again):
+        assert p.read_bytes() == q.read_bytes(), p.name
+
+
+def test_report_points_gives_real_scans_precision_recall(tiny_run: Path, tmp_path: Path, monkeypatch):
+    """``--points DATASET=ROOT``: the scene's ground truth comes from the adapter's labelled points."""
+    from rooms import Box, box_room
+
+    import projscore.studies.dataset_points as dataset_points
+    from projscore.studies.surfaces_pr import run_real_scan_pr
+    from projscore.types import Wall
+
+    write_scene(tiny_run / "real" / "room", "scannet", 1.0, gt=False)
+    # A picture hangs in front of every rectangle (u 0.5-1.37 m, z 1.0-1.49 m on the wall y = 0).
+    scan = box_room(size=(ROOM_X, ROOM_Y, 2.5), objects=[Box((0.4, 0.0, 0.9, 1.5, 0.05, 1.6), 11, 9)])
+    wall = Wall(
+        p0=np.array([0.0, 0.0]), p1=np.array([ROOM_X, 0.0]), normal=np.array([0.0, 1.0]), z_min=0.0,
+        z_max=2.5, thin_ijk=np.zeros((0, 3), np.int32), thick_ijk=np.zeros((0, 3), np.int32), rms_m=0.0,
+        inliers=0,
+    )  # fmt: skip
+    loads = []
+
+    class Adapter:
+        def load(self, root, scene_id, cfg):
+            loads.append((root, scene_id))
+            return scan
+
+    monkeypatch.setattr(dataset_points, "get_adapter", lambda name: Adapter())
+    monkeypatch.setattr(dataset_points, "load_walls", lambda folder: [wall])
+    out = tmp_path / "out"
+    res = CliRunner().invoke(
+        cli, ["report", "--run", str(tiny_run), "--out", str(out), "--points", f"real={tmp_path}"]
+    )
+    assert res.exit_code == 0, res.output
+    assert loads == [(tmp_path, "room")]  # only the scene without synthetic ground truth
+    row = pd.read_csv(out / "pr_datasets.csv").set_index("dataset").loc["real"]
+    assert (row.tp, row.fp) == (0, 1)  # the one merged surface is covered by the picture
+    run = load_run(tiny_run)
+    (scene,) = [sc for sc in run.scenes if sc.key == "real/room"]
+    want = run_real_scan_pr(scan, [wall], scene.surfaces, run.config.study)
+    assert (row.tp, row.fp, row.fn) == (want.tp, want.fp, want.fn)
+    bad = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out), "--points", "real"])
+    assert bad.exit_code == 2 and "DATASET=ROOT" in bad.output
