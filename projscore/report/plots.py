@@ -163,6 +163,70 @@ def plot_pr(per_dataset: pd.DataFrame, stem: str | Path) -> list[Path]:
     return save_figure(fig, stem)
 
 
+def _gallery_panel(ax, sc: SceneData, r: ScenePR | None, cmap, vmax: float):
+    """One scene's panel of the gallery; returns the heat map's image."""
+    s = sc.scores
+    best = s.score.max(axis=2).astype(np.float64)
+    h, w = best.shape
+    x0, y0 = s.origin_xy
+    half = s.step_m / 2
+    extent = (x0 - half, x0 + (w - 1) * s.step_m + half, y0 - half, y0 + (h - 1) * s.step_m + half)
+    shown = np.ma.masked_where(best <= 0, best)
+    im = ax.imshow(
+        shown, origin="lower", extent=extent, cmap=cmap, interpolation="nearest", vmin=0, vmax=vmax
+    )
+    if sc.ground_truth is not None:
+        for gw in sc.ground_truth.walls:
+            ax.plot(
+                [gw.p0[0], gw.p1[0]],
+                [gw.p0[1], gw.p1[1]],
+                color="0.55",
+                lw=4,
+                alpha=0.5,
+                solid_capstyle="butt",
+            )
+    for p0, p1 in sc.wall_lines:
+        ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="black", lw=1.0)
+    if r is not None and len(r.surfaces):
+        c = r.surfaces[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
+        is_tp = (r.surfaces["label"] == "TP").to_numpy()
+        segs = c[:, :2, :2]
+        # FP first so that true positives on the same wall stay visible on top.
+        for sel, colour in ((~is_tp, "tab:red"), (is_tp, "tab:green")):
+            if sel.any():
+                ax.add_collection(LineCollection(segs[sel], colors=colour, linewidths=2.2))
+    if best.max() > 0:
+        iy, ix = np.unravel_index(int(np.argmax(best)), best.shape)
+        k = int(np.argmax(s.score[iy, ix]))
+        px, py = x0 + ix * s.step_m, y0 + iy * s.step_m
+        ax.plot([px], [py], "*", color="white", mec="black", ms=11)
+        yaw = float(s.yaw_rad[k])
+        ax.arrow(px, py, 0.5 * math.cos(yaw), 0.5 * math.sin(yaw), color="white", width=0.02, head_width=0.12)
+    title = sc.key if r is None else f"{sc.key}  TP {r.tp} FP {r.fp} FN {r.fn}"
+    ax.set_title(title, fontsize=8)
+    ax.set_xlabel("x [m]", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.set_aspect("equal")
+    return im
+
+
+GALLERY_LEGEND = (
+    {"color": "tab:green", "lw": 2.2, "label": "surface, TP (bottom edge)"},
+    {"color": "tab:red", "lw": 2.2, "label": "surface, FP"},
+    {"color": "black", "lw": 1.0, "label": "extracted wall"},
+    {"color": "0.55", "lw": 4, "alpha": 0.5, "label": "ground-truth wall"},
+    {
+        "marker": "*",
+        "color": "white",
+        "mec": "black",
+        "ms": 11,
+        "ls": "none",
+        "label": "best pose (arrow: yaw)",
+    },
+)
+
+
 def plot_gallery(
     scenes: Sequence[SceneData], pr: Mapping[str, ScenePR], stem: str | Path, ncols: int = 4
 ) -> list[Path]:
@@ -188,61 +252,8 @@ def plot_gallery(
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.88")
     im = None
     for ax, sc in zip(axes.ravel(), scenes):
-        s = sc.scores
-        best = s.score.max(axis=2).astype(np.float64)
-        h, w = best.shape
-        x0, y0 = s.origin_xy
-        half = s.step_m / 2
-        extent = (x0 - half, x0 + (w - 1) * s.step_m + half, y0 - half, y0 + (h - 1) * s.step_m + half)
-        shown = np.ma.masked_where(best <= 0, best)
-        im = ax.imshow(
-            shown, origin="lower", extent=extent, cmap=cmap, interpolation="nearest", vmin=0, vmax=vmax
-        )
-        if sc.ground_truth is not None:
-            for gw in sc.ground_truth.walls:
-                ax.plot(
-                    [gw.p0[0], gw.p1[0]],
-                    [gw.p0[1], gw.p1[1]],
-                    color="0.55",
-                    lw=4,
-                    alpha=0.5,
-                    solid_capstyle="butt",
-                )
-        for p0, p1 in sc.wall_lines:
-            ax.plot([p0[0], p1[0]], [p0[1], p1[1]], color="black", lw=1.0)
-        r = pr.get(sc.key)
-        if r is not None and len(r.surfaces):
-            c = r.surfaces[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
-            is_tp = (r.surfaces["label"] == "TP").to_numpy()
-            segs = c[:, :2, :2]
-            # FP first so that true positives on the same wall stay visible on top.
-            for sel, colour in ((~is_tp, "tab:red"), (is_tp, "tab:green")):
-                if sel.any():
-                    ax.add_collection(LineCollection(segs[sel], colors=colour, linewidths=2.2))
-        if best.max() > 0:
-            iy, ix = np.unravel_index(int(np.argmax(best)), best.shape)
-            k = int(np.argmax(s.score[iy, ix]))
-            px, py = x0 + ix * s.step_m, y0 + iy * s.step_m
-            ax.plot([px], [py], "*", color="white", mec="black", ms=11)
-            yaw = float(s.yaw_rad[k])
-            ax.arrow(
-                px, py, 0.5 * math.cos(yaw), 0.5 * math.sin(yaw), color="white", width=0.02, head_width=0.12
-            )
-        title = sc.key if r is None else f"{sc.key}  TP {r.tp} FP {r.fp} FN {r.fn}"
-        ax.set_title(title, fontsize=8)
-        ax.set_xlabel("x [m]", fontsize=7)
-        ax.set_ylabel("y [m]", fontsize=7)
-        ax.tick_params(labelsize=6)
-        ax.set_aspect("equal")
-    handles = [
-        Line2D([], [], color="tab:green", lw=2.2, label="surface, TP (bottom edge)"),
-        Line2D([], [], color="tab:red", lw=2.2, label="surface, FP"),
-        Line2D([], [], color="black", lw=1.0, label="extracted wall"),
-        Line2D([], [], color="0.55", lw=4, alpha=0.5, label="ground-truth wall"),
-        Line2D(
-            [], [], marker="*", color="white", mec="black", ms=11, ls="none", label="best pose (arrow: yaw)"
-        ),
-    ]
+        im = _gallery_panel(ax, sc, pr.get(sc.key), cmap, vmax)
+    handles = [Line2D([], [], **style) for style in GALLERY_LEGEND]
     fig.legend(
         handles=handles, loc="upper center", ncol=5, fontsize=8, bbox_to_anchor=(0.5, 1 - 0.35 / fig_h)
     )

@@ -27,65 +27,75 @@ def _cell_xy(walls: WallSet, ijk: np.ndarray) -> np.ndarray:
     return walls.origin[:2] + (np.asarray(ijk)[:, :2] + 0.5) * walls.voxel_size
 
 
+def _draw_reach(fig, ax, reach: ReachMap) -> None:
+    """Occupancy (white free, grey unknown, black occupied), geodesic cost shading and the start (star)."""
+    g = reach.grid
+    x0, y0 = g.origin_xy
+    extent = (x0, x0 + g.shape[1] * g.resolution, y0, y0 + g.shape[0] * g.resolution)
+    base = np.full(g.shape, 1.0)  # unknown
+    base[reach.occupancy == FREE] = 0.0
+    base[reach.occupancy == OCCUPIED] = 2.0
+    ax.imshow(
+        base,
+        origin="lower",
+        extent=extent,
+        cmap=ListedColormap(["white", "#bdbdbd", "black"]),
+        vmin=0,
+        vmax=2,
+        interpolation="nearest",
+    )
+    cost = np.where(np.isfinite(reach.cost_m), reach.cost_m, np.nan)
+    if np.isfinite(cost).any():
+        im = ax.imshow(
+            np.ma.masked_invalid(cost),
+            origin="lower",
+            extent=extent,
+            cmap="viridis",
+            alpha=0.55,
+            interpolation="nearest",
+        )
+        fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02, label="geodesic distance from start (m)")
+    ax.plot(*reach.start_xy, marker="*", color="red", markersize=16, markeredgecolor="white", zorder=6)
+
+
+def _draw_walls(ax, walls: WallSet) -> None:
+    """B_other cells (grey points), then every wall: thin cells, segment, inward normal tick and id."""
+    if len(walls.other_ijk):
+        oxy = _cell_xy(walls, walls.other_ijk)
+        ax.scatter(oxy[:, 0], oxy[:, 1], s=1.5, color="#7f7f7f", alpha=0.5, linewidths=0, zorder=3)
+    colours = plt.get_cmap("tab10")
+    for i, w in enumerate(walls.walls):
+        col = colours(i % 10)
+        txy = np.unique(_cell_xy(walls, w.thin_ijk), axis=0)
+        ax.scatter(txy[:, 0], txy[:, 1], s=4, color=col, linewidths=0, zorder=4)
+        ax.plot([w.p0[0], w.p1[0]], [w.p0[1], w.p1[1]], color=col, linewidth=2.2, zorder=5)
+        mid = 0.5 * (np.asarray(w.p0) + np.asarray(w.p1))
+        tip = mid + 0.3 * np.asarray(w.normal)
+        ax.plot([mid[0], tip[0]], [mid[1], tip[1]], color=col, linewidth=1.2, zorder=5)
+        lab = mid + 0.45 * np.asarray(w.normal)
+        ax.text(
+            lab[0],
+            lab[1],
+            str(i),
+            color=col,
+            fontsize=9,
+            weight="bold",
+            ha="center",
+            va="center",
+            zorder=7,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": col, "lw": 0.8},
+        )
+
+
 def plot_scene_topview(
     path: str | Path, walls: WallSet | None, reach: ReachMap | None, title: str = "", dpi: int = 110
 ) -> None:
     """Write the top-view PNG to ``path`` (atomically, without a timestamp in the metadata)."""
     fig, ax = plt.subplots(figsize=(8, 7))
     if reach is not None:
-        g = reach.grid
-        x0, y0 = g.origin_xy
-        extent = (x0, x0 + g.shape[1] * g.resolution, y0, y0 + g.shape[0] * g.resolution)
-        base = np.full(g.shape, 1.0)  # unknown
-        base[reach.occupancy == FREE] = 0.0
-        base[reach.occupancy == OCCUPIED] = 2.0
-        ax.imshow(
-            base,
-            origin="lower",
-            extent=extent,
-            cmap=ListedColormap(["white", "#bdbdbd", "black"]),
-            vmin=0,
-            vmax=2,
-            interpolation="nearest",
-        )
-        cost = np.where(np.isfinite(reach.cost_m), reach.cost_m, np.nan)
-        if np.isfinite(cost).any():
-            im = ax.imshow(
-                np.ma.masked_invalid(cost),
-                origin="lower",
-                extent=extent,
-                cmap="viridis",
-                alpha=0.55,
-                interpolation="nearest",
-            )
-            fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02, label="geodesic distance from start (m)")
-        ax.plot(*reach.start_xy, marker="*", color="red", markersize=16, markeredgecolor="white", zorder=6)
+        _draw_reach(fig, ax, reach)
     if walls is not None:
-        if len(walls.other_ijk):
-            oxy = _cell_xy(walls, walls.other_ijk)
-            ax.scatter(oxy[:, 0], oxy[:, 1], s=1.5, color="#7f7f7f", alpha=0.5, linewidths=0, zorder=3)
-        colours = plt.get_cmap("tab10")
-        for i, w in enumerate(walls.walls):
-            col = colours(i % 10)
-            txy = np.unique(_cell_xy(walls, w.thin_ijk), axis=0)
-            ax.scatter(txy[:, 0], txy[:, 1], s=4, color=col, linewidths=0, zorder=4)
-            ax.plot([w.p0[0], w.p1[0]], [w.p0[1], w.p1[1]], color=col, linewidth=2.2, zorder=5)
-            mid = 0.5 * (np.asarray(w.p0) + np.asarray(w.p1))
-            tip = mid + 0.3 * np.asarray(w.normal)
-            ax.plot([mid[0], tip[0]], [mid[1], tip[1]], color=col, linewidth=1.2, zorder=5)
-            lab = mid + 0.45 * np.asarray(w.normal)
-            ax.text(
-                lab[0],
-                lab[1],
-                str(i),
-                color=col,
-                fontsize=9,
-                weight="bold",
-                ha="center",
-                va="center",
-                zorder=7,
-                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": col, "lw": 0.8},
-            )
+        _draw_walls(ax, walls)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
