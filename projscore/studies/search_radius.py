@@ -211,6 +211,66 @@ def _select_prefix(dist: np.ndarray, score: np.ndarray, radii: np.ndarray) -> np
     return out
 
 
+def _start_distances(
+    scene: RadiusScene, cells: np.ndarray, radii: np.ndarray, metrics: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Start positions (n, 2) of reach cells (n, 2) and their (n, P) straight-line and geodesic distances.
+
+    The geodesic distances (None unless ``geodesic`` is among ``metrics``) are
+    cut off a little beyond the largest radius.
+    """
+    res = scene.reach.grid.resolution
+    start_xy = scene.reach.grid.origin_xy + (cells[:, ::-1] + 0.5) * res
+    d_euc = np.hypot(
+        scene.points_xy[None, :, 0] - start_xy[:, 0, None],
+        scene.points_xy[None, :, 1] - start_xy[:, 1, None],
+    )
+    d_geo = None
+    if "geodesic" in metrics:
+        cell_dist = geodesic_from_cells(scene.reach, cells, limit_m=float(radii.max()) + res * 2)
+        d_geo = geodesic_to_points(scene.reach, cell_dist, scene.points_xy)
+    return start_xy, d_euc, d_geo
+
+
+def _selection_record(
+    scene: RadiusScene,
+    metric: str,
+    start: int,
+    start_xy: np.ndarray,
+    radii: np.ndarray,
+    picks: np.ndarray,
+    d_euc: np.ndarray,
+    d_geo: np.ndarray | None,
+    success_diagonal_m: float,
+) -> pd.DataFrame:
+    """The rows of one start and metric: the selected point per radius (``picks``, -1 = none)."""
+    found = picks >= 0
+    p = np.where(found, picks, 0)
+    de = np.where(found, d_euc[p], np.nan)
+    dg = np.where(found, d_geo[p], np.nan) if d_geo is not None else np.full(p.size, np.nan)
+    diag = np.where(found, scene.best_diagonal_m[p], 0.0)
+    return pd.DataFrame(
+        {
+            "metric": metric,
+            "radius_m": radii,
+            "start": start,
+            "scene_id": scene.scene_id,
+            "start_x": start_xy[0],
+            "start_y": start_xy[1],
+            "found": found,
+            "x": np.where(found, scene.points_xy[p, 0], np.nan),
+            "y": np.where(found, scene.points_xy[p, 1], np.nan),
+            "k": np.where(found, scene.best_yaw_index[p], -1),
+            "score": np.where(found, scene.best_score[p], 0.0),
+            "diagonal_m": diag,
+            "success": found & (diag >= success_diagonal_m - _EPS_M),
+            "distance_euclidean_m": de,
+            "distance_geodesic_m": dg,
+            "distance_m": de if metric == "euclidean" else dg,
+        }
+    )
+
+
 def select_poses(
     scenes: Sequence[RadiusScene],
     starts: np.ndarray,
@@ -233,17 +293,7 @@ def select_poses(
     for si in sorted({int(s) for s in starts[:, 0]}):
         scene = scenes[si]
         rows = np.flatnonzero(starts[:, 0] == si)
-        cells = starts[rows, 1:]
-        res = scene.reach.grid.resolution
-        start_xy = scene.reach.grid.origin_xy + (cells[:, ::-1] + 0.5) * res
-        d_euc = np.hypot(
-            scene.points_xy[None, :, 0] - start_xy[:, 0, None],
-            scene.points_xy[None, :, 1] - start_xy[:, 1, None],
-        )
-        d_geo = None
-        if "geodesic" in metrics:
-            cell_dist = geodesic_from_cells(scene.reach, cells, limit_m=float(radii.max()) + res * 2)
-            d_geo = geodesic_to_points(scene.reach, cell_dist, scene.points_xy)
+        start_xy, d_euc, d_geo = _start_distances(scene, starts[rows, 1:], radii, metrics)
         for metric in metrics:
             dm = d_euc if metric == "euclidean" else d_geo
             if dm is None:
@@ -251,32 +301,19 @@ def select_poses(
             for j, row in enumerate(rows):
                 rad_sel = np.arange(radii.size) if radius_index is None else np.array([radius_index[row]])
                 picks = _select_prefix(dm[j], scene.best_score, radii[rad_sel])
-                found = picks >= 0
-                p = np.where(found, picks, 0)
-                de = np.where(found, d_euc[j, p], np.nan)
-                dg = np.where(found, d_geo[j, p], np.nan) if d_geo is not None else np.full(p.size, np.nan)
-                diag = np.where(found, scene.best_diagonal_m[p], 0.0)
+                geo = None if d_geo is None else d_geo[j]
                 records.append(
-                    pd.DataFrame(
-                        {
-                            "metric": metric,
-                            "radius_m": radii[rad_sel],
-                            "start": int(row),
-                            "scene_id": scene.scene_id,
-                            "start_x": start_xy[j, 0],
-                            "start_y": start_xy[j, 1],
-                            "found": found,
-                            "x": np.where(found, scene.points_xy[p, 0], np.nan),
-                            "y": np.where(found, scene.points_xy[p, 1], np.nan),
-                            "k": np.where(found, scene.best_yaw_index[p], -1),
-                            "score": np.where(found, scene.best_score[p], 0.0),
-                            "diagonal_m": diag,
-                            "success": found & (diag >= success_diagonal_m - _EPS_M),
-                            "distance_euclidean_m": de,
-                            "distance_geodesic_m": dg,
-                            "distance_m": de if metric == "euclidean" else dg,
-                        }
-                    )
+                    _selection_record(
+                        scene,
+                        metric,
+                        int(row),
+                        start_xy[j],
+                        radii[rad_sel],
+                        picks,
+                        d_euc[j],
+                        geo,
+                        success_diagonal_m,
+                    )  # fmt: skip
                 )
     if not records:
         return pd.DataFrame(columns=_SELECTION_COLUMNS)
