@@ -354,6 +354,65 @@ def _with_prf(df: pd.DataFrame) -> pd.DataFrame:
 # ----------------------------------------------------------------- real labelled scans
 
 
+def _closed(mask: np.ndarray, cells: int) -> np.ndarray:
+    """``mask`` with gaps up to ``cells`` wide closed (dilation then erosion; borders stay)."""
+    if cells <= 0:
+        return mask
+    st = np.ones((2 * cells + 1, 2 * cells + 1), dtype=bool)
+    return ndimage.binary_erosion(ndimage.binary_dilation(mask, st), st, border_value=1)
+
+
+def _grown(mask: np.ndarray, cells: int) -> np.ndarray:
+    """``mask`` dilated by ``cells`` in every direction."""
+    if cells <= 0:
+        return mask
+    return ndimage.binary_dilation(mask, np.ones((2 * cells + 1,) * 2, dtype=bool))
+
+
+def _wall_truth(
+    wall_id: int,
+    w: Wall,
+    xyz: np.ndarray,
+    is_surface: np.ndarray,
+    is_obstacle: np.ndarray,
+    resolution_m: float,
+    wall_band_m: float,
+    clearance_m: float,
+    fill_cells: int,
+    obstacle_grow_cells: int,
+) -> GroundTruthWall:
+    """One wall's free mask: cells backed by surface points and with no obstacle point in front."""
+    p0 = np.asarray(w.p0, dtype=np.float64)
+    p1 = np.asarray(w.p1, dtype=np.float64)
+    normal = np.asarray(w.normal, dtype=np.float64)
+    length = float(np.linalg.norm(p1 - p0))
+    d = (p1 - p0) / max(length, 1e-12)
+    n_u = max(1, int(math.ceil(length / resolution_m - 1e-9)))
+    n_v = max(1, int(math.ceil((w.z_max - w.z_min) / resolution_m - 1e-9)))
+    rel = xyz[:, :2] - p0
+    u = rel @ d
+    s = rel @ normal
+    iu = np.floor(u / resolution_m).astype(np.int64)
+    iv = np.floor((xyz[:, 2] - w.z_min) / resolution_m).astype(np.int64)
+    inside = (iu >= 0) & (iu < n_u) & (iv >= 0) & (iv < n_v)
+    on_wall = inside & is_surface & (np.abs(s) <= wall_band_m)
+    in_front = inside & is_obstacle & (s >= -wall_band_m) & (s <= clearance_m)
+    backed = np.zeros((n_v, n_u), dtype=bool)
+    backed[iv[on_wall], iu[on_wall]] = True
+    blocked = np.zeros((n_v, n_u), dtype=bool)
+    blocked[iv[in_front], iu[in_front]] = True
+    return GroundTruthWall(
+        wall_id=wall_id,
+        p0=p0,
+        p1=p1,
+        normal=normal,
+        z_min_m=float(w.z_min),
+        z_max_m=float(w.z_min + n_v * resolution_m),
+        resolution_m=resolution_m,
+        mask=_closed(backed, fill_cells) & ~_grown(blocked, obstacle_grow_cells),
+    )
+
+
 def ground_truth_from_points(
     xyz: np.ndarray,
     semantic: np.ndarray,
@@ -385,46 +444,9 @@ def ground_truth_from_points(
     semantic = np.asarray(semantic)
     is_surface = np.isin(semantic, np.asarray(surface_labels))
     is_obstacle = ~is_surface & ~np.isin(semantic, np.asarray(ignore_labels))
-    out = []
-    for i, w in enumerate(wall_list):
-        p0 = np.asarray(w.p0, dtype=np.float64)
-        p1 = np.asarray(w.p1, dtype=np.float64)
-        normal = np.asarray(w.normal, dtype=np.float64)
-        length = float(np.linalg.norm(p1 - p0))
-        d = (p1 - p0) / max(length, 1e-12)
-        n_u = max(1, int(math.ceil(length / resolution_m - 1e-9)))
-        n_v = max(1, int(math.ceil((w.z_max - w.z_min) / resolution_m - 1e-9)))
-        rel = xyz[:, :2] - p0
-        u = rel @ d
-        s = rel @ normal
-        iu = np.floor(u / resolution_m).astype(np.int64)
-        iv = np.floor((xyz[:, 2] - w.z_min) / resolution_m).astype(np.int64)
-        inside = (iu >= 0) & (iu < n_u) & (iv >= 0) & (iv < n_v)
-        on_wall = inside & is_surface & (np.abs(s) <= wall_band_m)
-        in_front = inside & is_obstacle & (s >= -wall_band_m) & (s <= clearance_m)
-        backed = np.zeros((n_v, n_u), dtype=bool)
-        backed[iv[on_wall], iu[on_wall]] = True
-        if fill_cells > 0:
-            st = np.ones((2 * fill_cells + 1, 2 * fill_cells + 1), dtype=bool)
-            backed = ndimage.binary_erosion(ndimage.binary_dilation(backed, st), st, border_value=1)
-        blocked = np.zeros((n_v, n_u), dtype=bool)
-        blocked[iv[in_front], iu[in_front]] = True
-        if obstacle_grow_cells > 0:
-            st = np.ones((2 * obstacle_grow_cells + 1,) * 2, dtype=bool)
-            blocked = ndimage.binary_dilation(blocked, st)
-        out.append(
-            GroundTruthWall(
-                wall_id=i,
-                p0=p0,
-                p1=p1,
-                normal=normal,
-                z_min_m=float(w.z_min),
-                z_max_m=float(w.z_min + n_v * resolution_m),
-                resolution_m=resolution_m,
-                mask=backed & ~blocked,
-            )
-        )
-    return GroundTruth(scene_id=scene_id, walls=tuple(out))
+    options = (resolution_m, wall_band_m, clearance_m, fill_cells, obstacle_grow_cells)
+    truths = [_wall_truth(i, w, xyz, is_surface, is_obstacle, *options) for i, w in enumerate(wall_list)]
+    return GroundTruth(scene_id=scene_id, walls=tuple(truths))
 
 
 def run_real_scan_pr(
