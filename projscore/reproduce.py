@@ -7,12 +7,12 @@ report, then one warp example.  With
 ``--datasets "scannet=/data/scannet hypersim=/data/hypersim"`` it runs the same
 stages on real dataset roots instead.  Each step calls the library function
 the command of the same name calls, with one config and one Dask session for
-the whole study; the warp example runs the ``projscore warp`` command.
+the whole study (:mod:`projscore.pipeline` for the stages, :mod:`projscore.studies` and
+:mod:`projscore.report` for the report, :mod:`projscore.plan` for the warp example).
 """
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -69,23 +69,31 @@ def _parse_datasets(text: str) -> list[tuple[str, Path]]:
     return pairs
 
 
-def _warp_example(run_dir: Path, out_dir: Path, config_path: str | None) -> int:
-    """``projscore warp`` for the best pose near the start of the first scored scene (0: nothing to do)."""
+def _warp_example(run_dir: Path, out_dir: Path, config: Config) -> None:
+    """The projector plan for the best pose near the start of the first scored scene, if any."""
+    from .plan.outputs import write_warp_outputs
+    from .plan.scene import scene_folder
+    from .plan.warp import warp_near
+
     example = _warp_example_scene(run_dir)
     if example is None:
-        return 0
+        return
     scene, (x, y) = example
-    args = ["warp", "--run", str(run_dir), "--scene", scene, "--near", f"{x:.2f},{y:.2f}", "--radius", "3"]
-    args += ["--out", str(out_dir / "warp_example")] + (["--config", config_path] if config_path else [])
-    click.echo(f"\n$ projscore {' '.join(args)}")
-    return subprocess.run([sys.executable, "-m", "projscore", *args], check=False).returncode
+    # The near point as the command line spells it (2 decimals), so the example is the command's answer.
+    near = (round(x, 2), round(y, 2))
+    click.echo(f"\nreproduce: warp --scene {scene} --near {near[0]:.2f},{near[1]:.2f} --radius 3")
+    result = warp_near(scene_folder(run_dir, scene), config, near, radius_m=3.0)
+    for path in write_warp_outputs(result, out_dir / "warp_example"):
+        click.echo(f"warp: {path}")
 
 
 def run_study(
     run_dir: Path, out_dir: Path, roots: list[tuple[str, Path]], config: Config, session: DaskSession
 ) -> int:
     """build-maps of every root, score (after the stages it needs), the report; returns the failed stage count."""
-    from .report.render import build_report
+    from .report.render import write_report
+    from .studies.loader import load_run
+    from .studies.run_studies import compute_studies
 
     failures = 0
     with run_lock(run_dir):
@@ -102,7 +110,8 @@ def run_study(
         )
         failures += not reports[-1].ok
         click.echo("\nreproduce: report")
-        click.echo(f"report: {build_report(run_dir, out_dir)}")
+        paths = write_report(compute_studies(load_run(run_dir)), out_dir)
+        click.echo(f"report: {paths[-1]}")
     return failures
 
 
@@ -130,7 +139,11 @@ def main(
                     _print(report)
                     sys.exit("reproduce: generating the synthetic suite failed")
             failures = run_study(run_dir, out_dir, roots, config, session)
-        failures += _warp_example(run_dir, out_dir, config_path) != 0
+        try:
+            _warp_example(run_dir, out_dir, config)
+        except ProjscoreError as err:
+            click.echo(f"warp: error: {err}", err=True)
+            failures += 1
     except KeyboardInterrupt:
         click.echo("\nreproduce: interrupted; the same command resumes the study", err=True)
         sys.exit(INTERRUPTED)

@@ -58,8 +58,9 @@ def command(profile, scenes, suite, out, workers, force, pictures, seed, config_
     )
     if pictures is not None:
         from ..report.synth_plots import write_profile_pictures
+        from ..studies.dataset_points import profile_scenes
 
-        for path in write_profile_pictures(jobs, pictures, data_root=out):
+        for path in write_profile_pictures(profile_scenes(jobs, data_root=out), pictures):
             click.echo(f"picture: {path}")
     for key, msg in sorted(report.failed.items()):
         click.echo(f"  {key}: {msg}", err=True)
