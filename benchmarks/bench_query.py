@@ -76,7 +76,7 @@ def main() -> None:
         walls, reach = load_scene(args.run, args.scene, cfg)
     else:
         walls, reach = furnished_room(cfg)
-    scorer = PoseScorer(walls, reach, cfg)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
     t0 = time.perf_counter()
     if args.run is not None and (args.run / args.scene / "scores.npz").is_file():
         from projscore.io.scores import load_score_grid, load_surfaces
@@ -85,7 +85,7 @@ def main() -> None:
         surfaces = load_surfaces(args.run / args.scene / "surfaces.parquet")
         print(f"grid: {grid.score.shape} poses loaded from the run; best {grid.score.max():.3f} m^2")
     else:
-        grid, surfaces = score_grid(scorer, cfg)
+        grid, surfaces = score_grid(scorer, cfg.score)
         print(f"grid: {grid.score.shape} poses scored in {time.perf_counter() - t0:.1f} s")
     grid_s = time.perf_counter() - t0
 
@@ -97,9 +97,15 @@ def main() -> None:
     for q in range(args.queries):
         near = cand[rng.integers(len(cand))]
         radius = float(rng.uniform(1.0, 5.0))
-        g = best_pose_grid(grid, surfaces, (near[0], near[1]), radius, reach=reach, cfg=cfg)
+        g = best_pose_grid(grid, surfaces, (near[0], near[1]), radius, reach, None, cfg.query, cfg.projector)
         p = best_pose_pso(
-            scorer, (near[0], near[1]), radius, cfg, seed=args.seed + q, max_evaluations=args.max_evals
+            scorer,
+            (near[0], near[1]),
+            radius,
+            cfg.query,
+            cfg.projector,
+            seed=args.seed + q,
+            max_evaluations=args.max_evals,
         )
         ratio = (p.score / g.score) if g.score > 0 else float("nan")
         rows.append(

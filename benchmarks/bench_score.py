@@ -101,11 +101,11 @@ def _morphia_full_grid(cfg: Config) -> dict:
 
     walls, reach = prepare(synthetic_points("morphia", 0, cfg.seed), cfg, "morphia")
     t0 = time.perf_counter()
-    scorer = PoseScorer(walls, reach, cfg)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
     setup_s = time.perf_counter() - t0
     scorer.best_per_yaw(*reach.start_xy, np.zeros(1))  # compile / warm up
     t0 = time.perf_counter()
-    grid, _table = score_grid(scorer, cfg)
+    grid, _table = score_grid(scorer, cfg.score)
     full_s = time.perf_counter() - t0
     return {
         "walls": len(walls.walls),
@@ -129,7 +129,7 @@ def _prepare(n: int, cfg: Config):
     reach = build_reach(vmap, cfg.reach)
     prep_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    scorer = PoseScorer(walls, reach, cfg)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
     return vmap, walls, reach, scorer, prep_s, time.perf_counter() - t0
 
 
@@ -174,13 +174,13 @@ def run(
         if n == sizes[0]:
             # The full grid of the smallest floor (home-sized), and the reference on a few positions.
             t0 = time.perf_counter()
-            grid, table = score_grid(scorer, cfg)
+            grid, table = score_grid(scorer, cfg.score)
             full_s = time.perf_counter() - t0
             floor["full_grid_positions"] = int(np.prod(grid.score.shape[:2]))
             floor["full_grid_poses"] = int(grid.score.size)
             floor["full_grid_s"] = round(full_s, 3)
             floor["ms_per_pose_full_grid"] = 1000 * full_s / grid.score.size
-            ref = ReferenceScorer(walls, reach, cfg)
+            ref = ReferenceScorer(walls, reach, cfg.score, cfg.projector)
             rp = pos[:ref_positions]
             t0 = time.perf_counter()
             ref_out = [ref.score_position(x, y, yaws) for x, y in rp]

@@ -83,8 +83,8 @@ def prepare(points: LabelledPoints, cfg: Config, profile: str):
 
 def compare_scene(walls, reach, cfg: Config, n_positions: int, n_yaws: int, rng) -> dict:
     """Score ``n_positions`` random positions x ``n_yaws`` random yaws with both scorers; count agreement."""
-    fast = PoseScorer(walls, reach, cfg)
-    ref = ReferenceScorer(walls, reach, cfg)
+    fast = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    ref = ReferenceScorer(walls, reach, cfg.score, cfg.projector)
     cells = np.argwhere(reach.reachable())
     g = reach.grid
     n_in = min(len(cells), max(1, n_positions - 1))

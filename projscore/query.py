@@ -43,7 +43,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import distance_transform_edt
 
-from .config import Config
+from .config import ProjectorConfig, QueryConfig
 from .errors import ProjscoreError
 from .types import OCCUPIED, ReachMap, ScoreGrid
 
@@ -177,14 +177,15 @@ def user_rule(
     y: np.ndarray,
     yaw_rad: np.ndarray,
     user_xy: tuple[float, float],
-    cfg: Config,
+    query_cfg: QueryConfig,
+    projector_cfg: ProjectorConfig,
     reach: ReachMap | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Admissible mask and robot heading (both broadcast over x, y, yaw) for keeping a user in view.
 
-    See the module doc for the rule.
+    See the module doc for the rule (the user limits of ``query_cfg``, the pan limits of ``projector_cfg``).
     """
-    q, p = cfg.query, cfg.projector
+    q, p = query_cfg, projector_cfg
     x, y, yaw_rad = np.broadcast_arrays(
         np.asarray(x, float), np.asarray(y, float), np.asarray(yaw_rad, float)
     )
@@ -236,15 +237,18 @@ def best_pose_grid(
     radius_m: float,
     reach: ReachMap | None = None,
     user_xy: tuple[float, float] | None = None,
-    cfg: Config | None = None,
+    query_cfg: QueryConfig | None = None,
+    projector_cfg: ProjectorConfig | None = None,
 ) -> QueryResult:
     """The highest precomputed score among grid poses within ``radius_m`` of ``near_xy``.
 
     Ties go to the first pose in (iy, ix, k) order.  ``surfaces`` (the
     ``surfaces.parquet`` table) supplies the rectangle; without it the corners
-    are None and the sizes NaN.
+    are None and the sizes NaN.  The configs (defaults when None) matter only
+    with ``user_xy`` (:func:`user_rule`).
     """
-    cfg = cfg or Config()
+    query_cfg = query_cfg or QueryConfig()
+    projector_cfg = projector_cfg or ProjectorConfig()
     t0 = time.perf_counter()
     nx, ny = _check_query(near_xy, radius_m)
     xs, ys = score_grid.positions()
@@ -256,7 +260,9 @@ def best_pose_grid(
     yaws = np.asarray(score_grid.yaw_rad, dtype=np.float64)
     headings = np.broadcast_to(yaws, scores.shape).copy()
     if user_xy is not None and len(iy):
-        ok, headings = user_rule(xs[iy, ix][:, None], ys[iy, ix][:, None], yaws[None, :], user_xy, cfg, reach)
+        ok, headings = user_rule(
+            xs[iy, ix][:, None], ys[iy, ix][:, None], yaws[None, :], user_xy, query_cfg, projector_cfg, reach
+        )
         scores = np.where(ok, scores, -1.0)
     considered = int(scores.size)
     common = dict(
@@ -411,8 +417,9 @@ def best_pose_pso(
     scorer: PoseScorerLike,
     near_xy: tuple[float, float],
     radius_m: float,
-    cfg: Config | None = None,
-    seed: int | None = None,
+    query_cfg: QueryConfig | None = None,
+    projector_cfg: ProjectorConfig | None = None,
+    seed: int = 0,
     user_xy: tuple[float, float] | None = None,
     max_evaluations: int = 1000,
     reach: ReachMap | None = None,
@@ -424,7 +431,7 @@ def best_pose_pso(
     1. seeding (30 %): positions spread evenly over the reachable part of the
        disc (farthest-point sampling), each scored at 8 yaws 45 degrees apart,
        so that every wall direction is within half a field of view of a sample;
-    2. swarm (50 %): ``cfg.query.pso_particles`` particles start at the best
+    2. swarm (50 %): ``query_cfg.pso_particles`` particles start at the best
        seeds (at most two per position); inertia 0.9 -> 0.4, pulls 1.5 / 1.5
        toward the particle's best and the best of its ring neighbours (which
        keeps several walls in play), yaw differences taken on the circle,
@@ -433,19 +440,21 @@ def best_pose_pso(
     3. refinement (the rest): a pattern search (steps 0.2 m and 10 degrees,
        halved on failure) from the best pose, then from the next distinct ones.
 
+    ``seed`` seeds every random choice (pass the run's ``Config.seed``).
     Only calls of the scorer count as evaluations; positions outside the
     reachable set, or breaking the user rule, score 0 without a call.  The
     reach map defaults to ``scorer.reach`` when the scorer has one.  A scorer
     with ``score_position(x, y, yaws)`` (all yaws of one position at once)
     is used for the seeding; each yaw still counts as one evaluation.
     """
-    cfg = cfg or Config()
+    query_cfg = query_cfg or QueryConfig()
+    projector_cfg = projector_cfg or ProjectorConfig()
     t0 = time.perf_counter()
     nx, ny = _check_query(near_xy, radius_m)
     if max_evaluations < 1:
         raise ProjscoreError(f"max_evaluations must be >= 1, got {max_evaluations}")
     reach = reach if reach is not None else getattr(scorer, "reach", None)
-    rng = np.random.default_rng(cfg.seed if seed is None else seed)
+    rng = np.random.default_rng(seed)
     centre = (nx, ny)
     user = None if user_xy is None else (float(user_xy[0]), float(user_xy[1]))
     evals = 0
@@ -458,7 +467,9 @@ def best_pose_pso(
             return np.zeros(yaws.shape, bool), yaws
         if user is None:
             return np.ones(yaws.shape, bool), yaws
-        ok, heading = user_rule(np.full(yaws.shape, x), np.full(yaws.shape, y), yaws, user, cfg, reach)
+        ok, heading = user_rule(
+            np.full(yaws.shape, x), np.full(yaws.shape, y), yaws, user, query_cfg, projector_cfg, reach
+        )
         return ok, heading
 
     def record(x: float, y: float, yaw: float, res: Any, heading: float) -> float:
@@ -517,7 +528,7 @@ def best_pose_pso(
     snap = None if reach is None else _reachable_snapper(reach, centre, radius_m)
 
     # 2. Swarm from the best seeds (random ones fill up when there are too few).
-    n = max(1, min(cfg.query.pso_particles, len(seed_pose)))
+    n = max(1, min(query_cfg.pso_particles, len(seed_pose)))
     # The best seeds, placed on the ring in random order so that neighbours are not all one mode.
     order = rng.permutation(np.argsort(-seed_fit, kind="stable")[:n])
     pos, fit = seed_pose[order].copy(), seed_fit[order].copy()
@@ -525,7 +536,7 @@ def best_pose_pso(
     vel = rng.uniform(-1, 1, (n, 3)) * vmax * 0.3
     pbest, pbest_fit = pos.copy(), fit.copy()
     swarm_end = int(round((1.0 - REFINE_FRACTION) * max_evaluations))
-    iterations = max(1, cfg.query.pso_iterations)
+    iterations = max(1, query_cfg.pso_iterations)
     ring = np.array([(np.arange(n) + o) % n for o in range(-RING, RING + 1)])  # (2R+1, n)
     it, stall = 0, 0
     while evals < swarm_end and stall < 20:

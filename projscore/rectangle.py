@@ -58,6 +58,7 @@ the window changes no result.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -66,13 +67,82 @@ FACTOR_TIE_REL = 1e-9
 """Factors within this relative difference of the best count as equal (then lowest row, column)."""
 
 
-def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int) -> tuple[np.ndarray, ...]:
-    """Candidate minimal blocks, largest image first.
+class FrameFit(NamedTuple):
+    """The projector frame as the fit test sees it (module doc, "Fit test"); made by :func:`fit_params`."""
 
-    Returns ``rows (S,) int64``, ``cols (S,) int64`` (block size in cells) and
-    ``width_cells (S,) float64`` (image width in cell units; height is
-    ``width_cells * aspect_h / aspect_w``).
-    """
+    tan_h: float
+    """Half width of the image over the focal length (``width_px / 2 / fx``)."""
+    edge_lo_rad: float
+    """``atan(tan_lo)``: elevation of the image's lower edge above the optical axis, radians."""
+    edge_hi_rad: float
+    """``atan(tan_hi)``: elevation of the image's upper edge above the optical axis, radians."""
+    tilt_lo_rad: float
+    """Lowest PTU tilt, clipped to ``-pi/2``, radians."""
+    tilt_hi_rad: float
+    """Highest PTU tilt, clipped to ``pi/2``, radians."""
+    cell_m: float
+    """Edge of a wall cell (the voxel size), metres."""
+    aspect_hw: float
+    """Image height over width (``aspect_h / aspect_w``)."""
+    tan_vfov: float
+    """tan of the vertical field of view for the quick test of :func:`image_fits`; 0: not used (>= 90 deg)."""
+
+
+class Focus(NamedTuple):
+    """The distance factor ``1 - min(1, |d - d_opt| / d_tol)`` (1 with auto-focus)."""
+
+    d_opt_m: float
+    d_tol_m: float
+    autofocus: bool
+
+
+class ImageSizes(NamedTuple):
+    """Candidate minimal blocks, largest image first (:func:`image_sizes`), each (S,)."""
+
+    rows: np.ndarray
+    """int64 block height in cells."""
+    cols: np.ndarray
+    """int64 block width in cells."""
+    width_cells: np.ndarray
+    """float64 image width in cell units (height: ``width_cells * aspect_h / aspect_w``)."""
+    area_m2: np.ndarray
+    """float64 image area, m^2."""
+
+
+class WallView(NamedTuple):
+    """An optical centre ``(px, py, zo)`` and a wall line ``(p0x, p0y) + u (tx, ty)`` with unit normal ``(nx, ny)``."""
+
+    px: float
+    py: float
+    zo: float
+    p0x: float
+    p0y: float
+    tx: float
+    ty: float
+    nx: float
+    ny: float
+
+
+class WallPatch(NamedTuple):
+    """Cells of (part of) one wall: ``usable (nv, nu) bool``, row centres ``row_z (nv,)`` and column centres
+    ``col_u (nu,)`` (float64 metres)."""
+
+    usable: np.ndarray
+    row_z: np.ndarray
+    col_u: np.ndarray
+
+
+class Placement(NamedTuple):
+    """Best image per yaw, each (K,): size index (-1: none), block row and column, angle x distance factor."""
+
+    size: np.ndarray
+    r0: np.ndarray
+    c0: np.ndarray
+    factor: np.ndarray
+
+
+def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int, cell_m: float) -> ImageSizes:
+    """Candidate minimal blocks of at most ``max_rows x max_cols`` cells of edge ``cell_m``, largest image first."""
     blocks: dict[tuple[int, int], float] = {}
     for h in range(1, max_rows + 1):
         w = -(-aspect_w * h // aspect_h)
@@ -86,7 +156,8 @@ def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int) -> t
     rows = np.array([k[0] for k, _ in items], dtype=np.int64)
     cols = np.array([k[1] for k, _ in items], dtype=np.int64)
     width = np.array([v for _, v in items], dtype=np.float64)
-    return rows, cols, width
+    area = np.ascontiguousarray(width**2 * (aspect_h / aspect_w) * cell_m * cell_m, dtype=np.float64)
+    return ImageSizes(rows, cols, width, area)
 
 
 @njit(cache=True)
@@ -102,39 +173,39 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _factors(uc, zc, px, py, zo, p0x, p0y, tx, ty, nx, ny, d_opt, d_tol, autofocus):
+def _factors(uc, zc, view, focus):
     """(angle x distance factor, distance factor) of an image centred at wall coordinates (uc, zc)."""
-    cx = p0x + tx * uc
-    cy = p0y + ty * uc
-    rx = cx - px
-    ry = cy - py
+    cx = view.p0x + view.tx * uc
+    cy = view.p0y + view.ty * uc
+    rx = cx - view.px
+    ry = cy - view.py
     rho = math.sqrt(rx * rx + ry * ry)
     if rho <= 0.0:
         return 0.0, 0.0
-    cos_inc = abs(rx * nx + ry * ny) / rho
-    if autofocus:
+    cos_inc = abs(rx * view.nx + ry * view.ny) / rho
+    if focus.autofocus:
         dist_f = 1.0
     else:
-        dz = zc - zo
+        dz = zc - view.zo
         d = math.sqrt(rho * rho + dz * dz)
-        dist_f = 1.0 - min(1.0, abs(d - d_opt) / d_tol)
+        dist_f = 1.0 - min(1.0, abs(d - focus.d_opt_m) / focus.d_tol_m)
     return cos_inc * dist_f, dist_f
 
 
 @njit(cache=True)
-def image_fits(u_a, u_b, z_a, z_b, px, py, zo, p0x, p0y, tx, ty, cos_yaw, sin_yaw, fit):
+def image_fits(u_a, u_b, z_a, z_b, view, cos_yaw, sin_yaw, fit):
     """Whether the wall rectangle ``u in [u_a, u_b]``, ``z in [z_a, z_b]`` fits one projector frame.
 
-    ``fit`` is ``(tan_h, atan(tan_lo), atan(tan_hi), tilt_lo_rad, tilt_hi_rad, _, _, tan(vfov))`` (module doc,
-    "Fit test"); the wall line is ``(p0x, p0y) + u (tx, ty)``, the optical centre ``(px, py, zo)`` and
-    the optical axis heads along ``(cos_yaw, sin_yaw)`` before the tilt.
+    ``view`` is a :class:`WallView` (optical centre and wall line), ``fit`` a :class:`FrameFit`; the optical
+    axis heads along ``(cos_yaw, sin_yaw)`` before the tilt.
     """
-    tan_h = fit[0]
-    a_lo = fit[1]
-    a_hi = fit[2]
-    t_lo = fit[3]
-    t_hi = fit[4]
-    tan_span = fit[7]
+    tan_h = fit.tan_h
+    a_lo = fit.edge_lo_rad
+    a_hi = fit.edge_hi_rad
+    t_lo = fit.tilt_lo_rad
+    t_hi = fit.tilt_hi_rad
+    tan_span = fit.tan_vfov
+    px, py, zo = view.px, view.py, view.zo
     # Trig-free necessary conditions first (they reject most blocks; margins keep them from rejecting
     # anything the exact test below accepts): each corner within the side planes' reach
     # |l| <= tan_h * hypot(f, v), and the top and bottom corners of each side (same f, l) at most the
@@ -144,8 +215,8 @@ def image_fits(u_a, u_b, z_a, z_b, px, py, zo, p0x, p0y, tx, ty, cos_yaw, sin_ya
     v_b = z_b - zo
     for side in range(2):
         u = u_a if side == 0 else u_b
-        dx = p0x + tx * u - px
-        dy = p0y + ty * u - py
+        dx = view.p0x + view.tx * u - px
+        dy = view.p0y + view.ty * u - py
         f = dx * cos_yaw + dy * sin_yaw
         left = dy * cos_yaw - dx * sin_yaw
         l2 = left * left
@@ -158,8 +229,8 @@ def image_fits(u_a, u_b, z_a, z_b, px, py, zo, p0x, p0y, tx, ty, cos_yaw, sin_ya
     for i in range(4):
         u = u_a if (i & 1) == 0 else u_b
         z = z_a if i < 2 else z_b
-        dx = p0x + tx * u - px
-        dy = p0y + ty * u - py
+        dx = view.p0x + view.tx * u - px
+        dy = view.p0y + view.ty * u - py
         v = z - zo
         f = dx * cos_yaw + dy * sin_yaw
         left = dy * cos_yaw - dx * sin_yaw
@@ -183,37 +254,31 @@ def image_fits(u_a, u_b, z_a, z_b, px, py, zo, p0x, p0y, tx, ty, cos_yaw, sin_ya
 
 
 @njit(cache=True)
-def _base(sat, row_z, col_u, r0, c0, h, w, zo, geo, d_opt, d_tol, autofocus):
+def _base(sat, patch, r0, c0, h, w, view, focus):
     """(every cell usable and centre in focus?, factor) of the block ``(r0, c0, h, w)``; no fit test."""
     r1 = r0 + h - 1
     c1 = c0 + w - 1
     cnt = sat[r1 + 1, c1 + 1] - sat[r0, c1 + 1] - sat[r1 + 1, c0] + sat[r0, c0]
     if cnt != h * w:
         return False, 0.0
-    uc = 0.5 * (col_u[c0] + col_u[c1])
-    zc = 0.5 * (row_z[r0] + row_z[r1])
-    f, dist_f = _factors(
-        uc, zc, geo[0], geo[1], zo, geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], d_opt, d_tol, autofocus
-    )
+    uc = 0.5 * (patch.col_u[c0] + patch.col_u[c1])
+    zc = 0.5 * (patch.row_z[r0] + patch.row_z[r1])
+    f, dist_f = _factors(uc, zc, view, focus)
     if dist_f <= 0.0:
         return False, 0.0
     return True, f
 
 
 @njit(cache=True)
-def _fits_block(row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw, sin_yaw, fit):
+def _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit):
     """:func:`image_fits` of the image (half sizes ``half_w, half_h``) centred in the block."""
-    uc = 0.5 * (col_u[c0] + col_u[c0 + w - 1])
-    zc = 0.5 * (row_z[r0] + row_z[r0 + h - 1])
-    return image_fits(
-        uc - half_w, uc + half_w, zc - half_h, zc + half_h, geo[0], geo[1], zo, geo[2], geo[3], geo[4], geo[5],
-        cos_yaw, sin_yaw, fit,
-    )  # fmt: skip
+    uc = 0.5 * (patch.col_u[c0] + patch.col_u[c0 + w - 1])
+    zc = 0.5 * (patch.row_z[r0] + patch.row_z[r0 + h - 1])
+    return image_fits(uc - half_w, uc + half_w, zc - half_h, zc + half_h, view, cos_yaw, sin_yaw, fit)
 
 
 @njit(cache=True)
-def _feasible(sat, row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw, sin_yaw, fit, d_opt, d_tol,
-              autofocus):  # fmt: skip
+def _feasible(sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit, focus):
     """(candidate?, factor) of the block ``(r0, c0, h, w)`` whose image has half sizes ``half_w, half_h``."""
     # Usable cells (O(1)) and the fit test (mostly its trig-free part) before the factor: while the sizes
     # are too large, most blocks fail the fit.
@@ -222,95 +287,33 @@ def _feasible(sat, row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw,
     cnt = sat[r1 + 1, c1 + 1] - sat[r0, c1 + 1] - sat[r1 + 1, c0] + sat[r0, c0]
     if cnt != h * w:
         return False, 0.0
-    if not _fits_block(row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw, sin_yaw, fit):
+    if not _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit):
         return False, 0.0
-    return _base(sat, row_z, col_u, r0, c0, h, w, zo, geo, d_opt, d_tol, autofocus)
+    return _base(sat, patch, r0, c0, h, w, view, focus)
 
 
 @njit(cache=True)
-def search_wall(
-    usable,
-    row_z,
-    col_u,
-    win_lo,
-    win_hi,
-    yaws,
-    sizes_rows,
-    sizes_cols,
-    sizes_width,
-    zo,
-    geo,
-    fit,
-    d_opt,
-    d_tol,
-    autofocus,
-    out_size,
-    out_r0,
-    out_c0,
-    out_factor,
-):
-    """Best image per yaw on one wall (rule in the module doc); results go into the ``out_*`` arrays.
+def search_wall(patch, win_lo, win_hi, yaws, sizes, view, fit, focus, out):
+    """Best image per yaw on one wall (rule in the module doc); results go into ``out`` (:class:`Placement`).
 
-    ``win_lo/win_hi (K,)`` are the first and last column of each yaw's window
-    (``hi < lo``: empty) for the yaws ``yaws (K,)``; ``sizes_width`` is the
-    image width of each size in cells; ``geo`` is ``(px, py, p0x, p0y, tx, ty,
-    nx, ny)``; ``fit`` is ``(tan_h, atan(tan_lo), atan(tan_hi), tilt_lo_rad,
-    tilt_hi_rad, cell_m, aspect_h / aspect_w, tan(vfov) or 0)`` (:func:`fit_params`).  ``out_size[k] = -1`` when
-    nothing fits.
+    ``patch`` is a :class:`WallPatch`; ``win_lo/win_hi (K,)`` are the first and last column of each yaw's
+    window (``hi < lo``: empty) for the yaws ``yaws (K,)``; ``sizes`` an :class:`ImageSizes`; ``view`` a
+    :class:`WallView`; ``fit`` a :class:`FrameFit` (:func:`fit_params`); ``focus`` a :class:`Focus`.
+    ``out.size[k] = -1`` when nothing fits.
     """
     n_yaw = win_lo.shape[0]
     search_wall_bounded(
-        usable, row_z, col_u, win_lo, win_hi, yaws, sizes_rows, sizes_cols, sizes_width, zo, geo, fit, d_opt,
-        d_tol, autofocus, np.zeros(sizes_rows.shape[0]), np.ones(n_yaw), np.zeros(n_yaw),
-        out_size, out_r0, out_c0, out_factor,
-    )  # fmt: skip
+        patch, win_lo, win_hi, yaws, sizes, view, fit, focus, np.ones(n_yaw), np.zeros(n_yaw), out
+    )
 
 
 @njit(cache=True)
-def search_wall_bounded(
-    usable,
-    row_z,
-    col_u,
-    win_lo_in,
-    win_hi_in,
-    yaws,
-    sizes_rows,
-    sizes_cols,
-    sizes_width,
-    zo,
-    geo,
-    fit,
-    d_opt,
-    d_tol,
-    autofocus,
-    sizes_area,
-    factor_bound,
-    score_floor,
-    out_size,
-    out_r0,
-    out_c0,
-    out_factor,
-):
-    """:func:`search_wall` that gives up on a yaw once its image can no longer reach a score.
-
-    Yaw ``k`` is abandoned (``out_size[k] = -1``) at the first size ``s`` with
-    ``sizes_area[s] * factor_bound[k] < score_floor[k]``: with ``factor_bound``
-    an upper bound of the angle x distance factor of every block in the yaw's
-    window, no image of this size or smaller can score ``score_floor[k]`` or
-    more.  Results of the other yaws are exactly those of :func:`search_wall`.
-    """
-    nv, nu = usable.shape
-    n_yaw = win_lo_in.shape[0]
-    win_lo = win_lo_in.copy()
-    win_hi = win_hi_in.copy()
-    for k in range(n_yaw):
-        out_size[k] = -1
-        out_r0[k] = -1
-        out_c0[k] = -1
-        out_factor[k] = 0.0
-    if nv == 0 or nu == 0:
-        return
-    sat = _summed_area(usable)
+def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound,
+                         score_floor, out):  # fmt: skip
+    """Per yaw, the first (largest) size with a candidate into ``out.size``; a yaw whose bound falls below
+    ``score_floor`` is given up (its window emptied)."""
+    nv, nu = patch.usable.shape
+    n_yaw = win_lo.shape[0]
     unresolved = 0
     max_width = 0
     for k in range(n_yaw):
@@ -322,29 +325,25 @@ def search_wall_bounded(
     if unresolved == 0 or sat[nv, nu] == 0:
         return
     feas = np.zeros(nu + 1, dtype=np.int64)
-    cos_yaw = np.cos(yaws)
-    sin_yaw = np.sin(yaws)
-    cell_m = fit[5]
-    aspect_hw = fit[6]
-    for s in range(sizes_rows.shape[0]):
+    for s in range(sizes.rows.shape[0]):
         for k in range(n_yaw):
             if (
-                out_size[k] < 0
+                out.size[k] < 0
                 and win_hi[k] >= win_lo[k]
-                and sizes_area[s] * factor_bound[k] < score_floor[k]
+                and sizes.area_m2[s] * factor_bound[k] < score_floor[k]
             ):
                 win_hi[k] = win_lo[k] - 1
                 unresolved -= 1
         if unresolved == 0:
             break
-        h = sizes_rows[s]
-        w = sizes_cols[s]
+        h = sizes.rows[s]
+        w = sizes.cols[s]
         if h > nv or w > nu or w > max_width:
             continue
         if sat[nv, nu] < h * w:
             continue
-        half_w = 0.5 * sizes_width[s] * cell_m
-        half_h = half_w * aspect_hw
+        half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
+        half_h = half_w * fit.aspect_hw
         # Prefix counts of the c0 with some fully usable block (yaw-independent): a yaw whose window
         # holds none needs no fit test at this size.
         feas[0] = 0
@@ -359,7 +358,7 @@ def search_wall_bounded(
             feas[c0 + 1] = feas[c0]
         max_width = 0
         for k in range(n_yaw):
-            if out_size[k] >= 0:
+            if out.size[k] >= 0:
                 continue
             lo = win_lo[k]
             last = win_hi[k] - w + 1
@@ -374,68 +373,95 @@ def search_wall_bounded(
                     continue
                 for r0 in range(nv - h + 1):
                     good, _f = _feasible(
-                        sat, row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw[k], sin_yaw[k], fit,
-                        d_opt, d_tol, autofocus,
-                    )  # fmt: skip
+                        sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw[k], sin_yaw[k], fit, focus
+                    )
                     if good:
                         found = True
                         break
                 if found:
                     break
             if found:
-                out_size[k] = s
+                out.size[k] = s
                 unresolved -= 1
             elif width > max_width:
                 max_width = width
         if unresolved == 0:
             break
-    # Placement: the best factor among the winning size's candidates inside the window.  The factor is
-    # cheap and the fit test is not, so a block is fit-tested only when its factor would matter.
+
+
+@njit(cache=True)
+def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, focus, out):
+    """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``."""
+    # The factor is cheap and the fit test is not, so a block is fit-tested only when its factor would matter.
+    nv = patch.usable.shape[0]
+    s = out.size[k]
+    h = sizes.rows[s]
+    w = sizes.cols[s]
+    half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
+    half_h = half_w * fit.aspect_hw
+    lo = win_lo[k]
+    last = win_hi[k] - w + 1
+    best = -1.0
+    for r0 in range(nv - h + 1):
+        for c0 in range(lo, last + 1):
+            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
+            if (
+                good
+                and f > best
+                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
+            ):
+                best = f
+    thresh = best * (1.0 - FACTOR_TIE_REL)
+    for r0 in range(nv - h + 1):
+        for c0 in range(lo, last + 1):
+            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
+            if (
+                good
+                and f >= thresh
+                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
+            ):
+                out.r0[k] = r0
+                out.c0[k] = c0
+                out.factor[k] = f
+                return
+
+
+@njit(cache=True)
+def search_wall_bounded(
+    patch, win_lo_in, win_hi_in, yaws, sizes, view, fit, focus, factor_bound, score_floor, out
+):
+    """:func:`search_wall` that gives up on a yaw once its image can no longer reach a score.
+
+    Yaw ``k`` is abandoned (``out.size[k] = -1``) at the first size ``s`` with
+    ``sizes.area_m2[s] * factor_bound[k] < score_floor[k]``: with ``factor_bound``
+    an upper bound of the angle x distance factor of every block in the yaw's
+    window, no image of this size or smaller can score ``score_floor[k]`` or
+    more.  Results of the other yaws are exactly those of :func:`search_wall`.
+    """
+    nv, nu = patch.usable.shape
+    n_yaw = win_lo_in.shape[0]
+    win_lo = win_lo_in.copy()
+    win_hi = win_hi_in.copy()
     for k in range(n_yaw):
-        s = out_size[k]
-        if s < 0:
-            continue
-        h = sizes_rows[s]
-        w = sizes_cols[s]
-        half_w = 0.5 * sizes_width[s] * cell_m
-        half_h = half_w * aspect_hw
-        lo = win_lo[k]
-        last = win_hi[k] - w + 1
-        best = -1.0
-        for r0 in range(nv - h + 1):
-            for c0 in range(lo, last + 1):
-                good, f = _base(sat, row_z, col_u, r0, c0, h, w, zo, geo, d_opt, d_tol, autofocus)
-                if (
-                    good
-                    and f > best
-                    and _fits_block(
-                        row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw[k], sin_yaw[k], fit
-                    )
-                ):
-                    best = f
-        thresh = best * (1.0 - FACTOR_TIE_REL)
-        found = False
-        for r0 in range(nv - h + 1):
-            for c0 in range(lo, last + 1):
-                good, f = _base(sat, row_z, col_u, r0, c0, h, w, zo, geo, d_opt, d_tol, autofocus)
-                if (
-                    good
-                    and f >= thresh
-                    and _fits_block(
-                        row_z, col_u, r0, c0, h, w, half_w, half_h, zo, geo, cos_yaw[k], sin_yaw[k], fit
-                    )
-                ):
-                    out_r0[k] = r0
-                    out_c0[k] = c0
-                    out_factor[k] = f
-                    found = True
-                    break
-            if found:
-                break
+        out.size[k] = -1
+        out.r0[k] = -1
+        out.c0[k] = -1
+        out.factor[k] = 0.0
+    if nv == 0 or nu == 0:
+        return
+    sat = _summed_area(patch.usable)
+    cos_yaw = np.cos(yaws)
+    sin_yaw = np.sin(yaws)
+    _first_fitting_sizes(
+        sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound, score_floor, out
+    )
+    for k in range(n_yaw):
+        if out.size[k] >= 0:
+            _place(sat, patch, win_lo, win_hi, k, cos_yaw[k], sin_yaw[k], sizes, view, fit, focus, out)
 
 
-def fit_params(projector, cell_m: float, aspect_w: int, aspect_h: int) -> np.ndarray:
-    """The ``fit`` array of :func:`search_wall` for a :class:`projscore.config.ProjectorConfig`."""
+def fit_params(projector, cell_m: float, aspect_w: int, aspect_h: int) -> FrameFit:
+    """The :class:`FrameFit` of a :class:`projscore.config.ProjectorConfig` for cells of edge ``cell_m``."""
     tan_h = 0.5 * projector.width_px / projector.fx_px
     half_v = 0.5 * projector.height_px / projector.fx_px
     off = projector.lens_offset * half_v
@@ -445,4 +471,7 @@ def fit_params(projector, cell_m: float, aspect_w: int, aspect_h: int) -> np.nda
     # tan of the vertical field of view for the quick test in image_fits (0: not used, >= 90 deg).
     span = a_hi - a_lo
     tan_span = math.tan(span) if span < 0.5 * math.pi - 1e-6 else 0.0
-    return np.array([tan_h, a_lo, a_hi, tilt_lo, tilt_hi, float(cell_m), aspect_h / aspect_w, tan_span])
+    return FrameFit(
+        float(tan_h), float(a_lo), float(a_hi), float(tilt_lo), float(tilt_hi), float(cell_m),
+        aspect_h / aspect_w, float(tan_span),
+    )  # fmt: skip

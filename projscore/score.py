@@ -39,15 +39,32 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 from numba import njit
 
-from .config import Config
-from .rectangle import fit_params, image_sizes, search_wall_bounded
+from .config import ProjectorConfig, ScoreConfig
+from .rectangle import (
+    Focus,
+    FrameFit,
+    ImageSizes,
+    Placement,
+    WallPatch,
+    WallView,
+    fit_params,
+    image_sizes,
+    search_wall_bounded,
+)
 from .types import ReachMap, ScoreGrid, WallSet
-from .visibility import build_obstacle_scene, build_plan_occluders, plan_blocked_heights, visible_cells
+from .visibility import (
+    PlanOccluders,
+    build_obstacle_scene,
+    build_plan_occluders,
+    plan_blocked_heights,
+    visible_cells,
+)
 
 
 @dataclass(frozen=True)
@@ -112,30 +129,135 @@ def wall_grid(wall, origin: np.ndarray, voxel_size: float) -> WallGrid:
     return WallGrid(thin, row_z, col_u, p0, t, n)
 
 
+# ---------------------------------------------------------------- what the kernels take
+
+
+class WallCells(NamedTuple):
+    """Every wall's :class:`WallGrid`, flattened: wall ``i``'s cells are ``grid_off[i]:grid_off[i + 1]``
+    (row-major ``(nv[i], nu[i])``), its rows ``row_off[i]:row_off[i + 1]``, its columns ``col_off[i]:...``."""
+
+    nv: np.ndarray
+    """(n,) int64 rows per wall."""
+    nu: np.ndarray
+    """(n,) int64 columns per wall."""
+    grid_off: np.ndarray
+    """(n + 1,) int64 first cell of each wall."""
+    thin: np.ndarray
+    """(C,) bool: a thin surface cell exists."""
+    row_z: np.ndarray
+    """(R,) float64 z of row centres, metres."""
+    row_off: np.ndarray
+    """(n + 1,) int64 first row of each wall."""
+    col_u: np.ndarray
+    """(U,) float64 u of column centres along p0 -> p1, metres."""
+    col_off: np.ndarray
+    """(n + 1,) int64 first column of each wall."""
+    line: np.ndarray
+    """(n, 6) float64 per wall: p0 (x, y), unit tangent (x, y), unit normal (x, y)."""
+    cell_xy: np.ndarray
+    """(C, 2) float64 floor-plane point of each cell centre, metres."""
+    cell_z: np.ndarray
+    """(C,) float64 z of each cell centre, metres."""
+
+
+def wall_cells(grids: list[WallGrid]) -> WallCells:
+    """The :class:`WallCells` of the grids of a WallSet's walls."""
+    n = len(grids)
+    nv = np.array([g.thin.shape[0] for g in grids], dtype=np.int64)
+    nu = np.array([g.thin.shape[1] for g in grids], dtype=np.int64)
+    grid_off = np.concatenate([[0], np.cumsum(nv * nu)]).astype(np.int64)
+    row_off = np.concatenate([[0], np.cumsum(nv)]).astype(np.int64)
+    col_off = np.concatenate([[0], np.cumsum(nu)]).astype(np.int64)
+    thin = np.concatenate([g.thin.ravel() for g in grids] + [np.zeros(0, bool)])
+    row_z = np.concatenate([g.row_z for g in grids] + [np.zeros(0)])
+    col_u = np.concatenate([g.col_u for g in grids] + [np.zeros(0)])
+    line = np.array([[*g.p0, *g.tangent, *g.normal] for g in grids], dtype=np.float64).reshape(n, 6)
+    cell_wall = np.repeat(np.arange(n), nv * nu)
+    cell_row = np.concatenate([np.repeat(np.arange(g.thin.shape[0]), g.thin.shape[1]) for g in grids]
+                              + [np.zeros(0, np.int64)]).astype(np.int64)  # fmt: skip
+    cell_col = np.concatenate([np.tile(np.arange(g.thin.shape[1]), g.thin.shape[0]) for g in grids]
+                              + [np.zeros(0, np.int64)]).astype(np.int64)  # fmt: skip
+    cell_z = row_z[row_off[cell_wall] + cell_row] if n else np.zeros(0)
+    cell_u = col_u[col_off[cell_wall] + cell_col] if n else np.zeros(0)
+    cell_xy = line[cell_wall, 0:2] + line[cell_wall, 2:4] * cell_u[:, None] if n else np.zeros((0, 2))
+    return WallCells(nv, nu, grid_off, thin, row_z, row_off, col_u, col_off, line, cell_xy, cell_z)
+
+
+class ProjectorModel(NamedTuple):
+    """The projector of one scene as the kernels see it."""
+
+    optical_z_m: float
+    """Height of the optical centre (floor + projector height), metres."""
+    elevation_min_rad: float
+    """Lowest elevation some PTU tilt can show (tilt_min + lower image edge), radians."""
+    elevation_max_rad: float
+    """Highest elevation some PTU tilt can show (tilt_max + upper image edge), radians."""
+    fit: FrameFit
+    """The frame of the fit test."""
+
+
+class ScoreRule(NamedTuple):
+    """What turns a fitting image into a score."""
+
+    focus: Focus
+    sizes: ImageSizes
+    aspect_wh: float
+    """Image width over height."""
+    cell_area_m2: float
+
+
+class WallBounds(NamedTuple):
+    """Per candidate wall ``j`` (m) and yaw ``k`` (K): crop box, yaw windows and bounds (:func:`_score_bounds`)."""
+
+    crop: np.ndarray
+    """(m, 4) int64 ``r_lo, r_hi, c_lo, c_hi`` of the usable cells (``r_hi < 0``: none)."""
+    win_lo: np.ndarray
+    """(m, K) int64 first column of the yaw's window in the crop."""
+    win_hi: np.ndarray
+    """(m, K) int64 last column (``< win_lo``: empty)."""
+    factor_ub: np.ndarray
+    """(m, K) float64 upper bound of the angle x distance factor in the window."""
+    score_ub: np.ndarray
+    """(m, K) float64 upper bound of the score (0: nothing can fit)."""
+
+
 @njit(cache=True)
-def _wall_bounds(
-    i,
-    usable_flat,
-    grid_off,
-    nv_arr,
-    nu_arr,
-    rowz_flat,
-    rowz_off,
-    colu_flat,
-    colu_off,
-    geo_walls,
-    px,
-    py,
-    zo,
-    yaws,
-    fit,
-    d_opt,
-    d_tol,
-    autofocus,
-    win_lo,
-    win_hi,
-    fub,
-):
+def new_wall_bounds(m, n_yaw):
+    """An uninitialised :class:`WallBounds` for ``m`` walls and ``n_yaw`` yaws."""
+    return WallBounds(
+        np.empty((m, 4), dtype=np.int64),
+        np.empty((m, n_yaw), dtype=np.int64),
+        np.empty((m, n_yaw), dtype=np.int64),
+        np.empty((m, n_yaw)),
+        np.empty((m, n_yaw)),
+    )
+
+
+class YawBest(NamedTuple):
+    """Best wall and image per yaw, each (K,): wall (-1: none), size index, block row and column in the
+    wall's grid, angle x distance factor, score (m^2)."""
+
+    wall: np.ndarray
+    size: np.ndarray
+    r0: np.ndarray
+    c0: np.ndarray
+    factor: np.ndarray
+    score: np.ndarray
+
+
+def empty_yaw_best(k: int) -> YawBest:
+    """A :class:`YawBest` of ``k`` yaws where nothing scores."""
+    return YawBest(
+        np.full(k, -1, np.int64), np.full(k, -1, np.int64), np.full(k, -1, np.int64), np.full(k, -1, np.int64),
+        np.zeros(k), np.zeros(k),
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------- kernels
+
+
+@njit(cache=True)
+def _wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub):
     """Crop box of wall ``i``'s usable cells, each yaw's window in it and a bound of the factor there.
 
     Fills ``win_lo/win_hi (K,)`` (columns of the crop; empty: hi < lo) and ``fub (K,)`` (an upper bound
@@ -144,9 +266,11 @@ def _wall_bounds(
     then cut to the crop (every block lies inside the crop box).
     """
     n_yaw = yaws.shape[0]
-    nv = nv_arr[i]
-    nu = nu_arr[i]
-    g0 = grid_off[i]
+    nv = cells.nv[i]
+    nu = cells.nu[i]
+    g0 = cells.grid_off[i]
+    zo = proj.optical_z_m
+    fit = proj.fit
     r_lo, r_hi, c_lo, c_hi = nv, -1, nu, -1
     for r in range(nv):
         for c in range(nu):
@@ -161,9 +285,9 @@ def _wall_bounds(
         fub[k] = 0.0
     if r_hi < 0:
         return r_lo, r_hi, c_lo, c_hi
-    row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
-    col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
-    p0x, p0y, tx, ty, nx, ny = geo_walls[i]
+    row_z = cells.row_z[cells.row_off[i] : cells.row_off[i] + nv]
+    col_u = cells.col_u[cells.col_off[i] : cells.col_off[i] + nu]
+    p0x, p0y, tx, ty, nx, ny = cells.line[i]
     ax = p0x - px
     ay = p0y - py
     a_n = ax * nx + ay * ny
@@ -176,14 +300,14 @@ def _wall_bounds(
     # crop rows' outer edges [v_lo, v_hi]; the depth is linear in v, so its largest value over v and the
     # tilt range is at v_lo or v_hi: hypot(f, v) if the direction (f, v) is inside the tilt range, else
     # at the nearer tilt limit.  Columns failing that for every v cannot be in any image that fits.
-    half_cell = 0.5 * fit[5]
+    half_cell = 0.5 * fit.cell_m
     v_lo = row_z[r_lo] - half_cell - zo
     v_hi = row_z[r_hi] + half_cell - zo
-    c_lo_t = math.cos(fit[3])
-    s_lo_t = math.sin(fit[3])
-    c_hi_t = math.cos(fit[4])
-    s_hi_t = math.sin(fit[4])
-    tan_h = fit[0] * (1.0 + 1e-9)
+    c_lo_t = math.cos(fit.tilt_lo_rad)
+    s_lo_t = math.sin(fit.tilt_lo_rad)
+    c_hi_t = math.cos(fit.tilt_hi_rad)
+    s_hi_t = math.sin(fit.tilt_hi_rad)
+    tan_h = fit.tan_h * (1.0 + 1e-9)
     for k in range(n_yaw):
         cyaw = math.cos(yaws[k])
         syaw = math.sin(yaws[k])
@@ -220,107 +344,49 @@ def _wall_bounds(
         rho_max = max(math.hypot(ax + ua * tx, ay + ua * ty), math.hypot(ax + ub_u * tx, ay + ub_u * ty))
         num_max = max(abs(a_n + ua * t_n), abs(a_n + ub_u * t_n))
         cos_ub = min(1.0, num_max / rho_min) if rho_min > 0.0 else 1.0
-        if autofocus:
+        if focus.autofocus:
             dist_ub = 1.0
         else:
             d_lo = math.sqrt(rho_min * rho_min + dz_min * dz_min)
             d_hi = math.sqrt(rho_max * rho_max + dz_max * dz_max)
-            gap = max(0.0, d_lo - d_opt, d_opt - d_hi)
-            dist_ub = 1.0 - min(1.0, gap / d_tol)
+            gap = max(0.0, d_lo - focus.d_opt_m, focus.d_opt_m - d_hi)
+            dist_ub = 1.0 - min(1.0, gap / focus.d_tol_m)
         # Margins keep the bounds above the computed factors despite rounding.
         fub[k] = (cos_ub + 1e-12) * (dist_ub + 1e-12) * (1.0 + 1e-9)
     return r_lo, r_hi, c_lo, c_hi
 
 
 @njit(cache=True)
-def _score_bounds(
-    cand,
-    usable_flat,
-    grid_off,
-    nv_arr,
-    nu_arr,
-    rowz_flat,
-    rowz_off,
-    colu_flat,
-    colu_off,
-    geo_walls,
-    px,
-    py,
-    zo,
-    yaws,
-    fit,
-    aspect_wh,
-    cell_area,
-    d_opt,
-    d_tol,
-    autofocus,
-    crop,
-    win_lo,
-    win_hi,
-    fub,
-    ub,
-):
-    """Per wall of ``cand``: crop box, windows, factor bounds (:func:`_wall_bounds`) and ``ub (m, K)``.
+def _score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds):
+    """Per wall of ``cand``: crop box, windows, factor bounds (:func:`_wall_bounds`) and score bounds.
 
-    ``ub[j, k]`` bounds the score of wall ``cand[j]`` at yaw ``k`` from above (0: nothing can fit): the
-    largest 16:9 image the window's part of the crop box can hold, times the factor bound.  Fewer usable
-    cells never raise it, so a bound from a superset of the usable cells holds too.
+    ``bounds.score_ub[j, k]`` bounds the score of wall ``cand[j]`` at yaw ``k`` from above (0: nothing can
+    fit): the largest 16:9 image the window's part of the crop box can hold, times the factor bound.
+    Fewer usable cells never raise it, so a bound from a superset of the usable cells holds too.
     """
     n_yaw = yaws.shape[0]
+    win_lo, win_hi, fub, ub = bounds.win_lo, bounds.win_hi, bounds.factor_ub, bounds.score_ub
     for j in range(cand.shape[0]):
         r_lo, r_hi, c_lo, c_hi = _wall_bounds(
-            cand[j], usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off,
-            geo_walls, px, py, zo, yaws, fit, d_opt, d_tol, autofocus, win_lo[j], win_hi[j], fub[j],
-        )  # fmt: skip
-        crop[j, 0] = r_lo
-        crop[j, 1] = r_hi
-        crop[j, 2] = c_lo
-        crop[j, 3] = c_hi
+            cand[j], usable_flat, cells, px, py, proj, yaws, rule.focus, win_lo[j], win_hi[j], fub[j]
+        )
+        bounds.crop[j, 0] = r_lo
+        bounds.crop[j, 1] = r_hi
+        bounds.crop[j, 2] = c_lo
+        bounds.crop[j, 3] = c_hi
         n_rows = r_hi - r_lo + 1
         for k in range(n_yaw):
             if win_hi[j, k] < win_lo[j, k]:
                 ub[j, k] = 0.0
                 continue
-            width = min(float(win_hi[j, k] - win_lo[j, k] + 1), aspect_wh * n_rows)
-            ub[j, k] = width * width / aspect_wh * cell_area * fub[j, k] * (1.0 + 1e-9)
+            width = min(float(win_hi[j, k] - win_lo[j, k] + 1), rule.aspect_wh * n_rows)
+            ub[j, k] = width * width / rule.aspect_wh * rule.cell_area_m2 * fub[j, k] * (1.0 + 1e-9)
 
 
 @njit(cache=True)
-def _search_walls(
-    cand,
-    usable_flat,
-    grid_off,
-    nv_arr,
-    nu_arr,
-    rowz_flat,
-    rowz_off,
-    colu_flat,
-    colu_off,
-    geo_walls,
-    px,
-    py,
-    zo,
-    yaws,
-    fit,
-    sizes_rows,
-    sizes_cols,
-    sizes_width,
-    sizes_area,
-    aspect_wh,
-    cell_area,
-    d_opt,
-    d_tol,
-    autofocus,
-    out_wall,
-    out_size,
-    out_r0,
-    out_c0,
-    out_factor,
-    out_score,
-):
-    """Best wall and image per yaw over the walls ``cand`` and the ``out_*`` found before (ties: lowest id).
-
-    The ``out_*`` arrays hold the best so far (wall -1 and score 0 at the start) and are updated.
+def _search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
+    """Best wall and image per yaw over the walls ``cand`` and the ``best`` (:class:`YawBest`) found before
+    (ties: lowest id); ``best`` (wall -1 and score 0 at the start) is updated.
 
     Walls are searched in order of their largest score bound; a wall is searched only for the yaws where
     its bound reaches the best score found so far, and gives a yaw up as soon as its images get too small
@@ -329,24 +395,18 @@ def _search_walls(
     """
     n_yaw = yaws.shape[0]
     m = cand.shape[0]
-    crop = np.empty((m, 4), dtype=np.int64)
-    win_lo = np.empty((m, n_yaw), dtype=np.int64)
-    win_hi = np.empty((m, n_yaw), dtype=np.int64)
-    fub = np.empty((m, n_yaw))
-    ub = np.empty((m, n_yaw))
-    _score_bounds(
-        cand, usable_flat, grid_off, nv_arr, nu_arr, rowz_flat, rowz_off, colu_flat, colu_off, geo_walls,
-        px, py, zo, yaws, fit, aspect_wh, cell_area, d_opt, d_tol, autofocus, crop, win_lo, win_hi, fub, ub,
-    )  # fmt: skip
+    bounds = new_wall_bounds(m, n_yaw)
+    _score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds)
+    ub = bounds.score_ub
     top = np.zeros(m)
     for j in range(m):
         for k in range(n_yaw):
             top[j] = max(top[j], ub[j, k])
     order = np.argsort(-top, kind="mergesort")
-    sz = np.empty(n_yaw, dtype=np.int64)
-    rr = np.empty(n_yaw, dtype=np.int64)
-    cc = np.empty(n_yaw, dtype=np.int64)
-    ff = np.empty(n_yaw)
+    found = Placement(
+        np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64),
+        np.empty(n_yaw),
+    )  # fmt: skip
     lo_k = np.empty(n_yaw, dtype=np.int64)
     hi_k = np.empty(n_yaw, dtype=np.int64)
     for jj in range(m):
@@ -355,9 +415,9 @@ def _search_walls(
             break
         need = False
         for k in range(n_yaw):
-            if ub[j, k] > 0.0 and ub[j, k] >= out_score[k]:
-                lo_k[k] = win_lo[j, k]
-                hi_k[k] = win_hi[j, k]
+            if ub[j, k] > 0.0 and ub[j, k] >= best.score[k]:
+                lo_k[k] = bounds.win_lo[j, k]
+                hi_k[k] = bounds.win_hi[j, k]
                 need = True
             else:
                 lo_k[k] = 0
@@ -365,83 +425,63 @@ def _search_walls(
         if not need:
             continue
         i = cand[j]
-        nv = nv_arr[i]
-        nu = nu_arr[i]
-        r_lo, r_hi, c_lo, c_hi = crop[j, 0], crop[j, 1], crop[j, 2], crop[j, 3]
-        usable = usable_flat[grid_off[i] : grid_off[i] + nv * nu].reshape((nv, nu))
-        row_z = rowz_flat[rowz_off[i] : rowz_off[i] + nv]
-        col_u = colu_flat[colu_off[i] : colu_off[i] + nu]
-        p0x, p0y, tx, ty, nx, ny = geo_walls[i]
-        geo = np.array([px, py, p0x, p0y, tx, ty, nx, ny])
+        r_lo, r_hi, c_lo, c_hi = bounds.crop[j, 0], bounds.crop[j, 1], bounds.crop[j, 2], bounds.crop[j, 3]
+        patch = _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi)
+        p0x, p0y, tx, ty, nx, ny = cells.line[i]
+        view = WallView(px, py, proj.optical_z_m, p0x, p0y, tx, ty, nx, ny)
         search_wall_bounded(
-            usable[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
-            row_z[r_lo : r_hi + 1].copy(),
-            col_u[c_lo : c_hi + 1].copy(),
+            patch,
             lo_k,
             hi_k,
             yaws,
-            sizes_rows,
-            sizes_cols,
-            sizes_width,
-            zo,
-            geo,
-            fit,
-            d_opt,
-            d_tol,
-            autofocus,
-            sizes_area,
-            fub[j],
-            out_score,
-            sz,
-            rr,
-            cc,
-            ff,
+            rule.sizes,
+            view,
+            proj.fit,
+            rule.focus,
+            bounds.factor_ub[j],
+            best.score,
+            found,
         )
         for k in range(n_yaw):
-            if sz[k] < 0:
+            if found.size[k] < 0:
                 continue
-            score = sizes_area[sz[k]] * ff[k]
+            score = rule.sizes.area_m2[found.size[k]] * found.factor[k]
             if score <= 0.0:
                 continue
-            if score > out_score[k] or (score == out_score[k] and i < out_wall[k]):
-                out_wall[k] = i
-                out_size[k] = sz[k]
-                out_r0[k] = rr[k] + r_lo
-                out_c0[k] = cc[k] + c_lo
-                out_factor[k] = ff[k]
-                out_score[k] = score
+            if score > best.score[k] or (score == best.score[k] and i < best.wall[k]):
+                best.wall[k] = i
+                best.size[k] = found.size[k]
+                best.r0[k] = found.r0[k] + r_lo
+                best.c0[k] = found.c0[k] + c_lo
+                best.factor[k] = found.factor[k]
+                best.score[k] = score
 
 
 @njit(cache=True)
-def _select_cells(
-    cand,
-    grid_off,
-    nv_arr,
-    nu_arr,
-    thin_flat,
-    cell_xy,
-    cell_z,
-    px,
-    py,
-    zo,
-    el_min,
-    el_max,
-    reach_m,
-    plan_p0,
-    plan_normal,
-    plan_slab,
-    plan_ox,
-    plan_oy,
-    plan_vs,
-    plan_lo,
-    plan_hi,
-    use_plan,
-):
+def _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi):
+    """The :class:`WallPatch` of wall ``i``'s rows ``r_lo..r_hi`` and columns ``c_lo..c_hi`` (copies)."""
+    nv = cells.nv[i]
+    nu = cells.nu[i]
+    g0 = cells.grid_off[i]
+    usable = usable_flat[g0 : g0 + nv * nu].reshape((nv, nu))
+    row_z = cells.row_z[cells.row_off[i] : cells.row_off[i] + nv]
+    col_u = cells.col_u[cells.col_off[i] : cells.col_off[i] + nu]
+    return WallPatch(
+        usable[r_lo : r_hi + 1, c_lo : c_hi + 1].copy(),
+        row_z[r_lo : r_hi + 1].copy(),
+        col_u[c_lo : c_hi + 1].copy(),
+    )
+
+
+@njit(cache=True)
+def _select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
     """Flat indices, target points and owners of the thin cells of ``cand`` that may be usable.
 
     Kept: inside the tilt range and reach, and (with ``use_plan``) not surely hidden behind a solid plan
     column (:func:`projscore.visibility.plan_blocked_heights`).  Only the kept cells need ray casts.
     """
+    grid_off, cell_xy, cell_z, thin_flat = cells.grid_off, cells.cell_xy, cells.cell_z, cells.thin
+    zo, el_min, el_max = proj.optical_z_m, proj.elevation_min_rad, proj.elevation_max_rad
     total = 0
     for i in cand:
         total += grid_off[i + 1] - grid_off[i]
@@ -449,8 +489,8 @@ def _select_cells(
     own = np.empty(total, dtype=np.int64)
     n = 0
     for i in cand:
-        nv = nv_arr[i]
-        nu = nu_arr[i]
+        nv = cells.nv[i]
+        nu = cells.nu[i]
         g0 = grid_off[i]
         reach2 = reach_m[i] ** 2
         # Row range of the previous column: the start of the walks below (neighbours differ little).
@@ -489,10 +529,8 @@ def _select_cells(
                 z_hi = max(z_hi, cell_z[j])
             if use_plan and n > first:
                 b_lo, b_hi = plan_blocked_heights(
-                    px, py, zo, cell_xy[g0 + c, 0], cell_xy[g0 + c, 1], z_lo, z_hi,
-                    plan_p0[i, 0], plan_p0[i, 1], plan_normal[i, 0], plan_normal[i, 1], plan_slab[i],
-                    plan_ox, plan_oy, plan_vs, plan_lo, plan_hi,
-                )  # fmt: skip
+                    plan, slabs, i, px, py, zo, cell_xy[g0 + c, 0], cell_xy[g0 + c, 1], z_lo, z_hi
+                )
                 if b_lo <= b_hi:
                     keep = first
                     for q in range(first, n):
@@ -515,67 +553,52 @@ def _select_cells(
 class PoseScorer:
     """Scores poses of one scene; obstacle scenes and wall grids are built once here."""
 
-    def __init__(self, walls: WallSet, reach: ReachMap, config: Config, plan_check: bool = True) -> None:
+    def __init__(
+        self,
+        walls: WallSet,
+        reach: ReachMap,
+        score_cfg: ScoreConfig,
+        projector_cfg: ProjectorConfig,
+        plan_check: bool = True,
+    ) -> None:
         """``plan_check=False`` turns off the floor-plan pre-check (same results, more rays; for benchmarks)."""
         self.walls = walls
         self.reach = reach
-        self.config = config
-        pc, sc = config.projector, config.score
-        self.voxel_size = float(walls.voxel_size)
+        self.score_cfg, self.projector_cfg = score_cfg, projector_cfg
+        pc, sc = projector_cfg, score_cfg
+        self.voxel_size = vs = float(walls.voxel_size)
         floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)
         self.optical_z = floor_z + float(pc.height_m)
-        vlo, vhi = pc.vfov_bounds_rad
-        self.el_min = math.radians(pc.tilt_min_deg) + vlo
-        self.el_max = math.radians(pc.tilt_max_deg) + vhi
         self.d_opt, self.d_tol, self.autofocus = float(sc.d_opt_m), float(sc.d_tol_m), bool(sc.autofocus)
         self.aspect = (int(sc.aspect_w), int(sc.aspect_h))
-        origin = np.asarray(walls.origin, dtype=np.float64)
-        self.grids = [wall_grid(w, origin, self.voxel_size) for w in walls.walls]
+        self.grids = [wall_grid(w, np.asarray(walls.origin, dtype=np.float64), vs) for w in walls.walls]
+        self.cells = cells = wall_cells(self.grids)
         n = len(self.grids)
-        self.nv = np.array([g.thin.shape[0] for g in self.grids], dtype=np.int64)
-        self.nu = np.array([g.thin.shape[1] for g in self.grids], dtype=np.int64)
-        self.grid_off = np.concatenate([[0], np.cumsum(self.nv * self.nu)]).astype(np.int64)
-        self.rowz_off = np.concatenate([[0], np.cumsum(self.nv)]).astype(np.int64)
-        self.colu_off = np.concatenate([[0], np.cumsum(self.nu)]).astype(np.int64)
-        self.thin_flat = np.concatenate([g.thin.ravel() for g in self.grids] + [np.zeros(0, bool)])
-        self.rowz_flat = np.concatenate([g.row_z for g in self.grids] + [np.zeros(0)])
-        self.colu_flat = np.concatenate([g.col_u for g in self.grids] + [np.zeros(0)])
-        self.geo = np.array([[*g.p0, *g.tangent, *g.normal] for g in self.grids], dtype=np.float64).reshape(
-            n, 6
+        vlo, vhi = pc.vfov_bounds_rad
+        self.projector = ProjectorModel(
+            self.optical_z,
+            math.radians(pc.tilt_min_deg) + vlo,
+            math.radians(pc.tilt_max_deg) + vhi,
+            fit_params(pc, vs, *self.aspect),
         )
-        self.wall_angle = np.array([math.atan2(g.tangent[1], g.tangent[0]) for g in self.grids])
-        # Per cell: wall index, row, column (for building targets of any subset of walls).
-        self.cell_wall = np.repeat(np.arange(n), self.nv * self.nu)
-        rows = [np.repeat(np.arange(g.thin.shape[0]), g.thin.shape[1]) for g in self.grids]
-        cols = [np.tile(np.arange(g.thin.shape[1]), g.thin.shape[0]) for g in self.grids]
-        self.cell_row = np.concatenate(rows + [np.zeros(0, np.int64)]).astype(np.int64)
-        self.cell_col = np.concatenate(cols + [np.zeros(0, np.int64)]).astype(np.int64)
-        self.cell_z = self.rowz_flat[self.rowz_off[self.cell_wall] + self.cell_row] if n else np.zeros(0)
-        cell_u = self.colu_flat[self.colu_off[self.cell_wall] + self.cell_col] if n else np.zeros(0)
-        self.cell_xy = (
-            self.geo[self.cell_wall, 0:2] + self.geo[self.cell_wall, 2:4] * cell_u[:, None]
-            if n
-            else np.zeros((0, 2))
+        max_rows = int(cells.nv.max()) if n else 0
+        max_cols = int(cells.nu.max()) if n else 0
+        self.sizes = image_sizes(max_rows, max_cols, *self.aspect, vs)
+        self.rule = ScoreRule(
+            Focus(self.d_opt, self.d_tol, self.autofocus), self.sizes, self.aspect[0] / self.aspect[1], vs**2
         )
-        max_rows = int(self.nv.max()) if n else 0
-        max_cols = int(self.nu.max()) if n else 0
-        self.sizes_rows, self.sizes_cols, self.sizes_width = image_sizes(max_rows, max_cols, *self.aspect)
-        vs = self.voxel_size
-        self.sizes_area_m2 = self.sizes_width**2 * (self.aspect[1] / self.aspect[0]) * vs * vs
         # Largest half-diagonal of a block on each wall (rows <= nv, columns <= ceil(aw/ah * nv)).
-        block_cols = np.minimum(self.nu, -(-self.aspect[0] * self.nv // self.aspect[1]))
-        self.half_diag = 0.5 * vs * np.hypot(self.nv, block_cols)
+        block_cols = np.minimum(cells.nu, -(-self.aspect[0] * cells.nv // self.aspect[1]))
+        half_diag = 0.5 * vs * np.hypot(cells.nv, block_cols)
         if self.autofocus:
             self.cell_reach_m = np.full(n, np.inf)
             reach_m = np.inf
         else:
-            self.cell_reach_m = self.d_opt + self.d_tol + self.half_diag
+            self.cell_reach_m = self.d_opt + self.d_tol + half_diag
             reach_m = float(self.cell_reach_m.max()) if n else 0.0
         self.scene = build_obstacle_scene(walls, reach_m=reach_m, threads=int(sc.raycast_threads))
         self.plan_check = bool(plan_check)
-        self.plan = build_plan_occluders(walls, self.optical_z)
-        self.sizes_area_m2 = np.ascontiguousarray(self.sizes_area_m2, dtype=np.float64)
-        self.fit = fit_params(pc, vs, *self.aspect)
+        self.plan: PlanOccluders = build_plan_occluders(walls, self.optical_z)
         # Bounds of the cell centres per wall, for culling.
         self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
         self.u_hi = np.array([g.col_u[-1] if g.col_u.size else -1.0 for g in self.grids])
@@ -596,12 +619,13 @@ class PoseScorer:
         n = len(self.grids)
         if n == 0:
             return np.zeros(0, dtype=np.int64)
-        rel = np.array([x, y]) - self.geo[:, 0:2]
-        side = np.einsum("ij,ij->i", rel, self.geo[:, 4:6])
-        u = np.einsum("ij,ij->i", rel, self.geo[:, 2:4])
+        line = self.cells.line
+        rel = np.array([x, y]) - line[:, 0:2]
+        side = np.einsum("ij,ij->i", rel, line[:, 4:6])
+        u = np.einsum("ij,ij->i", rel, line[:, 2:4])
         du = np.maximum(0.0, np.maximum(self.u_lo - u, u - self.u_hi))
         dz = np.maximum(0.0, np.maximum(self.z_lo - self.optical_z, self.optical_z - self.z_hi))
-        ok = (side > 0) & (self.nv > 0)
+        ok = (side > 0) & (self.cells.nv > 0)
         if not self.autofocus:
             d_min = np.sqrt(side**2 + du**2 + dz**2)
             far_u = np.maximum(np.abs(self.u_lo - u), np.abs(self.u_hi - u))
@@ -612,16 +636,14 @@ class PoseScorer:
 
     def _candidate_cells(self, x: float, y: float, cand: np.ndarray):
         """(flat indices, targets, owners) of the cells of ``cand`` that may be usable (no rays cast yet)."""
-        sc, pl = self.scene, self.plan
         return _select_cells(
-            cand, self.grid_off, self.nv, self.nu, self.thin_flat, self.cell_xy, self.cell_z, float(x), float(y),
-            self.optical_z, self.el_min, self.el_max, self.cell_reach_m, sc.p0, sc.normal, sc.slab_m,
-            float(pl.origin_xy[0]), float(pl.origin_xy[1]), pl.voxel_size, pl.lo_z, pl.hi_z, self.plan_check,
+            cand, self.cells, float(x), float(y), self.projector, self.cell_reach_m, self.scene.slabs, self.plan,
+            self.plan_check,
         )  # fmt: skip
 
     def usable_cells(self, x: float, y: float, cand: np.ndarray) -> np.ndarray:
         """Flat bool over all walls' cells: usable from (x, y) (only cells of ``cand`` can be True)."""
-        usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        usable = np.zeros(self.cells.thin.shape[0], dtype=bool)
         if cand.size == 0:
             return usable
         idx, targets, owner = self._candidate_cells(x, y, cand)
@@ -630,17 +652,8 @@ class PoseScorer:
             usable[idx] = visible_cells(origin, targets, self.scene, owner)
         return usable
 
-    def _search(self, walls: np.ndarray, usable: np.ndarray, x: float, y: float, yaws, out) -> None:
-        _search_walls(
-            walls, usable, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
-            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.fit,
-            self.sizes_rows, self.sizes_cols, self.sizes_width, self.sizes_area_m2, self.aspect[0] / self.aspect[1],
-            self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
-            out["wall"], out["size"], out["r0"], out["c0"], out["factor"], out["score"],
-        )  # fmt: skip
-
-    def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> dict[str, np.ndarray]:
-        """Best wall and image per yaw as arrays (K,): wall, size, r0, c0, factor, score.
+    def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
+        """Best wall and image per yaw (:class:`YawBest`, arrays (K,)).
 
         Rays are cast in two rounds: first to the walls with the highest score bound of some yaw (bounds
         from the cells that may be usable), then to the walls whose bound still reaches the best score of
@@ -648,14 +661,7 @@ class PoseScorer:
         """
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
-        out = {
-            "wall": np.full(k, -1, np.int64),
-            "size": np.full(k, -1, np.int64),
-            "r0": np.full(k, -1, np.int64),
-            "c0": np.full(k, -1, np.int64),
-            "factor": np.zeros(k),
-            "score": np.zeros(k),
-        }
+        out = empty_yaw_best(k)
         if k == 0 or not self.reachable(x, y):
             return out
         cand = self.candidate_walls(x, y)
@@ -664,21 +670,13 @@ class PoseScorer:
         idx, targets, owner = self._candidate_cells(x, y, cand)
         if idx.size == 0:
             return out
-        maybe = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        maybe = np.zeros(self.cells.thin.shape[0], dtype=bool)
         maybe[idx] = True
         m = cand.size
-        crop = np.empty((m, 4), np.int64)
-        win_lo = np.empty((m, k), np.int64)
-        win_hi = np.empty((m, k), np.int64)
-        fub = np.empty((m, k))
-        ub = np.empty((m, k))
-        _score_bounds(
-            cand, maybe, self.grid_off, self.nv, self.nu, self.rowz_flat, self.rowz_off, self.colu_flat,
-            self.colu_off, self.geo, float(x), float(y), self.optical_z, yaws, self.fit,
-            self.aspect[0] / self.aspect[1], self.voxel_size**2, self.d_opt, self.d_tol, self.autofocus,
-            crop, win_lo, win_hi, fub, ub,
-        )  # fmt: skip
-        usable = np.zeros(self.thin_flat.shape[0], dtype=bool)
+        bounds = new_wall_bounds(m, k)
+        _score_bounds(cand, maybe, self.cells, float(x), float(y), self.projector, yaws, self.rule, bounds)
+        ub = bounds.score_ub
+        usable = np.zeros(self.cells.thin.shape[0], dtype=bool)
         origin = np.array([x, y, self.optical_z])
         done = np.zeros(m, dtype=bool)
         first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
@@ -686,7 +684,7 @@ class PoseScorer:
             if round_ == 0:
                 js = first
             else:
-                js = np.flatnonzero(((ub > 0) & (ub >= out["score"][None, :])).any(axis=1) & ~done)
+                js = np.flatnonzero(((ub > 0) & (ub >= out.score[None, :])).any(axis=1) & ~done)
             if js.size == 0:
                 continue
             done[js] = True
@@ -694,12 +692,12 @@ class PoseScorer:
             sel = np.isin(owner, walls)
             if sel.any():
                 usable[idx[sel]] = visible_cells(origin, targets[sel], self.scene, owner[sel])
-            self._search(walls, usable, x, y, yaws, out)
+            _search_walls(walls, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
         return out
 
-    def surfaces(self, x: float, y: float, best: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Corners (K, 4, 3), area, diagonal, distance, incidence for the rows of ``best`` with a wall."""
-        wall = best["wall"]
+    def surfaces(self, x: float, y: float, best: YawBest) -> dict[str, np.ndarray]:
+        """Corners (K, 4, 3), area, diagonal, distance, incidence for the yaws of ``best`` with a wall."""
+        wall = best.wall
         k = wall.size
         corners = np.full((k, 4, 3), np.nan)
         area = np.zeros(k)
@@ -708,17 +706,18 @@ class PoseScorer:
         inc = np.full(k, np.nan)
         sel = np.flatnonzero(wall >= 0)
         if sel.size:
+            cells, sizes = self.cells, self.sizes
             i = wall[sel]
-            s = best["size"][sel]
-            h, w = self.sizes_rows[s], self.sizes_cols[s]
-            r0, c0 = best["r0"][sel], best["c0"][sel]
-            width = self.sizes_width[s] * self.voxel_size
+            s = best.size[sel]
+            h, w = sizes.rows[s], sizes.cols[s]
+            r0, c0 = best.r0[sel], best.c0[sel]
+            width = sizes.width_cells[s] * self.voxel_size
             height = width * self.aspect[1] / self.aspect[0]
-            cu = self.colu_off[i]
-            rz = self.rowz_off[i]
-            uc = 0.5 * (self.colu_flat[cu + c0] + self.colu_flat[cu + c0 + w - 1])
-            zc = 0.5 * (self.rowz_flat[rz + r0] + self.rowz_flat[rz + r0 + h - 1])
-            p0, tan, nrm = self.geo[i, 0:2], self.geo[i, 2:4], self.geo[i, 4:6]
+            cu = cells.col_off[i]
+            rz = cells.row_off[i]
+            uc = 0.5 * (cells.col_u[cu + c0] + cells.col_u[cu + c0 + w - 1])
+            zc = 0.5 * (cells.row_z[rz + r0] + cells.row_z[rz + r0 + h - 1])
+            p0, tan, nrm = cells.line[i, 0:2], cells.line[i, 2:4], cells.line[i, 4:6]
             # Viewer's right when facing the wall (looking along -normal) is (-ny, nx).
             sgn = np.where(tan[:, 0] * -nrm[:, 1] + tan[:, 1] * nrm[:, 0] > 0, 1.0, -1.0)
             u_left, u_right = uc - sgn * width / 2, uc + sgn * width / 2
@@ -747,14 +746,14 @@ class PoseScorer:
         best = self.best_per_yaw(x, y, yaw_rad)
         surf = self.surfaces(x, y, best)
         out = []
-        for j in range(best["wall"].size):
-            if best["wall"][j] < 0:
+        for j in range(best.wall.size):
+            if best.wall[j] < 0:
                 out.append(_empty_pose())
                 continue
             out.append(
                 PoseScore(
-                    score=float(best["score"][j]),
-                    wall_id=int(best["wall"][j]),
+                    score=float(best.score[j]),
+                    wall_id=int(best.wall[j]),
                     corners=surf["corners"][j].copy(),
                     area_m2=float(surf["area_m2"][j]),
                     diagonal_m=float(surf["diagonal_m"][j]),
@@ -800,11 +799,11 @@ def grid_spec(reach: ReachMap, step_m: float) -> tuple[np.ndarray, tuple[int, in
 
 def score_grid(
     scorer: PoseScorer,
-    config: Config,
+    score_cfg: ScoreConfig,
     progress: Callable[[int], None] | None = None,
     rows: slice | None = None,
 ) -> tuple[ScoreGrid, pd.DataFrame]:
-    """Score every pose of the position grid (``config.score.step_m``, ``config.score.angles`` yaws from 0).
+    """Score every pose of the position grid (``score_cfg.step_m``, ``score_cfg.angles`` yaws from 0).
 
     Returns the :class:`ScoreGrid` and the surfaces table (one row per pose
     with score > 0, columns per docs/artifacts.md, ordered by iy, ix, k).
@@ -812,7 +811,7 @@ def score_grid(
     chunks combine by ``np.maximum`` and concatenation.  ``progress(n)`` is
     called with the number of positions finished since the last call.
     """
-    sc = config.score
+    sc = score_cfg
     origin, (h, w) = grid_spec(scorer.reach, sc.step_m)
     k = int(sc.angles)
     yaws = 2.0 * np.pi * np.arange(k) / k
@@ -825,12 +824,12 @@ def score_grid(
         for ix in range(w):
             x = float(origin[0] + ix * sc.step_m)
             best = scorer.best_per_yaw(x, y, yaws)
-            if not (best["wall"] >= 0).any():
+            if not (best.wall >= 0).any():
                 continue
-            score[iy, ix] = best["score"]
-            wall_id[iy, ix] = best["wall"]
+            score[iy, ix] = best.score
+            wall_id[iy, ix] = best.wall
             surf = scorer.surfaces(x, y, best)
-            sel = np.flatnonzero(best["wall"] >= 0)
+            sel = np.flatnonzero(best.wall >= 0)
             records.append(
                 {
                     "ix": np.full(sel.size, ix),
@@ -839,13 +838,13 @@ def score_grid(
                     "x": np.full(sel.size, x),
                     "y": np.full(sel.size, y),
                     "yaw_rad": yaws[sel],
-                    "wall_id": best["wall"][sel],
+                    "wall_id": best.wall[sel],
                     "corners": surf["corners"][sel].reshape(sel.size, 12),
                     "area_m2": surf["area_m2"][sel],
                     "diagonal_m": surf["diagonal_m"][sel],
                     "distance_m": surf["distance_m"][sel],
                     "incidence_rad": surf["incidence_rad"][sel],
-                    "score": best["score"][sel],
+                    "score": best.score[sel],
                 }
             )
         if progress is not None:

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .config import Config, ProjectorConfig
+from .config import ProjectorConfig, ScoreConfig
 from .rectangle import FACTOR_TIE_REL
 from .score import PoseScore, wall_grid
 from .types import ReachMap, WallSet
@@ -100,9 +100,11 @@ def tilt_intervals(
 class ReferenceScorer:
     """The reference: same output as :class:`projscore.score.PoseScorer`, orders of magnitude slower."""
 
-    def __init__(self, walls: WallSet, reach: ReachMap, config: Config) -> None:
-        self.walls, self.reach, self.config = walls, reach, config
-        pc, sc = config.projector, config.score
+    def __init__(
+        self, walls: WallSet, reach: ReachMap, score_cfg: ScoreConfig, projector_cfg: ProjectorConfig
+    ) -> None:
+        self.walls, self.reach = walls, reach
+        pc, sc = projector_cfg, score_cfg
         vs = float(walls.voxel_size)
         self.vs = vs
         floor_z = float(walls.floor_z) if math.isfinite(float(walls.floor_z)) else float(reach.floor_z)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import open3d as o3d
@@ -104,6 +105,17 @@ def _xy_corners(ijk: np.ndarray, origin: np.ndarray, vs: float) -> np.ndarray:
     return base[:, None, :] + offs[None, :, :]
 
 
+class WallSlabs(NamedTuple):
+    """Per wall: the slab ``|delta| <= slab_m`` around its line that holds its own thick and thin cells."""
+
+    p0: np.ndarray
+    """(n_walls, 2) float64 wall start points, metres."""
+    normal: np.ndarray
+    """(n_walls, 2) float64 inward unit normals."""
+    slab_m: np.ndarray
+    """(n_walls,) float64 slab half-width s_i, metres."""
+
+
 @dataclass
 class ObstacleScene:
     """Ray-casting scenes of one WallSet, built once and used for every position."""
@@ -112,12 +124,7 @@ class ObstacleScene:
     """All obstacle boxes (B_other and every wall's thick cells)."""
     near: list[o3d.t.geometry.RaycastingScene | None]
     """Per wall: the non-own boxes that reach into the wall's slab (None: there are none)."""
-    p0: np.ndarray
-    """(n_walls, 2) wall start points, metres."""
-    normal: np.ndarray
-    """(n_walls, 2) inward unit normals."""
-    slab_m: np.ndarray
-    """(n_walls,) slab half-width s_i, metres."""
+    slabs: WallSlabs
     n_boxes: int
     threads: int = 0
     """Open3D threads per call (0 = all cores)."""
@@ -167,7 +174,8 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
             & (u.min(1) <= hi)
         )
         near.append(_raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
-    return ObstacleScene(full, near, p0, normal, slab, int(all_ijk.shape[0]), threads or default_threads())
+    slabs = WallSlabs(p0, normal, slab)
+    return ObstacleScene(full, near, slabs, int(all_ijk.shape[0]), threads or default_threads())
 
 
 def default_threads() -> int:
@@ -189,8 +197,9 @@ def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, th
 
 
 @njit(cache=True)
-def _segment_rays(origin, targets, owner, p0, normal, slab, end_gap):
+def _segment_rays(origin, targets, owner, slabs, end_gap):
     """Rays (origin, direction; t in [0, 1]) of the part outside and the part inside each target's slab."""
+    p0, normal, slab = slabs.p0, slabs.normal, slabs.slab_m
     n = targets.shape[0]
     rays_out = np.zeros((n, 6), dtype=np.float32)
     rays_in = np.zeros((n, 6), dtype=np.float32)
@@ -246,9 +255,7 @@ def visible_cells(
     owner = np.full(n, -1, dtype=np.int64) if owner is None else np.asarray(owner, dtype=np.int64).reshape(n)
     if n == 0:
         return np.zeros(0, dtype=bool)
-    rays_out, need_out, rays_in, need_in = _segment_rays(
-        origin, targets, owner, scene.p0, scene.normal, scene.slab_m, END_GAP_M
-    )
+    rays_out, need_out, rays_in, need_in = _segment_rays(origin, targets, owner, scene.slabs, END_GAP_M)
     blocked = np.zeros(n, dtype=bool)
     idx = np.flatnonzero(need_out)
     if idx.size:
@@ -276,8 +283,7 @@ PLAN_MARGIN_M = 1e-3
 """How far inside an obstacle voxel a segment point must be for the floor-plan test to call it blocked, metres."""
 
 
-@dataclass(frozen=True)
-class PlanOccluders:
+class PlanOccluders(NamedTuple):
     """Floor-plan columns of obstacle voxels that are solid at one height (a cheap, conservative occlusion test).
 
     Column ``(ix, iy)`` covers ``x in origin_x + [ix, ix + 1] * voxel_size`` (and y alike).  Where the
@@ -289,6 +295,7 @@ class PlanOccluders:
     """
 
     origin_xy: np.ndarray
+    """(2,) float64 corner of column (0, 0), metres."""
     voxel_size: float
     lo_z: np.ndarray
     """(nx, ny) float64, metres."""
@@ -339,16 +346,20 @@ def build_plan_occluders(walls: WallSet, z_m: float) -> PlanOccluders:
 
 
 @njit(cache=True)
-def plan_blocked_heights(
-    px, py, zo, tx, ty, z_need_lo, z_need_hi, p0x, p0y, nx, ny, slab, ox, oy, vs, lo_z, hi_z
-):
+def plan_blocked_heights(plan, slabs, i, px, py, zo, tx, ty, z_need_lo, z_need_hi):
     """Target heights ``[lo, hi]`` whose segment from ``(px, py, zo)`` to ``(tx, ty, z)`` is surely blocked.
 
-    The target lies on a wall line (``p0``, unit normal ``n``, slab half-width ``slab``); only plan columns
+    ``plan`` is a :class:`PlanOccluders`.  The target lies on wall ``i``'s line (``slabs``: its ``p0``, unit
+    normal ``n`` and slab half-width); only plan columns
     entirely outside that slab count, so the wall's own thick cells never block.  A column counts when the
     segment's point halfway through it lies at least PLAN_MARGIN_M inside the column and inside its solid
     run.  The walk stops once ``[z_need_lo, z_need_hi]`` is covered.  ``lo > hi``: nothing is surely blocked.
     """
+    p0x, p0y = slabs.p0[i, 0], slabs.p0[i, 1]
+    nx, ny = slabs.normal[i, 0], slabs.normal[i, 1]
+    slab = slabs.slab_m[i]
+    ox, oy = plan.origin_xy[0], plan.origin_xy[1]
+    vs, lo_z, hi_z = plan.voxel_size, plan.lo_z, plan.hi_z
     m = PLAN_MARGIN_M
     blo = math.inf
     bhi = -math.inf

@@ -75,26 +75,35 @@ def surfaces_for(grid: ScoreGrid) -> pd.DataFrame:
 def test_grid_picks_the_best_pose_inside_the_disc() -> None:
     # (iy, ix, k): point (ix * 0.2, iy * 0.2). Query at (2, 2), radius 1 m.
     grid = hand_grid({(10, 10, 0): 1.0, (10, 14, 3): 2.5, (10, 16, 1): 9.0, (14, 10, 5): 2.0})
-    res = best_pose_grid(grid, surfaces_for(grid), (2.0, 2.0), 1.0, cfg=CFG)
+    res = best_pose_grid(
+        grid, surfaces_for(grid), (2.0, 2.0), 1.0, query_cfg=CFG.query, projector_cfg=CFG.projector
+    )
     assert res.found and res.method == "grid"
     assert (res.x, res.y) == pytest.approx((2.8, 2.0)) and res.yaw_rad == pytest.approx(3 * np.pi / 4)
     assert res.score == pytest.approx(2.5) and res.wall_id == 3
     assert res.corners.shape == (4, 3) and res.corners[1, 0] == pytest.approx(3.8)
     assert res.diagonal_m == pytest.approx(2.3) and res.diagonal_in == pytest.approx(2.3 / 0.0254)
     # The 9.0 at 1.2 m is outside; a radius of 1.3 m takes it.
-    assert best_pose_grid(grid, None, (2.0, 2.0), 1.3, cfg=CFG).score == pytest.approx(9.0)
-    assert best_pose_grid(grid, None, (2.0, 2.0), 1.3, cfg=CFG).corners is None
+    assert best_pose_grid(
+        grid, None, (2.0, 2.0), 1.3, query_cfg=CFG.query, projector_cfg=CFG.projector
+    ).score == pytest.approx(9.0)
+    assert (
+        best_pose_grid(grid, None, (2.0, 2.0), 1.3, query_cfg=CFG.query, projector_cfg=CFG.projector).corners
+        is None
+    )
 
 
 def test_grid_skips_unreachable_positions_and_reports_nothing_found() -> None:
     grid = hand_grid({(10, 10, 0): 1.0, (10, 14, 3): 2.5})
     reach = flat_reach(blocked_cols=slice(11, 40))  # x >= 2.75 m unreachable
-    res = best_pose_grid(grid, None, (2.0, 2.0), 1.0, reach=reach, cfg=CFG)
+    res = best_pose_grid(
+        grid, None, (2.0, 2.0), 1.0, reach=reach, query_cfg=CFG.query, projector_cfg=CFG.projector
+    )
     assert res.score == pytest.approx(1.0) and res.x == pytest.approx(2.0)
-    none = best_pose_grid(grid, None, (8.0, 8.0), 1.0, cfg=CFG)
+    none = best_pose_grid(grid, None, (8.0, 8.0), 1.0, query_cfg=CFG.query, projector_cfg=CFG.projector)
     assert not none.found and none.score == 0 and "no pose with a score > 0 within 1 m" in none.message
     with pytest.raises(ProjscoreError, match="radius"):
-        best_pose_grid(grid, None, (2.0, 2.0), -1.0, cfg=CFG)
+        best_pose_grid(grid, None, (2.0, 2.0), -1.0, query_cfg=CFG.query, projector_cfg=CFG.projector)
 
 
 # ------------------------------------------------------------------ user rule
@@ -102,18 +111,20 @@ def test_grid_skips_unreachable_positions_and_reports_nothing_found() -> None:
 
 def test_user_rule_by_hand() -> None:
     # Robot at the origin projecting along +x (yaw 0); user at (0, 3): bearing 90 deg.
-    ok, heading = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), CFG)
+    ok, heading = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), CFG.query, CFG.projector)
     assert bool(ok) and float(heading) == pytest.approx(math.pi / 2)  # free pan: face the user
     limited = dataclasses.replace(
         CFG, projector=dataclasses.replace(CFG.projector, pan_min_deg=-30, pan_max_deg=30)
     )
-    ok, heading = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), limited)
+    ok, heading = user_rule(
+        np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), limited.query, limited.projector
+    )
     assert not bool(ok) and float(heading) == pytest.approx(math.radians(30))  # 60 deg off > 45 half-FOV
     wide = dataclasses.replace(limited, query=dataclasses.replace(CFG.query, user_fov_deg=130))
-    ok, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), wide)
+    ok, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 3.0), wide.query, wide.projector)
     assert bool(ok)  # 60 deg <= 65 deg
-    far, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 5.5), CFG)
-    near, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 0.3), CFG)
+    far, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 5.5), CFG.query, CFG.projector)
+    near, _ = user_rule(np.array(0.0), np.array(0.0), np.array(0.0), (0.0, 0.3), CFG.query, CFG.projector)
     assert not bool(far) and not bool(near)
 
 
@@ -127,10 +138,21 @@ def test_grid_with_user_takes_the_best_pose_that_keeps_the_user_in_view() -> Non
     # Best pose (9.0) at (2, 3); second (4.0) at (2, 6); user at (2, 8); an occupied row at y = 5.
     grid = hand_grid({(15, 10, 0): 9.0, (30, 10, 2): 4.0})
     reach = flat_reach(wall_rows=slice(20, 21))
-    res = best_pose_grid(grid, None, (2.0, 4.5), 2.0, reach=reach, user_xy=(2.0, 8.0), cfg=CFG)
+    res = best_pose_grid(
+        grid,
+        None,
+        (2.0, 4.5),
+        2.0,
+        reach=reach,
+        user_xy=(2.0, 8.0),
+        query_cfg=CFG.query,
+        projector_cfg=CFG.projector,
+    )
     assert res.score == pytest.approx(4.0) and res.y == pytest.approx(6.0)
     assert res.robot_heading_rad == pytest.approx(math.pi / 2) and res.user_distance_m == pytest.approx(2.0)
-    assert best_pose_grid(grid, None, (2.0, 4.5), 2.0, reach=reach, cfg=CFG).score == pytest.approx(9.0)
+    assert best_pose_grid(
+        grid, None, (2.0, 4.5), 2.0, reach=reach, query_cfg=CFG.query, projector_cfg=CFG.projector
+    ).score == pytest.approx(9.0)
 
 
 # ------------------------------------------------------------------ PSO
@@ -156,20 +178,24 @@ class BumpScorer:
 
 def test_pso_finds_the_optimum_within_the_budget_and_is_deterministic() -> None:
     scorer = BumpScorer((3.0, 4.0), 2.0)
-    res = best_pose_pso(scorer, (2.5, 3.0), 2.0, CFG, seed=7, max_evaluations=1000)
+    res = best_pose_pso(scorer, (2.5, 3.0), 2.0, CFG.query, CFG.projector, seed=7, max_evaluations=1000)
     assert res.found and res.evaluations <= 1000 and len(scorer.calls) == res.evaluations
     assert res.score >= 0.99 * scorer.peak()
     assert all(math.hypot(x - 2.5, y - 3.0) <= 2.0 + 1e-9 for x, y, _ in scorer.calls)
-    again = best_pose_pso(BumpScorer((3.0, 4.0), 2.0), (2.5, 3.0), 2.0, CFG, seed=7, max_evaluations=1000)
+    again = best_pose_pso(
+        BumpScorer((3.0, 4.0), 2.0), (2.5, 3.0), 2.0, CFG.query, CFG.projector, seed=7, max_evaluations=1000
+    )
     assert (again.x, again.y, again.yaw_rad, again.score) == (res.x, res.y, res.yaw_rad, res.score)
-    small = best_pose_pso(BumpScorer((3.0, 4.0), 2.0), (2.5, 3.0), 2.0, CFG, seed=7, max_evaluations=60)
+    small = best_pose_pso(
+        BumpScorer((3.0, 4.0), 2.0), (2.5, 3.0), 2.0, CFG.query, CFG.projector, seed=7, max_evaluations=60
+    )
     assert small.evaluations <= 60
 
 
 def test_pso_never_scores_unreachable_positions() -> None:
     reach = flat_reach(blocked_cols=slice(12, 40))  # x >= 3.0 m unreachable; the peak lies beyond
     scorer = BumpScorer((3.5, 4.0), 0.0, reach=reach)
-    res = best_pose_pso(scorer, (3.0, 4.0), 2.0, CFG, seed=1, max_evaluations=400)
+    res = best_pose_pso(scorer, (3.0, 4.0), 2.0, CFG.query, CFG.projector, seed=1, max_evaluations=400)
     assert res.found and all(x < 3.0 for x, _, _ in scorer.calls)
     # Best reachable: x just below 3.0, where the bump is 5 * (1 - 0.25 / 4) = 4.69.
     assert res.score >= 0.95 * 4.6875 and res.x < 3.0
@@ -178,7 +204,9 @@ def test_pso_never_scores_unreachable_positions() -> None:
 def test_pso_with_user_only_scores_admissible_poses() -> None:
     reach = flat_reach(wall_rows=slice(20, 21))  # occupied row at y = 5
     scorer = BumpScorer((2.0, 3.5), 0.0, reach=reach)
-    res = best_pose_pso(scorer, (2.0, 4.0), 3.0, CFG, seed=3, user_xy=(2.0, 8.0), max_evaluations=500)
+    res = best_pose_pso(
+        scorer, (2.0, 4.0), 3.0, CFG.query, CFG.projector, seed=3, user_xy=(2.0, 8.0), max_evaluations=500
+    )
     # Positions below the occupied row cannot see the user: every call is above it.
     assert res.found and all(y >= 5.25 for _, y, _ in scorer.calls)
     assert res.robot_heading_rad == pytest.approx(math.atan2(8.0 - res.y, 2.0 - res.x))
@@ -201,8 +229,8 @@ def scored_room():
     vmap = build_voxel_map(pts, CFG.ndt)
     walls = extract_walls(vmap, CFG.walls, CFG.walls.alpha_for("scannet"), 0)
     reach = build_reach(vmap, CFG.reach)
-    scorer = PoseScorer(walls, reach, CFG)
-    grid, surfaces = score_grid(scorer, CFG)
+    scorer = PoseScorer(walls, reach, CFG.score, CFG.projector)
+    grid, surfaces = score_grid(scorer, CFG.score)
     return walls, reach, scorer, grid, surfaces
 
 
@@ -211,10 +239,12 @@ def test_pso_reaches_the_grid_optimum_on_a_scored_room(scored_room) -> None:
     _, reach, scorer, grid, surfaces = scored_room
     ratios = []
     for near, radius in (((2.5, 2.0), 1.5), ((1.2, 1.0), 3.0)):
-        g = best_pose_grid(grid, surfaces, near, radius, reach=reach, cfg=CFG)
+        g = best_pose_grid(
+            grid, surfaces, near, radius, reach=reach, query_cfg=CFG.query, projector_cfg=CFG.projector
+        )
         assert g.found
         for seed in range(3):
-            p = best_pose_pso(scorer, near, radius, CFG, seed=seed, max_evaluations=1000)
+            p = best_pose_pso(scorer, near, radius, CFG.query, CFG.projector, seed=seed, max_evaluations=1000)
             assert p.found and p.evaluations <= 1000
             ratios.append(p.score / g.score)
             # The PSO pose really scores what it says, and lies in the disc.
@@ -251,7 +281,9 @@ def write_run(tmp_path: Path, scored_room) -> Path:
 def test_query_command_prints_the_grid_optimum(tmp_path: Path, scored_room) -> None:
     run = write_run(tmp_path, scored_room)
     _, reach, _, grid, surfaces = scored_room
-    want = best_pose_grid(grid, surfaces, (2.5, 2.0), 2.0, reach=reach, cfg=CFG)
+    want = best_pose_grid(
+        grid, surfaces, (2.5, 2.0), 2.0, reach=reach, query_cfg=CFG.query, projector_cfg=CFG.projector
+    )
     out = CliRunner().invoke(
         cli,
         ["query", "--run", str(run), "--scene", "test/room", "--near", "2.5,2", "--radius", "2", "--json"],

@@ -9,14 +9,27 @@ import pytest
 
 from projscore.config import ProjectorConfig
 from projscore.projector import intrinsics, project_points, projector_to_map
-from projscore.rectangle import FACTOR_TIE_REL, fit_params, image_fits, image_sizes, search_wall
+from projscore.rectangle import (
+    FACTOR_TIE_REL,
+    Focus,
+    Placement,
+    WallPatch,
+    WallView,
+    fit_params,
+    image_fits,
+    image_sizes,
+    search_wall,
+)
 from projscore.score_reference import tilt_interval
 
 
 def test_image_sizes_small():
-    rows, cols, width = image_sizes(2, 4, 16, 9)
+    rows, cols, width, area = image_sizes(2, 4, 16, 9, 0.5)
     got = list(zip(rows.tolist(), cols.tolist(), np.round(width, 4).tolist()))
     assert got == [(2, 4, 3.5556), (2, 3, 3.0), (2, 2, 2.0), (1, 2, 1.7778), (1, 1, 1.0)]
+    # Image width x height in metres: (width_cells * 0.5) * (width_cells * 0.5 * 9 / 16).
+    assert np.allclose(area, [3.5556**2 * 0.25 * 9 / 16, 1.265625, 0.5625, 1.7778**2 * 0.25 * 9 / 16, 0.140625],
+                       rtol=1e-4)  # fmt: skip
 
 
 def _geometry(nv, nu, vs=0.1):
@@ -83,13 +96,12 @@ def test_search_wall_matches_brute_force(seed):
     yaws = -math.pi / 2 + rng.uniform(-0.8, 0.8, k)
     lo = np.array([w[0] for w in windows], np.int64)
     hi = np.array([w[1] for w in windows], np.int64)
-    sizes_r, sizes_c, width = image_sizes(nv, nu, 16, 9)
-    out = [np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k)]
-    geo = np.array([px, py, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0])
+    sizes = image_sizes(nv, nu, 16, 9, 0.1)
+    sizes_r, sizes_c, width = sizes.rows, sizes.cols, sizes.width_cells
+    out = Placement(np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k))
+    view = WallView(px, py, zo, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)
     fit = fit_params(pc, 0.1, 16, 9)
-    search_wall(
-        usable, row_z, col_u, lo, hi, yaws, sizes_r, sizes_c, width, zo, geo, fit, 1.0, 1.5, False, *out
-    )
+    search_wall(WallPatch(usable, row_z, col_u), lo, hi, yaws, sizes, view, fit, Focus(1.0, 1.5, False), out)
     for j, win in enumerate(windows):
         expect = _brute(usable, row_z, col_u, win, yaws[j], pc, px, py, zo, 1.0, 1.5)
         if expect is None:
@@ -138,8 +150,8 @@ def test_image_fits_agrees_with_the_pinhole_projector():
         z_b = z_a + rng.uniform(0.1, 1.5)
         rect = np.array([[u, 0.0, z] for u in (u_a, u_b) for z in (z_a, z_b)])
         fit = fit_params(pc, 0.1, 16, 9)
-        got = image_fits(u_a, u_b, z_a, z_b, eye[0], eye[1], eye[2], 0.0, 0.0, 1.0, 0.0,
-                         math.cos(yaw), math.sin(yaw), fit)  # fmt: skip
+        view = WallView(eye[0], eye[1], eye[2], 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)
+        got = image_fits(u_a, u_b, z_a, z_b, view, math.cos(yaw), math.sin(yaw), fit)
         t_lo, t_hi = tilt_interval(rect, eye, yaw, pc)
         assert got == (t_lo <= t_hi)
         if got:
@@ -147,10 +159,10 @@ def test_image_fits_agrees_with_the_pinhole_projector():
             assert _inside(rect, eye, yaw, 0.5 * (t_lo + t_hi), pc) >= -1e-6
             # The interval is tight: just outside either end, some corner leaves the image.
             for t in (t_lo - 1e-4, t_hi + 1e-4):
-                if fit[3] <= t <= fit[4]:
+                if fit.tilt_lo_rad <= t <= fit.tilt_hi_rad:
                     assert _inside(rect, eye, yaw, t, pc) < 0
         else:
             n_not += 1
-            sweep = np.linspace(fit[3], fit[4], 400)
+            sweep = np.linspace(fit.tilt_lo_rad, fit.tilt_hi_rad, 400)
             assert max(_inside(rect, eye, yaw, t, pc) for t in sweep) < 1e-6
     assert n_fit > 40 and n_not > 40

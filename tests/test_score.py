@@ -93,7 +93,7 @@ def bare():
 def test_bare_wall_head_on_at_3m(bare):
     walls, reach = bare
     cfg = Config()
-    pose = PoseScorer(walls, reach, cfg).score_pose(2.5, 3.0, -math.pi / 2)
+    pose = PoseScorer(walls, reach, cfg.score, cfg.projector).score_pose(2.5, 3.0, -math.pi / 2)
     rows, cols = fov_limited_rectangle(3.0, cfg)
     assert pose.wall_id == 2  # the y = 0 wall
     assert pose.distance_m == pytest.approx(3.0, abs=0.051)
@@ -125,7 +125,7 @@ def test_wider_fov_is_limited_by_the_wall(bare):
     walls, reach = bare
     proj = ProjectorConfig(throw_ratio=0.3, tilt_min_deg=-60, tilt_max_deg=60)
     cfg = Config(projector=proj)
-    pose = PoseScorer(walls, reach, cfg).score_pose(2.5, 3.5, -math.pi / 2)
+    pose = PoseScorer(walls, reach, cfg.score, cfg.projector).score_pose(2.5, 3.5, -math.pi / 2)
     assert pose.wall_id == 2
     assert pose.area_m2 > area_of(*fov_limited_rectangle(3.0, Config()))
 
@@ -141,7 +141,7 @@ def test_45_degrees_scales_by_sin45(bare):
     one = WallSet((piece,), np.zeros((0, 3), np.int32), walls.voxel_size, walls.origin, walls.floor_z)
     cfg = Config(score=ScoreConfig(autofocus=True))
     x, y = 1.5, 0.5
-    pose = PoseScorer(one, reach, cfg).score_pose(x, y, math.atan2(2.0 - y, -x))
+    pose = PoseScorer(one, reach, cfg.score, cfg.projector).score_pose(x, y, math.atan2(2.0 - y, -x))
     assert pose.wall_id == 0
     centre = pose.corners.mean(axis=0)
     assert centre[:2] == pytest.approx([0.0, 2.0], abs=1e-9)
@@ -152,14 +152,14 @@ def test_45_degrees_scales_by_sin45(bare):
     assert pose.incidence_rad == pytest.approx(math.pi / 4, abs=1e-9)
     # With focus: the distance factor scales it further.
     cfg_f = Config()
-    pose_f = PoseScorer(one, reach, cfg_f).score_pose(x, y, math.atan2(2.0 - y, -x))
+    pose_f = PoseScorer(one, reach, cfg_f.score, cfg_f.projector).score_pose(x, y, math.atan2(2.0 - y, -x))
     d_f = 1 - abs(pose_f.distance_m - 3.0) / 5.0
     assert pose_f.score == pytest.approx(pose_f.area_m2 * math.sin(math.pi / 4) * d_f, rel=1e-9)
 
 
 def test_unreachable_scores_zero(bare):
     walls, reach = bare
-    scorer = PoseScorer(walls, reach, Config())
+    scorer = PoseScorer(walls, reach, Config().score, Config().projector)
     for x, y in ((0.1, 2.0), (2.5, 0.1), (-3.0, 1.0), (40.0, 40.0)):
         pose = scorer.score_pose(x, y, 0.0)
         assert pose.score == 0.0 and pose.wall_id == -1 and np.isnan(pose.corners).all()
@@ -170,7 +170,7 @@ def test_picture_moves_the_rectangle_beside_it():
     # A picture in the middle of the y = 0 wall, 1.0 m wide, 0.6 m to 1.6 m high.
     pic = Box((2.0, 0.0, 0.6, 3.0, 0.02, 1.6), label=11, instance=20)
     walls = hand_walls(objects=[pic])
-    scorer = PoseScorer(walls, hand_reach(), Config())
+    scorer = PoseScorer(walls, hand_reach(), Config().score, Config().projector)
     pose = scorer.score_pose(2.5, 3.0, -math.pi / 2)
     assert pose.wall_id == 2
     xs = pose.corners[:, 0]
@@ -178,7 +178,9 @@ def test_picture_moves_the_rectangle_beside_it():
     overlaps_x = (xs.max() > 2.0) and (xs.min() < 3.0)
     overlaps_z = (zs.max() > 0.6) and (zs.min() < 1.6)
     assert not (overlaps_x and overlaps_z)
-    bare_pose = PoseScorer(hand_walls(), hand_reach(), Config()).score_pose(2.5, 3.0, -math.pi / 2)
+    bare_pose = PoseScorer(hand_walls(), hand_reach(), Config().score, Config().projector).score_pose(
+        2.5, 3.0, -math.pi / 2
+    )
     assert pose.area_m2 < bare_pose.area_m2
 
 
@@ -201,8 +203,8 @@ def test_cabinet_shadows_exactly_the_predicted_cells():
     walls = hand_walls()
     reach = hand_reach()
     x, y = 2.45, 3.2
-    s_cab = PoseScorer(walls_cab, reach, Config())
-    s_bare = PoseScorer(walls, reach, Config())
+    s_cab = PoseScorer(walls_cab, reach, Config().score, Config().projector)
+    s_bare = PoseScorer(walls, reach, Config().score, Config().projector)
     cand = np.array([2])
     vis_cab = s_cab.usable_cells(x, y, cand)
     vis_bare = s_bare.usable_cells(x, y, cand)
@@ -212,7 +214,7 @@ def test_cabinet_shadows_exactly_the_predicted_cells():
     cells = vmap.ijk[vmap.instance == 21]
     o = np.array([x, y, s_cab.optical_z])
     idx = np.flatnonzero(vis_bare)
-    targets = np.column_stack([s_cab.cell_xy[idx], s_cab.cell_z[idx]])
+    targets = np.column_stack([s_cab.cells.cell_xy[idx], s_cab.cells.cell_z[idx]])
     predicted = _hits_any_box(o, targets, vmap.origin + cells * VS, vmap.origin + (cells + 1) * VS)
     assert predicted.sum() > 50
     assert np.array_equal(shadow[idx], predicted)
@@ -240,8 +242,8 @@ def test_fast_equals_reference_on_random_poses(autofocus):
     n_poses = 0
     cfg = Config(score=ScoreConfig(autofocus=autofocus, d_opt_m=2.5, d_tol_m=2.0))
     for _name, walls, reach in _scenes():
-        fast = PoseScorer(walls, reach, cfg)
-        ref = ReferenceScorer(walls, reach, cfg)
+        fast = PoseScorer(walls, reach, cfg.score, cfg.projector)
+        ref = ReferenceScorer(walls, reach, cfg.score, cfg.projector)
         lo = reach.grid.origin_xy
         hi = lo + np.array(reach.grid.shape[::-1]) * reach.grid.resolution
         for _ in range(4):
@@ -263,8 +265,8 @@ def test_fast_equals_reference_on_random_poses(autofocus):
 def test_score_grid_matches_score_position(bare):
     walls, reach = bare
     cfg = Config(score=ScoreConfig(step_m=0.5, angles=8))
-    scorer = PoseScorer(walls, reach, cfg)
-    grid, table = score_grid(scorer, cfg)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    grid, table = score_grid(scorer, cfg.score)
     origin, shape = grid_spec(reach, 0.5)
     assert grid.score.shape == (*shape, 8)
     assert np.allclose(np.round(origin / 0.5), origin / 0.5)
@@ -279,8 +281,8 @@ def test_score_grid_matches_score_position(bare):
     row = table[(table.iy == iy) & (table.ix == ix) & (table.k == 0)].iloc[0]
     assert row.c0x == pytest.approx(poses[0].corners[0, 0])
     # Rows chunks combine to the whole grid.
-    top, t1 = score_grid(scorer, cfg, rows=slice(0, 5))
-    bottom, t2 = score_grid(scorer, cfg, rows=slice(5, None))
+    top, t1 = score_grid(scorer, cfg.score, rows=slice(0, 5))
+    bottom, t2 = score_grid(scorer, cfg.score, rows=slice(5, None))
     assert np.array_equal(np.maximum(top.score, bottom.score), grid.score)
     assert len(t1) + len(t2) == len(table)
 
@@ -383,7 +385,8 @@ def test_plan_check_changes_nothing_but_the_ray_count():
     walls = hand_walls(objects=objs)
     reach = hand_reach(blocked=[(2.2, -1.0, 2.8, 2.8)])
     cfg = Config()
-    on, off = PoseScorer(walls, reach, cfg), PoseScorer(walls, reach, cfg, plan_check=False)
+    on = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    off = PoseScorer(walls, reach, cfg.score, cfg.projector, plan_check=False)
     yaws = np.linspace(0, 2 * math.pi, 36, endpoint=False)
     fewer = 0
     for x, y in ((1.0, 1.0), (4.0, 1.2), (1.2, 3.5), (3.8, 3.4)):
@@ -391,7 +394,7 @@ def test_plan_check_changes_nothing_but_the_ray_count():
         assert np.array_equal(on.usable_cells(x, y, cand), off.usable_cells(x, y, cand))
         fewer += len(on._candidate_cells(x, y, cand)[0]) < len(off._candidate_cells(x, y, cand)[0])
         a, b = on.best_per_yaw(x, y, yaws), off.best_per_yaw(x, y, yaws)
-        assert all(np.array_equal(a[key], b[key]) for key in a)
+        assert all(np.array_equal(u, v) for u, v in zip(a, b))
     assert fewer >= 2
 
 
@@ -404,7 +407,7 @@ def test_every_rectangle_fits_the_projector_unshrunk(lens_offset):
     _, walls, reach = list(_scenes())[1]
     proj = ProjectorConfig(throw_ratio=0.9, lens_offset=lens_offset, tilt_min_deg=-30, tilt_max_deg=50)
     cfg = Config(projector=proj, score=ScoreConfig(d_opt_m=2.5, d_tol_m=2.0))
-    scorer = PoseScorer(walls, reach, cfg)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
     rng = np.random.default_rng(11)
     lo = reach.grid.origin_xy
     hi = lo + np.array(reach.grid.shape[::-1]) * reach.grid.resolution

@@ -75,10 +75,10 @@ def test_visible_cells_equals_slab_tests_in_a_furnished_room():
 
 def test_scorer_usable_cells_visible_subset():
     walls = hand_walls(objects=[Box((2.0, 1.0, 0.0, 3.0, 1.5, 1.0), label=3, instance=21)])
-    scorer = PoseScorer(walls, hand_reach(), Config())
+    scorer = PoseScorer(walls, hand_reach(), Config().score, Config().projector)
     usable = scorer.usable_cells(2.5, 3.0, np.array([0, 1, 2, 3]))
     assert usable.sum() > 0
-    assert not (usable & ~scorer.thin_flat).any()
+    assert not (usable & ~scorer.cells.thin).any()
     # All four walls face into the room: each has lit cells from its centre.
-    per_wall = [usable[scorer.grid_off[i] : scorer.grid_off[i + 1]].sum() for i in range(4)]
+    per_wall = [usable[scorer.cells.grid_off[i] : scorer.cells.grid_off[i + 1]].sum() for i in range(4)]
     assert all(n > 0 for n in per_wall)

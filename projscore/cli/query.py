@@ -61,13 +61,13 @@ def run_query(
 
         reach_path = folder / "reach.npz"
         reach = load_reach(reach_path) if reach_path.is_file() else None
-        return best_pose_grid(grid, surfaces, near, radius, reach=reach, user_xy=user, cfg=cfg)
+        return best_pose_grid(grid, surfaces, near, radius, reach, user, cfg.query, cfg.projector)
     if scorer is None:
         from ..score import PoseScorer
 
         walls, reach = load_walls_reach(folder)
-        scorer = PoseScorer(walls, reach, cfg)
-    return best_pose_pso(scorer, near, radius, cfg, seed=cfg.seed, user_xy=user, max_evaluations=max_evals)
+        scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    return best_pose_pso(scorer, near, radius, cfg.query, cfg.projector, cfg.seed, user, max_evals)
 
 
 def describe(res: QueryResult, scene: str) -> str:

@@ -115,7 +115,7 @@ def command(
     scorer = None
     if pose is not None:
         x, y, yaw = parse_pose(pose)
-        scorer = PoseScorer(walls, reach, cfg)
+        scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
         ps = scorer.score_pose(x, y, yaw)
         if ps.score <= 0 or ps.wall_id < 0:
             raise SceneError(
@@ -125,7 +125,7 @@ def command(
     else:
         user_xy = parse_xy(user, "--user") if user else None
         if cfg.query.method == "pso":
-            scorer = PoseScorer(walls, reach, cfg)
+            scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
         res = run_query(
             folder, cfg, parse_xy(near, "--near"), cfg.query.radius_m, cfg.query.method, user_xy, 1000, scorer
         )
@@ -134,7 +134,7 @@ def command(
         x, y, yaw = res.x, res.y, res.yaw_rad
         corners, score, wall_id = res.corners, res.score, res.wall_id
         if corners is None:
-            ps = PoseScorer(walls, reach, cfg).score_pose(x, y, yaw)
+            ps = PoseScorer(walls, reach, cfg.score, cfg.projector).score_pose(x, y, yaw)
             corners = np.asarray(ps.corners, dtype=np.float64)
         if heading is None and user_xy is not None:
             heading = res.robot_heading_rad

@@ -72,7 +72,7 @@ def _prepare(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, PoseSc
     from ...score import PoseScorer
 
     t0 = time.perf_counter()
-    scorer = PoseScorer(walls, reach, config)
+    scorer = PoseScorer(walls, reach, config.score, config.projector)
     times["setup_s"] = time.perf_counter() - t0
     if not walls.walls and not messages:
         messages.append("no walls: every score is 0")
@@ -89,7 +89,7 @@ def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: Reac
     show = bool(task.param("_progress", False))
     bar = tqdm(total=n, desc=task.key, unit="pos", disable=not show, leave=False)
     try:
-        return score_grid(scorer, config, progress=bar.update, rows=rows)
+        return score_grid(scorer, config.score, progress=bar.update, rows=rows)
     finally:
         bar.close()
 
