@@ -336,6 +336,138 @@ def _polygon_area(px: np.ndarray) -> float:
     return 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
 
 
+class _Aim:
+    """Pan and tilt for one base pose: centre a rectangle's pixel bounding box, else keep it farthest inside."""
+
+    def __init__(self, x: float, y: float, heading: float, cfg: ProjectorConfig, floor_z: float) -> None:
+        self.x, self.y, self.heading, self.cfg, self.floor_z = x, y, heading, cfg, floor_z
+        self.k_matrix = intrinsics(cfg)
+        self.tilt_lo, self.tilt_hi = math.radians(cfg.tilt_min_deg), math.radians(cfg.tilt_max_deg)
+        self.pan_free = _pan_is_free(cfg)
+        self.pan_lo, self.pan_hi = math.radians(cfg.pan_min_deg), math.radians(cfg.pan_max_deg)
+        self.eye = np.array([x, y, floor_z + cfg.height_m])
+        self.corners = np.zeros((4, 3))
+        """The (4, 3) rectangle being aimed at, metres."""
+
+    def pose_of(self, pan: float, tilt: float) -> np.ndarray:
+        return projector_to_map((self.x, self.y, self.heading), pan, tilt, self.cfg, self.floor_z)
+
+    def project(self, pan: float, tilt: float) -> tuple[np.ndarray, np.ndarray]:
+        return project_points(self.corners, self.pose_of(pan, tilt), self.k_matrix)
+
+    def offset(self, pan: float, tilt: float) -> np.ndarray:
+        px, depth = self.project(pan, tilt)
+        if np.any(depth <= 0):
+            return np.array([np.nan, np.nan])
+        return _bbox_offset(px, self.cfg)
+
+    def solve(self, pan: float, tilt: float, free: tuple[bool, bool]) -> tuple[float, float]:
+        """Gauss-Newton on the bounding-box offset over the free angles (pixels -> 0)."""
+        step = 1e-5
+        for _ in range(30):
+            r = self.offset(pan, tilt)
+            if not np.all(np.isfinite(r)) or np.max(np.abs(r)) < 1e-6:
+                break
+            cols = []
+            if free[0]:
+                cols.append((self.offset(pan + step, tilt) - r) / step)
+            if free[1]:
+                cols.append((self.offset(pan, tilt + step) - r) / step)
+            jac = np.column_stack(cols)
+            if not np.all(np.isfinite(jac)):
+                break
+            delta = np.linalg.lstsq(jac, -r, rcond=None)[0]
+            delta = np.clip(delta, -0.3, 0.3)
+            i = 0
+            if free[0]:
+                pan = float(wrap_angle(pan + delta[i]))
+                i += 1
+            if free[1]:
+                tilt = float(tilt + delta[i])
+        return pan, tilt
+
+    def pan_ok(self, p: float) -> bool:
+        return self.pan_free or self.pan_lo - 1e-12 <= p <= self.pan_hi + 1e-12
+
+    def clamp_pan(self, p: float) -> float:
+        if self.pan_free:
+            return p
+        return float(np.clip(p, self.pan_lo, self.pan_hi))
+
+    def clamp_tilt(self, t: float) -> float:
+        return float(np.clip(t, self.tilt_lo, self.tilt_hi))
+
+    def fit(self, rect: np.ndarray) -> tuple[float, float, float, np.ndarray, float, float]:
+        """Pan, tilt, image margin, corner pixels and the unconstrained centring angles for ``rect``."""
+        cfg = self.cfg
+        self.corners = rect
+        # Initial guess: the optical axis toward the rectangle centre, corrected for the
+        # image centre sitting above the axis by the lens offset.
+        d = rect.mean(axis=0) - self.eye
+        pan = float(wrap_angle(math.atan2(d[1], d[0]) - self.heading))
+        centre_elev = math.atan2(-(0.5 * (cfg.height_px - 1) - self.k_matrix[1, 2]), cfg.fx_px)
+        tilt = math.atan2(d[2], math.hypot(d[0], d[1])) - centre_elev
+        pan, tilt = self.solve(pan, tilt, (True, True))
+        ideal_pan, ideal_tilt = pan, tilt
+        if not (self.tilt_lo <= tilt <= self.tilt_hi and self.pan_ok(pan)):
+            tilt_c, pan_c = self.clamp_tilt(tilt), self.clamp_pan(pan)
+            free = (pan_c == pan, tilt_c == tilt)
+            pan, tilt = self.solve(pan_c, tilt_c, free) if any(free) else (pan_c, tilt_c)
+            pan, tilt = self.clamp_pan(pan), self.clamp_tilt(tilt)
+        px, depth = self.project(pan, tilt)
+        margin = _image_margin(px, depth, cfg)
+        if margin < 0:
+            pan, tilt, margin = self._widest_margin(ideal_pan, ideal_tilt, (pan, tilt, margin))
+            px, depth = self.project(pan, tilt)
+        return pan, tilt, margin, px, ideal_pan, ideal_tilt
+
+    def _widest_margin(
+        self, ideal_pan: float, ideal_tilt: float, best: tuple[float, float, float]
+    ) -> tuple[float, float, float]:
+        """Fallback: the allowed (pan, tilt, margin) that keeps the corners farthest inside the image."""
+        tilt_lo, tilt_hi = self.tilt_lo, self.tilt_hi
+
+        def neg_margin(v: np.ndarray) -> float:
+            p, t = float(v[0]), float(v[1])
+            if not self.pan_ok(p) or not tilt_lo <= t <= tilt_hi:
+                return 1e12
+            q, dq = self.project(p, t)
+            return -_image_margin(q, dq, self.cfg)
+
+        pan0 = self.clamp_pan(ideal_pan)
+        for p0, t0 in ((pan0, self.clamp_tilt(ideal_tilt)), (pan0, tilt_lo), (pan0, tilt_hi)):
+            simplex = np.array([[p0, t0], [p0 + 0.05, t0], [p0, t0 + 0.05 if t0 < tilt_hi else t0 - 0.05]])
+            res = minimize(
+                neg_margin,
+                np.array([p0, t0]),
+                method="Nelder-Mead",
+                options={"xatol": 1e-7, "fatol": 1e-6, "maxiter": 400, "initial_simplex": simplex},
+            )
+            if -res.fun > best[2]:
+                best = (float(res.x[0]), float(res.x[1]), float(-res.fun))
+        return best
+
+
+def _shrink_to_fit(aim: _Aim, corners: np.ndarray, min_scale: float):
+    """The largest scale in ``[min_scale, 1)`` about the centre at which ``corners`` fit, bisected to 1e-5,
+    with the rectangle and its :meth:`_Aim.fit`; None when even ``min_scale`` does not fit."""
+    centre = corners.mean(axis=0)
+    lo_s, hi_s = min_scale, 1.0
+    if aim.fit(centre + min_scale * (corners - centre))[2] < 0:
+        return None
+    found = min_scale
+    for _ in range(30):
+        mid = 0.5 * (lo_s + hi_s)
+        if aim.fit(centre + mid * (corners - centre))[2] >= 0:
+            lo_s, found = mid, mid
+        else:
+            hi_s = mid
+        if hi_s - lo_s < 1e-5:
+            break
+    used = centre + found * (corners - centre)
+    return found, used, aim.fit(used)
+
+
 def plan_projection(
     base_pose: tuple[float, float, float],
     corners: np.ndarray,
@@ -369,138 +501,25 @@ def plan_projection(
         raise ProjscoreError(f"content size must be positive, got {content_size}")
     x, y, yaw = (float(v) for v in base_pose)
     heading = yaw if robot_heading_rad is None else float(robot_heading_rad)
-    k_matrix = intrinsics(cfg)
-    tilt_lo, tilt_hi = math.radians(cfg.tilt_min_deg), math.radians(cfg.tilt_max_deg)
-    pan_free = _pan_is_free(cfg)
-    pan_lo, pan_hi = math.radians(cfg.pan_min_deg), math.radians(cfg.pan_max_deg)
-
-    def pose_of(pan: float, tilt: float) -> np.ndarray:
-        return projector_to_map((x, y, heading), pan, tilt, cfg, floor_z)
-
-    target = {"corners": corners}
-
-    def project(pan: float, tilt: float) -> tuple[np.ndarray, np.ndarray]:
-        return project_points(target["corners"], pose_of(pan, tilt), k_matrix)
-
-    def offset(pan: float, tilt: float) -> np.ndarray:
-        px, depth = project(pan, tilt)
-        if np.any(depth <= 0):
-            return np.array([np.nan, np.nan])
-        return _bbox_offset(px, cfg)
-
-    eye = np.array([x, y, floor_z + cfg.height_m])
-
-    def solve(pan: float, tilt: float, free: tuple[bool, bool]) -> tuple[float, float]:
-        """Gauss-Newton on the bounding-box offset over the free angles (pixels -> 0)."""
-        step = 1e-5
-        for _ in range(30):
-            r = offset(pan, tilt)
-            if not np.all(np.isfinite(r)) or np.max(np.abs(r)) < 1e-6:
-                break
-            cols = []
-            if free[0]:
-                cols.append((offset(pan + step, tilt) - r) / step)
-            if free[1]:
-                cols.append((offset(pan, tilt + step) - r) / step)
-            jac = np.column_stack(cols)
-            if not np.all(np.isfinite(jac)):
-                break
-            delta = np.linalg.lstsq(jac, -r, rcond=None)[0]
-            delta = np.clip(delta, -0.3, 0.3)
-            i = 0
-            if free[0]:
-                pan = float(wrap_angle(pan + delta[i]))
-                i += 1
-            if free[1]:
-                tilt = float(tilt + delta[i])
-        return pan, tilt
-
-    def pan_ok(p: float) -> bool:
-        return pan_free or pan_lo - 1e-12 <= p <= pan_hi + 1e-12
-
-    def clamp_pan(p: float) -> float:
-        if pan_free:
-            return p
-        return float(np.clip(p, pan_lo, pan_hi))
-
-    def fit(rect: np.ndarray) -> tuple[float, float, float, np.ndarray, float, float]:
-        """Pan, tilt, image margin, corner pixels and the unconstrained centring angles for ``rect``."""
-        target["corners"] = rect
-        # Initial guess: the optical axis toward the rectangle centre, corrected for the
-        # image centre sitting above the axis by the lens offset.
-        d = rect.mean(axis=0) - eye
-        pan = float(wrap_angle(math.atan2(d[1], d[0]) - heading))
-        centre_elev = math.atan2(-(0.5 * (cfg.height_px - 1) - k_matrix[1, 2]), cfg.fx_px)
-        tilt = math.atan2(d[2], math.hypot(d[0], d[1])) - centre_elev
-        pan, tilt = solve(pan, tilt, (True, True))
-        ideal_pan, ideal_tilt = pan, tilt
-        if not (tilt_lo <= tilt <= tilt_hi and pan_ok(pan)):
-            tilt_c, pan_c = float(np.clip(tilt, tilt_lo, tilt_hi)), clamp_pan(pan)
-            free = (pan_c == pan, tilt_c == tilt)
-            pan, tilt = solve(pan_c, tilt_c, free) if any(free) else (pan_c, tilt_c)
-            pan, tilt = clamp_pan(pan), float(np.clip(tilt, tilt_lo, tilt_hi))
-
-        px, depth = project(pan, tilt)
-        margin = _image_margin(px, depth, cfg)
-        if margin < 0:
-            # Fallback: the allowed pan/tilt that keeps the corners farthest inside the image.
-            def neg_margin(v: np.ndarray) -> float:
-                p, t = float(v[0]), float(v[1])
-                if not pan_ok(p) or not tilt_lo <= t <= tilt_hi:
-                    return 1e12
-                q, dq = project(p, t)
-                return -_image_margin(q, dq, cfg)
-
-            starts = [
-                (clamp_pan(ideal_pan), float(np.clip(ideal_tilt, tilt_lo, tilt_hi))),
-                (clamp_pan(ideal_pan), tilt_lo),
-                (clamp_pan(ideal_pan), tilt_hi),
-            ]
-            best = (pan, tilt, margin)
-            for p0, t0 in starts:
-                simplex = np.array(
-                    [[p0, t0], [p0 + 0.05, t0], [p0, t0 + 0.05 if t0 < tilt_hi else t0 - 0.05]]
-                )
-                res = minimize(
-                    neg_margin,
-                    np.array([p0, t0]),
-                    method="Nelder-Mead",
-                    options={"xatol": 1e-7, "fatol": 1e-6, "maxiter": 400, "initial_simplex": simplex},
-                )
-                if -res.fun > best[2]:
-                    best = (float(res.x[0]), float(res.x[1]), float(-res.fun))
-            pan, tilt, margin = best
-            px, depth = project(pan, tilt)
-
-        return pan, tilt, margin, px, ideal_pan, ideal_tilt
-
-    pan, tilt, margin, px, ideal_pan, ideal_tilt = fit(corners)
-    scale = 1.0
-    used = corners
+    aim = _Aim(x, y, heading, cfg, floor_z)
+    pan, tilt, margin, px, ideal_pan, ideal_tilt = aim.fit(corners)
+    scale, used = 1.0, corners
     if margin < 0 and min_scale < 1.0:
-        # Shrink the rectangle about its centre (same aspect) to the largest that fits.
-        centre = corners.mean(axis=0)
-        lo_s, hi_s = min_scale, 1.0
-        found = None
-        if fit(centre + min_scale * (corners - centre))[2] >= 0:
-            found = min_scale
-            for _ in range(30):
-                mid = 0.5 * (lo_s + hi_s)
-                if fit(centre + mid * (corners - centre))[2] >= 0:
-                    lo_s, found = mid, mid
-                else:
-                    hi_s = mid
-                if hi_s - lo_s < 1e-5:
-                    break
-        if found is not None:
-            scale = found
-            used = centre + scale * (corners - centre)
-            pan, tilt, margin, px, _, _ = fit(used)
+        shrunk = _shrink_to_fit(aim, corners, min_scale)
+        if shrunk is not None:
+            scale, used, (pan, tilt, margin, px, _, _) = shrunk
     if margin < 0:
-        target["corners"] = corners
-        raise UnreachableProjection(_unreachable_message(corners, ideal_pan, ideal_tilt, cfg, k_matrix, eye))
+        aim.corners = corners
+        raise UnreachableProjection(
+            _unreachable_message(corners, ideal_pan, ideal_tilt, cfg, aim.k_matrix, aim.eye)
+        )
+    return _plan(aim, pan, tilt, margin, px, corners, used, scale, content_size)
 
-    proj_to_map = pose_of(pan, tilt)
+
+def _plan(aim: _Aim, pan, tilt, margin, px, corners, used, scale, content_size) -> ProjectionPlan:
+    """The :class:`ProjectionPlan` of an aim that fits ``used`` (``corners`` scaled by ``scale``)."""
+    k_matrix = aim.k_matrix
+    proj_to_map = aim.pose_of(pan, tilt)
     content_m = _letterbox(used, content_size)
     content_px, _ = project_points(content_m, proj_to_map, k_matrix)
     cw, ch = content_size
@@ -517,11 +536,11 @@ def plan_projection(
     return ProjectionPlan(
         pan_rad=float(pan),
         tilt_rad=float(tilt),
-        robot_pose=(x, y, float(wrap_angle(heading))),
-        projector_heading_rad=float(wrap_angle(heading + pan)),
+        robot_pose=(aim.x, aim.y, float(wrap_angle(aim.heading))),
+        projector_heading_rad=float(wrap_angle(aim.heading + pan)),
         projector_to_map=proj_to_map,
         k_matrix=k_matrix,
-        projector_size_px=(cfg.width_px, cfg.height_px),
+        projector_size_px=(aim.cfg.width_px, aim.cfg.height_px),
         rect_corners_m=used.copy(),
         surface_corners_m=corners.copy(),
         rect_scale=float(scale),

@@ -413,6 +413,158 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+class _Evaluator:
+    """Live score evaluations under a budget, with the admissibility rule and the best pose so far."""
+
+    def __init__(self, scorer, reach, user, query_cfg, projector_cfg, max_evaluations: int) -> None:
+        self.scorer, self.reach, self.user = scorer, reach, user
+        self.query_cfg, self.projector_cfg = query_cfg, projector_cfg
+        self.max_evaluations = max_evaluations
+        self.evals = 0
+        self.score, self.pose, self.result, self.heading = 0.0, None, None, math.nan
+
+    def admissible(self, x: float, y: float, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ok, robot heading) per yaw: reachable position and (with a user) the user rule."""
+        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
+        if self.reach is not None and not bool(reachable_at(self.reach, np.array(x), np.array(y))):
+            return np.zeros(yaws.shape, bool), yaws
+        if self.user is None:
+            return np.ones(yaws.shape, bool), yaws
+        return user_rule(
+            np.full(yaws.shape, x), np.full(yaws.shape, y), yaws, self.user, self.query_cfg, self.projector_cfg,
+            self.reach,
+        )  # fmt: skip
+
+    def _record(self, x: float, y: float, yaw: float, res: Any, heading: float) -> float:
+        s = float(getattr(res, "score", res))
+        if s > self.score:
+            self.score, self.pose, self.result, self.heading = s, (x, y, yaw), res, heading
+        return s
+
+    def pose_score(self, pose: np.ndarray) -> float:
+        """Score of one pose, or 0 without a call where it is inadmissible or over budget."""
+        x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
+        ok, heading = self.admissible(x, y, np.array([yaw]))
+        if not ok[0] or self.evals >= self.max_evaluations:
+            return 0.0
+        self.evals += 1
+        return self._record(x, y, yaw, self.scorer.score_pose(x, y, yaw), float(heading[0]))
+
+    def yaw_scores(self, x: float, y: float, yaws: np.ndarray) -> np.ndarray:
+        """Scores of several yaws at one position (one visibility pass when the scorer allows)."""
+        ok, heading = self.admissible(x, y, yaws)
+        out = np.zeros(len(yaws))
+        idx = np.flatnonzero(ok)[: max(0, self.max_evaluations - self.evals)]
+        if idx.size == 0:
+            return out
+        batch = getattr(self.scorer, "score_position", None)
+        results = (
+            batch(x, y, yaws[idx])
+            if batch is not None
+            else [self.scorer.score_pose(x, y, yaws[i]) for i in idx]
+        )
+        self.evals += idx.size
+        for i, res in zip(idx, results):
+            out[i] = self._record(x, y, float(yaws[i]), res, float(heading[i]))
+        return out
+
+
+def _seed_poses(ev: _Evaluator, rng, centre, radius_m: float, reach) -> tuple[np.ndarray, np.ndarray] | None:
+    """Phase 1: (poses (n, 3), scores (n,)) of the two best yaws of each seed position; None: no position."""
+    n_seed_pos = max(1, int(SEED_FRACTION * ev.max_evaluations) // SEED_YAWS)
+    seeds_xy = _sample_disc(rng, n_seed_pos, centre, radius_m, reach)
+    if len(seeds_xy) == 0:
+        return None
+    yaw_offset = rng.uniform(0, 2 * math.pi / SEED_YAWS)
+    seed_yaws = _wrap(yaw_offset + 2 * math.pi * np.arange(SEED_YAWS) / SEED_YAWS)
+    seed_pose, seed_fit = [], []
+    for sx, sy in seeds_xy:
+        fits = ev.yaw_scores(float(sx), float(sy), seed_yaws)
+        for j in np.argsort(-fits, kind="stable")[:2]:  # the two best directions of each position
+            seed_pose.append((sx, sy, seed_yaws[j]))
+            seed_fit.append(fits[j])
+    return np.array(seed_pose), np.array(seed_fit)
+
+
+def _swarm(ev: _Evaluator, rng, seed_pose, seed_fit, centre, radius_m: float, reach):
+    """Phase 2: the particle swarm from the best seeds; returns the particles' bests (n, 3) and scores (n,)."""
+    snap = None if reach is None else _reachable_snapper(reach, centre, radius_m)
+    n = max(1, min(ev.query_cfg.pso_particles, len(seed_pose)))
+    # The best seeds, placed on the ring in random order so that neighbours are not all one mode.
+    order = rng.permutation(np.argsort(-seed_fit, kind="stable")[:n])
+    pos, fit = seed_pose[order].copy(), seed_fit[order].copy()
+    vmax = np.array([0.25 * radius_m, 0.25 * radius_m, 0.25 * math.pi])
+    vel = rng.uniform(-1, 1, (n, 3)) * vmax * 0.3
+    pbest, pbest_fit = pos.copy(), fit.copy()
+    swarm_end = int(round((1.0 - REFINE_FRACTION) * ev.max_evaluations))
+    iterations = max(1, ev.query_cfg.pso_iterations)
+    ring = np.array([(np.arange(n) + o) % n for o in range(-RING, RING + 1)])  # (2R+1, n)
+    it, stall = 0, 0
+    while ev.evals < swarm_end and stall < 20:
+        w = W_START + (W_END - W_START) * min(1.0, it / max(1, iterations - 1))
+        local = pbest[ring[np.argmax(pbest_fit[ring], axis=0), np.arange(n)]]
+        r1, r2 = rng.uniform(0, 1, (n, 3)), rng.uniform(0, 1, (n, 3))
+        to_p, to_l = pbest - pos, local - pos
+        to_p[:, 2], to_l[:, 2] = _wrap(to_p[:, 2]), _wrap(to_l[:, 2])
+        vel = np.clip(w * vel + C_COGNITIVE * r1 * to_p + C_SOCIAL * r2 * to_l, -vmax, vmax)
+        pos = pos + vel
+        pos[:, :2] = _into_disc(pos[:, :2], centre, radius_m)
+        if snap is not None:
+            pos[:, :2] = snap(pos[:, :2])
+        pos[:, 2] = _wrap(pos[:, 2])
+        before = ev.evals
+        for i in range(n):
+            if ev.evals >= swarm_end:
+                break
+            f = ev.pose_score(pos[i])
+            if f > pbest_fit[i]:
+                pbest[i], pbest_fit[i] = pos[i].copy(), f
+        stall = stall + 1 if ev.evals == before else 0
+        it += 1
+    return pbest, pbest_fit
+
+
+def _pattern_search(ev: _Evaluator, pbest, pbest_fit, centre, radius_m: float) -> None:
+    """Phase 3: pattern search from the best distinct poses until the budget is spent."""
+    starts: list[np.ndarray] = []
+    if ev.pose is not None:
+        starts.append(np.array(ev.pose, dtype=np.float64))
+    for i in np.argsort(-pbest_fit, kind="stable"):
+        if pbest_fit[i] <= 0:
+            break
+        cand = pbest[i]
+        if all(
+            math.hypot(*(cand[:2] - s[:2])) > 0.5 or abs(float(_wrap(cand[2] - s[2]))) > math.radians(20)
+            for s in starts
+        ):
+            starts.append(cand.copy())
+    for start in starts:
+        if ev.evals >= ev.max_evaluations:
+            break
+        cur = start.copy()
+        ok, _ = ev.admissible(float(cur[0]), float(cur[1]), np.array([cur[2]]))
+        if not ok[0]:
+            continue
+        cur_fit = ev.pose_score(cur) if ev.pose is None or not np.allclose(cur, ev.pose) else ev.score
+        step = np.array([0.2, 0.2, math.radians(10.0)])
+        min_step = np.array([0.01, 0.01, math.radians(0.5)])
+        while ev.evals < ev.max_evaluations and np.any(step >= min_step):
+            improved = False
+            for axis in range(3):
+                if step[axis] < min_step[axis]:
+                    continue
+                for sign in (1.0, -1.0):
+                    cand = cur.copy()
+                    cand[axis] += sign * step[axis]
+                    cand[:2] = _into_disc(cand[None, :2], centre, radius_m)[0]
+                    f = ev.pose_score(cand)
+                    if f > cur_fit:
+                        cur, cur_fit, improved = cand, f, True
+                        break
+            if not improved:
+                step = step * 0.5
+
+
 def best_pose_pso(
     scorer: PoseScorerLike,
     near_xy: tuple[float, float],
@@ -457,163 +609,25 @@ def best_pose_pso(
     rng = np.random.default_rng(seed)
     centre = (nx, ny)
     user = None if user_xy is None else (float(user_xy[0]), float(user_xy[1]))
-    evals = 0
-    best: dict[str, Any] = {"score": 0.0, "pose": None, "result": None, "heading": math.nan}
+    ev = _Evaluator(scorer, reach, user, query_cfg, projector_cfg, max_evaluations)
     common = dict(method="pso", near_xy=(nx, ny), radius_m=float(radius_m), user_xy=user)
+    seeds = _seed_poses(ev, rng, centre, radius_m, reach)
+    if seeds is None:
+        why = f"no reachable position within {radius_m:g} m of ({nx:.2f}, {ny:.2f})"
+        return _not_found(why, t0, evaluations=0, **common)
+    pbest, pbest_fit = _swarm(ev, rng, *seeds, centre, radius_m, reach)
+    _pattern_search(ev, pbest, pbest_fit, centre, radius_m)
+    if ev.pose is None or ev.score <= 0:
+        why = "no pose with a score > 0" + (" that keeps the user in view" if user is not None else "")
+        why += f" found within {radius_m:g} m of ({nx:.2f}, {ny:.2f}) in {ev.evals} evaluations"
+        return _not_found(why, t0, evaluations=ev.evals, **common)
+    return _pso_result(ev, t0, common)
 
-    def admissible(x: float, y: float, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
-        if reach is not None and not bool(reachable_at(reach, np.array(x), np.array(y))):
-            return np.zeros(yaws.shape, bool), yaws
-        if user is None:
-            return np.ones(yaws.shape, bool), yaws
-        ok, heading = user_rule(
-            np.full(yaws.shape, x), np.full(yaws.shape, y), yaws, user, query_cfg, projector_cfg, reach
-        )
-        return ok, heading
 
-    def record(x: float, y: float, yaw: float, res: Any, heading: float) -> float:
-        s = float(getattr(res, "score", res))
-        if s > best["score"]:
-            best.update(score=s, pose=(x, y, yaw), result=res, heading=heading)
-        return s
-
-    def evaluate(pose: np.ndarray) -> float:
-        """Score of one pose, or 0 without a call where it is inadmissible or over budget."""
-        nonlocal evals
-        x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
-        ok, heading = admissible(x, y, np.array([yaw]))
-        if not ok[0] or evals >= max_evaluations:
-            return 0.0
-        evals += 1
-        return record(x, y, yaw, scorer.score_pose(x, y, yaw), float(heading[0]))
-
-    def evaluate_yaws(x: float, y: float, yaws: np.ndarray) -> np.ndarray:
-        """Scores of several yaws at one position (one visibility pass when the scorer allows)."""
-        nonlocal evals
-        ok, heading = admissible(x, y, yaws)
-        out = np.zeros(len(yaws))
-        idx = np.flatnonzero(ok)[: max(0, max_evaluations - evals)]
-        if idx.size == 0:
-            return out
-        batch = getattr(scorer, "score_position", None)
-        results = (
-            batch(x, y, yaws[idx]) if batch is not None else [scorer.score_pose(x, y, yaws[i]) for i in idx]
-        )
-        evals += idx.size
-        for i, res in zip(idx, results):
-            out[i] = record(x, y, float(yaws[i]), res, float(heading[i]))
-        return out
-
-    # 1. Seeding.
-    n_seed_pos = max(1, int(SEED_FRACTION * max_evaluations) // SEED_YAWS)
-    seeds_xy = _sample_disc(rng, n_seed_pos, centre, radius_m, reach)
-    if len(seeds_xy) == 0:
-        return _not_found(
-            f"no reachable position within {radius_m:g} m of ({nx:.2f}, {ny:.2f})",
-            t0,
-            evaluations=0,
-            **common,
-        )
-    yaw_offset = rng.uniform(0, 2 * math.pi / SEED_YAWS)
-    seed_yaws = _wrap(yaw_offset + 2 * math.pi * np.arange(SEED_YAWS) / SEED_YAWS)
-    seed_pose, seed_fit = [], []
-    for sx, sy in seeds_xy:
-        fits = evaluate_yaws(float(sx), float(sy), seed_yaws)
-        for j in np.argsort(-fits, kind="stable")[:2]:  # the two best directions of each position
-            seed_pose.append((sx, sy, seed_yaws[j]))
-            seed_fit.append(fits[j])
-    seed_pose, seed_fit = np.array(seed_pose), np.array(seed_fit)
-
-    snap = None if reach is None else _reachable_snapper(reach, centre, radius_m)
-
-    # 2. Swarm from the best seeds (random ones fill up when there are too few).
-    n = max(1, min(query_cfg.pso_particles, len(seed_pose)))
-    # The best seeds, placed on the ring in random order so that neighbours are not all one mode.
-    order = rng.permutation(np.argsort(-seed_fit, kind="stable")[:n])
-    pos, fit = seed_pose[order].copy(), seed_fit[order].copy()
-    vmax = np.array([0.25 * radius_m, 0.25 * radius_m, 0.25 * math.pi])
-    vel = rng.uniform(-1, 1, (n, 3)) * vmax * 0.3
-    pbest, pbest_fit = pos.copy(), fit.copy()
-    swarm_end = int(round((1.0 - REFINE_FRACTION) * max_evaluations))
-    iterations = max(1, query_cfg.pso_iterations)
-    ring = np.array([(np.arange(n) + o) % n for o in range(-RING, RING + 1)])  # (2R+1, n)
-    it, stall = 0, 0
-    while evals < swarm_end and stall < 20:
-        w = W_START + (W_END - W_START) * min(1.0, it / max(1, iterations - 1))
-        local = pbest[ring[np.argmax(pbest_fit[ring], axis=0), np.arange(n)]]
-        r1, r2 = rng.uniform(0, 1, (n, 3)), rng.uniform(0, 1, (n, 3))
-        to_p, to_l = pbest - pos, local - pos
-        to_p[:, 2], to_l[:, 2] = _wrap(to_p[:, 2]), _wrap(to_l[:, 2])
-        vel = np.clip(w * vel + C_COGNITIVE * r1 * to_p + C_SOCIAL * r2 * to_l, -vmax, vmax)
-        pos = pos + vel
-        pos[:, :2] = _into_disc(pos[:, :2], centre, radius_m)
-        if snap is not None:
-            pos[:, :2] = snap(pos[:, :2])
-        pos[:, 2] = _wrap(pos[:, 2])
-        before = evals
-        for i in range(n):
-            if evals >= swarm_end:
-                break
-            f = evaluate(pos[i])
-            if f > pbest_fit[i]:
-                pbest[i], pbest_fit[i] = pos[i].copy(), f
-        stall = stall + 1 if evals == before else 0
-        it += 1
-
-    # 3. Pattern search from the best distinct poses until the budget is spent.
-    starts: list[np.ndarray] = []
-    if best["pose"] is not None:
-        starts.append(np.array(best["pose"], dtype=np.float64))
-    for i in np.argsort(-pbest_fit, kind="stable"):
-        if pbest_fit[i] <= 0:
-            break
-        cand = pbest[i]
-        if all(
-            math.hypot(*(cand[:2] - s[:2])) > 0.5 or abs(float(_wrap(cand[2] - s[2]))) > math.radians(20)
-            for s in starts
-        ):
-            starts.append(cand.copy())
-    for start in starts:
-        if evals >= max_evaluations:
-            break
-        cur = start.copy()
-        ok, _ = admissible(float(cur[0]), float(cur[1]), np.array([cur[2]]))
-        if not ok[0]:
-            continue
-        cur_fit = (
-            evaluate(cur) if best["pose"] is None or not np.allclose(cur, best["pose"]) else best["score"]
-        )
-        step = np.array([0.2, 0.2, math.radians(10.0)])
-        min_step = np.array([0.01, 0.01, math.radians(0.5)])
-        while evals < max_evaluations and np.any(step >= min_step):
-            improved = False
-            for axis in range(3):
-                if step[axis] < min_step[axis]:
-                    continue
-                for sign in (1.0, -1.0):
-                    cand = cur.copy()
-                    cand[axis] += sign * step[axis]
-                    cand[:2] = _into_disc(cand[None, :2], centre, radius_m)[0]
-                    f = evaluate(cand)
-                    if f > cur_fit:
-                        cur, cur_fit, improved = cand, f, True
-                        break
-            if not improved:
-                step = step * 0.5
-
-    if best["pose"] is None or best["score"] <= 0:
-        why = "no pose with a score > 0"
-        if user is not None:
-            why += " that keeps the user in view"
-        return _not_found(
-            f"{why} found within {radius_m:g} m of ({nx:.2f}, {ny:.2f}) in {evals} evaluations",
-            t0,
-            evaluations=evals,
-            **common,
-        )
-    x, y, yaw = best["pose"]
-    res = best["result"]
+def _pso_result(ev: _Evaluator, t0: float, common: dict[str, Any]) -> QueryResult:
+    """The :class:`QueryResult` of the best pose found (sizes from the corners where the result has none)."""
+    x, y, yaw = ev.pose
+    res, user = ev.result, common["user_xy"]
     corners = getattr(res, "corners", None)
     corners = None if corners is None else np.asarray(corners, dtype=np.float64)
     area = float(getattr(res, "area_m2", math.nan))
@@ -627,14 +641,14 @@ def best_pose_pso(
         x=x,
         y=y,
         yaw_rad=yaw,
-        robot_heading_rad=float(best["heading"]),
-        score=float(best["score"]),
+        robot_heading_rad=float(ev.heading),
+        score=float(ev.score),
         wall_id=int(getattr(res, "wall_id", -1)),
         corners=corners,
         area_m2=area,
         diagonal_m=diag,
         distance_m=float(getattr(res, "distance_m", math.nan)),
-        evaluations=evals,
+        evaluations=ev.evals,
         seconds=time.perf_counter() - t0,
         user_distance_m=math.nan if user is None else math.hypot(user[0] - x, user[1] - y),
         **common,
