@@ -29,6 +29,7 @@ from projscore.io.maps import voxel_map_arrays  # noqa: E402
 from projscore.ndt import build_voxel_map  # noqa: E402
 from projscore.pipeline.engine import SceneTask, run_stage  # noqa: E402
 from projscore.pipeline.manifest import RunManifest  # noqa: E402
+from projscore.pipeline.stage import Stage  # noqa: E402
 from projscore.types import LabelledPoints  # noqa: E402
 
 VOXEL_SIZES_M = (0.05, 0.07, 0.1, 0.14, 0.2)
@@ -75,9 +76,8 @@ def main() -> None:
             tasks = make_tasks(root, args.scenes, args.spacing)
             t0 = time.perf_counter()
             report = run_stage(
-                "bench",
+                Stage("bench", multi_resolution_stage, outputs=("maps.npz",)),
                 tasks,
-                multi_resolution_stage,
                 cfg,
                 run_dir=root / "run",
                 workers=workers,

@@ -23,7 +23,7 @@ from projscore.io.reach import (
     write_map_server,
 )
 from projscore.ndt import build_voxel_map
-from projscore.pipeline.engine import run_stage
+from projscore.pipeline.graph import run_pipeline
 from projscore.pipeline.stages import find_scene_tasks
 from projscore.pipeline.stages import reach as reach_stage
 from projscore.reach import build_reach
@@ -193,11 +193,10 @@ def test_reach_stage_batch_goes_on(tmp_path):
     bare = LabelledPoints(room.xyz[keep], room.semantic[keep], room.instance[keep], "bare", "test")
     save_voxel_map(run / "scannet" / "bare" / "map.npz", build_voxel_map(bare))
     save_voxel_map(run / "scannet" / "room" / "map.npz", build_voxel_map(room))
-    tasks = find_scene_tasks(run, None, reach_stage.OUTPUTS)
-    report = run_stage("reach", tasks, reach_stage.run, Config(), progress=False)
+    report = run_pipeline(["reach"], find_scene_tasks(run), Config(), progress=False)[-1]
     assert list(report.failed) == ["scannet/bare"] and "no floor" in report.failed["scannet/bare"]
     assert report.done["scannet/room"]["reachable_m2"] > 10
-    for f in (*reach_stage.OUTPUTS, "walls.png"):
+    for f in reach_stage.STAGE.output_files():
         assert (run / "scannet" / "room" / f).is_file()
 
 

@@ -329,15 +329,17 @@ def test_cli_score_writes_artifacts_deterministically(tmp_path):
 def test_scene_without_walls_scores_zero_with_a_message(tmp_path):
     import json
 
-    from projscore.pipeline.engine import SceneTask
-    from projscore.pipeline.stages import score as score_stage
+    from projscore.pipeline.graph import run_pipeline
+    from projscore.pipeline.stage import SceneTask
 
     pts = box_room((4.0, 3.0, 2.5), spacing=0.04)
     sem = pts.semantic.copy()
     sem[sem == NYU40_WALL] = 38  # no wall-labelled cell at all
     pts = type(pts)(pts.xyz, sem, pts.instance, pts.scene_id, pts.source)
     run, d = _run_folder(tmp_path, pts)
-    info = score_stage.run(SceneTask("synthetic", "room", d), Config(score=ScoreConfig(step_m=0.5, angles=4)))
+    cfg = Config(score=ScoreConfig(step_m=0.5, angles=4))
+    report = run_pipeline(["score"], [SceneTask("synthetic", "room", d)], cfg, progress=False)[-1]
+    info = report.done["synthetic/room"]
     timing = json.loads((d / "timing.json").read_text())
     assert timing["message"] and info["best_score_m2"] == 0.0
     assert (d / "scores.npz").is_file() and (d / "heatmap.png").is_file()

@@ -13,6 +13,7 @@ from projscore.io.maps import save_voxel_map
 from projscore.io.walls import load_walls, save_walls
 from projscore.ndt import build_voxel_map
 from projscore.pipeline.engine import run_stage
+from projscore.pipeline.graph import run_pipeline
 from projscore.pipeline.stages import find_scene_tasks
 from projscore.pipeline.stages import walls as walls_stage
 from projscore.types import NYU40_WALL, LabelledPoints
@@ -168,26 +169,37 @@ def test_no_wall_cells_is_a_scene_error_and_the_batch_goes_on(tmp_path):
     save_voxel_map(run / "scannet" / "bare" / "map.npz", build_voxel_map(bad))
     save_voxel_map(run / "scannet" / "room" / "map.npz", build_voxel_map(room))
     write_json_atomic(run / "scannet" / "room" / "summary.json", {"profile": "hypersim"})
-    tasks = find_scene_tasks(run, None, walls_stage.OUTPUTS)
+    tasks = find_scene_tasks(run)
     assert [t.key for t in tasks] == ["scannet/bare", "scannet/room"]
-    report = run_stage("walls", tasks, walls_stage.run, Config(), progress=False)
+    report = run_stage(walls_stage.STAGE, tasks, Config(), progress=False)
     assert list(report.failed) == ["scannet/bare"] and "no cells labelled" in report.failed["scannet/bare"]
     assert report.done["scannet/room"]["walls"] == 4
     assert report.done["scannet/room"]["alpha_m"] == 0.1  # the profile in summary.json selects alpha
-    for f in (*walls_stage.OUTPUTS, "walls.png"):
+    for f in walls_stage.STAGE.output_files():
         assert (run / "scannet" / "room" / f).is_file()
     assert find_scene_tasks(run, ["room"])[0].key == "scannet/room"
 
 
-def test_ensure_walls_and_reach_computes_then_reuses(tmp_path):
-    scene = tmp_path / "run" / "scannet" / "room"
+def test_reach_runs_the_walls_first_then_reuses_both(tmp_path):
+    run = tmp_path / "run"
+    scene = run / "scannet" / "room"
     save_voxel_map(scene / "map.npz", build_voxel_map(box_room()))
-    walls, reach = walls_stage.ensure_walls_and_reach(scene, Config())
-    assert len(walls.walls) == 4 and reach.reachable().any()
+    write_json_atomic(scene / "summary.json", {"profile": "scannet"})  # as build-maps writes it
+
+    def reach_run(config: Config):
+        return run_pipeline(["reach"], find_scene_tasks(run), config, run_dir=run, progress=False)
+
+    walls_report, reach_report = reach_run(Config())
+    assert (
+        walls_report.done["scannet/room"]["walls"] == 4
+        and reach_report.done["scannet/room"]["reachable_m2"] > 0
+    )
     stamp = (scene / "walls.json").stat().st_mtime_ns, (scene / "reach.npz").stat().st_mtime_ns
-    walls_stage.ensure_walls_and_reach(scene, Config())
+    walls_report, reach_report = reach_run(Config())  # up to date: nothing is redone
+    assert list(walls_report.skipped) == ["scannet/room"] and list(reach_report.skipped) == ["scannet/room"]
     assert stamp == ((scene / "walls.json").stat().st_mtime_ns, (scene / "reach.npz").stat().st_mtime_ns)
-    walls_stage.ensure_walls_and_reach(scene, Config(seed=5))  # other seed: walls are recomputed
+    walls_report, _ = reach_run(Config(seed=5))  # other seed: walls are recomputed
+    assert list(walls_report.done) == ["scannet/room"]
     assert (scene / "walls.json").stat().st_mtime_ns != stamp[0]
 
 

@@ -17,7 +17,7 @@ def live_scorer(folder: SceneFolder, cfg: Config):
     from ..score import PoseScorer  # numba kernels: compiled only when a live score is asked for
 
     walls, reach = load_walls_reach(folder)
-    return PoseScorer(walls, reach, cfg)
+    return PoseScorer(walls, reach, cfg.score, cfg.projector)
 
 
 def best_pose_near(
@@ -44,11 +44,11 @@ def best_pose_near(
     if method == "grid":
         grid, surfaces = load_scores(folder)
         reach = load_reach_if_present(folder)
-        return best_pose_grid(grid, surfaces, near_xy, radius, reach=reach, user_xy=user_xy, cfg=cfg)
+        return best_pose_grid(grid, surfaces, near_xy, radius, reach, user_xy, cfg.query, cfg.projector)
     if method != "pso":
         raise ConfigError(f"query method must be grid or pso, got {method!r}")
     if scorer is None:
         scorer = live_scorer(folder, cfg)
     return best_pose_pso(
-        scorer, near_xy, radius, cfg, seed=cfg.seed, user_xy=user_xy, max_evaluations=max_evaluations
+        scorer, near_xy, radius, cfg.query, cfg.projector, cfg.seed, user_xy, max_evaluations
     )

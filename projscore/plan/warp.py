@@ -136,7 +136,7 @@ def warp_for_pose(
 
     walls, reach = load_walls_reach(folder)
     x, y, yaw = (float(v) for v in pose)
-    ps = PoseScorer(walls, reach, cfg).score_pose(x, y, yaw)
+    ps = PoseScorer(walls, reach, cfg.score, cfg.projector).score_pose(x, y, yaw)
     if ps.score <= 0 or ps.wall_id < 0:
         raise SceneError(
             f"{folder.key}: pose ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) lights no surface (score 0)"
@@ -170,7 +170,7 @@ def warp_near(
 
     walls, reach = load_walls_reach(folder)
     method = cfg.query.method if method is None else method
-    scorer = PoseScorer(walls, reach, cfg) if method == "pso" else None
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector) if method == "pso" else None
     res = best_pose_near(
         folder, cfg, near_xy, radius_m=radius_m, method=method, user_xy=user_xy,
         max_evaluations=PSO_EVALUATIONS, scorer=scorer,
@@ -180,7 +180,8 @@ def warp_near(
     corners = res.corners
     if corners is None:
         corners = np.asarray(
-            PoseScorer(walls, reach, cfg).score_pose(res.x, res.y, res.yaw_rad).corners, np.float64
+            PoseScorer(walls, reach, cfg.score, cfg.projector).score_pose(res.x, res.y, res.yaw_rad).corners,
+            np.float64,
         )
     if robot_heading_rad is None and user_xy is not None:
         robot_heading_rad = res.robot_heading_rad
