@@ -230,3 +230,25 @@ def test_config_sections_decide_the_stage_hash() -> None:
     bad = Stage("bad", lambda t, c: {}, outputs=(), config_sections=("nope",))
     with pytest.raises(ConfigError, match="unknown config section"):
         stage_config_hash(bad, base)
+
+
+def test_grid_answers_refuse_scores_of_another_score_config(mapped: Path, tmp_path: Path) -> None:
+    _invoke("score", "--run", str(mapped), *SMALL_SCORE)
+    query = ("query", "--run", str(mapped), "--scene", "morphia/room", "--near", "2,1.5", "--radius", "3")
+    assert "score" in _invoke(*query).output
+    other = tmp_path / "other.yaml"
+    other.write_text("score:\n  step_m: 0.25\n")
+    for args in (query, ("warp", *query[1:], "--out", str(tmp_path / "warp"))):
+        res = _invoke(*args, "--config", str(other), code=1)
+        assert "the score artifacts are not current (made with other" in res.output, res.output
+        assert len(res.output.strip().splitlines()) == 1
+    assert not (tmp_path / "warp").exists()
+    # PSO scores live from walls and reach, so it still answers under the other config.
+    _invoke(*query, "--method", "pso", "--config", str(other))
+    # Inputs rewritten after scoring (here: the reach map) make the grid stale as well.
+    reach = mapped / "morphia" / "room" / "reach.npz"
+    reach.write_bytes(reach.read_bytes())  # same bytes: still current
+    _invoke(*query)
+    walls = mapped / "morphia" / "room" / "walls.json"
+    walls.write_text(walls.read_text().replace('"inliers"', '"inliers" ', 1))
+    assert "its inputs changed since the score stage ran" in _invoke(*query, code=1).output

@@ -13,13 +13,14 @@ from projscore.datasets import get_adapter
 from projscore.report.synth_plots import write_profile_pictures
 from projscore.studies.dataset_points import profile_scenes
 from projscore.synth.generator import generate_scene
-from projscore.synth.suite import plan, run
+from projscore.synth.suite import make_scene, plan
 
 
 def test_one_scene_per_profile_with_the_scan_the_adapter_reads(tmp_path: Path) -> None:
     root = tmp_path / "synth"
     jobs = plan("morphia", 2, 5) + plan("scannet", 1, 5)
-    run(jobs[:2], root, SMALL)  # only the MORPHIA scenes are written
+    for job in jobs[:2]:  # only the MORPHIA scenes are written
+        make_scene(job, root, SMALL)
     got = profile_scenes(jobs[:2], data_root=root)
     assert [(p.profile, p.scene_id) for p in got] == [("morphia", "apartment_01")]
     assert got[0].scene == generate_scene("morphia", "apartment_01", jobs[0].seed)

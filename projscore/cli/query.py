@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..io import dumps_json
+from ..pipeline.freshness import check_current
 from ..plan.best_pose import best_pose_near
 from ..plan.scene import scene_folder
 from ..query import QueryResult
@@ -68,6 +69,8 @@ def command(run_dir, scene, near, radius, method, user, max_evals, as_json, conf
     user_xy = parse_xy(user, "--user") if user else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
     folder = scene_folder(run_dir, scene)
+    if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
+        check_current(run_dir, folder.dir, "score", cfg)
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
     if as_json:
         click.echo(dumps_json({"scene": scene, **res.to_dict()}).rstrip("\n"))

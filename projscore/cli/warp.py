@@ -22,6 +22,7 @@ from pathlib import Path
 
 import click
 
+from ..pipeline.freshness import check_current
 from ..plan.outputs import WARP_FILES, read_content_image, write_warp_outputs
 from ..plan.scene import scene_folder
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
@@ -121,6 +122,8 @@ def command(
     if base_pose is not None:
         result = warp_for_pose(folder, cfg, base_pose, **shown)
     else:
+        if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
+            check_current(run_dir, folder.dir, "score", cfg)
         result = warp_near(folder, cfg, near_xy, user_xy=user_xy, **shown)
     write_warp_outputs(result, out_dir)
     click.echo(summary(result, out_dir))

@@ -61,8 +61,9 @@ from ..errors import ConfigError, ProjscoreError
 from ..io import clean_stale_temporaries, dumps_json
 from .cluster import SCHEDULER_TIMEOUT_S, DaskSession
 from .cluster import last_line as _last_line
+from .freshness import stale_reason
 from .lock import run_lock
-from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
+from .manifest import RunManifest, fingerprint_inputs, params_hash, utc_now
 from .stage import NeedFailure, SceneTask, Stage, stage_config_hash
 
 __all__ = ["DaskSession", "SceneTask", "Stage", "StageReport", "results_config_hash", "run_stage"]
@@ -259,27 +260,10 @@ class _Run:
         }
 
     def up_to_date(self, task: SceneTask) -> bool:
-        """The one freshness rule: outputs exist and (sections, parameters, inputs) hash as recorded."""
+        """The one freshness rule (:func:`projscore.pipeline.freshness.stale_reason`)."""
         if self.manifest is None or task.failed_needs:
             return False
-        entry = self.manifest.get(task.key, self.stage.name)
-        base = self._base(task)
-        # Cheap checks first; the fingerprint reads every input byte.
-        if (
-            entry is None
-            or entry.get("status") not in UP_TO_DATE
-            or entry.get("config_hash") != base["config_hash"]
-            or entry.get("params_hash") != base["params_hash"]
-            or self.stage.missing_outputs(task)
-        ):
-            return False
-        return self.manifest.is_up_to_date(
-            task.key,
-            self.stage.name,
-            config_hash=base["config_hash"],
-            input_fingerprint=fingerprint_inputs(self.stage.input_paths(task)),
-            params_hash=base["params_hash"],
-        )
+        return stale_reason(self.manifest, self.stage, task, self.config_hash) is None
 
     def select(
         self, tasks: Sequence[SceneTask], failed_needs: Mapping[str, Sequence[NeedFailure]], force: bool

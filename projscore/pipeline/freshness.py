@@ -1,0 +1,52 @@
+"""The one freshness rule, for the engine and for commands that answer from a stage's artifacts.
+
+A scene's stage is up to date when its declared outputs exist and the manifest
+recorded it as done (or skipped) for the same hash of the stage's config
+sections, the same task parameters and the same input fingerprint.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..config import Config
+from ..errors import InputError
+from ..io.scene_folder import SceneFolder
+from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash
+from .stage import SceneTask, Stage, get_stage, stage_config_hash
+
+
+def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: str) -> str | None:
+    """None when ``stage`` is up to date for ``task``; otherwise why not, in a few words.
+
+    ``digest`` is :func:`~projscore.pipeline.stage.stage_config_hash` of the stage under the config in use.
+    """
+    entry = manifest.get(task.key, stage.name)
+    if entry is None or entry.get("status") not in UP_TO_DATE:
+        return f"no finished {stage.name} stage recorded for this scene"
+    if entry.get("config_hash") != digest:
+        return f"made with other {', '.join(stage.config_sections)} settings than the current config"
+    if entry.get("params_hash") != params_hash(task.params):
+        return f"made with other {stage.name} parameters"
+    missing = stage.missing_outputs(task)
+    if missing:
+        return f"{', '.join(missing)} missing"
+    # Last: the fingerprint reads every input byte.
+    recorded = entry.get("input_fingerprint")
+    if recorded is None or fingerprint_inputs(stage.input_paths(task)) != recorded:
+        return f"its inputs changed since the {stage.name} stage ran"
+    return None
+
+
+def check_current(run_dir: str | Path, scene_dir: str | Path, stage_name: str, config: Config) -> None:
+    """Raise a one-line InputError when ``stage_name``'s artifacts of a scene are not current for ``config``."""
+    run_dir, scene_dir = Path(run_dir), Path(scene_dir)
+    folder = SceneFolder.at(scene_dir)
+    task = SceneTask(folder.dataset, folder.scene_id, scene_dir)
+    stage = get_stage(stage_name)
+    why = stale_reason(RunManifest.load(run_dir), stage, task, stage_config_hash(stage, config))
+    if why is not None:
+        raise InputError(
+            f"{scene_dir}: the {stage_name} artifacts are not current ({why}); "
+            f"run projscore {stage_name} --run {run_dir} first"
+        )
