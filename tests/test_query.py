@@ -275,7 +275,31 @@ def write_run(tmp_path: Path, scored_room) -> Path:
         },
     )
     surfaces.to_parquet(folder / "surfaces.parquet")
+    # The rest of what the score stage writes, so that the run holds a complete, recorded score stage.
+    from projscore.io import write_json_atomic
+    from projscore.report.heatmap import write_heatmap
+
+    write_heatmap(folder / "heatmap.png", grid, walls, reach, title="test/room")
+    write_json_atomic(folder / "timing.json", {"scene": "test/room"})
+    record_scored(tmp_path / "run", folder, CFG)
     return tmp_path / "run"
+
+
+def record_scored(run: Path, scene_dir: Path, cfg: Config) -> None:
+    """Record in the run manifest what the engine records after scoring ``scene_dir`` under ``cfg``."""
+    from projscore.pipeline.manifest import RunManifest, fingerprint_inputs, params_hash
+    from projscore.pipeline.stage import SceneTask, get_stage, stage_config_hash
+
+    stage, task = get_stage("score"), SceneTask("test", scene_dir.name, scene_dir)
+    manifest = RunManifest.load(run)
+    entry = {
+        "status": "done",
+        "config_hash": stage_config_hash(stage, cfg),
+        "params_hash": params_hash(()),
+        "input_fingerprint": fingerprint_inputs(stage.input_paths(task)),
+    }
+    manifest.set(task.key, stage.name, entry)
+    manifest.save()
 
 
 def test_query_command_prints_the_grid_optimum(tmp_path: Path, scored_room) -> None:

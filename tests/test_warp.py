@@ -48,13 +48,13 @@ def test_best_pose_near_reads_the_scene_folder(tmp_path: Path, scored_room) -> N
     walls, reach, scorer, grid, surfaces = scored_room
     folder = scene_folder(write_run(tmp_path, scored_room), "test/room")
     got = best_pose_near(folder, CFG, (2.5, 2.0), radius_m=2.0, method="grid", user_xy=(1.0, 1.0))
-    want = best_pose_grid(grid, surfaces, (2.5, 2.0), 2.0, reach=reach, user_xy=(1.0, 1.0), cfg=CFG)
+    want = best_pose_grid(grid, surfaces, (2.5, 2.0), 2.0, reach, (1.0, 1.0), CFG.query, CFG.projector)
     assert got.found and (got.x, got.y, got.yaw_rad, got.score) == (want.x, want.y, want.yaw_rad, want.score)
     np.testing.assert_array_equal(got.corners, want.corners)
     pso = best_pose_near(folder, CFG, (2.5, 2.0), radius_m=1.5, method="pso", max_evaluations=300)
     # PSO scores live from walls.json (rounded to 1 um), seeded by the config: the same as by hand.
-    live = PoseScorer(*load_walls_reach(folder), CFG)
-    ref = best_pose_pso(live, (2.5, 2.0), 1.5, CFG, seed=CFG.seed, max_evaluations=300)
+    live = PoseScorer(*load_walls_reach(folder), CFG.score, CFG.projector)
+    ref = best_pose_pso(live, (2.5, 2.0), 1.5, CFG.query, CFG.projector, CFG.seed, max_evaluations=300)
     assert pso.method == "pso" and pso.evaluations <= 300
     assert (pso.x, pso.y, pso.yaw_rad, pso.score) == (ref.x, ref.y, ref.yaw_rad, ref.score)
     assert math.hypot(pso.x - 2.5, pso.y - 2.0) <= 1.5 + 1e-9
@@ -88,7 +88,7 @@ def test_warp_for_pose_plans_the_scorers_rectangle_and_writes_nothing(tmp_path: 
 def test_warp_near_takes_the_query_pose_and_the_user_heading(tmp_path: Path, scored_room) -> None:  # noqa: F811
     _, reach, _, grid, surfaces = scored_room
     folder = scene_folder(write_run(tmp_path, scored_room), "test/room")
-    want = best_pose_grid(grid, surfaces, (2.5, 2.0), 2.0, reach=reach, user_xy=(1.0, 1.0), cfg=CFG)
+    want = best_pose_grid(grid, surfaces, (2.5, 2.0), 2.0, reach, (1.0, 1.0), CFG.query, CFG.projector)
     res = warp_near(folder, CFG, (2.5, 2.0), radius_m=2.0, method="grid", user_xy=(1.0, 1.0))
     assert res.base_pose == (want.x, want.y, want.yaw_rad) and res.query.score == want.score
     # The robot faces the user as the query's rule says; the PTU pans the rest.
