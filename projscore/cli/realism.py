@@ -1,0 +1,35 @@
+"""``projscore realism``: how hard a run's homes are, per dataset (the realism table), from its artifacts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..io import write_text_atomic
+from ..studies.realism import realism_markdown, realism_tables
+
+
+@click.command("realism")
+@click.option(
+    "--run",
+    "run_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Scored run folder.",
+)
+@click.option(
+    "--out",
+    "out_csv",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the per-dataset table to this CSV (and the per-scene rows next to it, *_scenes.csv).",
+)
+@click.option("--dataset", "datasets", multiple=True, help="Only these datasets of the run (repeatable).")
+def command(run_dir: Path, out_csv: Path | None, datasets: tuple[str, ...]) -> None:
+    """Print the realism table: floor, reachability, walls, free wall, scores, success, wall detection."""
+    table, per_scene = realism_tables(run_dir, list(datasets) or None)
+    if out_csv is not None:
+        write_text_atomic(out_csv, table.to_csv(index=False, float_format="%.6g"))
+        scenes_csv = out_csv.with_name(out_csv.stem + "_scenes.csv")
+        write_text_atomic(scenes_csv, per_scene.to_csv(index=False, float_format="%.6g"))
+    click.echo(realism_markdown(table), nl=False)
