@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from .ground_truth import CLEARANCE_M
-from .scene import Opening, Room, SceneDescription, SceneObject, WallFace
+from .profiles import REALISM
+from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
 
@@ -156,7 +157,7 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("coffee_table", 0, 1), ("armchair", 1, 2), ("plant", 1, 2), ("lamp", 1, 1)],
     ),
     "kitchen": (
-        [("counter", 1, 2), ("refrigerator", 1, 1), ("cabinet", 0, 1)],
+        [("counter", 2, 4), ("refrigerator", 1, 1), ("wardrobe", 0, 1), ("cabinet", 0, 1)],
         [("picture", 0, 2)],
         [("table", 0, 1), ("chair", 0, 2), ("plant", 0, 1)],
     ),
@@ -169,6 +170,17 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("cabinet", 0, 1), ("shelves", 0, 1)],
         [("mirror", 0, 1), ("picture", 0, 2)],
         [("plant", 0, 1)],
+    ),
+    # A meeting room whose outer walls are glass (openings_layout glazes them).
+    "glazed": (
+        [("cabinet", 0, 1)],
+        [],
+        [("table", 1, 1), ("chair", 3, 6), ("plant", 0, 1)],
+    ),
+    "storage": (
+        [("shelves", 2, 4), ("cabinet", 1, 2), ("bookshelf", 0, 2), ("wardrobe", 0, 1)],
+        [],
+        [("box", 2, 4), ("bag", 0, 2)],
     ),
 }
 
@@ -291,6 +303,8 @@ class _Builder:
         self.room_polys: dict[int, np.ndarray] = {}
         self.reserved: list[tuple[int, float, float, float]] = []  # (face id, u0, u1, depth) kept free
         self.height = 2.6
+        self.realism = REALISM[profile] if profile in REALISM else None
+        self.defects: list[ScanDefect] = []
 
     def instance(self) -> int:
         i = self.next_instance
@@ -302,11 +316,17 @@ class _Builder:
     def layout(self) -> list[_RoomPlan]:
         rng = self.rng
         if self.profile == "scannet":
-            self.height = round(rng.uniform(2.4, 2.8), 2)
-            w, d = round(rng.uniform(3.2, 6.0), 2), round(rng.uniform(2.8, 5.0), 2)
+            real = REALISM["scannet"]
+            self.height = round(rng.uniform(2.2, 2.9), 2)
+            w, d = round(rng.uniform(*real.room_width_m), 2), round(rng.uniform(*real.room_depth_m), 2)
             rects = [(0.0, 0.0, w, d)]
-            kinds = [str(rng.choice(["bedroom", "office", "living", "single_bedroom"]))]
-            p_chamfer, p_niche = 0.4, 0.35
+            names = [k for k, _ in real.room_kinds]
+            weights = np.array([v for _, v in real.room_kinds], dtype=np.float64)
+            kind = names[int(rng.choice(len(names), p=weights / weights.sum()))]
+            if kind == "bedroom" and rng.random() < 0.5:
+                kind = "single_bedroom"
+            kinds = [kind]
+            p_chamfer, p_niche = (0.0, 0.0) if kind == "glazed" else (0.15, 0.1)
         elif self.profile == "morphia":
             self.height = round(rng.uniform(2.45, 2.7), 2)
             area = rng.uniform(50.0, 92.0)
@@ -493,6 +513,9 @@ class _Builder:
         self._place_on_exterior(kind="door", count=1, width=(0.85, 1.0), z=(0.0, 2.05))
         n_win = {"scannet": (1, 3), "morphia": (1, 3), "hypersim": (2, 4)}[self.profile]
         for rid in range(len(self.rooms)):
+            if self.rooms[rid].kind == "glazed":
+                self.glaze(rid)
+                continue
             for _ in range(int(rng.integers(n_win[0], n_win[1] + 1))):
                 self._place_on_exterior("window", 1, (0.8, 1.8), (0.8, 2.15), room=rid)
 
@@ -647,7 +670,9 @@ class _Builder:
         )
         return tmp.openings_on(face)
 
-    def place_mounted(self, item: Item, room: int, tries: int = 40) -> bool:
+    def place_mounted(
+        self, item: Item, room: int, tries: int = 40, z_center: tuple[float, float] | None = None
+    ) -> bool:
         rng = self.rng
         faces = [f for f in self.faces if f.room == room and f.length_m >= item.w[0] + 0.3]
         if not faces:
@@ -660,7 +685,10 @@ class _Builder:
             if w > f.length_m - 0.25:
                 continue
             u = rng.uniform(w / 2 + 0.1, f.length_m - w / 2 - 0.1)
-            zc = rng.uniform(1.2, 1.75) if item.name != "whiteboard" else rng.uniform(1.35, 1.6)
+            if z_center is not None:
+                zc = rng.uniform(*z_center)
+            else:
+                zc = rng.uniform(1.2, 1.75) if item.name != "whiteboard" else rng.uniform(1.35, 1.6)
             z0 = round(max(0.9, zc - h / 2), 2)
             if z0 + h > self.height - 0.1:
                 continue
@@ -681,7 +709,7 @@ class _Builder:
         item = Item("curtain", 16, "box", (0.3, 0.5), (0.06, 0.1), (1.0, 1.0))
         for f in [f for f in self.faces if f.room == room]:
             for op, u0, u1 in self._openings_on(f):
-                if op.kind != "window" or rng.random() > 0.5:
+                if op.kind != "window" or rng.random() > self.realism.curtain_p:
                     continue
                 w = round(rng.uniform(*item.w), 2)
                 dep = round(rng.uniform(*item.d), 2)
@@ -795,15 +823,222 @@ class _Builder:
                 for _ in range(int(rng.integers(2, 5))):
                     self.place_free(_FREE_ITEMS["chair"], room.id, near=table)
 
+    # -------------------------------------------------------------- realism (profiles.REALISM)
+
+    def _count(self, rate: float, amount: float) -> int:
+        """A count with mean ``rate * amount`` (stochastic rounding)."""
+        x = rate * amount
+        return int(math.floor(x + self.rng.random())) if x > 0 else 0
+
+    def _room_faces(self, room: int) -> list[WallFace]:
+        return [f for f in self.faces if f.room == room]
+
+    def _wall_length(self, room: int) -> float:
+        return float(sum(f.length_m for f in self._room_faces(room)))
+
+    def glaze(self, room: int) -> None:
+        """Glass from near the floor to near the ceiling in every gap between the outer faces' openings.
+
+        Panes are 0.4-2.5 m wide with 0.3 m mullions, so no stretch of wall 0.67 m wide (the width of
+        the smallest successful image) is left beside them.
+        """
+        rng = self.rng
+        z0 = round(rng.uniform(0.05, 0.3), 2)
+        z1 = round(self.height - rng.uniform(0.05, 0.15), 2)
+        gap = 0.151  # just over the 0.15 m that add_opening keeps between openings and face ends
+        for f in self._room_faces(room):
+            if not f.exterior:
+                continue
+            taken = sorted((u0, u1) for _, u0, u1 in self._openings_on(f))
+            edges = [(-gap + 0.0, 0.0)] + taken + [(f.length_m, f.length_m + gap)]
+            for (_, a), (b, _) in zip(edges[:-1], edges[1:]):
+                lo, hi = a + gap, b - gap
+                span = hi - lo
+                if span < 0.4:
+                    continue
+                n = max(1, math.ceil((span + 0.3) / 2.8))
+                w = (span - 0.3 * (n - 1)) / n
+                for k in range(n):
+                    u = lo + k * (w + 0.3) + w / 2
+                    self.add_opening(
+                        "window", f, round(u, 4), math.floor(w * 1000) / 1000, z0, z1, leaf=False
+                    )
+
+    def closet_doors(self, room: int) -> None:
+        """Closed doors (closets, other rooms) in the room's walls, at ``closet_doors_per_m``."""
+        rng = self.rng
+        n = self._count(self.realism.closet_doors_per_m, self._wall_length(room))
+        faces = [f for f in self._room_faces(room) if f.length_m >= 1.3]
+        for _ in range(n * 5):
+            if n <= 0 or not faces:
+                return
+            f = faces[int(rng.integers(len(faces)))]
+            w = round(rng.uniform(0.6, 0.9), 2)
+            u = rng.uniform(0.2 + w / 2, f.length_m - 0.2 - w / 2)
+            top = round(min(self.height - 0.2, rng.uniform(2.0, 2.1)), 2)
+            if self.add_opening("door", f, u, w, 0.0, top, leaf=True) is not None:
+                n -= 1
+
+    def door_frames(self, room: int) -> None:
+        """Casings 0.07 m wide and 0.02 m proud around every door and doorway of the room's faces."""
+        item = Item("door frame", 8, "box", (0.07, 0.07), (0.02, 0.02), (0.07, 0.07))
+        for f in self._room_faces(room):
+            yaw = math.atan2(f.direction[1], f.direction[0])
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind == "window":
+                    continue
+                top = min(op.z1_m + 0.07, self.height)
+                parts = [(u0 - 0.035, 0.07, 0.0, top), (u1 + 0.035, 0.07, 0.0, top)]
+                if top > op.z1_m + 1e-6:
+                    parts.append(((u0 + u1) / 2, u1 - u0, op.z1_m, top - op.z1_m))
+                for uc, w, z0, h in parts:
+                    if uc - w / 2 < 0.0 or uc + w / 2 > f.length_m:
+                        continue
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.01
+                    self._add(item, c, z0, (w, 0.02, h), yaw, room, f.id)
+
+    def window_furniture(self, room: int) -> None:
+        """Radiators under, sills at and blinds in front of the room's windows."""
+        rng, real = self.rng, self.realism
+        for f in self._room_faces(room):
+            yaw = math.atan2(f.direction[1], f.direction[0])
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind != "window":
+                    continue
+                uc, w = (u0 + u1) / 2, u1 - u0
+                if op.z0_m > 0.3 and rng.random() < real.sill_p:
+                    dep = round(rng.uniform(0.15, 0.25), 3)
+                    ws = min(w + 0.1, 2 * min(uc, f.length_m - uc))
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * (dep / 2)
+                    self._add(Item("sill", 38, "box", (1, 1), (1, 1), (1, 1)), c, op.z0_m - 0.03,
+                              (ws, dep, 0.03), yaw, room, f.id)  # fmt: skip
+                if op.z0_m > 0.5 and rng.random() < real.radiator_p:
+                    dep = round(rng.uniform(0.08, 0.12), 3)
+                    top = round(min(op.z0_m - 0.08, rng.uniform(0.6, 0.75)), 2)
+                    wr = round(min(w, rng.uniform(0.6, 1.6)), 2)
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * (0.04 + dep / 2)
+                    fp = SceneObject(
+                        0, 1, "", "box", (c[0], c[1], 0.4), (wr, dep, 0.5), yaw, room
+                    ).footprint()
+                    if top > 0.35 and self._free_for(fp, room):
+                        self._add(Item("radiator", 39, "box", (1, 1), (1, 1), (1, 1)), c, 0.12,
+                                  (wr, dep, top - 0.12), yaw, room, f.id)  # fmt: skip
+                if rng.random() < real.blinds_p:
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.04
+                    z1 = min(self.height - 0.02, op.z1_m + 0.1)
+                    z0 = max(op.z0_m, z1 - rng.uniform(0.4, 1.0) * (op.z1_m - op.z0_m))
+                    self._add(Item("blinds", 13, "box", (1, 1), (1, 1), (1, 1)), c, z0,
+                              (min(w + 0.1, 2 * min(uc, f.length_m - uc)), 0.03, z1 - z0), yaw, room, f.id)  # fmt: skip
+
+    def wall_cabinets(self, room: int) -> None:
+        """Kitchen wall cabinets above the counters, 1.45-1.6 m up, 0.6-0.75 m tall, 0.32 m deep."""
+        rng = self.rng
+        for o in [o for o in self.objects if o.room == room and o.name == "counter" and o.wall_face >= 0]:
+            f = self.faces[o.wall_face]
+            z0 = round(rng.uniform(1.45, 1.6), 2)
+            h = round(min(rng.uniform(0.6, 0.75), self.height - 0.05 - z0), 2)
+            rel = np.asarray(o.center[:2]) - np.asarray(f.p0)
+            uc = float(rel @ f.direction)
+            c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.17
+            self._add(Item("wall cabinet", 3, "box", (1, 1), (1, 1), (1, 1)), c, z0,
+                      (o.size[0], 0.32, h), o.yaw_rad, room, f.id)  # fmt: skip
+
+    def wall_hung(self, room: int) -> None:
+        """Top up pictures, TVs and mirrors to their rates per metre of wall; add wall shelves."""
+        real = self.realism
+        length = self._wall_length(room)
+        targets = (
+            ("picture", real.pictures_per_m, ("picture", "poster")),
+            ("television", real.televisions_per_m, ("television",)),
+            ("mirror", real.mirrors_per_m, ("mirror",)),
+        )
+        for key, rate, names in targets:
+            have = sum(o.room == room and o.name in names for o in self.objects)
+            for _ in range(max(0, self._count(rate, length) - have)):
+                self.place_mounted(_MOUNTED_ITEMS[key], room)
+        shelf = Item("wall shelf", 15, "shelves", (0.6, 1.2), (0.2, 0.3), (0.3, 0.45))
+        for _ in range(self._count(real.wall_shelves_per_m, length)):
+            self.place_mounted(shelf, room, z_center=(1.35, 1.9))
+
+    def clutter_on_furniture(self, room: int) -> None:
+        """Boxes, lamps, plants and stacks on the tops of low furniture standing against the walls."""
+        rng = self.rng
+        low = [
+            o for o in self.objects
+            if o.room == room and o.wall_face >= 0 and o.z_range[0] < 0.05 and 0.4 <= o.z_range[1] <= 1.25
+            and o.shape in ("box", "table") and o.nyu40 not in (8, 9, 38, 39)
+        ]  # fmt: skip
+        kinds = (("box", 29, "box"), ("lamp", 35, "lamp"), ("plant", 40, "plant"), ("stack", 40, "box"))
+        for o in low:
+            n = self._count(self.realism.clutter_on_furniture_per_m, o.size[0])
+            used: list[tuple[float, float]] = []
+            for _ in range(n):
+                name, nyu, shape = kinds[int(rng.integers(len(kinds)))]
+                w = round(rng.uniform(0.15, min(0.5, o.size[0])), 3)
+                d = round(rng.uniform(0.12, min(0.4, o.size[1])), 3)
+                h = round(rng.uniform(0.12, 0.6), 3)
+                lx = rng.uniform(-o.size[0] / 2 + w / 2, o.size[0] / 2 - w / 2)
+                if any(a < lx + w / 2 and lx - w / 2 < b for a, b in used):
+                    continue
+                used.append((lx - w / 2, lx + w / 2))
+                ly = -o.size[1] / 2 + d / 2 + 0.02  # against the wall side of the top
+                c, s_ = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+                centre = np.asarray(o.center[:2]) + np.array([c * lx - s_ * ly, s_ * lx + c * ly])
+                self._add(Item(name, nyu, shape, (1, 1), (1, 1), (1, 1)), centre, o.z_range[1],
+                          (w, d, h), o.yaw_rad, room, o.wall_face)  # fmt: skip
+
+    def floor_clutter(self, room: Room) -> None:
+        for _ in range(self._count(self.realism.floor_clutter_per_m2, room.area_m2())):
+            key = "box" if self.rng.random() < 0.6 else "bag"
+            self.place_free(_FREE_ITEMS[key], room.id)
+
+    def scan_defects(self) -> None:
+        """What the profile's scan misses: faces cut below the ceiling, unscanned stretches, floor holes."""
+        rng, real = self.rng, self.realism
+        for f in self.faces:
+            glazed = self.rooms[f.room].kind == "glazed"
+            if glazed or rng.random() < real.wall_cut_share:
+                lo, hi = (0.9, 1.1) if glazed else real.wall_cut_top_m
+                top = round(rng.uniform(lo, hi), 2)
+                if top < f.z_max_m:
+                    self.defects.append(ScanDefect("wall_cut", f.id, 0.0, _r(f.length_m), top, f.z_max_m))
+            for _ in range(self._count(real.unscanned_per_m, f.length_m)):
+                length = min(f.length_m, rng.uniform(*real.unscanned_length_m))
+                u0 = round(rng.uniform(0.0, f.length_m - length), 2)
+                u1 = round(min(f.length_m, u0 + length), 2)
+                if u1 > u0:
+                    self.defects.append(ScanDefect("unscanned_wall", f.id, u0, u1, f.z_min_m, f.z_max_m))
+        for room in self.rooms:
+            poly = np.asarray(room.polygon)
+            lo, hi = poly.min(0), poly.max(0)
+            for _ in range(self._count(real.floor_holes_per_m2, room.area_m2())):
+                c = rng.uniform(lo, hi)
+                if point_in_polygon(c[None], poly)[0]:
+                    r = round(rng.uniform(*real.floor_hole_radius_m), 2)
+                    self.defects.append(ScanDefect("floor_hole", center_xy=(_r(c[0]), _r(c[1])), radius_m=r))
+
     # -------------------------------------------------------------- result
 
     def build(self) -> SceneDescription:
         plans = self.layout()
         self.build_rooms(plans)
         self.openings_layout(plans)
+        real = self.realism
         for room in self.rooms:
+            if room.kind != "glazed":
+                self.closet_doors(room.id)
+        for room in self.rooms:
+            if real.door_frames:
+                self.door_frames(room.id)
+            self.window_furniture(room.id)
             self.furnish(room)
             self.furnish_extra(room)
+            if room.kind == "kitchen":
+                self.wall_cabinets(room.id)
+            self.wall_hung(room.id)
+            self.clutter_on_furniture(room.id)
+            self.floor_clutter(room)
+        self.scan_defects()
         scene = SceneDescription(
             scene_id=self.scene_id,
             profile=self.profile,
@@ -814,6 +1049,7 @@ class _Builder:
             openings=tuple(self.openings),
             objects=tuple(self.objects),
             meta={"wall_thickness_exterior_m": self.t_ext, "wall_thickness_interior_m": self.t_int},
+            defects=tuple(self.defects),
         )
         scene.validate()
         return scene

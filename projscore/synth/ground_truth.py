@@ -2,7 +2,10 @@
 
 A cell of a wall face is free when it is real wall (not inside a door, window
 or doorway, and not covered by a wall-mounted picture, poster, whiteboard, TV,
-mirror or curtain) and no object lies within ``clearance_m`` in front of it,
+mirror, curtain, shelf, wall cabinet, door frame, sill or radiator), was
+scanned (not in an ``unscanned_wall`` stretch or above a ``wall_cut``: the
+map has no wall there to project on) and no object lies within
+``clearance_m`` in front of it,
 measured along the face's inward normal.  Objects are vertical prisms (boxes
 turned about +z), so the part of an object inside the slab ``0 <= d <=
 clearance`` in front of the face projects onto the face as the rectangle
@@ -77,6 +80,8 @@ def wall_truth(scene: SceneDescription, face: WallFace, clearance_m: float = CLE
     blocked: list[tuple[str, float, float, float, float]] = []
     for op, u0, u1 in scene.openings_on(face):
         blocked.append((op.kind, u0, u1, op.z0_m, op.z1_m))
+    for x in scene.defects_on(face):
+        blocked.append((x.kind, max(0.0, x.u0_m), min(length, x.u1_m), x.z0_m, x.z1_m))
     p0 = np.asarray(face.p0, dtype=np.float64)
     d, n = face.direction, face.normal
     for obj in scene.objects:

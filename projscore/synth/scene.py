@@ -7,7 +7,10 @@ edge is one wall *face* (the side visible from inside that room).  Openings
 (doors, windows, doorways) are holes through a slab, given by their centre on
 the slab's centre line, so the two rooms that share a slab see the same hole.
 Objects are boxes (centre, size, yaw about +z) with an NYU40 class and an
-instance id; their mesh shape (``shape``) is drawn inside the box.
+instance id; their mesh shape (``shape``) is drawn inside the box.  Scan
+defects (:class:`ScanDefect`: wall stretches a hand-held scan never saw,
+walls cut below the ceiling, holes in the floor) are part of the description
+too, so the writers remove exactly what the ground truth marks as unscanned.
 """
 
 from __future__ import annotations
@@ -23,8 +26,33 @@ from ..types import NYU40_NAMES
 
 SCENE_SCHEMA = "synthetic_scene/1"
 
-WALL_MOUNTED_CLASSES = (11, 16, 19, 25, 30)
-"""NYU40 classes that hang on a wall: picture (posters too), curtain, mirror, television, whiteboard."""
+WALL_MOUNTED_CLASSES = (11, 13, 16, 19, 25, 30)
+"""NYU40 classes that hang on a wall: picture (posters too), blinds, curtain, mirror, television, whiteboard."""
+
+DEFECT_KINDS = ("unscanned_wall", "wall_cut", "floor_hole")
+"""``unscanned_wall``: a stretch of a wall face the scan never saw (u0..u1, z0..z1);
+``wall_cut``: the top of a face above the height where the scan stopped (same fields);
+``floor_hole``: a disc of floor the scan never saw (centre, radius)."""
+
+
+@dataclass(frozen=True)
+class ScanDefect:
+    """A part of the home's surface that the scan of this profile does not contain."""
+
+    kind: str
+    """One of :data:`DEFECT_KINDS`."""
+    face: int = -1
+    """Wall face id of ``unscanned_wall`` and ``wall_cut`` (-1 for ``floor_hole``)."""
+    u0_m: float = 0.0
+    """Start of the stretch along the face (p0 -> p1), metres."""
+    u1_m: float = 0.0
+    z0_m: float = 0.0
+    """Bottom of the unscanned rectangle above the floor, metres."""
+    z1_m: float = 0.0
+    center_xy: tuple[float, float] = (0.0, 0.0)
+    """Centre of a ``floor_hole``, metres."""
+    radius_m: float = 0.0
+    """Radius of a ``floor_hole``, metres."""
 
 
 @dataclass(frozen=True)
@@ -145,6 +173,8 @@ class SceneDescription:
     objects: tuple[SceneObject, ...]
     meta: dict[str, Any] = field(default_factory=dict)
     """Profile-specific facts (scanner positions, notes)."""
+    defects: tuple[ScanDefect, ...] = ()
+    """What the profile's scan misses (empty for complete, rendered profiles)."""
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -177,6 +207,10 @@ class SceneDescription:
                     for o in d["objects"]
                 ),
                 meta=dict(d.get("meta", {})),
+                defects=tuple(
+                    ScanDefect(**{**x, "center_xy": tuple(x.get("center_xy", (0.0, 0.0)))})
+                    for x in d.get("defects", [])
+                ),
             )
         except (KeyError, TypeError, ValueError) as err:
             raise InputError(f"{source}: malformed scene description ({err})") from None
@@ -196,6 +230,18 @@ class SceneDescription:
         for f in self.faces:
             if f.length_m <= 0 or f.z_max_m <= f.z_min_m:
                 raise InputError(f"scene {self.scene_id}: wall face {f.id} is degenerate")
+        for x in self.defects:
+            if x.kind not in DEFECT_KINDS:
+                raise InputError(f"scene {self.scene_id}: unknown scan defect kind {x.kind!r}")
+            if x.kind == "floor_hole":
+                if x.radius_m <= 0:
+                    raise InputError(f"scene {self.scene_id}: floor hole with non-positive radius")
+            elif not (0 <= x.face < len(self.faces)) or x.u1_m <= x.u0_m or x.z1_m <= x.z0_m:
+                raise InputError(f"scene {self.scene_id}: scan defect on face {x.face} is degenerate")
+
+    def defects_on(self, face: WallFace) -> list[ScanDefect]:
+        """The unscanned rectangles (``unscanned_wall``, ``wall_cut``) of one face."""
+        return [x for x in self.defects if x.face == face.id and x.kind != "floor_hole"]
 
     def openings_on(self, face: WallFace, tol_m: float = 1e-4) -> list[tuple[Opening, float, float]]:
         """Openings through ``face``'s slab with their (u0, u1) range along the face, clipped to it."""

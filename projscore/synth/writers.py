@@ -10,8 +10,9 @@
           sceneXXXX_00.aggregation.json               {"sceneId", "segGroups": [{"id", "objectId", "segments", "label"}]}
           sceneXXXX_00.txt                            axisAlignment = 16 floats (row-major raw -> aligned)
 
-  The mesh is tessellated, then scanned imperfectly: holes, walls cut off below
-  the ceiling, a sparse or missing ceiling, hidden surfaces removed, depth noise
+  The mesh is tessellated, then scanned imperfectly: the description's scan
+  defects (unscanned wall stretches, walls cut off below the ceiling, floor
+  holes), the wall behind furniture, a sparse or missing ceiling, hidden surfaces removed, depth noise
   along the rays of a virtual scanner growing with distance, and a few per cent
   of wrong labels at object borders.
 * ``morphia``: a labelled point cloud sampled from the surfaces with RGB-D-like
@@ -41,6 +42,7 @@ from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
 from .generator import point_in_polygon
 from .ground_truth import write_ground_truth
 from .mesh import SceneMesh, build_mesh
+from .profiles import REALISM
 from .scene import SceneDescription
 
 SCENE_FILE = "synthetic_scene.json"
@@ -96,42 +98,46 @@ def _scan_defects(
     instance: np.ndarray,
     ceiling_keep_p: float,
 ) -> tuple[np.ndarray, dict[str, float]]:
-    """(n,) bool keep mask of elements at ``xyz`` (points or face centroids) after scan defects."""
+    """(n,) bool keep mask of elements at ``xyz`` (points or face centroids) after scan defects.
+
+    The unscanned wall stretches, the walls cut below the ceiling and the floor holes are the
+    description's own (:attr:`SceneDescription.defects`, also in the ground truth); the ceiling is
+    kept in random patches with probability ``ceiling_keep_p``.
+    """
     n = len(xyz)
     keep = np.ones(n, dtype=bool)
     facts: dict[str, float] = {}
-    # Holes: blobs on walls and floor that the scanner never saw.
-    structural = np.flatnonzero((semantic == NYU40_WALL) | (semantic == NYU40_FLOOR))
-    n_holes = int(rng.integers(3, 9)) * max(1, len(scene.rooms) // 2)
-    hole = np.zeros(n, dtype=bool)
-    tree = cKDTree(xyz)
-    for _ in range(n_holes):
-        if structural.size == 0:
-            break
-        c = xyz[structural[int(rng.integers(structural.size))]]
-        hole[tree.query_ball_point(c, float(rng.uniform(0.15, 0.45)))] = True
-    keep &= ~(hole & ((semantic == NYU40_WALL) | (semantic == NYU40_FLOOR)))
-    facts["hole_fraction"] = float(hole.mean()) if n else 0.0
-    # Walls cut off below the ceiling over part of some faces (the scanner did not look up).
-    cut = np.zeros(n, dtype=bool)
-    for f in scene.faces:
-        if rng.random() > 0.35:
+    face_of = {f.id: f for f in scene.faces}
+    is_wall = semantic == NYU40_WALL
+    wall_gone = np.zeros(n, dtype=bool)
+    for x in scene.defects:
+        if x.kind == "floor_hole":
             continue
-        z_cut = scene.ceiling_height_m - rng.uniform(0.3, 0.9)
-        p0 = np.asarray(f.p0)
-        u = (xyz[:, :2] - p0) @ f.direction
-        a = rng.uniform(0, 0.5) * f.length_m
-        b = a + rng.uniform(0.4, 1.0) * (f.length_m - a)
-        cut |= (instance == f.instance) & (xyz[:, 2] > z_cut) & (u > a) & (u < b)
-    keep &= ~cut
-    facts["wall_cut_fraction"] = (
-        float(cut[semantic == NYU40_WALL].mean()) if (semantic == NYU40_WALL).any() else 0.0
-    )
+        f = face_of[x.face]
+        rel = xyz[:, :2] - np.asarray(f.p0)
+        u, d = rel @ f.direction, rel @ f.normal
+        wall_gone |= (
+            (instance == f.instance)
+            & (np.abs(d) < 0.05)
+            & (u > x.u0_m)
+            & (u < x.u1_m)
+            & (xyz[:, 2] > x.z0_m)
+            & (xyz[:, 2] < x.z1_m)
+        )
+    floor_gone = np.zeros(n, dtype=bool)
+    floor = semantic == NYU40_FLOOR
+    for x in scene.defects:
+        if x.kind == "floor_hole":
+            floor_gone |= floor & (np.hypot(*(xyz[:, :2] - np.asarray(x.center_xy)).T) < x.radius_m)
+    keep &= ~wall_gone & ~floor_gone
+    facts["unscanned_wall_fraction"] = float(wall_gone[is_wall].mean()) if is_wall.any() else 0.0
+    facts["floor_hole_fraction"] = float(floor_gone[floor].mean()) if floor.any() else 0.0
     # Sparse or missing ceiling.
     ceil = semantic == NYU40_CEILING
     if rng.random() > ceiling_keep_p:
         keep &= ~ceil
     else:
+        tree = cKDTree(xyz)
         patch = np.zeros(n, dtype=bool)
         cidx = np.flatnonzero(ceil)
         for _ in range(int(rng.integers(2, 5))):
@@ -142,6 +148,31 @@ def _scan_defects(
         keep &= ~ceil | patch
     facts["ceiling_kept_fraction"] = float(keep[ceil].mean()) if ceil.any() else 0.0
     return keep, facts
+
+
+def _behind_furniture(
+    scene: SceneDescription, xyz: np.ndarray, semantic: np.ndarray, gap_m: float
+) -> np.ndarray:
+    """(n,) bool: wall elements a scanner cannot see, behind floor-standing furniture within ``gap_m``."""
+    hidden = np.zeros(len(xyz), dtype=bool)
+    if gap_m <= 0:
+        return hidden
+    is_wall = semantic == NYU40_WALL
+    for o in scene.objects:
+        if o.wall_face < 0 or o.z_range[0] > 0.05 or o.shape in ("pane", "door_leaf"):
+            continue
+        c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+        rel = xyz - np.asarray(o.center)
+        lx = rel[:, 0] * c + rel[:, 1] * s
+        ly = -rel[:, 0] * s + rel[:, 1] * c
+        hidden |= (
+            is_wall
+            & (np.abs(lx) < o.size[0] / 2 - 0.05)
+            & (ly < -o.size[1] / 2 + 0.01)
+            & (ly > -o.size[1] / 2 - gap_m)
+            & (xyz[:, 2] < o.z_range[1] - 0.05)
+        )
+    return hidden
 
 
 def _scanner_positions(scene: SceneDescription, height_m: float) -> np.ndarray:
@@ -223,8 +254,9 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     keep = ~_inside_objects(scene, centroid, ins, 0.008)
     facts: dict[str, Any] = {"hidden_face_fraction": float(1 - keep.mean())}
     if cfg.scan_defects:
-        k2, more = _scan_defects(scene, rng, centroid, sem, ins, ceiling_keep_p=0.5)
-        keep &= k2
+        real = REALISM["scannet"]
+        k2, more = _scan_defects(scene, rng, centroid, sem, ins, ceiling_keep_p=real.ceiling_kept_p)
+        keep &= k2 & ~_behind_furniture(scene, centroid, sem, real.occluded_wall_gap_m)
         facts.update(more)
     f, sem, ins = f[keep], sem[keep], ins[keep]
     used = np.unique(f)
@@ -342,8 +374,9 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     keep = ~_inside_objects(scene, xyz, ins, 0.008)
     facts: dict[str, Any] = {"hidden_point_fraction": float(1 - keep.mean())}
     if cfg.scan_defects:
-        k2, more = _scan_defects(scene, rng, xyz, sem, ins, ceiling_keep_p=0.4)
-        keep &= k2
+        real = REALISM["morphia"]
+        k2, more = _scan_defects(scene, rng, xyz, sem, ins, ceiling_keep_p=real.ceiling_kept_p)
+        keep &= k2 & ~_behind_furniture(scene, xyz, sem, real.occluded_wall_gap_m)
         facts.update(more)
     xyz, sem, ins = xyz[keep], sem[keep], ins[keep]
     fine = {o.instance: o.name.replace(" (open)", "") for o in scene.objects}

@@ -1,0 +1,272 @@
+"""The realism model of each synthetic profile: named, documented parameters, each with its source.
+
+A profile's homes are made hard the way real homes are: things hang on and
+stand against the walls, rooms have the sizes and furniture of the dataset,
+and the scan misses what a scan of that dataset misses.  Every effect is a
+physical rate (items per metre of wall, share of walls cut below the
+ceiling...), never a share of failed starts.  :data:`REALISM` holds one
+:class:`Realism` per profile; :data:`SOURCES` says where each value comes
+from:
+
+* ``scannet``: measured on the 11 real ScanNet v2 scans of
+  ``../shared/realdata/scannet`` (8 rooms; counts of labelled instances with
+  at least 30 points per metre of the wall length Algorithm 1 extracts there,
+  101.7 m in all; wall tops from the 98th percentile height of wall points
+  per 0.2 m stretch).  ``projscore realism`` on a run of those scans prints
+  the statistics the profile is calibrated against.
+* ``hypersim``: derived from the dataset's published description (Roberts et
+  al., 2021: 461 photorealistic indoor scenes made by professional artists,
+  rendered, so complete and noise-free) and the seed paper (section 4.2:
+  "these maps are larger and contain fewer walls within reach").  No real
+  Hypersim data is at hand, so matching the paper is no evidence.
+* ``morphia``: derived from the seed paper (section 4: seven 45-95 m² homes
+  of elderly people, cluttered, noisy scans; success just below 90 % at
+  0.2 m, 100 % at 1.2 m).  No MORPHIA data is at hand either.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+PROFILE_NAMES = ("hypersim", "scannet", "morphia")
+
+
+@dataclass(frozen=True)
+class Realism:
+    """What makes one profile's homes hard.  Rates are per metre of wall face or per m² of floor."""
+
+    room_kinds: tuple[tuple[str, float], ...]
+    """Single-room profiles: room kinds and their weights (the share of scenes of each kind).  A
+    ``glazed`` room (outer walls glass from near the floor to near the ceiling, the rest scanned only
+    to table height) is the kind of scene that offers no usable surface at all."""
+    room_width_m: tuple[float, float]
+    """Range of the (single) room's longer side, metres (multi-room profiles: the home's)."""
+    room_depth_m: tuple[float, float]
+    """Range of the shorter side, metres."""
+    pictures_per_m: float
+    """Pictures and posters per metre of wall (at least the room plan's count)."""
+    televisions_per_m: float
+    mirrors_per_m: float
+    closet_doors_per_m: float
+    """Extra closed doors (closets, other rooms) per metre of wall, besides the room's entrance."""
+    wall_shelves_per_m: float
+    """Wall-hung shelf boards (with things on them) per metre of wall, 1.2-1.9 m up."""
+    curtain_p: float
+    """Probability that a window has curtains on both sides."""
+    blinds_p: float
+    """Probability that a window has blinds hanging in front of it."""
+    radiator_p: float
+    """Probability that a window has a radiator under it (0.1-0.7 m up, 0.1 m deep)."""
+    sill_p: float
+    """Probability that a window has a sill board (0.15-0.25 m deep)."""
+    door_frames: bool
+    """Doors and doorways have casings (0.07 m wide, 0.02 m proud) around them."""
+    clutter_on_furniture_per_m: float
+    """Things (boxes, lamps, plants, stacks) per metre of the top of low furniture against a wall."""
+    floor_clutter_per_m2: float
+    """Boxes, bags and piles on the floor per m² of room."""
+    wall_cut_share: float
+    """Share of wall faces whose scan stops below the ceiling (over the whole face)."""
+    wall_cut_top_m: tuple[float, float]
+    """Range of the height above the floor where the scan of a cut face stops, metres."""
+    unscanned_per_m: float
+    """Full-height wall stretches the scan never saw, per metre of wall."""
+    unscanned_length_m: tuple[float, float]
+    """Range of the length of an unscanned stretch, metres."""
+    floor_holes_per_m2: float
+    """Unscanned discs of floor per m² of room."""
+    floor_hole_radius_m: tuple[float, float]
+    ceiling_kept_p: float
+    """Probability that the scan holds (patches of) the ceiling."""
+    occluded_wall_gap_m: float
+    """Wall behind furniture standing within this distance of it is not in the scan (0 = seen through)."""
+
+
+REALISM: dict[str, Realism] = {
+    "scannet": Realism(
+        room_kinds=(
+            ("bedroom", 2.0),
+            ("living", 2.0),
+            ("kitchen", 1.0),
+            ("glazed", 1.0),
+            ("office", 1.0),
+            ("storage", 1.0),
+        ),
+        room_width_m=(3.0, 6.5),
+        room_depth_m=(2.2, 5.0),
+        pictures_per_m=0.15,
+        televisions_per_m=0.07,
+        mirrors_per_m=0.04,
+        closet_doors_per_m=0.12,
+        wall_shelves_per_m=0.04,
+        curtain_p=0.6,
+        blinds_p=0.15,
+        radiator_p=0.5,
+        sill_p=0.6,
+        door_frames=True,
+        clutter_on_furniture_per_m=1.2,
+        floor_clutter_per_m2=0.12,
+        wall_cut_share=0.33,
+        wall_cut_top_m=(0.9, 1.65),
+        unscanned_per_m=0.07,
+        unscanned_length_m=(0.4, 1.5),
+        floor_holes_per_m2=0.15,
+        floor_hole_radius_m=(0.15, 0.45),
+        ceiling_kept_p=0.55,
+        occluded_wall_gap_m=0.15,
+    ),
+    "morphia": Realism(
+        room_kinds=(),
+        room_width_m=(7.0, 11.0),
+        room_depth_m=(5.0, 9.0),
+        pictures_per_m=0.25,
+        televisions_per_m=0.02,
+        mirrors_per_m=0.03,
+        closet_doors_per_m=0.03,
+        wall_shelves_per_m=0.05,
+        curtain_p=0.9,
+        blinds_p=0.2,
+        radiator_p=0.8,
+        sill_p=0.9,
+        door_frames=True,
+        clutter_on_furniture_per_m=1.5,
+        floor_clutter_per_m2=0.06,
+        wall_cut_share=0.1,
+        wall_cut_top_m=(1.6, 2.2),
+        unscanned_per_m=0.03,
+        unscanned_length_m=(0.3, 1.0),
+        floor_holes_per_m2=0.03,
+        floor_hole_radius_m=(0.15, 0.4),
+        ceiling_kept_p=0.4,
+        occluded_wall_gap_m=0.15,
+    ),
+    "hypersim": Realism(
+        room_kinds=(),
+        room_width_m=(7.0, 10.5),
+        room_depth_m=(5.0, 7.5),
+        pictures_per_m=0.2,
+        televisions_per_m=0.03,
+        mirrors_per_m=0.03,
+        closet_doors_per_m=0.0,
+        wall_shelves_per_m=0.08,
+        curtain_p=0.6,
+        blinds_p=0.1,
+        radiator_p=0.0,
+        sill_p=0.3,
+        door_frames=True,
+        clutter_on_furniture_per_m=1.5,
+        floor_clutter_per_m2=0.0,
+        wall_cut_share=0.0,
+        wall_cut_top_m=(2.0, 2.0),
+        unscanned_per_m=0.0,
+        unscanned_length_m=(0.0, 0.0),
+        floor_holes_per_m2=0.0,
+        floor_hole_radius_m=(0.0, 0.0),
+        ceiling_kept_p=1.0,
+        occluded_wall_gap_m=0.0,
+    ),
+}
+"""The realism model of each profile."""
+
+_MEASURED = "measured on the real ScanNet scans"
+SOURCES: dict[str, dict[str, str]] = {
+    "scannet": {
+        "room_kinds": "the 8 real rooms by their labelled objects: 2 bedrooms (scene0000, 0006), 2 lounges "
+        "(0001, 0002), a kitchen (0003), a meeting room with a glass wall (0004), an office (0005), "
+        "a storage room (0007); the meeting room (726 wall points, 10640 window points) offers no usable wall",
+        "room_width_m": _MEASURED + ": room extents 2.2 x 5.8 to 7.0 x 7.2 m, observed floor 4.8-30 m²",
+        "room_depth_m": _MEASURED + " (as room_width_m)",
+        "pictures_per_m": _MEASURED + ": 15 pictures / 101.7 m",
+        "televisions_per_m": _MEASURED + ": 7 TVs / 101.7 m",
+        "mirrors_per_m": _MEASURED + ": 4 mirrors / 101.7 m",
+        "closet_doors_per_m": _MEASURED + ": 24 doors / 101.7 m, less one entrance per scan",
+        "wall_shelves_per_m": _MEASURED + ": 2 shelves, 19 cabinets / 101.7 m (wall-hung share assumed)",
+        "curtain_p": _MEASURED + ": 11 curtains at 6 windows (two panels each)",
+        "blinds_p": _MEASURED + ": 1 blind at 6 windows",
+        "radiator_p": "assumed: radiators under windows are common in the scanned homes (otherfurniture "
+        "under windows in scene0000)",
+        "sill_p": "assumed: most windows have a sill",
+        "door_frames": "ScanNet labels door frames (doorframe -> NYU40 door) in the real label map",
+        "clutter_on_furniture_per_m": _MEASURED + ": 77 otherprop instances / 101.7 m of wall, most on "
+        "cabinets, desks and shelves",
+        "floor_clutter_per_m2": _MEASURED + ": boxes, bags, clothes: 11 instances over 151 m² of floor",
+        "wall_cut_share": _MEASURED + ": 16 of 48 wall instances have their scanned top at 0.9-1.65 m",
+        "wall_cut_top_m": _MEASURED + ": those tops lie between 0.9 and 1.65 m",
+        "unscanned_per_m": _MEASURED + ": 13 % of 0.2 m wall stretches have no wall points in the "
+        "0.5-2.0 m band; about half of it is behind furniture (occluded_wall_gap_m), the rest unscanned",
+        "unscanned_length_m": _MEASURED + ": gaps in the wall points of 0.4-1.5 m",
+        "floor_holes_per_m2": "calibrated: reachable share of the observed floor 0.21 (0.05-0.44) in the real scans",
+        "floor_hole_radius_m": "as the existing scan model (hand-held scan holes of 0.15-0.45 m)",
+        "ceiling_kept_p": _MEASURED + ": 6 of 11 scans hold ceiling points",
+        "occluded_wall_gap_m": "physical: a hand-held scanner does not see the wall behind furniture",
+    },
+    "morphia": {
+        "room_kinds": "apartment plan (living, bedroom, kitchen, dining, hall, office)",
+        "room_width_m": "paper section 4: 45-95 m² apartments",
+        "room_depth_m": "paper section 4: 45-95 m² apartments",
+        "pictures_per_m": "paper: homes of elderly people, cluttered; more pictures than ScanNet assumed",
+        "televisions_per_m": "assumed: one TV per home",
+        "mirrors_per_m": "assumed: hall and bedroom mirrors",
+        "closet_doors_per_m": "assumed: few built-in closets",
+        "wall_shelves_per_m": "assumed: cluttered homes",
+        "curtain_p": "assumed: nearly every window of a lived-in home",
+        "blinds_p": "assumed",
+        "radiator_p": "assumed: central-European apartments (the MORPHIA project is German)",
+        "sill_p": "assumed: central-European windows have sills",
+        "door_frames": "physical",
+        "clutter_on_furniture_per_m": "paper: cluttered homes",
+        "floor_clutter_per_m2": "paper: cluttered homes",
+        "wall_cut_share": "paper: noisy but complete maps made for the robot; few cut walls assumed",
+        "wall_cut_top_m": "assumed",
+        "unscanned_per_m": "assumed: mapped by a robot along its paths, fewer gaps than hand-held",
+        "unscanned_length_m": "assumed",
+        "floor_holes_per_m2": "assumed",
+        "floor_hole_radius_m": "assumed",
+        "ceiling_kept_p": "as before this model (sparse ceilings of RGB-D maps)",
+        "occluded_wall_gap_m": "physical: the scanner does not see the wall behind furniture",
+    },
+    "hypersim": {
+        "room_kinds": "designed interiors: living with dining or office",
+        "room_width_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
+        "room_depth_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
+        "pictures_per_m": "assumed: artist-made interiors are decorated",
+        "televisions_per_m": "assumed",
+        "mirrors_per_m": "assumed",
+        "closet_doors_per_m": "assumed: none",
+        "wall_shelves_per_m": "assumed: decorated interiors",
+        "curtain_p": "assumed",
+        "blinds_p": "assumed",
+        "radiator_p": "assumed: none in designed interiors",
+        "sill_p": "assumed",
+        "door_frames": "physical",
+        "clutter_on_furniture_per_m": "assumed: decorated interiors (vases, books, lamps on furniture)",
+        "floor_clutter_per_m2": "assumed: none",
+        "wall_cut_share": "rendered: complete (Roberts et al. 2021)",
+        "wall_cut_top_m": "rendered: complete",
+        "unscanned_per_m": "rendered: complete (unseen surfaces come from the camera paths alone)",
+        "unscanned_length_m": "rendered: complete",
+        "floor_holes_per_m2": "rendered: complete",
+        "floor_hole_radius_m": "rendered: complete",
+        "ceiling_kept_p": "rendered: complete",
+        "occluded_wall_gap_m": "rendered: what the cameras do not see is missing already",
+    },
+}
+"""Where each parameter value of :data:`REALISM` comes from, per profile."""
+
+
+def parameter_rows() -> list[tuple[str, str, str, str]]:
+    """(profile, parameter, value, source) for every parameter of every profile."""
+    out = []
+    for profile in PROFILE_NAMES:
+        r = REALISM[profile]
+        for f in fields(Realism):
+            out.append((profile, f.name, repr(getattr(r, f.name)), SOURCES[profile][f.name]))
+    return out
+
+
+def parameter_markdown() -> str:
+    """The realism parameters of every profile as a markdown table."""
+    lines = ["| profile | parameter | value | source |", "|---|---|---|---|"]
+    for p, name, value, src in parameter_rows():
+        lines.append(f"| {p} | {name} | {value} | {src} |")
+    return "\n".join(lines) + "\n"
