@@ -892,9 +892,9 @@ class _Builder:
                 if top > op.z1_m + 1e-6:
                     parts.append(((u0 + u1) / 2, u1 - u0, op.z1_m, top - op.z1_m))
                 for uc, w, z0, h in parts:
-                    if uc - w / 2 < 0.0 or uc + w / 2 > f.length_m:
+                    if uc - w / 2 < 0.001 or uc + w / 2 > f.length_m - 0.001:
                         continue
-                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.01
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.011
                     self._add(item, c, z0, (w, 0.02, h), yaw, room, f.id)
 
     def window_furniture(self, room: int) -> None:
