@@ -157,7 +157,7 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("coffee_table", 0, 1), ("armchair", 1, 2), ("plant", 1, 2), ("lamp", 1, 1)],
     ),
     "kitchen": (
-        [("counter", 2, 4), ("refrigerator", 1, 1), ("wardrobe", 0, 1), ("cabinet", 0, 1)],
+        [("counter", 3, 6), ("refrigerator", 1, 1), ("wardrobe", 0, 1), ("cabinet", 0, 1)],
         [("picture", 0, 2)],
         [("table", 0, 1), ("chair", 0, 2), ("plant", 0, 1)],
     ),
@@ -222,6 +222,23 @@ def _split(rng: np.random.Generator, x0: float, y0: float, x1: float, y1: float,
         b = (cut, r[1], r[2], r[3]) if vertical else (r[0], cut, r[2], r[3])
         rects[i : i + 1] = [a, b]
     return rects
+
+
+def _cut_corridor(rng: np.random.Generator, rects: list[tuple]) -> list[tuple]:
+    """Cut a hall 1.1-1.5 m wide off the long side of the largest room (an apartment's corridor)."""
+    areas = [(r[2] - r[0]) * (r[3] - r[1]) for r in rects]
+    i = int(np.argmax(areas))
+    x0, y0, x1, y1 = rects[i]
+    width = round(rng.uniform(1.1, 1.5), 2)
+    if x1 - x0 >= y1 - y0:  # long side along x: the hall is a strip at the bottom
+        if y1 - y0 < width + 2.8:
+            return rects
+        hall, rest = (x0, y0, x1, round(y0 + width, 2)), (x0, round(y0 + width, 2), x1, y1)
+    else:
+        if x1 - x0 < width + 2.8:
+            return rects
+        hall, rest = (x0, y0, round(x0 + width, 2), y1), (round(x0 + width, 2), y0, x1, y1)
+    return rects[:i] + [rest, hall] + rects[i + 1 :]
 
 
 def _shared_edges(a: tuple, b: tuple) -> tuple[np.ndarray, np.ndarray] | None:
@@ -334,17 +351,31 @@ class _Builder:
             d = round(max(5.0, area / w), 2)
             n = int(rng.integers(3, 6))
             rects = _split(rng, 0.0, 0.0, w, d, n)
+            if rng.random() < REALISM["morphia"].corridor_p:
+                rects = _cut_corridor(rng, rects)
             order = np.argsort([-(r[2] - r[0]) * (r[3] - r[1]) for r in rects], kind="stable")
             names = ["living", "bedroom", "kitchen", "dining", "hall", "office"]
             kinds = [""] * len(rects)
-            for rank, i in enumerate(order):
+            narrow = [min(r[2] - r[0], r[3] - r[1]) < 1.8 for r in rects]
+            rank = 0
+            for i in order:
+                if narrow[i]:
+                    kinds[i] = "hall"
+                    continue
                 kinds[i] = names[rank] if rank < len(names) else "hall"
+                rank += 1
             p_chamfer, p_niche = 0.25, 0.3
         elif self.profile == "hypersim":
+            real = REALISM["hypersim"]
             self.height = round(rng.uniform(2.8, 3.2), 2)
-            w, d = round(rng.uniform(7.0, 10.5), 2), round(rng.uniform(5.0, 7.5), 2)
-            rects = _split(rng, 0.0, 0.0, w, d, int(rng.integers(1, 3)))
-            kinds = ["living"] + ["dining" if rng.random() < 0.5 else "office" for _ in rects[1:]]
+            w, d = round(rng.uniform(*real.room_width_m), 2), round(rng.uniform(*real.room_depth_m), 2)
+            rects = _split(rng, 0.0, 0.0, w, d, int(rng.integers(2, 4)))
+            order = np.argsort([-(r[2] - r[0]) * (r[3] - r[1]) for r in rects], kind="stable")
+            names = [k for k, _ in real.room_kinds]
+            weights = np.array([v for _, v in real.room_kinds], dtype=np.float64)
+            kinds = [""] * len(rects)
+            for rank, i in enumerate(order):
+                kinds[i] = "living" if rank == 0 else names[int(rng.choice(len(names), p=weights / weights.sum()))]
             p_chamfer, p_niche = 0.5, 0.5
         else:
             raise ConfigError(f"unknown synthetic profile '{self.profile}'; known: {', '.join(PROFILES)}")
@@ -451,10 +482,13 @@ class _Builder:
                 )
             )  # fmt: skip
         elif leaf:
+            # A closed door sits 0.02 m behind the face it opens from and fills the slab behind it, so
+            # the reveal shows only those 2 cm from that room (a real door leaf and its frame).
+            c_leaf = center - n * 0.01
             self.objects.append(
                 SceneObject(
-                    inst, 8, "door", "door_leaf", (float(center[0]), float(center[1]), _r(z1 / 2)),
-                    (_r(width - 0.01), 0.04, _r(z1 - 0.01)), _r(yaw), face.room, face.id,
+                    inst, 8, "door", "door_leaf", (_r(c_leaf[0]), _r(c_leaf[1]), _r(z1 / 2)),
+                    (_r(width - 0.01), _r(face.thickness_m - 0.02), _r(z1 - 0.01)), _r(yaw), face.room, face.id,
                 )
             )  # fmt: skip
         for f in faces:
@@ -511,12 +545,16 @@ class _Builder:
                     break
         # The entrance: a closed door in an outer wall.
         self._place_on_exterior(kind="door", count=1, width=(0.85, 1.0), z=(0.0, 2.05))
-        n_win = {"scannet": (1, 3), "morphia": (1, 3), "hypersim": (2, 4)}[self.profile]
         for rid in range(len(self.rooms)):
             if self.rooms[rid].kind == "glazed":
                 self.glaze(rid)
                 continue
-            for _ in range(int(rng.integers(n_win[0], n_win[1] + 1))):
+            p_glass = self.realism.glass_face_p
+            if p_glass > 0:
+                outer = [f.id for f in self._room_faces(rid) if f.exterior and f.length_m >= 1.0]
+                self.glaze(rid, {i for i in outer if rng.random() < p_glass})
+            outer_m = sum(f.length_m for f in self._room_faces(rid) if f.exterior)
+            for _ in range(self._count(self.realism.windows_per_m, outer_m)):
                 self._place_on_exterior("window", 1, (0.8, 1.8), (0.8, 2.15), room=rid)
 
     def _face_near(self, room: int, center_line_pt: np.ndarray) -> WallFace | None:
@@ -789,6 +827,8 @@ class _Builder:
         self.curtains(room.id)
         for key, lo, hi in mounted:
             n = int(rng.integers(lo, hi + 1))
+            if self.profile == "scannet" and key != "whiteboard":
+                continue  # pictures, TVs and mirrors come at the measured rates (wall_hung)
             if key in ("picture", "poster"):
                 n = int(round(n * scale)) + (2 if big else 0)
             for _ in range(n):
@@ -836,7 +876,7 @@ class _Builder:
     def _wall_length(self, room: int) -> float:
         return float(sum(f.length_m for f in self._room_faces(room)))
 
-    def glaze(self, room: int) -> None:
+    def glaze(self, room: int, faces: set[int] | None = None) -> None:
         """Glass from near the floor to near the ceiling in every gap between the outer faces' openings.
 
         Panes are 0.4-2.5 m wide with 0.3 m mullions, so no stretch of wall 0.67 m wide (the width of
@@ -847,7 +887,7 @@ class _Builder:
         z1 = round(self.height - rng.uniform(0.05, 0.15), 2)
         gap = 0.151  # just over the 0.15 m that add_opening keeps between openings and face ends
         for f in self._room_faces(room):
-            if not f.exterior:
+            if not f.exterior or (faces is not None and f.id not in faces):
                 continue
             taken = sorted((u0, u1) for _, u0, u1 in self._openings_on(f))
             edges = [(-gap + 0.0, 0.0)] + taken + [(f.length_m, f.length_m + gap)]
@@ -885,7 +925,7 @@ class _Builder:
         for f in self._room_faces(room):
             yaw = math.atan2(f.direction[1], f.direction[0])
             for op, u0, u1 in self._openings_on(f):
-                if op.kind == "window":
+                if op.kind == "window" or self.rng.random() >= self.realism.door_frame_p:
                     continue
                 top = min(op.z1_m + 0.07, self.height)
                 parts = [(u0 - 0.035, 0.07, 0.0, top), (u1 + 0.035, 0.07, 0.0, top)]
@@ -1028,8 +1068,7 @@ class _Builder:
             if room.kind != "glazed":
                 self.closet_doors(room.id)
         for room in self.rooms:
-            if real.door_frames:
-                self.door_frames(room.id)
+            self.door_frames(room.id)
             self.window_furniture(room.id)
             self.furnish(room)
             self.furnish_extra(room)

@@ -10,8 +10,8 @@ from:
 
 * ``scannet``: measured on the 11 real ScanNet v2 scans of
   ``../shared/realdata/scannet`` (8 rooms; counts of labelled instances with
-  at least 30 points per metre of the wall length Algorithm 1 extracts there,
-  101.7 m in all; wall tops from the 98th percentile height of wall points
+  at least 30 points per metre of labelled wall: 145.4 m in all, the extents
+  of the 49 wall instances with at least 200 points; wall tops from the 98th percentile height of wall points
   per 0.2 m stretch).  ``projscore realism`` on a run of those scans prints
   the statistics the profile is calibrated against.
 * ``hypersim``: derived from the dataset's published description (Roberts et
@@ -39,6 +39,10 @@ class Realism:
     """Single-room profiles: room kinds and their weights (the share of scenes of each kind).  A
     ``glazed`` room (outer walls glass from near the floor to near the ceiling, the rest scanned only
     to table height) is the kind of scene that offers no usable surface at all."""
+    corridor_p: float
+    """Multi-room profiles: probability that the home has a hall 1.1-1.5 m wide along its largest room."""
+    glass_face_p: float
+    """Multi-room profiles: probability that an outer wall face is glass from near the floor to near the ceiling."""
     room_width_m: tuple[float, float]
     """Range of the (single) room's longer side, metres (multi-room profiles: the home's)."""
     room_depth_m: tuple[float, float]
@@ -47,6 +51,8 @@ class Realism:
     """Pictures and posters per metre of wall (at least the room plan's count)."""
     televisions_per_m: float
     mirrors_per_m: float
+    windows_per_m: float
+    """Windows per metre of outer wall (0.8-1.8 m wide, sill 0.8-1.0 m, top 2.0-2.15 m)."""
     closet_doors_per_m: float
     """Extra closed doors (closets, other rooms) per metre of wall, besides the room's entrance."""
     wall_shelves_per_m: float
@@ -59,8 +65,8 @@ class Realism:
     """Probability that a window has a radiator under it (0.1-0.7 m up, 0.1 m deep)."""
     sill_p: float
     """Probability that a window has a sill board (0.15-0.25 m deep)."""
-    door_frames: bool
-    """Doors and doorways have casings (0.07 m wide, 0.02 m proud) around them."""
+    door_frame_p: float
+    """Probability that a door or doorway has a casing (0.07 m wide, 0.02 m proud) around it."""
     clutter_on_furniture_per_m: float
     """Things (boxes, lamps, plants, stacks) per metre of the top of low furniture against a wall."""
     floor_clutter_per_m2: float
@@ -92,18 +98,21 @@ REALISM: dict[str, Realism] = {
             ("office", 1.0),
             ("storage", 1.0),
         ),
+        corridor_p=0.0,
+        glass_face_p=0.0,
         room_width_m=(3.0, 6.5),
         room_depth_m=(2.2, 5.0),
-        pictures_per_m=0.15,
-        televisions_per_m=0.07,
-        mirrors_per_m=0.04,
-        closet_doors_per_m=0.12,
-        wall_shelves_per_m=0.04,
+        pictures_per_m=0.10,
+        televisions_per_m=0.05,
+        mirrors_per_m=0.03,
+        windows_per_m=0.04,
+        closet_doors_per_m=0.09,
+        wall_shelves_per_m=0.03,
         curtain_p=0.6,
         blinds_p=0.15,
         radiator_p=0.5,
         sill_p=0.6,
-        door_frames=True,
+        door_frame_p=0.5,
         clutter_on_furniture_per_m=1.2,
         floor_clutter_per_m2=0.12,
         wall_cut_share=0.33,
@@ -117,18 +126,21 @@ REALISM: dict[str, Realism] = {
     ),
     "morphia": Realism(
         room_kinds=(),
+        corridor_p=0.8,
+        glass_face_p=0.0,
         room_width_m=(7.0, 11.0),
         room_depth_m=(5.0, 9.0),
         pictures_per_m=0.25,
         televisions_per_m=0.02,
         mirrors_per_m=0.03,
+        windows_per_m=0.12,
         closet_doors_per_m=0.03,
         wall_shelves_per_m=0.05,
         curtain_p=0.9,
         blinds_p=0.2,
         radiator_p=0.8,
         sill_p=0.9,
-        door_frames=True,
+        door_frame_p=0.8,
         clutter_on_furniture_per_m=1.5,
         floor_clutter_per_m2=0.06,
         wall_cut_share=0.1,
@@ -141,19 +153,22 @@ REALISM: dict[str, Realism] = {
         occluded_wall_gap_m=0.15,
     ),
     "hypersim": Realism(
-        room_kinds=(),
+        room_kinds=(("dining", 1.0), ("office", 1.0), ("kitchen", 1.0), ("bedroom", 1.0)),
+        corridor_p=0.0,
+        glass_face_p=0.35,
         room_width_m=(7.0, 10.5),
         room_depth_m=(5.0, 7.5),
         pictures_per_m=0.2,
         televisions_per_m=0.03,
         mirrors_per_m=0.03,
+        windows_per_m=0.15,
         closet_doors_per_m=0.0,
         wall_shelves_per_m=0.08,
         curtain_p=0.6,
         blinds_p=0.1,
         radiator_p=0.0,
         sill_p=0.3,
-        door_frames=True,
+        door_frame_p=1.0,
         clutter_on_furniture_per_m=1.5,
         floor_clutter_per_m2=0.0,
         wall_cut_share=0.0,
@@ -171,24 +186,27 @@ REALISM: dict[str, Realism] = {
 _MEASURED = "measured on the real ScanNet scans"
 SOURCES: dict[str, dict[str, str]] = {
     "scannet": {
+        "corridor_p": "single rooms",
+        "glass_face_p": "single rooms: glass walls come with the glazed room kind",
         "room_kinds": "the 8 real rooms by their labelled objects: 2 bedrooms (scene0000, 0006), 2 lounges "
         "(0001, 0002), a kitchen (0003), a meeting room with a glass wall (0004), an office (0005), "
         "a storage room (0007); the meeting room (726 wall points, 10640 window points) offers no usable wall",
         "room_width_m": _MEASURED + ": room extents 2.2 x 5.8 to 7.0 x 7.2 m, observed floor 4.8-30 m²",
         "room_depth_m": _MEASURED + " (as room_width_m)",
-        "pictures_per_m": _MEASURED + ": 15 pictures / 101.7 m",
-        "televisions_per_m": _MEASURED + ": 7 TVs / 101.7 m",
-        "mirrors_per_m": _MEASURED + ": 4 mirrors / 101.7 m",
-        "closet_doors_per_m": _MEASURED + ": 24 doors / 101.7 m, less one entrance per scan",
-        "wall_shelves_per_m": _MEASURED + ": 2 shelves, 19 cabinets / 101.7 m (wall-hung share assumed)",
+        "pictures_per_m": _MEASURED + ": 15 pictures / 145.4 m",
+        "televisions_per_m": _MEASURED + ": 7 TVs / 145.4 m",
+        "mirrors_per_m": _MEASURED + ": 4 mirrors / 145.4 m",
+        "closet_doors_per_m": _MEASURED + ": 24 doors less one entrance per scan (11) / 145.4 m",
+        "wall_shelves_per_m": _MEASURED + ": 2 shelves, 19 cabinets / 145.4 m (the wall-hung share assumed)",
         "curtain_p": _MEASURED + ": 11 curtains at 6 windows (two panels each)",
         "blinds_p": _MEASURED + ": 1 blind at 6 windows",
         "radiator_p": "assumed: radiators under windows are common in the scanned homes (otherfurniture "
         "under windows in scene0000)",
         "sill_p": "assumed: most windows have a sill",
-        "door_frames": "ScanNet labels door frames (doorframe -> NYU40 door) in the real label map",
-        "clutter_on_furniture_per_m": _MEASURED + ": 77 otherprop instances / 101.7 m of wall, most on "
-        "cabinets, desks and shelves",
+        "windows_per_m": _MEASURED + ": 6 windows / 145.4 m",
+        "door_frame_p": "assumed: the real label map has doorframe -> NYU40 door, labelled at some doors only",
+        "clutter_on_furniture_per_m": _MEASURED + ": 77 otherprop instances / 145.4 m of wall = 0.53 per m; "
+        "with low furniture along about 40 % of the wall, 1.2 per m of its top",
         "floor_clutter_per_m2": _MEASURED + ": boxes, bags, clothes: 11 instances over 151 m² of floor",
         "wall_cut_share": _MEASURED + ": 16 of 48 wall instances have their scanned top at 0.9-1.65 m",
         "wall_cut_top_m": _MEASURED + ": those tops lie between 0.9 and 1.65 m",
@@ -202,6 +220,9 @@ SOURCES: dict[str, dict[str, str]] = {
     },
     "morphia": {
         "room_kinds": "apartment plan (living, bedroom, kitchen, dining, hall, office)",
+        "corridor_p": "assumed: most central-European apartments have a hall (the MORPHIA homes are German); "
+        "paper 4.2: success just below 90 % at 0.2 m, 100 % at 1.2 m (starts in a narrow hall need a short drive)",
+        "glass_face_p": "assumed: none",
         "room_width_m": "paper section 4: 45-95 m² apartments",
         "room_depth_m": "paper section 4: 45-95 m² apartments",
         "pictures_per_m": "paper: homes of elderly people, cluttered; more pictures than ScanNet assumed",
@@ -213,7 +234,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "blinds_p": "assumed",
         "radiator_p": "assumed: central-European apartments (the MORPHIA project is German)",
         "sill_p": "assumed: central-European windows have sills",
-        "door_frames": "physical",
+        "windows_per_m": "as before this model: 1-3 windows per room",
+        "door_frame_p": "assumed: most doors of a lived-in home have casings",
         "clutter_on_furniture_per_m": "paper: cluttered homes",
         "floor_clutter_per_m2": "paper: cluttered homes",
         "wall_cut_share": "paper: noisy but complete maps made for the robot; few cut walls assumed",
@@ -226,7 +248,11 @@ SOURCES: dict[str, dict[str, str]] = {
         "occluded_wall_gap_m": "physical: the scanner does not see the wall behind furniture",
     },
     "hypersim": {
-        "room_kinds": "designed interiors: living with dining or office",
+        "room_kinds": "designed interiors: a living room with 1-2 of dining, office, kitchen, bedroom "
+        "(Roberts et al. 2021: homes and offices among the 461 scenes)",
+        "corridor_p": "not used (no hall in the designed interiors)",
+        "glass_face_p": "assumed: glass facades are frequent in the artist-made interiors; paper 4.2: Hypersim "
+        "benefits most from larger radii, i.e. fewer usable walls within reach",
         "room_width_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
         "room_depth_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
         "pictures_per_m": "assumed: artist-made interiors are decorated",
@@ -238,7 +264,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "blinds_p": "assumed",
         "radiator_p": "assumed: none in designed interiors",
         "sill_p": "assumed",
-        "door_frames": "physical",
+        "windows_per_m": "as before this model: 2-4 windows per room, plus glass faces",
+        "door_frame_p": "physical: designed interiors model door casings",
         "clutter_on_furniture_per_m": "assumed: decorated interiors (vases, books, lamps on furniture)",
         "floor_clutter_per_m2": "assumed: none",
         "wall_cut_share": "rendered: complete (Roberts et al. 2021)",

@@ -75,7 +75,7 @@ def _inside_objects(
     """(n,) bool: points inside the box of an object they do not belong to (hidden surfaces)."""
     hidden = np.zeros(len(xyz), dtype=bool)
     for o in scene.objects:
-        if o.shape in ("pane", "door_leaf"):  # inside the slab's hole: hides nothing
+        if o.shape == "pane" or o.name == "door (open)":  # a pane hides nothing; an open leaf stands free
             continue
         c, s = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
         rel = xyz - np.asarray(o.center)
