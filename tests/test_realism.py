@@ -84,7 +84,9 @@ def test_free_wall_share_counts_the_cells_the_box_blocks() -> None:
 
 
 def _walls(*walls: Wall) -> WallSet:
-    return WallSet(walls=walls, other_ijk=np.zeros((0, 3), np.int32), voxel_size=VS, origin=np.zeros(3), floor_z=0.0)
+    return WallSet(
+        walls=walls, other_ijk=np.zeros((0, 3), np.int32), voxel_size=VS, origin=np.zeros(3), floor_z=0.0
+    )
 
 
 def test_wall_detection_share_and_segments_per_instance() -> None:
@@ -105,7 +107,15 @@ def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     runner = CliRunner()
     for args in (
         ["synth", "--profile", "scannet", "--scenes", "2", "--seed", "3", "--out", str(root / "synth")],
-        ["build-maps", "--dataset", "scannet", "--root", str(root / "synth" / "scannet"), "--out", str(root / "run")],
+        [
+            "build-maps",
+            "--dataset",
+            "scannet",
+            "--root",
+            str(root / "synth" / "scannet"),
+            "--out",
+            str(root / "run"),
+        ],
         ["score", "--run", str(root / "run"), "--step", "0.4", "--angles", "12"],
     ):
         res = runner.invoke(cli, args)
@@ -148,7 +158,15 @@ def test_cli_prints_the_table_and_writes_csvs(small_run: Path, tmp_path: Path) -
 def test_real_scans_give_the_measured_curve(realdata_scannet: Path, tmp_path: Path) -> None:
     runner = CliRunner()
     for args in (
-        ["build-maps", "--dataset", "scannet-export", "--root", str(realdata_scannet), "--out", str(tmp_path)],
+        [
+            "build-maps",
+            "--dataset",
+            "scannet-export",
+            "--root",
+            str(realdata_scannet),
+            "--out",
+            str(tmp_path),
+        ],
         ["score", "--run", str(tmp_path)],
     ):
         res = runner.invoke(cli, args)

@@ -334,12 +334,13 @@ class _Builder:
         rng = self.rng
         if self.profile == "scannet":
             real = REALISM["scannet"]
+            kind = _draw_kind(rng, real.room_kinds)  # the first draw: scene_seed stratifies it
             self.height = round(rng.uniform(2.2, 2.9), 2)
-            w, d = round(rng.uniform(*real.room_width_m), 2), round(rng.uniform(*real.room_depth_m), 2)
+            sides = (
+                real.small_room_m if kind in real.small_room_kinds else (real.room_width_m, real.room_depth_m)
+            )
+            w, d = round(rng.uniform(*sides[0]), 2), round(rng.uniform(*sides[1]), 2)
             rects = [(0.0, 0.0, w, d)]
-            names = [k for k, _ in real.room_kinds]
-            weights = np.array([v for _, v in real.room_kinds], dtype=np.float64)
-            kind = names[int(rng.choice(len(names), p=weights / weights.sum()))]
             if kind == "bedroom" and rng.random() < 0.5:
                 kind = "single_bedroom"
             kinds = [kind]
@@ -375,7 +376,9 @@ class _Builder:
             weights = np.array([v for _, v in real.room_kinds], dtype=np.float64)
             kinds = [""] * len(rects)
             for rank, i in enumerate(order):
-                kinds[i] = "living" if rank == 0 else names[int(rng.choice(len(names), p=weights / weights.sum()))]
+                kinds[i] = (
+                    "living" if rank == 0 else names[int(rng.choice(len(names), p=weights / weights.sum()))]
+                )
             p_chamfer, p_niche = 0.5, 0.5
         else:
             raise ConfigError(f"unknown synthetic profile '{self.profile}'; known: {', '.join(PROFILES)}")
@@ -521,7 +524,7 @@ class _Builder:
             a, b = seg
             length = float(np.linalg.norm(b - a))
             direction = (b - a) / length
-            wide = self.profile == "hypersim" and rng.random() < 0.7
+            wide = self.profile == "hypersim" and rng.random() < 0.7 and length - 0.8 >= 1.6
             width = (
                 round(rng.uniform(1.6, min(3.0, length - 0.8)), 2)
                 if wide
@@ -1063,7 +1066,6 @@ class _Builder:
         plans = self.layout()
         self.build_rooms(plans)
         self.openings_layout(plans)
-        real = self.realism
         for room in self.rooms:
             if room.kind != "glazed":
                 self.closet_doors(room.id)
@@ -1101,7 +1103,46 @@ def generate_scene(profile: str, scene_id: str, seed: int) -> SceneDescription:
     return _Builder(profile, scene_id, seed).build()
 
 
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def _draw_kind(rng: np.random.Generator, kinds: tuple[tuple[str, float], ...]) -> str:
+    """A room kind drawn with the profile's weights (the first draw of a single-room scene's generator)."""
+    u = rng.random()
+    weights = np.array([w for _, w in kinds], dtype=np.float64)
+    cdf = np.cumsum(weights / weights.sum())
+    return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
+
+
+def _stratified_kind(seed: int, code: int, index: int, kinds: tuple[tuple[str, float], ...]) -> str:
+    """The kind of scene ``index`` in a stratified sample: u_i = frac(offset + i * golden ratio)."""
+    offset = float(np.random.default_rng([int(seed), code, 7]).random())
+    u = (offset + index * _GOLDEN) % 1.0
+    weights = np.array([w for _, w in kinds], dtype=np.float64)
+    cdf = np.cumsum(weights / weights.sum())
+    return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
+
+
 def scene_seed(seed: int, profile: str, index: int) -> int:
-    """The seed of scene ``index`` of a profile: independent of the order scenes are made in."""
+    """The seed of scene ``index`` of a profile: independent of the order scenes are made in.
+
+    For profiles with room kinds (``scannet``), the seed is the first of a seeded sequence of
+    candidates whose scene has the kind a stratified sample gives index ``index`` (a low-discrepancy
+    sequence over the kinds' weights), so any run of consecutive scenes holds the kinds in close to
+    the measured proportions: 12 scenes of a kind weighing 1/8 hold one or two of it, never none.
+    """
     code = PROFILES.index(profile) if profile in PROFILES else 99
-    return int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])
+    first = int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])
+    kinds = REALISM[profile].room_kinds if profile == "scannet" else ()
+    if not kinds:
+        return first
+    want = _stratified_kind(seed, code, index, kinds)
+    for attempt in range(1000):
+        cand = (
+            first
+            if attempt == 0
+            else int(np.random.SeedSequence([int(seed), code, int(index), attempt]).generate_state(1)[0])
+        )
+        if _draw_kind(np.random.default_rng(cand), kinds) == want:
+            return cand
+    return first

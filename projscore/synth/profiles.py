@@ -47,6 +47,10 @@ class Realism:
     """Range of the (single) room's longer side, metres (multi-room profiles: the home's)."""
     room_depth_m: tuple[float, float]
     """Range of the shorter side, metres."""
+    small_room_kinds: tuple[str, ...]
+    """Single-room profiles: kinds whose rooms are small (kitchens, storage rooms)."""
+    small_room_m: tuple[tuple[float, float], tuple[float, float]]
+    """Ranges of the two sides of those small rooms, metres."""
     pictures_per_m: float
     """Pictures and posters per metre of wall (at least the room plan's count)."""
     televisions_per_m: float
@@ -91,17 +95,19 @@ class Realism:
 REALISM: dict[str, Realism] = {
     "scannet": Realism(
         room_kinds=(
-            ("bedroom", 2.0),
+            ("bedroom", 4.0),
             ("living", 2.0),
             ("kitchen", 1.0),
             ("glazed", 1.0),
-            ("office", 1.0),
+            ("office", 2.0),
             ("storage", 1.0),
         ),
         corridor_p=0.0,
         glass_face_p=0.0,
         room_width_m=(3.0, 6.5),
         room_depth_m=(2.2, 5.0),
+        small_room_kinds=("kitchen", "storage"),
+        small_room_m=((2.2, 4.8), (1.8, 3.6)),
         pictures_per_m=0.10,
         televisions_per_m=0.05,
         mirrors_per_m=0.03,
@@ -130,6 +136,8 @@ REALISM: dict[str, Realism] = {
         glass_face_p=0.0,
         room_width_m=(7.0, 11.0),
         room_depth_m=(5.0, 9.0),
+        small_room_kinds=(),
+        small_room_m=((0.0, 0.0), (0.0, 0.0)),
         pictures_per_m=0.25,
         televisions_per_m=0.02,
         mirrors_per_m=0.03,
@@ -158,6 +166,8 @@ REALISM: dict[str, Realism] = {
         glass_face_p=0.35,
         room_width_m=(7.0, 10.5),
         room_depth_m=(5.0, 7.5),
+        small_room_kinds=(),
+        small_room_m=((0.0, 0.0), (0.0, 0.0)),
         pictures_per_m=0.2,
         televisions_per_m=0.03,
         mirrors_per_m=0.03,
@@ -188,11 +198,15 @@ SOURCES: dict[str, dict[str, str]] = {
     "scannet": {
         "corridor_p": "single rooms",
         "glass_face_p": "single rooms: glass walls come with the glazed room kind",
-        "room_kinds": "the 8 real rooms by their labelled objects: 2 bedrooms (scene0000, 0006), 2 lounges "
-        "(0001, 0002), a kitchen (0003), a meeting room with a glass wall (0004), an office (0005), "
-        "a storage room (0007); the meeting room (726 wall points, 10640 window points) offers no usable wall",
+        "room_kinds": "the 11 real scans by their labelled objects (rescans count, as the study weighs "
+        "scans): 4 bedroom (scene0000, 0006 x 3), 2 lounge (0001, 0002), 1 kitchen (0003), 1 meeting room "
+        "with a glass wall (0004: 726 wall points, 10640 window points, no usable wall), 2 office "
+        "(0005 x 2), 1 storage room (0007)",
         "room_width_m": _MEASURED + ": room extents 2.2 x 5.8 to 7.0 x 7.2 m, observed floor 4.8-30 m²",
         "room_depth_m": _MEASURED + " (as room_width_m)",
+        "small_room_kinds": _MEASURED + ": the kitchen and the storage room are the smallest rooms",
+        "small_room_m": _MEASURED + ": kitchen scene0003 4.8 x 3.6 m with 6.5 m² of floor seen, storage "
+        "scene0007 2.2 x 5.8 m with 4.8 m²",
         "pictures_per_m": _MEASURED + ": 15 pictures / 145.4 m",
         "televisions_per_m": _MEASURED + ": 7 TVs / 145.4 m",
         "mirrors_per_m": _MEASURED + ": 4 mirrors / 145.4 m",
@@ -225,6 +239,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "glass_face_p": "assumed: none",
         "room_width_m": "paper section 4: 45-95 m² apartments",
         "room_depth_m": "paper section 4: 45-95 m² apartments",
+        "small_room_kinds": "not used (multi-room homes)",
+        "small_room_m": "not used (multi-room homes)",
         "pictures_per_m": "paper: homes of elderly people, cluttered; more pictures than ScanNet assumed",
         "televisions_per_m": "assumed: one TV per home",
         "mirrors_per_m": "assumed: hall and bedroom mirrors",
@@ -255,6 +271,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "benefits most from larger radii, i.e. fewer usable walls within reach",
         "room_width_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
         "room_depth_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
+        "small_room_kinds": "not used (multi-room homes)",
+        "small_room_m": "not used (multi-room homes)",
         "pictures_per_m": "assumed: artist-made interiors are decorated",
         "televisions_per_m": "assumed",
         "mirrors_per_m": "assumed",

@@ -116,8 +116,9 @@ def _scan_defects(
         f = face_of[x.face]
         rel = xyz[:, :2] - np.asarray(f.p0)
         u, d = rel @ f.direction, rel @ f.normal
+        # Wall within 5 cm of the face's plane: the face and the first 5 cm of its reveals.
         wall_gone |= (
-            (instance == f.instance)
+            is_wall
             & (np.abs(d) < 0.05)
             & (u > x.u0_m)
             & (u < x.u1_m)

@@ -1,0 +1,173 @@
+"""The realism model of the synthetic profiles: exact ground truth of scan defects, glazed rooms, rates."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import ndimage
+from test_synth import SMALL, _hand_scene
+
+from projscore.config import Config
+from projscore.datasets import get_adapter
+from projscore.synth.generator import generate_scene, scene_seed
+from projscore.synth.ground_truth import (
+    read_ground_truth,
+    scene_truth,
+    wall_map_agreement,
+    write_ground_truth,
+)
+from projscore.synth.profiles import REALISM, SOURCES, Realism, parameter_rows
+from projscore.synth.scene import ScanDefect, SceneDescription
+from projscore.synth.suite import plan, run
+
+NOISELESS = dataclasses.replace(SMALL, scan_noise_scale=0.0, label_error_fraction=0.0)
+"""Scan defects on, noise and label errors off: what is missing is exactly the defects."""
+
+
+def test_defects_are_blocked_exactly_and_round_trip(tmp_path: Path) -> None:
+    base = _hand_scene()
+    defects = (
+        ScanDefect("wall_cut", 0, 0.0, 4.0, 2.0, 2.5),
+        ScanDefect("unscanned_wall", 1, 0.2, 1.0, 0.0, 2.5),
+        ScanDefect("floor_hole", center_xy=(1.0, 1.0), radius_m=0.3),
+    )
+    scene = dataclasses.replace(base, defects=defects)
+    scene.validate()
+    before, after = scene_truth(base), scene_truth(scene)
+    res2 = 0.01**2
+    # South: the picture (1.2-1.8 m) lies below the cut at 2.0 m, so the cut takes a full 4.0 x 0.5 m.
+    assert after[0].free_area_m2 == pytest.approx(before[0].free_area_m2 - 4.0 * 0.5, abs=res2)
+    # East: the stretch u 0.2-1.0 m misses the turned chair (u 1.15-1.85 m): 0.8 x 2.5 m more.
+    assert after[1].free_area_m2 == pytest.approx(before[1].free_area_m2 - 0.8 * 2.5, abs=res2)
+    assert after[2].free_area_m2 == before[2].free_area_m2 and after[3].free_area_m2 == before[3].free_area_m2
+    assert not after[0].mask[210, 100] and after[0].mask[190, 100]  # just above / below the cut
+    assert not after[1].mask[100, 50] and after[1].mask[100, 110]
+    assert SceneDescription.from_dict(scene.to_dict()) == scene
+    write_ground_truth(scene, tmp_path)
+    doc, masks = read_ground_truth(tmp_path)
+    reasons = {b["reason"] for w in doc["walls"] for b in w["blocked"]}
+    assert {"wall_cut", "unscanned_wall"} <= reasons
+    np.testing.assert_array_equal(masks[doc["walls"][0]["mask_key"]], after[0].mask)
+    bad = dataclasses.replace(scene, defects=(ScanDefect("wall_cut", 9, 0.0, 1.0, 2.0, 2.5),))
+    with pytest.raises(Exception, match="face 9"):
+        bad.validate()
+
+
+def _scene_with_defects(profile: str) -> tuple[int, SceneDescription]:
+    for index in range(30):
+        s = generate_scene(profile, "x", scene_seed(0, profile, index))
+        kinds = {d.kind for d in s.defects}
+        if {"wall_cut", "unscanned_wall", "floor_hole"} <= kinds and s.rooms[0].kind != "glazed":
+            return index, s
+    raise AssertionError("no scene with every kind of defect")
+
+
+@pytest.mark.parametrize("profile", ["scannet", "morphia"])
+def test_scan_misses_exactly_what_the_truth_marks(tmp_path: Path, profile: str) -> None:
+    index, _ = _scene_with_defects(profile)
+    job = plan(profile, index + 1, 0)[index]
+    rep = run([job], tmp_path, NOISELESS)
+    assert not rep.failed, rep.failed
+    adapter = get_adapter(profile)
+    root = tmp_path / profile
+    points = adapter.load(root, job.scene_id, Config())
+    scene = SceneDescription.from_dict(
+        __import__("json").loads((root / job.scene_id / "synthetic_scene.json").read_text())
+    )
+    xyz, sem = points.xyz.astype(np.float64), points.semantic
+    wall, floor = xyz[sem == 1], xyz[sem == 2]
+    faces = {f.id: f for f in scene.faces}
+    margin = 0.12  # the scannet mesh is cut per 0.1 m triangle; a border triangle may stay
+    checked = 0
+    for d in scene.defects:
+        if d.kind == "floor_hole":
+            if d.radius_m > margin:
+                inside = np.hypot(*(floor[:, :2] - np.asarray(d.center_xy)).T) < d.radius_m - margin
+                assert not inside.any(), d
+                checked += 1
+            continue
+        f = faces[d.face]
+        rel = wall[:, :2] - np.asarray(f.p0)
+        u, s = rel @ f.direction, rel @ f.normal
+        inside = (
+            (np.abs(s) < 0.03)
+            & (u > d.u0_m + margin)
+            & (u < d.u1_m - margin)
+            & (wall[:, 2] > d.z0_m + margin)
+            & (wall[:, 2] < d.z1_m - margin)
+        )
+        assert not inside.any(), d
+        checked += 1
+    assert checked >= 3
+    # Everything the truth calls free was scanned (as for a scan without defects, test_synth: > 0.95).
+    from projscore.ndt import build_voxel_map
+
+    vmap = build_voxel_map(points)
+    doc, masks = read_ground_truth(adapter.scene_dir(root, job.scene_id))
+    agree = wall_map_agreement(doc, masks, vmap.mean, vmap.semantic, vmap.voxel_size)
+    assert agree["free_coverage"] > 0.95, agree
+
+
+def _largest_free_fits(mask: np.ndarray, h_cells: int, w_cells: int) -> bool:
+    if mask.shape[0] < h_cells or mask.shape[1] < w_cells:
+        return False
+    return bool(ndimage.binary_erosion(mask, np.ones((h_cells, w_cells), bool), border_value=0).any())
+
+
+def test_glazed_rooms_offer_no_usable_surface_and_others_do() -> None:
+    glazed = other = 0
+    for index in range(40):
+        s = generate_scene("scannet", "x", scene_seed(0, "scannet", index))
+        # The smallest successful 16:9 image: diagonal 0.767 m -> 0.669 x 0.376 m (38 x 67 cells of 1 cm).
+        fits = any(_largest_free_fits(t.mask, 38, 67) for t in scene_truth(s))
+        if s.rooms[0].kind == "glazed":
+            glazed += 1
+            assert not fits, index
+        else:
+            other += 1
+            assert fits, index
+    assert glazed >= 2 and other >= 25
+
+
+def test_rates_of_the_scannet_profile() -> None:
+    real = REALISM["scannet"]
+    wall_m = pictures = windows = outer_m = cut = faces = 0.0
+    kinds: dict[str, int] = {}
+    n = 60
+    for index in range(n):
+        s = generate_scene("scannet", "x", scene_seed(1, "scannet", index))
+        kind = s.rooms[0].kind
+        kinds[kind] = kinds.get(kind, 0) + 1
+        if kind == "glazed":
+            continue
+        wall_m += sum(f.length_m for f in s.faces)
+        outer_m += sum(f.length_m for f in s.faces if f.exterior)
+        pictures += sum(o.name in ("picture", "poster") for o in s.objects)
+        windows += sum(o.nyu40 == 9 for o in s.objects)
+        cut_faces = {d.face for d in s.defects if d.kind == "wall_cut"}
+        cut += len(cut_faces)
+        faces += len(s.faces)
+    # Pictures: at the rate where the walls have room for them (a few tries fail on crowded walls).
+    assert 0.6 * real.pictures_per_m <= pictures / wall_m <= 1.3 * real.pictures_per_m
+    assert 0.5 * real.windows_per_m <= windows / outer_m <= 1.5 * real.windows_per_m
+    assert abs(cut / faces - real.wall_cut_share) < 0.1
+    weights = dict(real.room_kinds)
+    share = kinds.get("glazed", 0) / n
+    assert abs(share - weights["glazed"] / sum(weights.values())) < 0.1
+
+
+def test_every_parameter_has_a_value_and_a_source_per_profile() -> None:
+    names = [f.name for f in fields(Realism)]
+    for profile, realism in REALISM.items():
+        assert set(SOURCES[profile]) == set(names), profile
+        assert all(SOURCES[profile][k].strip() for k in names)
+        for k in names:
+            v = getattr(realism, k)
+            if isinstance(v, float):
+                assert v >= 0 and math.isfinite(v), (profile, k)
+    assert len(parameter_rows()) == len(names) * len(REALISM)
