@@ -10,6 +10,17 @@ against walls (sofas, cabinets, beds, desks, wardrobes, shelves), on walls
 (tables, chairs, armchairs, plants, lamps), without overlaps.  All geometry is
 rounded to 0.1 mm so the JSON description is exactly what the mesh and the
 ground truth are built from.
+
+The realism model of each profile (:data:`.profiles.REALISM`, every value with
+its source) adds what makes real homes hard: pictures, TVs, mirrors and wall
+shelves at measured rates per metre of wall, closet doors, door frames,
+curtains, blinds, radiators and sills at windows, wall cabinets above kitchen
+counters, clutter on low furniture and on the floor, room kinds in measured
+proportions (including glass-walled rooms with no usable wall), small kitchens
+and storage rooms, halls in apartments, glass faces in designed interiors, and
+the scan defects (:class:`.scene.ScanDefect`: walls cut below the ceiling,
+unscanned wall stretches, floor holes) that the writers cut out of the scan and
+the ground truth marks as blocked.
 """
 
 from __future__ import annotations
@@ -25,6 +36,9 @@ from .profiles import REALISM
 from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
+GENERATOR_VERSION = 2
+"""Bumped when the same seed and config make different homes (2: the realism model of profiles.py),
+so that scene folders made by an older generator are made again instead of skipped as complete."""
 
 _R = 4  # decimals kept for coordinates (0.1 mm)
 

@@ -163,9 +163,9 @@ REALISM: dict[str, Realism] = {
     "hypersim": Realism(
         room_kinds=(("dining", 1.0), ("office", 1.0), ("kitchen", 1.0), ("bedroom", 1.0)),
         corridor_p=0.0,
-        glass_face_p=0.35,
-        room_width_m=(7.0, 10.5),
-        room_depth_m=(5.0, 7.5),
+        glass_face_p=0.5,
+        room_width_m=(9.0, 18.0),
+        room_depth_m=(6.0, 11.0),
         small_room_kinds=(),
         small_room_m=((0.0, 0.0), (0.0, 0.0)),
         pictures_per_m=0.2,
@@ -269,7 +269,9 @@ SOURCES: dict[str, dict[str, str]] = {
         "corridor_p": "not used (no hall in the designed interiors)",
         "glass_face_p": "assumed: glass facades are frequent in the artist-made interiors; paper 4.2: Hypersim "
         "benefits most from larger radii, i.e. fewer usable walls within reach",
-        "room_width_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
+        "room_width_m": "paper 4.2 (Hypersim maps are larger, fewer walls within reach) and 4.3 (distance "
+        "threshold reached only at 4.2 m): large open interiors, up to 18 m, so that some starts have no "
+        "wall within d_opt + d_tol = 8 m",
         "room_depth_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
         "small_room_kinds": "not used (multi-room homes)",
         "small_room_m": "not used (multi-room homes)",

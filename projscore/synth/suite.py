@@ -3,7 +3,7 @@
 Each scene's seed comes from (config seed, profile, index) only, so a scene is
 the same whether it is made alone, in a suite, serially or in a worker
 process.  A scene folder is complete when its marker ``.synth_complete.json``
-(written last, atomically) matches the scene's seed and the generator config;
+(written last, atomically) matches the scene's seed, the generator version and the generator config;
 complete scenes are skipped on a rerun.
 """
 
@@ -20,7 +20,7 @@ from typing import Any
 from ..config import SynthConfig, config_hash
 from ..errors import ConfigError, ProjscoreError
 from ..io import read_json, write_json_atomic
-from .generator import PROFILES, generate_scene, scene_seed
+from .generator import GENERATOR_VERSION, PROFILES, generate_scene, scene_seed
 
 MARKER = ".synth_complete.json"
 DEFAULT_SUITE: dict[str, int] = {"hypersim": 8, "scannet": 12, "morphia": 7}
@@ -68,6 +68,7 @@ def _marker(job: SceneJob, cfg: SynthConfig) -> dict[str, Any]:
         "profile": job.profile,
         "scene_id": job.scene_id,
         "seed": job.seed,
+        "generator": GENERATOR_VERSION,
         "synth_config_hash": config_hash(cfg),
     }
 
