@@ -90,6 +90,8 @@ class Realism:
     """Probability that the scan holds (patches of) the ceiling."""
     occluded_wall_gap_m: float
     """Wall behind furniture standing within this distance of it is not in the scan (0 = seen through)."""
+    camera_sweep_turns: float
+    """Rendered profiles: turns the camera's heading sweeps along a room's trajectory (1.25 sees every wall)."""
 
 
 REALISM: dict[str, Realism] = {
@@ -129,6 +131,7 @@ REALISM: dict[str, Realism] = {
         floor_hole_radius_m=(0.15, 0.45),
         ceiling_kept_p=0.55,
         occluded_wall_gap_m=0.15,
+        camera_sweep_turns=1.25,
     ),
     "morphia": Realism(
         room_kinds=(),
@@ -159,13 +162,14 @@ REALISM: dict[str, Realism] = {
         floor_hole_radius_m=(0.15, 0.4),
         ceiling_kept_p=0.4,
         occluded_wall_gap_m=0.15,
+        camera_sweep_turns=1.25,
     ),
     "hypersim": Realism(
         room_kinds=(("dining", 1.0), ("office", 1.0), ("kitchen", 1.0), ("bedroom", 1.0)),
         corridor_p=0.0,
-        glass_face_p=0.5,
-        room_width_m=(9.0, 18.0),
-        room_depth_m=(6.0, 11.0),
+        glass_face_p=0.6,
+        room_width_m=(10.0, 24.0),
+        room_depth_m=(6.0, 12.0),
         small_room_kinds=(),
         small_room_m=((0.0, 0.0), (0.0, 0.0)),
         pictures_per_m=0.2,
@@ -189,6 +193,7 @@ REALISM: dict[str, Realism] = {
         floor_hole_radius_m=(0.0, 0.0),
         ceiling_kept_p=1.0,
         occluded_wall_gap_m=0.0,
+        camera_sweep_turns=0.4,
     ),
 }
 """The realism model of each profile."""
@@ -231,6 +236,7 @@ SOURCES: dict[str, dict[str, str]] = {
         "floor_hole_radius_m": "as the existing scan model (hand-held scan holes of 0.15-0.45 m)",
         "ceiling_kept_p": _MEASURED + ": 6 of 11 scans hold ceiling points",
         "occluded_wall_gap_m": "physical: a hand-held scanner does not see the wall behind furniture",
+        "camera_sweep_turns": "not used (a scan, not rendered)",
     },
     "morphia": {
         "room_kinds": "apartment plan (living, bedroom, kitchen, dining, hall, office)",
@@ -262,6 +268,7 @@ SOURCES: dict[str, dict[str, str]] = {
         "floor_hole_radius_m": "assumed",
         "ceiling_kept_p": "as before this model (sparse ceilings of RGB-D maps)",
         "occluded_wall_gap_m": "physical: the scanner does not see the wall behind furniture",
+        "camera_sweep_turns": "not used (a scan, not rendered)",
     },
     "hypersim": {
         "room_kinds": "designed interiors: a living room with 1-2 of dining, office, kitchen, bedroom "
@@ -270,7 +277,7 @@ SOURCES: dict[str, dict[str, str]] = {
         "glass_face_p": "assumed: glass facades are frequent in the artist-made interiors; paper 4.2: Hypersim "
         "benefits most from larger radii, i.e. fewer usable walls within reach",
         "room_width_m": "paper 4.2 (Hypersim maps are larger, fewer walls within reach) and 4.3 (distance "
-        "threshold reached only at 4.2 m): large open interiors, up to 18 m, so that some starts have no "
+        "threshold reached only at 4.2 m): large open interiors (halls, lofts, offices), up to 24 m long, so that some starts have no "
         "wall within d_opt + d_tol = 8 m",
         "room_depth_m": "Roberts et al. 2021 and paper 4.2: large designed interiors",
         "small_room_kinds": "not used (multi-room homes)",
@@ -296,6 +303,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "floor_hole_radius_m": "rendered: complete",
         "ceiling_kept_p": "rendered: complete",
         "occluded_wall_gap_m": "rendered: what the cameras do not see is missing already",
+        "camera_sweep_turns": "Roberts et al. 2021: camera trajectories are made to look at the salient parts "
+        "of a scene, not to cover it, so a map from them misses walls; paper 4.2: fewer walls within reach",
     },
 }
 """Where each parameter value of :data:`REALISM` comes from, per profile."""

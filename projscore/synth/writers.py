@@ -426,9 +426,13 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
 
 
 def camera_trajectories(
-    scene: SceneDescription, rng: np.random.Generator, frames: int, height_m: float = 1.5
+    scene: SceneDescription,
+    rng: np.random.Generator,
+    frames: int,
+    height_m: float = 1.5,
+    sweep_turns: float = 1.25,
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """One trajectory per room: positions in free space at ``height_m``, yaw sweeping a full turn."""
+    """One trajectory per room: positions in free space at ``height_m``, yaw sweeping ``sweep_turns`` turns."""
     positions, yaws = [], []
     res = 0.1
     for room in scene.rooms:
@@ -473,7 +477,7 @@ def camera_trajectories(
         snap = cKDTree(free).query(xy)[1]
         xy = free[snap]  # stay in free space even where the straight path would not
         pos = np.column_stack([xy, np.full(frames, height_m)])
-        yaw = rng.uniform(0, 2 * math.pi) + np.linspace(0, 2 * math.pi * 1.25, frames)
+        yaw = rng.uniform(0, 2 * math.pi) + np.linspace(0, 2 * math.pi * sweep_turns, frames)
         positions.append(pos)
         yaws.append(np.mod(yaw, 2 * math.pi))
     return positions, yaws
@@ -486,7 +490,8 @@ def write_hypersim_scene_files(scene: SceneDescription, root: Path, cfg: SynthCo
     rng = np.random.default_rng(scene.seed + 3)
     out = Path(root) / scene.scene_id
     sm: SceneMesh = build_mesh(scene)
-    pos, yaw = camera_trajectories(scene, rng, cfg.frames_per_camera)
+    sweep = REALISM["hypersim"].camera_sweep_turns if scene.profile == "hypersim" else 1.25
+    pos, yaw = camera_trajectories(scene, rng, cfg.frames_per_camera, sweep_turns=sweep)
     write_hypersim_scene(
         out,
         sm.mesh,
