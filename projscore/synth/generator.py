@@ -896,8 +896,8 @@ class _Builder:
     def glaze(self, room: int, faces: set[int] | None = None) -> None:
         """Glass from near the floor to near the ceiling in every gap between the outer faces' openings.
 
-        Panes are 0.4-2.5 m wide with 0.3 m mullions, so no stretch of wall 0.67 m wide (the width of
-        the smallest successful image) is left beside them.
+        Panes are 0.4-2.5 m wide with 0.5 m piers between them, so no stretch of wall 0.67 m wide (the
+        width of the smallest successful image) is left beside them.
         """
         rng = self.rng
         z0 = round(rng.uniform(0.05, 0.3), 2)
@@ -907,16 +907,17 @@ class _Builder:
             if not f.exterior or (faces is not None and f.id not in faces):
                 continue
             taken = sorted((u0, u1) for _, u0, u1 in self._openings_on(f))
-            edges = [(-gap + 0.0, 0.0)] + taken + [(f.length_m, f.length_m + gap)]
+            # 0.3 m corner piers: a pane's reveal stays more than two voxels off the next face's plane.
+            edges = [(0.0, 0.3 - gap)] + taken + [(f.length_m - 0.3 + gap, f.length_m)]
             for (_, a), (b, _) in zip(edges[:-1], edges[1:]):
                 lo, hi = a + gap, b - gap
                 span = hi - lo
                 if span < 0.4:
                     continue
-                n = max(1, math.ceil((span + 0.3) / 2.8))
-                w = (span - 0.3 * (n - 1)) / n
+                n = max(1, math.ceil((span + 0.5) / 3.0))
+                w = (span - 0.5 * (n - 1)) / n
                 for k in range(n):
-                    u = lo + k * (w + 0.3) + w / 2
+                    u = lo + k * (w + 0.5) + w / 2
                     self.add_opening(
                         "window", f, round(u, 4), math.floor(w * 1000) / 1000, z0, z1, leaf=False
                     )
