@@ -207,7 +207,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "scans): 4 bedroom (scene0000, 0006 x 3), 2 lounge (0001, 0002), 1 kitchen (0003), 1 meeting room "
         "with a glass wall (0004: 726 wall points, 10640 window points, no usable wall), 2 office "
         "(0005 x 2), 1 storage room (0007)",
-        "room_width_m": _MEASURED + ": room extents 2.2 x 5.8 to 7.0 x 7.2 m, observed floor 4.8-30 m²",
+        "room_width_m": _MEASURED
+        + ": room extents 2.2 x 5.8 to 7.0 x 7.2 m (and 4.7 x 10.0 m), observed floor 4.8-30 m²",
         "room_depth_m": _MEASURED + " (as room_width_m)",
         "small_room_kinds": _MEASURED + ": the kitchen and the storage room are the smallest rooms",
         "small_room_m": _MEASURED + ": kitchen scene0003 4.8 x 3.6 m with 6.5 m² of floor seen, storage "
@@ -217,7 +218,8 @@ SOURCES: dict[str, dict[str, str]] = {
         "mirrors_per_m": _MEASURED + ": 4 mirrors / 145.4 m",
         "closet_doors_per_m": _MEASURED + ": 24 doors less one entrance per scan (11) / 145.4 m",
         "wall_shelves_per_m": _MEASURED + ": 2 shelves, 19 cabinets / 145.4 m (the wall-hung share assumed)",
-        "curtain_p": _MEASURED + ": 11 curtains at 6 windows (two panels each)",
+        "curtain_p": "derived from the real scans: 11 curtain instances and 6 windows (many curtains hang where "
+        "the window itself is not labelled); 0.6 assumed",
         "blinds_p": _MEASURED + ": 1 blind at 6 windows",
         "radiator_p": "assumed: radiators under windows are common in the scanned homes (otherfurniture "
         "under windows in scene0000)",
@@ -231,7 +233,7 @@ SOURCES: dict[str, dict[str, str]] = {
         "wall_cut_top_m": _MEASURED + ": those tops lie between 0.9 and 1.65 m",
         "unscanned_per_m": _MEASURED + ": 13 % of 0.2 m wall stretches have no wall points in the "
         "0.5-2.0 m band; about half of it is behind furniture (occluded_wall_gap_m), the rest unscanned",
-        "unscanned_length_m": _MEASURED + ": gaps in the wall points of 0.4-1.5 m",
+        "unscanned_length_m": "assumed: a stretch the operator did not sweep, 0.4-1.5 m (not measured)",
         "floor_holes_per_m2": "calibrated: reachable share of the observed floor 0.21 (0.05-0.44) in the real scans",
         "floor_hole_radius_m": "as the existing scan model (hand-held scan holes of 0.15-0.45 m)",
         "ceiling_kept_p": _MEASURED + ": 6 of 11 scans hold ceiling points",
