@@ -52,6 +52,9 @@ def test_defects_are_blocked_exactly_and_round_trip(tmp_path: Path) -> None:
     doc, masks = read_ground_truth(tmp_path)
     reasons = {b["reason"] for w in doc["walls"] for b in w["blocked"]}
     assert {"wall_cut", "unscanned_wall"} <= reasons
+    holes = [x for x in doc["scan_defects"] if x["kind"] == "floor_hole"]
+    assert holes == [{"kind": "floor_hole", "center_xy": [1.0, 1.0], "radius_m": 0.3}]
+    assert len(doc["scan_defects"]) == 3
     np.testing.assert_array_equal(masks[doc["walls"][0]["mask_key"]], after[0].mask)
     bad = dataclasses.replace(scene, defects=(ScanDefect("wall_cut", 9, 0.0, 1.0, 2.0, 2.5),))
     with pytest.raises(Exception, match="face 9"):

@@ -148,6 +148,13 @@ def truth_document(
         "resolution_m": RESOLUTION_M,
         "clearance_m": clearance_m,
         "walls": walls,
+        # What the scan misses: wall stretches and cuts (also blocked in the wall masks above) and floor holes.
+        "scan_defects": [
+            {"kind": x.kind, "face": x.face, "u0_m": x.u0_m, "u1_m": x.u1_m, "z0_m": x.z0_m, "z1_m": x.z1_m}
+            if x.kind != "floor_hole"
+            else {"kind": x.kind, "center_xy": [float(v) for v in x.center_xy], "radius_m": x.radius_m}
+            for x in scene.defects
+        ],
     }
     return doc, masks
 
