@@ -361,9 +361,10 @@ class _Builder:
             p_chamfer, p_niche = (0.0, 0.0) if kind == "glazed" else (0.15, 0.1)
         elif self.profile == "morphia":
             self.height = round(rng.uniform(2.45, 2.7), 2)
-            area = rng.uniform(50.0, 92.0)
-            w = round(rng.uniform(7.0, 11.0), 2)
-            d = round(max(5.0, area / w), 2)
+            real = REALISM["morphia"]
+            area = rng.uniform(50.0, 92.0)  # paper section 4: 45-95 m² homes
+            w = round(rng.uniform(*real.room_width_m), 2)
+            d = round(max(real.room_depth_m[0], area / w), 2)
             n = int(rng.integers(3, 6))
             rects = _split(rng, 0.0, 0.0, w, d, n)
             if rng.random() < REALISM["morphia"].corridor_p:

@@ -46,7 +46,8 @@ class Realism:
     room_width_m: tuple[float, float]
     """Range of the (single) room's longer side, metres (multi-room profiles: the home's)."""
     room_depth_m: tuple[float, float]
-    """Range of the shorter side, metres."""
+    """Range of the shorter side, metres (MORPHIA: the home's depth is its 50-92 m² area over its width,
+    at least the lower bound)."""
     small_room_kinds: tuple[str, ...]
     """Single-room profiles: kinds whose rooms are small (kitchens, storage rooms)."""
     small_room_m: tuple[tuple[float, float], tuple[float, float]]
