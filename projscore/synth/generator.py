@@ -10,6 +10,17 @@ against walls (sofas, cabinets, beds, desks, wardrobes, shelves), on walls
 (tables, chairs, armchairs, plants, lamps), without overlaps.  All geometry is
 rounded to 0.1 mm so the JSON description is exactly what the mesh and the
 ground truth are built from.
+
+The realism model of each profile (:data:`.profiles.REALISM`, every value with
+its source) adds what makes real homes hard: pictures, TVs, mirrors and wall
+shelves at measured rates per metre of wall, closet doors, door frames,
+curtains, blinds, radiators and sills at windows, wall cabinets above kitchen
+counters, clutter on low furniture and on the floor, room kinds in measured
+proportions (including glass-walled rooms with no usable wall), small kitchens
+and storage rooms, halls in apartments, glass faces in designed interiors, and
+the scan defects (:class:`.scene.ScanDefect`: walls cut below the ceiling,
+unscanned wall stretches, floor holes) that the writers cut out of the scan and
+the ground truth marks as blocked.
 """
 
 from __future__ import annotations
@@ -21,9 +32,13 @@ import numpy as np
 
 from ..errors import ConfigError
 from .ground_truth import CLEARANCE_M
-from .scene import Opening, Room, SceneDescription, SceneObject, WallFace
+from .profiles import REALISM
+from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
+GENERATOR_VERSION = 2
+"""Bumped when the same seed and config make different homes (2: the realism model of profiles.py),
+so that scene folders made by an older generator are made again instead of skipped as complete."""
 
 _R = 4  # decimals kept for coordinates (0.1 mm)
 
@@ -156,7 +171,7 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("coffee_table", 0, 1), ("armchair", 1, 2), ("plant", 1, 2), ("lamp", 1, 1)],
     ),
     "kitchen": (
-        [("counter", 1, 2), ("refrigerator", 1, 1), ("cabinet", 0, 1)],
+        [("counter", 3, 6), ("refrigerator", 1, 1), ("wardrobe", 0, 1), ("cabinet", 0, 1)],
         [("picture", 0, 2)],
         [("table", 0, 1), ("chair", 0, 2), ("plant", 0, 1)],
     ),
@@ -169,6 +184,17 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("cabinet", 0, 1), ("shelves", 0, 1)],
         [("mirror", 0, 1), ("picture", 0, 2)],
         [("plant", 0, 1)],
+    ),
+    # A meeting room whose outer walls are glass (openings_layout glazes them).
+    "glazed": (
+        [("cabinet", 0, 1)],
+        [],
+        [("table", 1, 1), ("chair", 3, 6), ("plant", 0, 1)],
+    ),
+    "storage": (
+        [("shelves", 2, 4), ("cabinet", 1, 2), ("bookshelf", 0, 2), ("wardrobe", 0, 1)],
+        [],
+        [("box", 2, 4), ("bag", 0, 2)],
     ),
 }
 
@@ -210,6 +236,23 @@ def _split(rng: np.random.Generator, x0: float, y0: float, x1: float, y1: float,
         b = (cut, r[1], r[2], r[3]) if vertical else (r[0], cut, r[2], r[3])
         rects[i : i + 1] = [a, b]
     return rects
+
+
+def _cut_corridor(rng: np.random.Generator, rects: list[tuple]) -> list[tuple]:
+    """Cut a hall 1.1-1.5 m wide off the long side of the largest room (an apartment's corridor)."""
+    areas = [(r[2] - r[0]) * (r[3] - r[1]) for r in rects]
+    i = int(np.argmax(areas))
+    x0, y0, x1, y1 = rects[i]
+    width = round(rng.uniform(1.1, 1.5), 2)
+    if x1 - x0 >= y1 - y0:  # long side along x: the hall is a strip at the bottom
+        if y1 - y0 < width + 2.8:
+            return rects
+        hall, rest = (x0, y0, x1, round(y0 + width, 2)), (x0, round(y0 + width, 2), x1, y1)
+    else:
+        if x1 - x0 < width + 2.8:
+            return rects
+        hall, rest = (x0, y0, round(x0 + width, 2), y1), (round(x0 + width, 2), y0, x1, y1)
+    return rects[:i] + [rest, hall] + rects[i + 1 :]
 
 
 def _shared_edges(a: tuple, b: tuple) -> tuple[np.ndarray, np.ndarray] | None:
@@ -291,6 +334,8 @@ class _Builder:
         self.room_polys: dict[int, np.ndarray] = {}
         self.reserved: list[tuple[int, float, float, float]] = []  # (face id, u0, u1, depth) kept free
         self.height = 2.6
+        self.realism = REALISM[profile] if profile in REALISM else None
+        self.defects: list[ScanDefect] = []
 
     def instance(self) -> int:
         i = self.next_instance
@@ -302,29 +347,53 @@ class _Builder:
     def layout(self) -> list[_RoomPlan]:
         rng = self.rng
         if self.profile == "scannet":
-            self.height = round(rng.uniform(2.4, 2.8), 2)
-            w, d = round(rng.uniform(3.2, 6.0), 2), round(rng.uniform(2.8, 5.0), 2)
+            real = REALISM["scannet"]
+            kind = _draw_kind(rng, real.room_kinds)  # the first draw: scene_seed stratifies it
+            self.height = round(rng.uniform(2.2, 2.9), 2)
+            sides = (
+                real.small_room_m if kind in real.small_room_kinds else (real.room_width_m, real.room_depth_m)
+            )
+            w, d = round(rng.uniform(*sides[0]), 2), round(rng.uniform(*sides[1]), 2)
             rects = [(0.0, 0.0, w, d)]
-            kinds = [str(rng.choice(["bedroom", "office", "living", "single_bedroom"]))]
-            p_chamfer, p_niche = 0.4, 0.35
+            if kind == "bedroom" and rng.random() < 0.5:
+                kind = "single_bedroom"
+            kinds = [kind]
+            p_chamfer, p_niche = (0.0, 0.0) if kind == "glazed" else (0.15, 0.1)
         elif self.profile == "morphia":
             self.height = round(rng.uniform(2.45, 2.7), 2)
-            area = rng.uniform(50.0, 92.0)
-            w = round(rng.uniform(7.0, 11.0), 2)
-            d = round(max(5.0, area / w), 2)
+            real = REALISM["morphia"]
+            area = rng.uniform(50.0, 92.0)  # paper section 4: 45-95 m² homes
+            w = round(rng.uniform(*real.room_width_m), 2)
+            d = round(max(real.room_depth_m[0], area / w), 2)
             n = int(rng.integers(3, 6))
             rects = _split(rng, 0.0, 0.0, w, d, n)
+            if rng.random() < REALISM["morphia"].corridor_p:
+                rects = _cut_corridor(rng, rects)
             order = np.argsort([-(r[2] - r[0]) * (r[3] - r[1]) for r in rects], kind="stable")
             names = ["living", "bedroom", "kitchen", "dining", "hall", "office"]
             kinds = [""] * len(rects)
-            for rank, i in enumerate(order):
+            narrow = [min(r[2] - r[0], r[3] - r[1]) < 1.8 for r in rects]
+            rank = 0
+            for i in order:
+                if narrow[i]:
+                    kinds[i] = "hall"
+                    continue
                 kinds[i] = names[rank] if rank < len(names) else "hall"
+                rank += 1
             p_chamfer, p_niche = 0.25, 0.3
         elif self.profile == "hypersim":
+            real = REALISM["hypersim"]
             self.height = round(rng.uniform(2.8, 3.2), 2)
-            w, d = round(rng.uniform(7.0, 10.5), 2), round(rng.uniform(5.0, 7.5), 2)
-            rects = _split(rng, 0.0, 0.0, w, d, int(rng.integers(1, 3)))
-            kinds = ["living"] + ["dining" if rng.random() < 0.5 else "office" for _ in rects[1:]]
+            w, d = round(rng.uniform(*real.room_width_m), 2), round(rng.uniform(*real.room_depth_m), 2)
+            rects = _split(rng, 0.0, 0.0, w, d, int(rng.integers(2, 4)))
+            order = np.argsort([-(r[2] - r[0]) * (r[3] - r[1]) for r in rects], kind="stable")
+            names = [k for k, _ in real.room_kinds]
+            weights = np.array([v for _, v in real.room_kinds], dtype=np.float64)
+            kinds = [""] * len(rects)
+            for rank, i in enumerate(order):
+                kinds[i] = (
+                    "living" if rank == 0 else names[int(rng.choice(len(names), p=weights / weights.sum()))]
+                )
             p_chamfer, p_niche = 0.5, 0.5
         else:
             raise ConfigError(f"unknown synthetic profile '{self.profile}'; known: {', '.join(PROFILES)}")
@@ -431,10 +500,13 @@ class _Builder:
                 )
             )  # fmt: skip
         elif leaf:
+            # A closed door sits 0.02 m behind the face it opens from and fills the slab behind it, so
+            # the reveal shows only those 2 cm from that room (a real door leaf and its frame).
+            c_leaf = center - n * 0.01
             self.objects.append(
                 SceneObject(
-                    inst, 8, "door", "door_leaf", (float(center[0]), float(center[1]), _r(z1 / 2)),
-                    (_r(width - 0.01), 0.04, _r(z1 - 0.01)), _r(yaw), face.room, face.id,
+                    inst, 8, "door", "door_leaf", (_r(c_leaf[0]), _r(c_leaf[1]), _r(z1 / 2)),
+                    (_r(width - 0.01), _r(face.thickness_m - 0.02), _r(z1 - 0.01)), _r(yaw), face.room, face.id,
                 )
             )  # fmt: skip
         for f in faces:
@@ -467,7 +539,7 @@ class _Builder:
             a, b = seg
             length = float(np.linalg.norm(b - a))
             direction = (b - a) / length
-            wide = self.profile == "hypersim" and rng.random() < 0.7
+            wide = self.profile == "hypersim" and rng.random() < 0.7 and length - 0.8 >= 1.6
             width = (
                 round(rng.uniform(1.6, min(3.0, length - 0.8)), 2)
                 if wide
@@ -491,9 +563,16 @@ class _Builder:
                     break
         # The entrance: a closed door in an outer wall.
         self._place_on_exterior(kind="door", count=1, width=(0.85, 1.0), z=(0.0, 2.05))
-        n_win = {"scannet": (1, 3), "morphia": (1, 3), "hypersim": (2, 4)}[self.profile]
         for rid in range(len(self.rooms)):
-            for _ in range(int(rng.integers(n_win[0], n_win[1] + 1))):
+            if self.rooms[rid].kind == "glazed":
+                self.glaze(rid)
+                continue
+            p_glass = self.realism.glass_face_p
+            if p_glass > 0:
+                outer = [f.id for f in self._room_faces(rid) if f.exterior and f.length_m >= 1.0]
+                self.glaze(rid, {i for i in outer if rng.random() < p_glass})
+            outer_m = sum(f.length_m for f in self._room_faces(rid) if f.exterior)
+            for _ in range(self._count(self.realism.windows_per_m, outer_m)):
                 self._place_on_exterior("window", 1, (0.8, 1.8), (0.8, 2.15), room=rid)
 
     def _face_near(self, room: int, center_line_pt: np.ndarray) -> WallFace | None:
@@ -647,7 +726,9 @@ class _Builder:
         )
         return tmp.openings_on(face)
 
-    def place_mounted(self, item: Item, room: int, tries: int = 40) -> bool:
+    def place_mounted(
+        self, item: Item, room: int, tries: int = 40, z_center: tuple[float, float] | None = None
+    ) -> bool:
         rng = self.rng
         faces = [f for f in self.faces if f.room == room and f.length_m >= item.w[0] + 0.3]
         if not faces:
@@ -660,7 +741,10 @@ class _Builder:
             if w > f.length_m - 0.25:
                 continue
             u = rng.uniform(w / 2 + 0.1, f.length_m - w / 2 - 0.1)
-            zc = rng.uniform(1.2, 1.75) if item.name != "whiteboard" else rng.uniform(1.35, 1.6)
+            if z_center is not None:
+                zc = rng.uniform(*z_center)
+            else:
+                zc = rng.uniform(1.2, 1.75) if item.name != "whiteboard" else rng.uniform(1.35, 1.6)
             z0 = round(max(0.9, zc - h / 2), 2)
             if z0 + h > self.height - 0.1:
                 continue
@@ -681,7 +765,7 @@ class _Builder:
         item = Item("curtain", 16, "box", (0.3, 0.5), (0.06, 0.1), (1.0, 1.0))
         for f in [f for f in self.faces if f.room == room]:
             for op, u0, u1 in self._openings_on(f):
-                if op.kind != "window" or rng.random() > 0.5:
+                if op.kind != "window" or rng.random() > self.realism.curtain_p:
                     continue
                 w = round(rng.uniform(*item.w), 2)
                 dep = round(rng.uniform(*item.d), 2)
@@ -761,6 +845,8 @@ class _Builder:
         self.curtains(room.id)
         for key, lo, hi in mounted:
             n = int(rng.integers(lo, hi + 1))
+            if self.profile == "scannet" and key != "whiteboard":
+                continue  # pictures, TVs and mirrors come at the measured rates (wall_hung)
             if key in ("picture", "poster"):
                 n = int(round(n * scale)) + (2 if big else 0)
             for _ in range(n):
@@ -795,6 +881,201 @@ class _Builder:
                 for _ in range(int(rng.integers(2, 5))):
                     self.place_free(_FREE_ITEMS["chair"], room.id, near=table)
 
+    # -------------------------------------------------------------- realism (profiles.REALISM)
+
+    def _count(self, rate: float, amount: float) -> int:
+        """A count with mean ``rate * amount`` (stochastic rounding)."""
+        x = rate * amount
+        return int(math.floor(x + self.rng.random())) if x > 0 else 0
+
+    def _room_faces(self, room: int) -> list[WallFace]:
+        return [f for f in self.faces if f.room == room]
+
+    def _wall_length(self, room: int) -> float:
+        return float(sum(f.length_m for f in self._room_faces(room)))
+
+    def glaze(self, room: int, faces: set[int] | None = None) -> None:
+        """Glass from near the floor to near the ceiling in every gap between the outer faces' openings.
+
+        Panes are 0.4-2.5 m wide with 0.5 m piers between them, so no stretch of wall 0.67 m wide (the
+        width of the smallest successful image) is left beside them.
+        """
+        rng = self.rng
+        z0 = round(rng.uniform(0.05, 0.3), 2)
+        z1 = round(self.height - rng.uniform(0.05, 0.15), 2)
+        gap = 0.151  # just over the 0.15 m that add_opening keeps between openings and face ends
+        for f in self._room_faces(room):
+            if not f.exterior or (faces is not None and f.id not in faces):
+                continue
+            taken = sorted((u0, u1) for _, u0, u1 in self._openings_on(f))
+            # 0.3 m corner piers: a pane's reveal stays more than two voxels off the next face's plane.
+            edges = [(0.0, 0.3 - gap)] + taken + [(f.length_m - 0.3 + gap, f.length_m)]
+            for (_, a), (b, _) in zip(edges[:-1], edges[1:]):
+                lo, hi = a + gap, b - gap
+                span = hi - lo
+                if span < 0.4:
+                    continue
+                n = max(1, math.ceil((span + 0.5) / 3.0))
+                w = (span - 0.5 * (n - 1)) / n
+                for k in range(n):
+                    u = lo + k * (w + 0.5) + w / 2
+                    self.add_opening(
+                        "window", f, round(u, 4), math.floor(w * 1000) / 1000, z0, z1, leaf=False
+                    )
+
+    def closet_doors(self, room: int) -> None:
+        """Closed doors (closets, other rooms) in the room's walls, at ``closet_doors_per_m``."""
+        rng = self.rng
+        n = self._count(self.realism.closet_doors_per_m, self._wall_length(room))
+        faces = [f for f in self._room_faces(room) if f.length_m >= 1.3]
+        for _ in range(n * 5):
+            if n <= 0 or not faces:
+                return
+            f = faces[int(rng.integers(len(faces)))]
+            w = round(rng.uniform(0.6, 0.9), 2)
+            u = rng.uniform(0.2 + w / 2, f.length_m - 0.2 - w / 2)
+            top = round(min(self.height - 0.2, rng.uniform(2.0, 2.1)), 2)
+            if self.add_opening("door", f, u, w, 0.0, top, leaf=True) is not None:
+                n -= 1
+
+    def door_frames(self, room: int) -> None:
+        """Casings 0.07 m wide and 0.02 m proud around every door and doorway of the room's faces."""
+        item = Item("door frame", 8, "box", (0.07, 0.07), (0.02, 0.02), (0.07, 0.07))
+        for f in self._room_faces(room):
+            yaw = math.atan2(f.direction[1], f.direction[0])
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind == "window" or self.rng.random() >= self.realism.door_frame_p:
+                    continue
+                top = min(op.z1_m + 0.07, self.height)
+                parts = [(u0 - 0.035, 0.07, 0.0, top), (u1 + 0.035, 0.07, 0.0, top)]
+                if top > op.z1_m + 1e-6:
+                    parts.append(((u0 + u1) / 2, u1 - u0, op.z1_m, top - op.z1_m))
+                for uc, w, z0, h in parts:
+                    if uc - w / 2 < 0.001 or uc + w / 2 > f.length_m - 0.001:
+                        continue
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.011
+                    self._add(item, c, z0, (w, 0.02, h), yaw, room, f.id)
+
+    def window_furniture(self, room: int) -> None:
+        """Radiators under, sills at and blinds in front of the room's windows."""
+        rng, real = self.rng, self.realism
+        for f in self._room_faces(room):
+            yaw = math.atan2(f.direction[1], f.direction[0])
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind != "window":
+                    continue
+                uc, w = (u0 + u1) / 2, u1 - u0
+                if op.z0_m > 0.3 and rng.random() < real.sill_p:
+                    dep = round(rng.uniform(0.15, 0.25), 3)
+                    ws = min(w + 0.1, 2 * min(uc, f.length_m - uc))
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * (dep / 2)
+                    self._add(Item("sill", 38, "box", (1, 1), (1, 1), (1, 1)), c, op.z0_m - 0.03,
+                              (ws, dep, 0.03), yaw, room, f.id)  # fmt: skip
+                if op.z0_m > 0.5 and rng.random() < real.radiator_p:
+                    dep = round(rng.uniform(0.08, 0.12), 3)
+                    top = round(min(op.z0_m - 0.08, rng.uniform(0.6, 0.75)), 2)
+                    wr = round(min(w, rng.uniform(0.6, 1.6)), 2)
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * (0.04 + dep / 2)
+                    fp = SceneObject(
+                        0, 1, "", "box", (c[0], c[1], 0.4), (wr, dep, 0.5), yaw, room
+                    ).footprint()
+                    if top > 0.35 and self._free_for(fp, room):
+                        self._add(Item("radiator", 39, "box", (1, 1), (1, 1), (1, 1)), c, 0.12,
+                                  (wr, dep, top - 0.12), yaw, room, f.id)  # fmt: skip
+                if rng.random() < real.blinds_p:
+                    c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.04
+                    z1 = min(self.height - 0.02, op.z1_m + 0.1)
+                    z0 = max(op.z0_m, z1 - rng.uniform(0.4, 1.0) * (op.z1_m - op.z0_m))
+                    self._add(Item("blinds", 13, "box", (1, 1), (1, 1), (1, 1)), c, z0,
+                              (min(w + 0.1, 2 * min(uc, f.length_m - uc)), 0.03, z1 - z0), yaw, room, f.id)  # fmt: skip
+
+    def wall_cabinets(self, room: int) -> None:
+        """Kitchen wall cabinets above the counters, 1.45-1.6 m up, 0.6-0.75 m tall, 0.32 m deep."""
+        rng = self.rng
+        for o in [o for o in self.objects if o.room == room and o.name == "counter" and o.wall_face >= 0]:
+            f = self.faces[o.wall_face]
+            z0 = round(rng.uniform(1.45, 1.6), 2)
+            h = round(min(rng.uniform(0.6, 0.75), self.height - 0.05 - z0), 2)
+            rel = np.asarray(o.center[:2]) - np.asarray(f.p0)
+            uc = float(rel @ f.direction)
+            c = np.asarray(f.p0) + f.direction * uc + f.normal * 0.17
+            self._add(Item("wall cabinet", 3, "box", (1, 1), (1, 1), (1, 1)), c, z0,
+                      (o.size[0], 0.32, h), o.yaw_rad, room, f.id)  # fmt: skip
+
+    def wall_hung(self, room: int) -> None:
+        """Top up pictures, TVs and mirrors to their rates per metre of wall; add wall shelves."""
+        real = self.realism
+        length = self._wall_length(room)
+        targets = (
+            ("picture", real.pictures_per_m, ("picture", "poster")),
+            ("television", real.televisions_per_m, ("television",)),
+            ("mirror", real.mirrors_per_m, ("mirror",)),
+        )
+        for key, rate, names in targets:
+            have = sum(o.room == room and o.name in names for o in self.objects)
+            for _ in range(max(0, self._count(rate, length) - have)):
+                self.place_mounted(_MOUNTED_ITEMS[key], room)
+        shelf = Item("wall shelf", 15, "shelves", (0.6, 1.2), (0.2, 0.3), (0.3, 0.45))
+        for _ in range(self._count(real.wall_shelves_per_m, length)):
+            self.place_mounted(shelf, room, z_center=(1.35, 1.9))
+
+    def clutter_on_furniture(self, room: int) -> None:
+        """Boxes, lamps, plants and stacks on the tops of low furniture standing against the walls."""
+        rng = self.rng
+        low = [
+            o for o in self.objects
+            if o.room == room and o.wall_face >= 0 and o.z_range[0] < 0.05 and 0.4 <= o.z_range[1] <= 1.25
+            and o.shape in ("box", "table") and o.nyu40 not in (8, 9, 38, 39)
+        ]  # fmt: skip
+        kinds = (("box", 29, "box"), ("lamp", 35, "lamp"), ("plant", 40, "plant"), ("stack", 40, "box"))
+        for o in low:
+            n = self._count(self.realism.clutter_on_furniture_per_m, o.size[0])
+            used: list[tuple[float, float]] = []
+            for _ in range(n):
+                name, nyu, shape = kinds[int(rng.integers(len(kinds)))]
+                w = round(rng.uniform(0.15, min(0.5, o.size[0])), 3)
+                d = round(rng.uniform(0.12, min(0.4, o.size[1])), 3)
+                h = round(rng.uniform(0.12, 0.6), 3)
+                lx = rng.uniform(-o.size[0] / 2 + w / 2, o.size[0] / 2 - w / 2)
+                if any(a < lx + w / 2 and lx - w / 2 < b for a, b in used):
+                    continue
+                used.append((lx - w / 2, lx + w / 2))
+                ly = -o.size[1] / 2 + d / 2 + 0.02  # against the wall side of the top
+                c, s_ = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+                centre = np.asarray(o.center[:2]) + np.array([c * lx - s_ * ly, s_ * lx + c * ly])
+                self._add(Item(name, nyu, shape, (1, 1), (1, 1), (1, 1)), centre, o.z_range[1],
+                          (w, d, h), o.yaw_rad, room, o.wall_face)  # fmt: skip
+
+    def floor_clutter(self, room: Room) -> None:
+        for _ in range(self._count(self.realism.floor_clutter_per_m2, room.area_m2())):
+            key = "box" if self.rng.random() < 0.6 else "bag"
+            self.place_free(_FREE_ITEMS[key], room.id)
+
+    def scan_defects(self) -> None:
+        """What the profile's scan misses: faces cut below the ceiling, unscanned stretches, floor holes."""
+        rng, real = self.rng, self.realism
+        for f in self.faces:
+            glazed = self.rooms[f.room].kind == "glazed"
+            if glazed or rng.random() < real.wall_cut_share:
+                lo, hi = (0.9, 1.1) if glazed else real.wall_cut_top_m
+                top = round(rng.uniform(lo, hi), 2)
+                if top < f.z_max_m:
+                    self.defects.append(ScanDefect("wall_cut", f.id, 0.0, _r(f.length_m), top, f.z_max_m))
+            for _ in range(self._count(real.unscanned_per_m, f.length_m)):
+                length = min(f.length_m, rng.uniform(*real.unscanned_length_m))
+                u0 = round(rng.uniform(0.0, f.length_m - length), 2)
+                u1 = round(min(f.length_m, u0 + length), 2)
+                if u1 > u0:
+                    self.defects.append(ScanDefect("unscanned_wall", f.id, u0, u1, f.z_min_m, f.z_max_m))
+        for room in self.rooms:
+            poly = np.asarray(room.polygon)
+            lo, hi = poly.min(0), poly.max(0)
+            for _ in range(self._count(real.floor_holes_per_m2, room.area_m2())):
+                c = rng.uniform(lo, hi)
+                if point_in_polygon(c[None], poly)[0]:
+                    r = round(rng.uniform(*real.floor_hole_radius_m), 2)
+                    self.defects.append(ScanDefect("floor_hole", center_xy=(_r(c[0]), _r(c[1])), radius_m=r))
+
     # -------------------------------------------------------------- result
 
     def build(self) -> SceneDescription:
@@ -802,8 +1083,19 @@ class _Builder:
         self.build_rooms(plans)
         self.openings_layout(plans)
         for room in self.rooms:
+            if room.kind != "glazed":
+                self.closet_doors(room.id)
+        for room in self.rooms:
+            self.door_frames(room.id)
+            self.window_furniture(room.id)
             self.furnish(room)
             self.furnish_extra(room)
+            if room.kind == "kitchen":
+                self.wall_cabinets(room.id)
+            self.wall_hung(room.id)
+            self.clutter_on_furniture(room.id)
+            self.floor_clutter(room)
+        self.scan_defects()
         scene = SceneDescription(
             scene_id=self.scene_id,
             profile=self.profile,
@@ -814,6 +1106,7 @@ class _Builder:
             openings=tuple(self.openings),
             objects=tuple(self.objects),
             meta={"wall_thickness_exterior_m": self.t_ext, "wall_thickness_interior_m": self.t_int},
+            defects=tuple(self.defects),
         )
         scene.validate()
         return scene
@@ -826,7 +1119,46 @@ def generate_scene(profile: str, scene_id: str, seed: int) -> SceneDescription:
     return _Builder(profile, scene_id, seed).build()
 
 
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def _draw_kind(rng: np.random.Generator, kinds: tuple[tuple[str, float], ...]) -> str:
+    """A room kind drawn with the profile's weights (the first draw of a single-room scene's generator)."""
+    u = rng.random()
+    weights = np.array([w for _, w in kinds], dtype=np.float64)
+    cdf = np.cumsum(weights / weights.sum())
+    return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
+
+
+def _stratified_kind(seed: int, code: int, index: int, kinds: tuple[tuple[str, float], ...]) -> str:
+    """The kind of scene ``index`` in a stratified sample: u_i = frac(offset + i * golden ratio)."""
+    offset = float(np.random.default_rng([int(seed), code, 7]).random())
+    u = (offset + index * _GOLDEN) % 1.0
+    weights = np.array([w for _, w in kinds], dtype=np.float64)
+    cdf = np.cumsum(weights / weights.sum())
+    return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
+
+
 def scene_seed(seed: int, profile: str, index: int) -> int:
-    """The seed of scene ``index`` of a profile: independent of the order scenes are made in."""
+    """The seed of scene ``index`` of a profile: independent of the order scenes are made in.
+
+    For profiles with room kinds (``scannet``), the seed is the first of a seeded sequence of
+    candidates whose scene has the kind a stratified sample gives index ``index`` (a low-discrepancy
+    sequence over the kinds' weights), so any run of consecutive scenes holds the kinds in close to
+    the measured proportions: 12 scenes of a kind weighing 1/8 hold one or two of it, never none.
+    """
     code = PROFILES.index(profile) if profile in PROFILES else 99
-    return int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])
+    first = int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])
+    kinds = REALISM[profile].room_kinds if profile == "scannet" else ()
+    if not kinds:
+        return first
+    want = _stratified_kind(seed, code, index, kinds)
+    for attempt in range(1000):
+        cand = (
+            first
+            if attempt == 0
+            else int(np.random.SeedSequence([int(seed), code, int(index), attempt]).generate_state(1)[0])
+        )
+        if _draw_kind(np.random.default_rng(cand), kinds) == want:
+            return cand
+    return first

@@ -4,7 +4,7 @@ Each scene's seed comes from (config seed, profile, index) only, so a scene is
 the same whether it is made alone, in a suite, serially or in a worker
 process.  Many scenes run as the ``synth`` stage of the batch engine
 (:mod:`projscore.pipeline.stages.synth`), which also resumes: a scene whose
-files exist and were made with the same seed and generator config is skipped.
+files exist and were made with the same seed, generator version and generator config is skipped.
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ...config import Config
 from ...io.scene_folder import SceneFolder
+from ...synth.generator import GENERATOR_VERSION
 from ...synth.suite import SceneJob, make_scene
 from ..engine import DaskSession, StageReport, run_stage
 from ..stage import SceneTask, Stage
@@ -24,7 +25,7 @@ def synth_tasks(jobs: list[SceneJob], out: Path) -> list[SceneTask]:
             dataset=job.profile,
             scene_id=job.scene_id,
             scene_dir=SceneFolder(Path(out), job.profile, job.scene_id).dir,
-            params=(("index", job.index), ("seed", job.seed)),
+            params=(("index", job.index), ("seed", job.seed), ("generator", GENERATOR_VERSION)),
         )
         for job in jobs
     ]
