@@ -23,7 +23,7 @@ from projscore.synth.ground_truth import (
 )
 from projscore.synth.profiles import REALISM, SOURCES, Realism, parameter_rows
 from projscore.synth.scene import ScanDefect, SceneDescription
-from projscore.synth.suite import plan, run
+from projscore.synth.suite import make_scene, plan
 
 NOISELESS = dataclasses.replace(SMALL, scan_noise_scale=0.0, label_error_fraction=0.0)
 """Scan defects on, noise and label errors off: what is missing is exactly the defects."""
@@ -74,8 +74,7 @@ def _scene_with_defects(profile: str) -> tuple[int, SceneDescription]:
 def test_scan_misses_exactly_what_the_truth_marks(tmp_path: Path, profile: str) -> None:
     index, _ = _scene_with_defects(profile)
     job = plan(profile, index + 1, 0)[index]
-    rep = run([job], tmp_path, NOISELESS)
-    assert not rep.failed, rep.failed
+    make_scene(job, tmp_path, NOISELESS)
     adapter = get_adapter(profile)
     root = tmp_path / profile
     points = adapter.load(root, job.scene_id, Config())
