@@ -1,0 +1,45 @@
+"""``projscore export-scene``: the scene in 3D as one glTF binary (``.glb``), for any glTF viewer."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ._common import config_option, parse_xy, run_config, seed_option
+
+
+@click.command("export-scene")
+@click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
+@click.option("--scene", required=True, help="DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
+@click.option("--near", default=None, help="Also draw the best pose near X,Y (metres): robot, frustum, rectangle.")
+@click.option("--radius", type=float, default=None, help="With --near: search radius, m [config: query.radius_m].")
+@click.option(
+    "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
+)
+@click.option(
+    "--image", "image_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    help="Content image on the wall (default: the test pattern).",
+)
+@click.option("--ceiling/--no-ceiling", default=True, show_default=True, help="Include the ceiling cells.")
+@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path), help="The .glb file.")
+@config_option
+@seed_option
+def command(run_dir, scene, near, radius, method, image_path, ceiling, out_path, config_path, seed) -> None:
+    """Write map cells, walls, floor layers, heat map and (with --near) a pose to a .glb file."""
+    from ..viewer.content import load_scene_content, scene_folder_of
+    from ..viewer.export import export_glb
+    from ..viewer.images import read_rgb
+    from ..viewer.pose import find_pose, pose_view
+
+    near_xy = parse_xy(near, "--near") if near else None
+    cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
+    content = load_scene_content(scene_folder_of(run_dir, scene), cfg)
+    pose = None
+    if near_xy is not None:
+        result = find_pose(content, near_xy, cfg.query.radius_m, cfg.query.method)
+        pose = pose_view(content, result, read_rgb(image_path) if image_path else None)
+    size = export_glb(out_path, content, pose, ceiling)
+    click.echo(f"{content.key}: wrote {out_path} ({size / 1e6:.2f} MB)")
+    if pose is not None:
+        click.echo(f"  pose {pose.summary()}")
