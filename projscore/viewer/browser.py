@@ -40,6 +40,24 @@ class Page:
     errors: list[str] = field(default_factory=list)
 
 
+def probe(timeout_s: float = 30.0) -> None:
+    """Start and stop Chromium once; :class:`BrowserUnavailable` (with the reason) if it cannot start."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError as err:
+        raise BrowserUnavailable(f"playwright is not installed ({err})") from None
+    if not Path(CHROMIUM).is_file():
+        raise BrowserUnavailable(f"{CHROMIUM} not found (apt package chromium)")
+    with sync_playwright() as pw:
+        try:
+            browser = pw.chromium.launch(
+                executable_path=CHROMIUM, headless=True, args=list(CHROMIUM_ARGS), timeout=timeout_s * 1000
+            )
+        except Exception as err:  # playwright raises its own Error type for every launch failure
+            raise BrowserUnavailable(f"{CHROMIUM} does not start: {str(err).splitlines()[0]}") from None
+        browser.close()
+
+
 @contextlib.contextmanager
 def open_page(url: str, timeout_s: float = 60.0, viewport: tuple[int, int] = VIEWPORT) -> Iterator[Page]:
     """A headless Chromium page on ``url`` once the viewer's scene is drawn (canvas not blank)."""
@@ -106,14 +124,22 @@ def press(page: Page, label: str, settle_s: float = 1.0) -> None:
     time.sleep(settle_s)
 
 
+def toggle(page: Page, label: str, settle_s: float = 1.0) -> None:
+    """Click the GUI checkbox with that label and let the scene redraw."""
+    page.page.get_by_role("checkbox", name=label).click()
+    time.sleep(settle_s)
+
+
 def click_floor(page: Page, camera, xy: tuple[float, float], floor_z: float) -> tuple[float, float]:
     """Click the canvas where ``camera`` (a :class:`~projscore.viewer.app.CameraView` already set) sees
     the floor point ``xy``; return the pixel clicked."""
     box = page.page.locator("canvas").first.bounding_box()
     u, v = camera.pixel_of(np.array([xy[0], xy[1], floor_z]), box["width"], box["height"])
-    if not (0 <= u < box["width"] and 0 <= v < box["height"]):
-        raise ProjscoreError(f"floor point {xy} is outside the canvas ({u:.0f}, {v:.0f})")
-    page.page.mouse.click(box["x"] + u, box["y"] + v)
+    x, y = box["x"] + u, box["y"] + v
+    tag = page.page.evaluate("([x, y]) => document.elementFromPoint(x, y)?.tagName ?? ''", [x, y])
+    if tag.lower() != "canvas":
+        raise ProjscoreError(f"floor point {xy} is not on the open canvas at pixel ({u:.0f}, {v:.0f}): {tag!r}")
+    page.page.mouse.click(x, y)
     return u, v
 
 
@@ -127,7 +153,7 @@ _POSE = re.compile(
 
 def shown_pose(page: Page, timeout_s: float = 30.0, after: str = "") -> dict[str, float | str]:
     """The query and pose the GUI shows (waits until one is shown and differs from ``after``)."""
-    deadline = time.monotonic() + timeout_s
+    deadline, text = time.monotonic() + timeout_s, ""
     while time.monotonic() < deadline:
         text = page.page.inner_text("body")
         m = _POSE.search(text)
@@ -136,7 +162,8 @@ def shown_pose(page: Page, timeout_s: float = 30.0, after: str = "") -> dict[str
             out["method"], out["text"] = m.group("method"), m.group(0)
             return out
         time.sleep(0.25)
-    raise ProjscoreError(f"no pose shown in the viewer's GUI within {timeout_s:.0f} s")
+    query = text[text.find("Query near") :][:200] if "Query near" in text else "no query"
+    raise ProjscoreError(f"no pose shown in the viewer's GUI within {timeout_s:.0f} s ({query!r})")
 
 
 def capture(
