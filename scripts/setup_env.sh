@@ -1,25 +1,35 @@
 #!/usr/bin/env bash
 # Create the virtual environment and install projscore with its test extras.
-# open3d needs the system library libusb-1.0; install it with apt when missing.
+# open3d needs the system library libusb-1.0 and the viewer's browser tests Chromium;
+# install them with apt when missing.
 set -euo pipefail
 PYTHON=${1:-python3}
 VENV=${2:-.venv}
+SUDO=""
+if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
+# Another apt (an unattended upgrade, a second make) may hold the lock: wait for it, up to 5 minutes.
+apt_retry() {
+    for _ in $(seq 60); do
+        "$@" -o DPkg::Lock::Timeout=5 && return 0
+        # a failure with no apt holding a lock is a real one (where fuser exists to tell)
+        if command -v fuser >/dev/null && ! fuser /var/lib/apt/lists/lock /var/lib/dpkg/lock-frontend >/dev/null 2>&1; then return 1; fi
+        sleep 5
+    done
+    return 1
+}
+APT_UPDATED=""
+apt_install() {
+    if [ -z "$APT_UPDATED" ]; then apt_retry $SUDO apt-get update -qq; APT_UPDATED=1; fi
+    apt_retry $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
+}
 if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
     echo "setup: installing libusb-1.0-0 (needed by open3d)"
-    SUDO=""
-    if [ "$(id -u)" != "0" ]; then SUDO="sudo"; fi
-    # Another apt (an unattended upgrade, a second make) may hold the lock: wait for it, up to 5 minutes.
-    apt_retry() {
-        for _ in $(seq 60); do
-            "$@" -o DPkg::Lock::Timeout=5 && return 0
-            # a failure with no apt holding a lock is a real one (where fuser exists to tell)
-            if command -v fuser >/dev/null && ! fuser /var/lib/apt/lists/lock /var/lib/dpkg/lock-frontend >/dev/null 2>&1; then return 1; fi
-            sleep 5
-        done
-        return 1
-    }
-    apt_retry $SUDO apt-get update -qq
-    apt_retry $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null
+    apt_install libusb-1.0-0
+fi
+# The viewer's browser tests drive the system's Chromium (tests/test_viewer.py).
+if [ ! -x /usr/bin/chromium ]; then
+    echo "setup: installing chromium (for the viewer's browser tests)"
+    apt_install chromium
 fi
 if [ ! -x "$VENV/bin/python" ]; then
     echo "setup: creating $VENV"

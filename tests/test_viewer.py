@@ -64,8 +64,16 @@ def _ground_truth(folder: SceneFolder) -> None:
         key = f"wall_{i:03d}"
         masks[key] = mask
         doc["walls"].append(
-            {"id": i, "p0": p0, "p1": p1, "normal": normal, "z_min_m": 0.0, "z_max_m": height,
-             "mask_key": key, "blocked": blocked}
+            {
+                "id": i,
+                "p0": p0,
+                "p1": p1,
+                "normal": normal,
+                "z_min_m": 0.0,
+                "z_max_m": height,
+                "mask_key": key,
+                "blocked": blocked,
+            }
         )
     folder.dir.mkdir(parents=True, exist_ok=True)
     folder.save_ground_truth(doc, masks)
@@ -139,7 +147,9 @@ def test_heat_layer_has_one_pixel_per_grid_point(room_content) -> None:
     h, w = grid.score.shape[:2]
     assert layer.rgba.shape == (h, w, 4)
     assert layer.x_min_m == pytest.approx(grid.origin_xy[0] - grid.step_m / 2)
-    assert layer.width_m == pytest.approx(w * grid.step_m) and layer.height_m == pytest.approx(h * grid.step_m)
+    assert layer.width_m == pytest.approx(w * grid.step_m) and layer.height_m == pytest.approx(
+        h * grid.step_m
+    )
     best = grid.score.max(axis=2)
     # Row 0 of the image is the largest y.
     np.testing.assert_array_equal(layer.rgba[::-1, :, 3] == 255, best > 0)
@@ -157,7 +167,9 @@ def test_ground_truth_judges_the_found_surfaces(room_content) -> None:
     corners = judged[[f"c{i}{a}" for i in range(4) for a in "xyz"]].to_numpy().reshape(-1, 4, 3)
     centre = corners.mean(axis=1)
     on_picture = (
-        (np.abs(centre[:, 0] - 5.0) < 0.2) & (np.abs(centre[:, 1] - 1.6) < 0.4) & (np.abs(centre[:, 2] - 1.4) < 0.4)
+        (np.abs(centre[:, 0] - 5.0) < 0.2)
+        & (np.abs(centre[:, 1] - 1.6) < 0.4)
+        & (np.abs(centre[:, 2] - 1.4) < 0.4)
     )
     assert (judged["label"].to_numpy()[on_picture] == "FP").all()
     assert (judged["label"] == "TP").any()
@@ -206,9 +218,24 @@ def viewer(room_run, browser_ok):
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "projscore", "view", "--run", str(room_run), "--scene", SCENE,
-         "--host", "127.0.0.1", "--port", str(port)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        [
+            sys.executable,
+            "-m",
+            "projscore",
+            "view",
+            "--run",
+            str(room_run),
+            "--scene",
+            SCENE,
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
     )
     deadline, url = time.monotonic() + 60, None
     while url is None and time.monotonic() < deadline and proc.poll() is None:
@@ -230,7 +257,9 @@ def _near_fraction(image: np.ndarray, colours: np.ndarray, tol: float = 12.0) ->
 
 
 @pytest.mark.browser
-def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(viewer, room_run, room_content) -> None:
+def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(
+    viewer, room_run, room_content
+) -> None:
     from projscore.viewer import browser
 
     proc, url = viewer
@@ -255,8 +284,18 @@ def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(viewer, 
         assert math.dist((shown["nx"], shown["ny"]), target) < 0.05, shown
         res = CliRunner().invoke(
             cli,
-            ["query", "--run", str(room_run), "--scene", SCENE, "--near", f"{shown['nx']},{shown['ny']}",
-             "--radius", str(shown["r"]), "--json"],
+            [
+                "query",
+                "--run",
+                str(room_run),
+                "--scene",
+                SCENE,
+                "--near",
+                f"{shown['nx']},{shown['ny']}",
+                "--radius",
+                str(shown["r"]),
+                "--json",
+            ],
         )
         assert res.exit_code == 0, res.output
         want = json.loads(res.output)

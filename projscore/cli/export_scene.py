@@ -12,17 +12,26 @@ from ._common import config_option, parse_xy, run_config, seed_option
 @click.command("export-scene")
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
 @click.option("--scene", required=True, help="DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
-@click.option("--near", default=None, help="Also draw the best pose near X,Y (metres): robot, frustum, rectangle.")
-@click.option("--radius", type=float, default=None, help="With --near: search radius, m [config: query.radius_m].")
+@click.option(
+    "--near", default=None, help="Also draw the best pose near X,Y (metres): robot, frustum, rectangle."
+)
+@click.option(
+    "--radius", type=float, default=None, help="With --near: search radius, m [config: query.radius_m]."
+)
 @click.option(
     "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
 )
 @click.option(
-    "--image", "image_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    "--image",
+    "image_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
     help="Content image on the wall (default: the test pattern).",
 )
 @click.option("--ceiling/--no-ceiling", default=True, show_default=True, help="Include the ceiling cells.")
-@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path), help="The .glb file.")
+@click.option(
+    "--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path), help="The .glb file."
+)
 @config_option
 @seed_option
 def command(run_dir, scene, near, radius, method, image_path, ceiling, out_path, config_path, seed) -> None:

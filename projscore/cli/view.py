@@ -15,9 +15,14 @@ from ._common import config_option, run_config
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
 @click.option("--scene", required=True, help="DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
 @click.option("--host", default="127.0.0.1", show_default=True, help="Address to serve on.")
-@click.option("--port", type=click.IntRange(0, 65535), default=8080, show_default=True, help="Port (0 = any free).")
 @click.option(
-    "--image", "image_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    "--port", type=click.IntRange(0, 65535), default=8080, show_default=True, help="Port (0 = any free)."
+)
+@click.option(
+    "--image",
+    "image_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
     help="Content image shown on the wall (default: the test pattern).",
 )
 @config_option
@@ -36,7 +41,9 @@ def command(run_dir, scene, host, port, image_path, config_path) -> None:
     try:
         SceneViewer(server, content, image)
         url = f"http://{host}:{server.get_port()}"
-        click.echo(f"{content.key}: viewer at {url} (loaded in {time.perf_counter() - t0:.2f} s; Ctrl-C stops)")
+        click.echo(
+            f"{content.key}: viewer at {url} (loaded in {time.perf_counter() - t0:.2f} s; Ctrl-C stops)"
+        )
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:

@@ -49,7 +49,9 @@ class CameraView:
         rel = np.asarray(point, float) - eye
         depth = float(rel @ forward)
         focal = 0.5 * height_px / math.tan(0.5 * self.fov_rad)
-        return 0.5 * width_px + focal * float(rel @ right) / depth, 0.5 * height_px + focal * float(rel @ down) / depth
+        return 0.5 * width_px + focal * float(rel @ right) / depth, 0.5 * height_px + focal * float(
+            rel @ down
+        ) / depth
 
 
 def top_view(content: SceneContent) -> CameraView:
@@ -59,7 +61,11 @@ def top_view(content: SceneContent) -> CameraView:
     half = 0.5 * float(np.max(hi - lo)) * 1.1
     height = half / math.tan(0.5 * TOP_VIEW_FOV_RAD)
     z = content.floor_z
-    return CameraView((float(centre[0]), float(centre[1]), z + height), (float(centre[0]), float(centre[1]), z), (0.0, 1.0, 0.0))
+    return CameraView(
+        (float(centre[0]), float(centre[1]), z + height),
+        (float(centre[0]), float(centre[1]), z),
+        (0.0, 1.0, 0.0),
+    )
 
 
 def oblique_view(content: SceneContent) -> CameraView:
@@ -123,8 +129,14 @@ class SceneViewer:
     def _add_floor_image(self, name: str, layer: FloorImage, lift_m: float):
         cx, cy = layer.center_xy
         return self.server.scene.add_image(
-            name, layer.rgba, layer.width_m, layer.height_m, format="png",
-            position=(cx, cy, self.content.floor_z + lift_m), cast_shadow=False, receive_shadow=False,
+            name,
+            layer.rgba,
+            layer.width_m,
+            layer.height_m,
+            format="png",
+            position=(cx, cy, self.content.floor_z + lift_m),
+            cast_shadow=False,
+            receive_shadow=False,
         )
 
     def _draw_cells(self, source: str) -> None:
@@ -148,15 +160,23 @@ class SceneViewer:
         self._draw_cells("semantic")
         self.wall_nodes, self.label_nodes = [], []
         for i, wall in enumerate(c.walls.walls):
-            self.wall_nodes.append(scene.add_mesh_trimesh(
-                f"/walls/wall_{i:03d}", geometry.wall_box(wall), cast_shadow=False, receive_shadow=False
-            ))
+            self.wall_nodes.append(
+                scene.add_mesh_trimesh(
+                    f"/walls/wall_{i:03d}", geometry.wall_box(wall), cast_shadow=False, receive_shadow=False
+                )
+            )
             top = np.r_[0.5 * (np.asarray(wall.p0) + np.asarray(wall.p1)), wall.z_max + 0.1]
             self.label_nodes.append(scene.add_label(f"/walls/ids/wall_{i:03d}", f"wall {i}", position=top))
         other = c.walls.other_ijk
-        other_xyz = (c.walls.origin + (other.astype(np.float64) + 0.5) * c.walls.voxel_size).astype(np.float32)
+        other_xyz = (c.walls.origin + (other.astype(np.float64) + 0.5) * c.walls.voxel_size).astype(
+            np.float32
+        )
         self.other = scene.add_point_cloud(
-            "/walls/other", other_xyz, (110, 110, 110), point_size=0.5 * c.walls.voxel_size, precision="float32",
+            "/walls/other",
+            other_xyz,
+            (110, 110, 110),
+            point_size=0.5 * c.walls.voxel_size,
+            precision="float32",
             visible=False,
         )
         self.floor = self._add_floor_image("/floor/occupancy", c.floor_layer(), OCCUPANCY_LIFT_M)
@@ -177,19 +197,35 @@ class SceneViewer:
             rgba[gw.mask] = colors.FREE_REGION_RGBA
             base = np.r_[gw.p0, gw.z_min_m] + 0.02 * normal
             centre = base + 0.5 * n_u * gw.resolution_m * u + 0.5 * n_v * gw.resolution_m * up
-            nodes.append(scene.add_image(
-                f"/ground_truth/free/wall_{gw.wall_id:03d}", np.ascontiguousarray(rgba[::-1]),
-                n_u * gw.resolution_m, n_v * gw.resolution_m, format="png",
-                wxyz=_wxyz(u, up), position=centre, cast_shadow=False, receive_shadow=False,
-            ))
+            nodes.append(
+                scene.add_image(
+                    f"/ground_truth/free/wall_{gw.wall_id:03d}",
+                    np.ascontiguousarray(rgba[::-1]),
+                    n_u * gw.resolution_m,
+                    n_v * gw.resolution_m,
+                    format="png",
+                    wxyz=_wxyz(u, up),
+                    position=centre,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
+            )
             for j, block in enumerate(entry.get("blocked", [])):
                 z0, z1 = gw.z_min_m + float(block["z0_m"]), gw.z_min_m + float(block["z1_m"])
                 a = np.r_[gw.p0, 0.0] + float(block["u0_m"]) * u + 0.03 * normal
                 b = np.r_[gw.p0, 0.0] + float(block["u1_m"]) * u + 0.03 * normal
                 quad = np.array([a + z0 * up, b + z0 * up, b + z1 * up, a + z1 * up])
                 name = f"/ground_truth/blocked/wall_{gw.wall_id:03d}_{j}"
-                nodes.append(scene.add_line_segments(name, geometry.outline_segments(quad), (200, 60, 60), thickness=0.02))
-                nodes.append(scene.add_label(name + "/reason", str(block.get("reason", "")), position=quad.mean(axis=0)))
+                nodes.append(
+                    scene.add_line_segments(
+                        name, geometry.outline_segments(quad), (200, 60, 60), thickness=0.02
+                    )
+                )
+                nodes.append(
+                    scene.add_label(
+                        name + "/reason", str(block.get("reason", "")), position=quad.mean(axis=0)
+                    )
+                )
         judged = c.surface_judgement
         if judged is not None and len(judged):
             from ..io.scores import SURFACE_CORNER_COLUMNS
@@ -199,7 +235,9 @@ class SceneViewer:
                 pick = (judged["label"] == label).to_numpy()
                 if pick.any():
                     segs = np.concatenate([geometry.outline_segments(q) for q in corners[pick]])
-                    nodes.append(scene.add_line_segments(f"/ground_truth/surfaces_{label}", segs, rgb, thickness=0.025))
+                    nodes.append(
+                        scene.add_line_segments(f"/ground_truth/surfaces_{label}", segs, rgb, thickness=0.025)
+                    )
         return nodes
 
     def draw_pose(self, view: PoseView) -> None:
@@ -208,25 +246,38 @@ class SceneViewer:
         x, y, heading = plan.robot_pose
         pc = c.config.projector
         scene.add_mesh_trimesh(
-            "/pose/robot", geometry.robot(x, y, heading, c.floor_z, float(c.reach.robot_radius_m), float(pc.height_m)),
+            "/pose/robot",
+            geometry.robot(x, y, heading, c.floor_z, float(c.reach.robot_radius_m), float(pc.height_m)),
             cast_shadow=False,
             receive_shadow=False,
         )
         eye = plan.projector_to_map[:3, 3]
         scene.add_line_segments(
-            "/pose/frustum", geometry.frustum_segments(eye, view.image_corners_m), geometry.FRUSTUM_RGBA[:3], thickness=0.015
+            "/pose/frustum",
+            geometry.frustum_segments(eye, view.image_corners_m),
+            geometry.FRUSTUM_RGBA[:3],
+            thickness=0.015,
         )
         scene.add_line_segments(
-            "/pose/rectangle", geometry.outline_segments(plan.rect_corners_m), geometry.RECTANGLE_RGBA[:3], thickness=0.02
+            "/pose/rectangle",
+            geometry.outline_segments(plan.rect_corners_m),
+            geometry.RECTANGLE_RGBA[:3],
+            thickness=0.02,
         )
         q = plan.content_corners_m
         u, v = q[1] - q[0], q[3] - q[0]
         width, height = float(np.linalg.norm(u)), float(np.linalg.norm(v))
         normal = np.cross(u, v) / (width * height)
         scene.add_image(
-            "/pose/content", view.content, width, height, format="jpeg",
-            wxyz=_wxyz(u / width, v / height), position=q.mean(axis=0) - 0.01 * normal,
-            cast_shadow=False, receive_shadow=False,
+            "/pose/content",
+            view.content,
+            width,
+            height,
+            format="jpeg",
+            wxyz=_wxyz(u / width, v / height),
+            position=q.mean(axis=0) - 0.01 * normal,
+            cast_shadow=False,
+            receive_shadow=False,
         )
 
     # ------------------------------------------------------------------ GUI
@@ -252,11 +303,15 @@ class SceneViewer:
                 toggles["Ground truth"] = lambda: self.truth
             for label, nodes in toggles.items():
                 box = gui.add_checkbox(label, initial_value=label not in HIDDEN_AT_START)
-                box.on_update(lambda ev, nodes=nodes: [setattr(n, "visible", ev.target.value) for n in nodes()])
+                box.on_update(
+                    lambda ev, nodes=nodes: [setattr(n, "visible", ev.target.value) for n in nodes()]
+                )
                 self.layer_boxes[label] = box
         with gui.add_folder("Heat map"):
             n_yaw = int(c.scores.score.shape[2])
-            self.yaw = gui.add_slider("Yaw index (-1 = best)", min=-1, max=max(n_yaw - 1, 0), step=1, initial_value=-1)
+            self.yaw = gui.add_slider(
+                "Yaw index (-1 = best)", min=-1, max=max(n_yaw - 1, 0), step=1, initial_value=-1
+            )
             self.yaw_md = gui.add_markdown("best over the yaws")
             self.yaw.on_update(lambda _: self._redraw_heat())
         with gui.add_folder("Pose"):
@@ -264,7 +319,9 @@ class SceneViewer:
             mid = 0.5 * (lo + hi)
             self.x_in = gui.add_number("X (m)", initial_value=round(float(mid[0]), 3), step=0.001)
             self.y_in = gui.add_number("Y (m)", initial_value=round(float(mid[1]), 3), step=0.001)
-            self.r_in = gui.add_number("Radius (m)", initial_value=float(c.config.query.radius_m), min=0.05, step=0.05)
+            self.r_in = gui.add_number(
+                "Radius (m)", initial_value=float(c.config.query.radius_m), min=0.05, step=0.05
+            )
             gui.add_button("Best pose (grid)").on_click(lambda _: self.query("grid"))
             gui.add_button("Best pose (PSO)").on_click(lambda _: self.query("pso"))
             self.pose_md = gui.add_markdown("Click the floor, or type X, Y and press a button.")
@@ -279,10 +336,13 @@ class SceneViewer:
         k = int(self.yaw.value)
         yaw_index = None if k < 0 else k
         visible = self.heat.visible
-        self.heat = self._add_floor_image("/floor/heatmap", self.content.heat_layer(yaw_index), HEATMAP_LIFT_M)
+        self.heat = self._add_floor_image(
+            "/floor/heatmap", self.content.heat_layer(yaw_index), HEATMAP_LIFT_M
+        )
         self.heat.visible = visible
         self.yaw_md.content = (
-            "best over the yaws" if yaw_index is None
+            "best over the yaws"
+            if yaw_index is None
             else f"yaw {math.degrees(float(self.content.scores.yaw_rad[k])):.1f} deg"
         )
 
@@ -313,7 +373,9 @@ class SceneViewer:
                     from ..score import PoseScorer
 
                     cfg = self.content.config
-                    self._scorer = PoseScorer(self.content.walls, self.content.reach, cfg.score, cfg.projector)
+                    self._scorer = PoseScorer(
+                        self.content.walls, self.content.reach, cfg.score, cfg.projector
+                    )
                 result = find_pose(self.content, near, radius, method, self._scorer)
                 view = pose_view(self.content, result, self.image_rgb)
             except ProjscoreError as err:

@@ -138,7 +138,9 @@ def click_floor(page: Page, camera, xy: tuple[float, float], floor_z: float) -> 
     x, y = box["x"] + u, box["y"] + v
     tag = page.page.evaluate("([x, y]) => document.elementFromPoint(x, y)?.tagName ?? ''", [x, y])
     if tag.lower() != "canvas":
-        raise ProjscoreError(f"floor point {xy} is not on the open canvas at pixel ({u:.0f}, {v:.0f}): {tag!r}")
+        raise ProjscoreError(
+            f"floor point {xy} is not on the open canvas at pixel ({u:.0f}, {v:.0f}): {tag!r}"
+        )
     page.page.mouse.click(x, y)
     return u, v
 
@@ -167,7 +169,11 @@ def shown_pose(page: Page, timeout_s: float = 30.0, after: str = "") -> dict[str
 
 
 def capture(
-    url: str, out_png: str | Path, content, near_xy: tuple[float, float] | None = None, view: str = "Oblique view"
+    url: str,
+    out_png: str | Path,
+    content,
+    near_xy: tuple[float, float] | None = None,
+    view: str = "Oblique view",
 ) -> dict:
     """Screenshot the viewer at ``url`` from ``view`` (a camera button), after a floor click at ``near_xy``.
 
@@ -201,7 +207,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scene", required=True)
     parser.add_argument("--out", required=True)
     parser.add_argument("--near", default=None, help="X,Y floor point to click before the screenshot")
-    parser.add_argument("--view", default="Oblique view", choices=["Oblique view", "Top view", "Behind the robot"])
+    parser.add_argument(
+        "--view", default="Oblique view", choices=["Oblique view", "Top view", "Behind the robot"]
+    )
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     config_path = run_file(args.run, "config")
@@ -218,7 +226,8 @@ def main(argv: list[str] | None = None) -> None:
         server.stop()
     print(
         f"{content.key}: scene loaded in {loaded:.2f} s, drawn in the browser after "
-        f"{info['seconds_to_render']:.2f} s; wrote {args.out}" + (f"; {info['pose']['text']}" if info["pose"] else "")
+        f"{info['seconds_to_render']:.2f} s; wrote {args.out}"
+        + (f"; {info['pose']['text']}" if info["pose"] else "")
     )
 
 

@@ -93,7 +93,9 @@ class SceneContent:
         rgba = colors.floor_rgba(self.reach.occupancy, self.reach.reachable())[::-1]
         h, w = grid.shape
         res = float(grid.resolution)
-        return FloorImage(np.ascontiguousarray(rgba), float(grid.origin_xy[0]), float(grid.origin_xy[1]), w * res, h * res)
+        return FloorImage(
+            np.ascontiguousarray(rgba), float(grid.origin_xy[0]), float(grid.origin_xy[1]), w * res, h * res
+        )
 
     def score_plane(self, yaw_index: int | None = None) -> np.ndarray:
         """(H, W) float32 scores, best over the yaws (``None``) or at yaw ``yaw_index``."""

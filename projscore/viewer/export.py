@@ -38,7 +38,9 @@ def scene_geometry(content: SceneContent, pose: PoseView | None, ceiling: bool =
         nodes[f"walls/wall_{i:03d}"] = geometry.wall_box(wall)
     other = content.walls.other_ijk
     if len(other):
-        other_centers = content.walls.origin + (other.astype(np.float64) + 0.5) * float(content.walls.voxel_size)
+        other_centers = content.walls.origin + (other.astype(np.float64) + 0.5) * float(
+            content.walls.voxel_size
+        )
         grey = np.full((len(other), 3), 120, np.uint8)
         nodes["walls/other"] = geometry.cell_boxes(other_centers, grey, 0.5 * size)
     nodes["floor/occupancy"] = geometry.floor_quad(content.floor_layer(), content.floor_z + OCCUPANCY_LIFT_M)

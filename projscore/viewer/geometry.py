@@ -73,7 +73,12 @@ def textured_quad(corners: np.ndarray, image_rgb: np.ndarray) -> trimesh.Trimesh
 
 def floor_corners(layer: FloorImage, z_m: float) -> np.ndarray:
     """(4, 3) bottom-left, bottom-right, top-right, top-left of a floor image at height ``z_m``."""
-    x0, y0, x1, y1 = layer.x_min_m, layer.y_min_m, layer.x_min_m + layer.width_m, layer.y_min_m + layer.height_m
+    x0, y0, x1, y1 = (
+        layer.x_min_m,
+        layer.y_min_m,
+        layer.x_min_m + layer.width_m,
+        layer.y_min_m + layer.height_m,
+    )
     return np.array([[x0, y0, z_m], [x1, y0, z_m], [x1, y1, z_m], [x0, y1, z_m]])
 
 
@@ -85,7 +90,9 @@ def floor_quad(layer: FloorImage, z_m: float) -> trimesh.Trimesh:
     return textured_quad(floor_corners(layer, z_m), rgba)
 
 
-def robot(x: float, y: float, heading_rad: float, floor_z: float, radius_m: float, mast_m: float) -> trimesh.Trimesh:
+def robot(
+    x: float, y: float, heading_rad: float, floor_z: float, radius_m: float, mast_m: float
+) -> trimesh.Trimesh:
     """The robot: a base disc of ``radius_m``, a mast up to the projector and a nose toward the heading."""
     base = trimesh.creation.cylinder(radius=radius_m, height=0.25, sections=32)
     base.apply_translation((0.0, 0.0, 0.125))

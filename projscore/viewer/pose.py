@@ -57,8 +57,13 @@ def find_pose(
     cfg = content.config
     if method == "grid":
         return best_pose_grid(
-            content.scores, content.surfaces, near_xy, radius_m, reach=content.reach,
-            query_cfg=cfg.query, projector_cfg=cfg.projector,
+            content.scores,
+            content.surfaces,
+            near_xy,
+            radius_m,
+            reach=content.reach,
+            query_cfg=cfg.query,
+            projector_cfg=cfg.projector,
         )
     if method != "pso":
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -94,7 +99,11 @@ def pose_view(content: SceneContent, result: QueryResult, image_rgb: np.ndarray 
     size = (int(image.shape[1]), int(image.shape[0]))
     try:
         plan = plan_projection(
-            (result.x, result.y, result.yaw_rad), result.corners, pc, content.floor_z, size,
+            (result.x, result.y, result.yaw_rad),
+            result.corners,
+            pc,
+            content.floor_z,
+            size,
             robot_heading_rad=result.robot_heading_rad,
         )
     except UnreachableProjection as err:
