@@ -93,9 +93,10 @@ def test_glb_holds_the_run_s_cells_walls_heat_map_and_pose(room: SceneFolder, tm
         np.unique(rect.round(6), axis=0), np.unique(corners.round(6), axis=0), atol=1e-6
     )
     np.testing.assert_allclose(np.asarray(pose["corners_m"]), corners, atol=1e-9)
-    # The 16:9 test pattern fills the 16:9 rectangle.
+    # The 16:9 test pattern fills the 16:9 rectangle, drawn 1.5 voxels in front of it (into the room).
     content = scene.geometry["pose/content"]
-    np.testing.assert_allclose(content.vertices, corners, atol=1e-6)
+    normal = np.r_[walls.walls[pose["wall_id"]].normal, 0.0]
+    np.testing.assert_allclose(content.vertices, corners + 1.5 * vmap.voxel_size * normal, atol=1e-6)
     assert content.visual.material.baseColorTexture.size == (1920, 1080)
     # The robot stands at the pose; the frustum starts at the projector's height above it.
     robot = scene.geometry["pose/robot"].vertices

@@ -267,7 +267,7 @@ def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(
     c = room_content
     heat = c.heat_layer().rgba
     heat_colours = np.unique(heat[heat[..., 3] == 255][:, :3], axis=0)
-    with browser.open_page(url, viewport=(1000, 600)) as page:
+    with browser.open_page(url, viewport=(800, 500)) as page:
         browser.press(page, "Top view")
         shot = browser.canvas_screenshot(page)
         assert browser.distinct_colours(shot) > 50

@@ -23,7 +23,7 @@ from .content import FloorImage, SceneContent
 from .export import HEATMAP_LIFT_M, OCCUPANCY_LIFT_M
 from .pose import PoseView, find_pose, pose_view
 
-HIDDEN_AT_START = ("Ceiling", "Floor cells", "B_other cells")
+HIDDEN_AT_START = ("Ceiling", "Floor cells", "B_other cells", "Ground truth labels")
 """Layers switched off when the viewer opens (the ceiling hides the room, floor cells hide the heat map)."""
 
 TOP_VIEW_FOV_RAD = math.radians(60.0)
@@ -69,22 +69,22 @@ def top_view(content: SceneContent) -> CameraView:
 
 
 def oblique_view(content: SceneContent) -> CameraView:
-    """From above the grid's lower edge, about 65 degrees down onto its centre."""
+    """From above the grid's lower edge, about 60 degrees down onto its centre."""
     lo, hi = content.floor_bounds()
     centre = 0.5 * (lo + hi)
     span = float(np.max(hi - lo))
     z = content.floor_z
-    eye = (float(centre[0]), float(centre[1] - 0.6 * span), z + 1.3 * span)
+    eye = (float(centre[0]), float(centre[1] - 0.5 * span), z + 0.9 * span)
     return CameraView(eye, (float(centre[0]), float(centre[1]), z), (0.0, 0.0, 1.0))
 
 
 def pose_camera(content: SceneContent, view: PoseView) -> CameraView:
-    """From behind and above the robot, looking at the content on the wall."""
+    """From behind the robot and above the walls (the ceiling hidden), looking at the content on the wall."""
     x, y, _ = view.plan.robot_pose
     target = view.plan.content_corners_m.mean(axis=0)
     back = np.array([x, y]) - target[:2]
     back /= max(float(np.linalg.norm(back)), 1e-9)
-    eye = (float(x + 0.8 * back[0]), float(y + 0.8 * back[1]), content.floor_z + 2.3)
+    eye = (float(x + 1.5 * back[0]), float(y + 1.5 * back[1]), content.floor_z + 4.0)
     return CameraView(eye, tuple(float(v) for v in target), (0.0, 0.0, 1.0))
 
 
@@ -116,6 +116,7 @@ class SceneViewer:
         self._scorer = None
         self.cell_nodes: dict[str, object] = {}
         self.layer_boxes: dict[str, object] = {}
+        self.truth_labels: list = []
         server.scene.set_up_direction("+z")
         server.scene.configure_default_lights(cast_shadow=False)
         server.gui.configure_theme(control_width="large")
@@ -195,7 +196,8 @@ class SceneViewer:
             n_v, n_u = gw.mask.shape
             rgba = np.zeros((n_v, n_u, 4), np.uint8)
             rgba[gw.mask] = colors.FREE_REGION_RGBA
-            base = np.r_[gw.p0, gw.z_min_m] + 0.02 * normal
+            lift = 0.8 * geometry.content_lift_m(c.voxel_map.voxel_size)  # behind a pose's content
+            base = np.r_[gw.p0, gw.z_min_m] + lift * normal
             centre = base + 0.5 * n_u * gw.resolution_m * u + 0.5 * n_v * gw.resolution_m * up
             nodes.append(
                 scene.add_image(
@@ -212,8 +214,8 @@ class SceneViewer:
             )
             for j, block in enumerate(entry.get("blocked", [])):
                 z0, z1 = gw.z_min_m + float(block["z0_m"]), gw.z_min_m + float(block["z1_m"])
-                a = np.r_[gw.p0, 0.0] + float(block["u0_m"]) * u + 0.03 * normal
-                b = np.r_[gw.p0, 0.0] + float(block["u1_m"]) * u + 0.03 * normal
+                a = np.r_[gw.p0, 0.0] + float(block["u0_m"]) * u + (lift + 0.01) * normal
+                b = np.r_[gw.p0, 0.0] + float(block["u1_m"]) * u + (lift + 0.01) * normal
                 quad = np.array([a + z0 * up, b + z0 * up, b + z1 * up, a + z1 * up])
                 name = f"/ground_truth/blocked/wall_{gw.wall_id:03d}_{j}"
                 nodes.append(
@@ -221,9 +223,12 @@ class SceneViewer:
                         name, geometry.outline_segments(quad), (200, 60, 60), thickness=0.02
                     )
                 )
-                nodes.append(
+                self.truth_labels.append(
                     scene.add_label(
-                        name + "/reason", str(block.get("reason", "")), position=quad.mean(axis=0)
+                        f"/ground_truth/labels/wall_{gw.wall_id:03d}_{j}",
+                        str(block.get("reason", "")),
+                        position=quad.mean(axis=0),
+                        visible=False,
                     )
                 )
         judged = c.surface_judgement
@@ -258,16 +263,18 @@ class SceneViewer:
             geometry.FRUSTUM_RGBA[:3],
             thickness=0.015,
         )
+        lift = geometry.content_lift_m(c.voxel_map.voxel_size) + 0.01
         scene.add_line_segments(
             "/pose/rectangle",
-            geometry.outline_segments(plan.rect_corners_m),
+            geometry.outline_segments(geometry.lifted_toward(plan.rect_corners_m, eye, lift)),
             geometry.RECTANGLE_RGBA[:3],
             thickness=0.02,
         )
-        q = plan.content_corners_m
+        q = geometry.lifted_toward(
+            plan.content_corners_m, eye, geometry.content_lift_m(c.voxel_map.voxel_size)
+        )
         u, v = q[1] - q[0], q[3] - q[0]
         width, height = float(np.linalg.norm(u)), float(np.linalg.norm(v))
-        normal = np.cross(u, v) / (width * height)
         scene.add_image(
             "/pose/content",
             view.content,
@@ -275,7 +282,7 @@ class SceneViewer:
             height,
             format="jpeg",
             wxyz=_wxyz(u / width, v / height),
-            position=q.mean(axis=0) - 0.01 * normal,
+            position=q.mean(axis=0),
             cast_shadow=False,
             receive_shadow=False,
         )
@@ -301,6 +308,8 @@ class SceneViewer:
             }
             if self.truth:
                 toggles["Ground truth"] = lambda: self.truth
+            if self.truth_labels:
+                toggles["Ground truth labels"] = lambda: self.truth_labels
             for label, nodes in toggles.items():
                 box = gui.add_checkbox(label, initial_value=label not in HIDDEN_AT_START)
                 box.on_update(

@@ -3,7 +3,9 @@
 Node names (``map/cells`` (every cell but the floor- and ceiling-labelled ones:
 the floor layers take the floor's place), ``map/ceiling``, ``walls/wall_007``, ``walls/other``,
 ``floor/occupancy``, ``floor/heatmap``, ``pose/robot``, ``pose/frustum``,
-``pose/rectangle``, ``pose/content``) are the same as the viewer's scene tree,
+``pose/rectangle``, ``pose/content``: the content drawn
+:func:`~projscore.viewer.geometry.content_lift_m` in front of the rectangle, out of the
+wall's cells) are the same as the viewer's scene tree,
 so a file can be inspected node by node in any glTF viewer.
 """
 
@@ -56,6 +58,7 @@ def pose_geometry(content: SceneContent, pose: PoseView) -> dict[str, object]:
     x, y, heading = plan.robot_pose
     eye = plan.projector_to_map[:3, 3]
     radius = float(content.reach.robot_radius_m)
+    lift = geometry.content_lift_m(content.voxel_map.voxel_size)
     return {
         "pose/robot": geometry.robot(x, y, heading, content.floor_z, radius, float(pc.height_m)),
         "pose/frustum": geometry.line_set(
@@ -64,7 +67,9 @@ def pose_geometry(content: SceneContent, pose: PoseView) -> dict[str, object]:
         "pose/rectangle": geometry.line_set(
             geometry.outline_segments(plan.rect_corners_m), geometry.RECTANGLE_RGBA
         ),
-        "pose/content": geometry.textured_quad(plan.content_corners_m, pose.content),
+        "pose/content": geometry.textured_quad(
+            geometry.lifted_toward(plan.content_corners_m, eye, lift), pose.content
+        ),
     }
 
 

@@ -108,6 +108,21 @@ def robot(
     return body
 
 
+def lifted_toward(corners: np.ndarray, eye: np.ndarray, lift_m: float) -> np.ndarray:
+    """(4, 3) a planar quad moved ``lift_m`` along its normal toward ``eye`` (out of the wall's cells)."""
+    quad = np.asarray(corners, dtype=np.float64).reshape(4, 3)
+    normal = np.cross(quad[1] - quad[0], quad[3] - quad[0])
+    normal /= np.linalg.norm(normal)
+    if float(normal @ (np.asarray(eye, dtype=np.float64) - quad.mean(axis=0))) < 0:
+        normal = -normal
+    return quad + lift_m * normal
+
+
+def content_lift_m(voxel_size_m: float) -> float:
+    """How far the content is drawn in front of its rectangle: past the faces of the wall's cells."""
+    return 1.5 * float(voxel_size_m)
+
+
 def frustum_segments(eye: np.ndarray, image_corners: np.ndarray) -> np.ndarray:
     """(8, 2, 3) segments: eye to each lit corner, and the lit quad's outline."""
     eye = np.asarray(eye, dtype=np.float64).reshape(3)
