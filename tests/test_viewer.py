@@ -311,3 +311,38 @@ def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(
     rc = proc.wait(20)
     err = proc.stderr.read()
     assert rc in (0, 130) and "Traceback" not in err, err
+
+
+def test_viewer_answers_grid_and_pso_queries_in_process(room_content) -> None:
+    """The GUI's query path without a browser: grid = the query's optimum, PSO re-scores to what it shows."""
+    from projscore.query import best_pose_grid
+    from projscore.score import PoseScorer
+    from projscore.viewer.app import SceneViewer, start_server
+
+    c = room_content
+    server = start_server("127.0.0.1", 0)
+    try:
+        viewer = SceneViewer(server, c)
+        viewer.x_in.value, viewer.y_in.value, viewer.r_in.value = 2.5, 2.0, 1.5
+        grid_view = viewer.query("grid")
+        want = best_pose_grid(c.scores, c.surfaces, (2.5, 2.0), 1.5, reach=c.reach)
+        assert grid_view is not None and (grid_view.result.x, grid_view.result.y) == (want.x, want.y)
+        assert grid_view.result.score == want.score and "Best pose** grid" in viewer.pose_md.content
+        pso_view = viewer.query("pso")
+        assert pso_view is not None and "Best pose** pso" in viewer.pose_md.content
+        r = pso_view.result
+        assert math.hypot(r.x - 2.5, r.y - 2.0) <= 1.5 + 1e-9
+        rescored = PoseScorer(c.walls, c.reach, c.config.score, c.config.projector).score_pose(
+            r.x, r.y, r.yaw_rad
+        )
+        assert rescored.score == pytest.approx(r.score)
+        assert r.score >= 0.9 * want.score
+        # A point with nothing reachable around it is reported, not raised.
+        viewer.x_in.value, viewer.y_in.value, viewer.r_in.value = 50.0, 50.0, 0.5
+        assert viewer.query("grid") is None and "no reachable grid pose" in viewer.pose_md.content
+        # The yaw slider redraws the heat map for one yaw.
+        viewer.yaw.value = 3
+        viewer._redraw_heat()
+        assert viewer.yaw_md.content == f"yaw {math.degrees(c.scores.yaw_rad[3]):.1f} deg"
+    finally:
+        server.stop()
