@@ -18,6 +18,7 @@ import viser
 import viser.transforms as vtf
 
 from ..errors import ProjscoreError
+from ..io.scores import SURFACE_CORNER_COLUMNS
 from . import colors, geometry
 from .content import FloorImage, SceneContent
 from .export import HEATMAP_LIFT_M, OCCUPANCY_LIFT_M
@@ -185,64 +186,77 @@ class SceneViewer:
         self.truth = self._draw_ground_truth()
 
     def _draw_ground_truth(self) -> list:
-        c, scene = self.content, self.server.scene
+        """Free regions and blocked parts of every ground-truth wall, and the TP/FP surfaces."""
+        c = self.content
         if c.ground_truth is None:
             return []
         nodes = []
         for gw, entry in zip(c.ground_truth.walls, c.ground_truth_doc["walls"]):
-            u = np.r_[gw.direction, 0.0]
-            normal = np.r_[gw.normal, 0.0]
-            up = np.array([0.0, 0.0, 1.0])
-            n_v, n_u = gw.mask.shape
-            rgba = np.zeros((n_v, n_u, 4), np.uint8)
-            rgba[gw.mask] = colors.FREE_REGION_RGBA
-            lift = 0.8 * geometry.content_lift_m(c.voxel_map.voxel_size)  # behind a pose's content
-            base = np.r_[gw.p0, gw.z_min_m] + lift * normal
-            centre = base + 0.5 * n_u * gw.resolution_m * u + 0.5 * n_v * gw.resolution_m * up
+            nodes += self._draw_wall_truth(gw, entry.get("blocked", []))
+        return nodes + self._draw_judged_surfaces()
+
+    def _draw_wall_truth(self, gw, blocked: list[dict]) -> list:
+        """A wall's free mask (green, on the wall's plane) and its blocked boxes (red, labelled by reason)."""
+        scene = self.server.scene
+        u, normal, up = np.r_[gw.direction, 0.0], np.r_[gw.normal, 0.0], np.array([0.0, 0.0, 1.0])
+        n_v, n_u = gw.mask.shape
+        rgba = np.zeros((n_v, n_u, 4), np.uint8)
+        rgba[gw.mask] = colors.FREE_REGION_RGBA
+        lift = 0.8 * geometry.content_lift_m(self.content.voxel_map.voxel_size)  # behind a pose's content
+        base = np.r_[gw.p0, gw.z_min_m] + lift * normal
+        nodes = [
+            scene.add_image(
+                f"/ground_truth/free/wall_{gw.wall_id:03d}",
+                np.ascontiguousarray(rgba[::-1]),
+                n_u * gw.resolution_m,
+                n_v * gw.resolution_m,
+                format="png",
+                wxyz=_wxyz(u, up),
+                position=base + 0.5 * gw.resolution_m * (n_u * u + n_v * up),
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+        ]
+        for j, block in enumerate(blocked):
+            z0, z1 = gw.z_min_m + float(block["z0_m"]), gw.z_min_m + float(block["z1_m"])
+            a = np.r_[gw.p0, 0.0] + float(block["u0_m"]) * u + (lift + 0.01) * normal
+            b = np.r_[gw.p0, 0.0] + float(block["u1_m"]) * u + (lift + 0.01) * normal
+            quad = np.array([a + z0 * up, b + z0 * up, b + z1 * up, a + z1 * up])
+            name = f"wall_{gw.wall_id:03d}_{j}"
             nodes.append(
-                scene.add_image(
-                    f"/ground_truth/free/wall_{gw.wall_id:03d}",
-                    np.ascontiguousarray(rgba[::-1]),
-                    n_u * gw.resolution_m,
-                    n_v * gw.resolution_m,
-                    format="png",
-                    wxyz=_wxyz(u, up),
-                    position=centre,
-                    cast_shadow=False,
-                    receive_shadow=False,
+                scene.add_line_segments(
+                    f"/ground_truth/blocked/{name}",
+                    geometry.outline_segments(quad),
+                    (200, 60, 60),
+                    thickness=0.02,
                 )
             )
-            for j, block in enumerate(entry.get("blocked", [])):
-                z0, z1 = gw.z_min_m + float(block["z0_m"]), gw.z_min_m + float(block["z1_m"])
-                a = np.r_[gw.p0, 0.0] + float(block["u0_m"]) * u + (lift + 0.01) * normal
-                b = np.r_[gw.p0, 0.0] + float(block["u1_m"]) * u + (lift + 0.01) * normal
-                quad = np.array([a + z0 * up, b + z0 * up, b + z1 * up, a + z1 * up])
-                name = f"/ground_truth/blocked/wall_{gw.wall_id:03d}_{j}"
-                nodes.append(
-                    scene.add_line_segments(
-                        name, geometry.outline_segments(quad), (200, 60, 60), thickness=0.02
-                    )
+            self.truth_labels.append(
+                scene.add_label(
+                    f"/ground_truth/labels/{name}",
+                    str(block.get("reason", "")),
+                    position=quad.mean(axis=0),
+                    visible=False,
                 )
-                self.truth_labels.append(
-                    scene.add_label(
-                        f"/ground_truth/labels/wall_{gw.wall_id:03d}_{j}",
-                        str(block.get("reason", "")),
-                        position=quad.mean(axis=0),
-                        visible=False,
-                    )
-                )
-        judged = c.surface_judgement
-        if judged is not None and len(judged):
-            from ..io.scores import SURFACE_CORNER_COLUMNS
+            )
+        return nodes
 
-            corners = judged[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
-            for label, rgb in (("TP", colors.TRUE_POSITIVE_RGB), ("FP", colors.FALSE_POSITIVE_RGB)):
-                pick = (judged["label"] == label).to_numpy()
-                if pick.any():
-                    segs = np.concatenate([geometry.outline_segments(q) for q in corners[pick]])
-                    nodes.append(
-                        scene.add_line_segments(f"/ground_truth/surfaces_{label}", segs, rgb, thickness=0.025)
+    def _draw_judged_surfaces(self) -> list:
+        """The merged surfaces outlined green (true positive) or red (false positive)."""
+        judged = self.content.surface_judgement
+        if judged is None or not len(judged):
+            return []
+        corners = judged[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
+        nodes = []
+        for label, rgb in (("TP", colors.TRUE_POSITIVE_RGB), ("FP", colors.FALSE_POSITIVE_RGB)):
+            pick = (judged["label"] == label).to_numpy()
+            if pick.any():
+                segs = np.concatenate([geometry.outline_segments(q) for q in corners[pick]])
+                nodes.append(
+                    self.server.scene.add_line_segments(
+                        f"/ground_truth/surfaces_{label}", segs, rgb, thickness=0.025
                     )
+                )
         return nodes
 
     def draw_pose(self, view: PoseView) -> None:
