@@ -275,20 +275,20 @@ def write_run(tmp_path: Path, scored_room) -> Path:
         },
     )
     surfaces.to_parquet(folder / "surfaces.parquet")
-    # The rest of what the score stage writes, so that the run holds a complete, recorded score stage.
-    from projscore.io import write_json_atomic
-    from projscore.report.heatmap import write_heatmap
-
-    write_heatmap(folder / "heatmap.png", grid, walls, reach, title="test/room")
-    write_json_atomic(folder / "timing.json", {"scene": "test/room"})
-    record_scored(tmp_path / "run", folder, CFG)
+    record_scored(tmp_path / "run", folder, CFG, grid, walls, reach)
     return tmp_path / "run"
 
 
-def record_scored(run: Path, scene_dir: Path, cfg: Config) -> None:
-    """Record in the run manifest what the engine records after scoring ``scene_dir`` under ``cfg``."""
+def record_scored(run: Path, scene_dir: Path, cfg: Config, grid, walls, reach) -> None:
+    """Complete a hand-scored scene as the score stage would (heatmap.png, timing.json) and record the
+    stage in the run manifest as the engine does, so that grid answers find it current for ``cfg``."""
+    from projscore.io import write_json_atomic
     from projscore.pipeline.manifest import RunManifest, fingerprint_inputs, params_hash
     from projscore.pipeline.stage import SceneTask, get_stage, stage_config_hash
+    from projscore.report.heatmap import write_heatmap
+
+    write_heatmap(scene_dir / "heatmap.png", grid, walls, reach, title=f"test/{scene_dir.name}")
+    write_json_atomic(scene_dir / "timing.json", {"scene": f"test/{scene_dir.name}"})
 
     stage, task = get_stage("score"), SceneTask("test", scene_dir.name, scene_dir)
     manifest = RunManifest.load(run)

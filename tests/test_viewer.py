@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from scipy.spatial import cKDTree
+from test_query import record_scored
 
 from projscore.cli import cli
 from projscore.config import Config, dump_config
@@ -104,6 +105,7 @@ def write_scored_room(run_dir: Path) -> SceneFolder:
     folder.save_surfaces(surfaces)
     _ground_truth(folder)
     (run_dir / "config.yaml").write_text(dump_config(cfg))
+    record_scored(run_dir, folder.dir, cfg, grid, walls, reach)
     return folder
 
 
