@@ -8,11 +8,15 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SYNTH := datasets/synthetic
-RUN ?= runs/synthetic
-OUT ?= results/synthetic
+# Run and results folders: runs/synthetic and results/synthetic, or named after DATASETS when given.
+RUN ?=
+OUT ?=
 WORKERS ?= 2
 # Real datasets: make reproduce DATASETS="scannet=/data/scannet hypersim=/data/hypersim"
 DATASETS ?=
+# Real scans whose realism rows stand beside the study's (the ScanNet scans beside this repository, if any).
+REALDATA := ../shared/realdata/scannet
+REFERENCE ?= $(if $(wildcard $(REALDATA)/scene0000_00_vert_all.npy),scannet-export=$(REALDATA),)
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-11s %s\n", $$1, $$2}'
@@ -36,7 +40,8 @@ synth: $(STAMP) ## generate the default synthetic suite into datasets/synthetic 
 	$(BIN)/projscore synth --suite default --out $(SYNTH) --workers $(WORKERS)
 
 reproduce: $(STAMP) ## the whole study on the bundled synthetic suite (or DATASETS=...)
-	$(BIN)/python -m projscore.reproduce --run $(RUN) --out $(OUT) --synth $(SYNTH) --workers $(WORKERS) $(if $(DATASETS),--datasets "$(DATASETS)",)
+	$(BIN)/python -m projscore.reproduce --synth $(SYNTH) --workers $(WORKERS) $(if $(RUN),--run $(RUN),) \
+	  $(if $(OUT),--out $(OUT),) $(if $(DATASETS),--datasets "$(DATASETS)",) $(if $(REFERENCE),--reference "$(REFERENCE)",)
 
 bench: $(STAMP) ## speed benchmarks (see benchmarks/)
 	$(BIN)/projscore bench --out benchmarks/results

@@ -5,7 +5,11 @@ By default on the bundled synthetic suite (generated on first use into
 profiles, read by the real adapters) -> score (after walls and reach) ->
 report, then one warp example.  With
 ``--datasets "scannet=/data/scannet hypersim=/data/hypersim"`` it runs the same
-stages on real dataset roots instead.  Each step calls the library function
+stages on real dataset roots instead, into a run and results folder of their
+own (``runs/<names>``, ``results/<names>``: never the committed
+``results/synthetic``).  ``--reference "scannet-export=ROOT"`` maps and scores
+real scans into ``runs/reference-<name>`` and puts their realism rows beside
+the study's.  Each step calls the library function
 the command of the same name calls, with one config and one Dask session for
 the whole study (:mod:`projscore.pipeline` for the stages, :mod:`projscore.studies` and
 :mod:`projscore.report` for the report, :mod:`projscore.plan` for the warp example).
@@ -87,49 +91,91 @@ def _warp_example(run_dir: Path, out_dir: Path, config: Config) -> None:
         click.echo(f"warp: {path}")
 
 
-def run_study(
-    run_dir: Path, out_dir: Path, roots: list[tuple[str, Path]], config: Config, session: DaskSession
-) -> int:
-    """build-maps of every root, score (after the stages it needs), the report; returns the failed stage count."""
-    from .report.render import write_report
-    from .studies.loader import load_run
-    from .studies.run_studies import compute_studies
-
+def map_and_score(run_dir: Path, roots: list[tuple[str, Path]], config: Config, session: DaskSession) -> int:
+    """build-maps of every root into ``run_dir``, then score (after the stages it needs); failed stage count."""
     failures = 0
     with run_lock(run_dir):
         write_run_config(run_dir, config)
         for name, root in roots:
-            click.echo(f"\nreproduce: build-maps --dataset {name} --root {root}")
+            click.echo(f"\nreproduce: build-maps --dataset {name} --root {root} --out {run_dir}")
             tasks = build_maps.scene_tasks(name, root, run_dir)
             report = run_stage(build_maps.STAGE, tasks, config, run_dir=run_dir, session=session)
             _print(report)
             failures += not report.ok
-        click.echo("\nreproduce: score (walls and reach first)")
+        click.echo(f"\nreproduce: score --run {run_dir} (walls and reach first)")
         reports = run_pipeline(
             ["score"], find_scene_tasks(run_dir), config, run_dir=run_dir, session=session, on_report=_print
         )
         failures += not reports[-1].ok
-        click.echo("\nreproduce: report")
-        paths = write_report(compute_studies(load_run(run_dir)), out_dir)
-        click.echo(f"report: {paths[-1]}")
     return failures
 
 
+def write_study_report(run_dir: Path, out_dir: Path, reference_runs: list[Path]) -> Path:
+    """Compute every study of ``run_dir`` (realism beside ``reference_runs``) and write the report."""
+    from .report.render import write_report
+    from .studies.loader import load_run
+    from .studies.run_studies import compute_studies
+
+    click.echo("\nreproduce: report")
+    with run_lock(run_dir):
+        paths = write_report(compute_studies(load_run(run_dir), reference_runs=reference_runs), out_dir)
+    click.echo(f"report: {paths[-1]}")
+    return paths[-1]
+
+
+def _study_name(roots: list[tuple[str, Path]]) -> str:
+    return "+".join(dict.fromkeys(name for name, _ in roots))
+
+
 @click.command()
-@click.option("--run", "run_dir", type=click.Path(path_type=Path), default=Path("runs/synthetic"))
-@click.option("--out", "out_dir", type=click.Path(path_type=Path), default=Path("results/synthetic"))
+@click.option(
+    "--run",
+    "run_dir",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Run folder [runs/synthetic; with --datasets: runs/<dataset names>].",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Results folder [results/synthetic; with --datasets: results/<dataset names>].",
+)
 @click.option("--synth", "synth_dir", type=click.Path(path_type=Path), default=Path("datasets/synthetic"))
 @click.option("--datasets", default="", help='Real dataset roots: "scannet=/data/scannet hypersim=/data/h".')
+@click.option(
+    "--reference",
+    default="",
+    help='Real scans to compare the homes with in the realism table, "NAME=ROOT ..." (each gets its own '
+    "run folder, runs/reference-NAME).",
+)
 @click.option("--workers", type=click.IntRange(min=1), default=2, help="Parallel worker processes.")
 @click.option("--config", "config_path", default=None, help="Config YAML for every stage.")
 def main(
-    run_dir: Path, out_dir: Path, synth_dir: Path, datasets: str, workers: int, config_path: str | None
+    run_dir: Path | None,
+    out_dir: Path | None,
+    synth_dir: Path,
+    datasets: str,
+    reference: str,
+    workers: int,
+    config_path: str | None,
 ) -> None:
     """Run the whole study and write the report."""
     t0 = time.perf_counter()
+    roots = _parse_datasets(datasets) if datasets else [(p, synth_dir / p) for p in SYNTH_PROFILES]
+    references = _parse_datasets(reference) if reference else []
+    name = _study_name(roots) if datasets else "synthetic"
+    run_dir = run_dir or Path("runs") / name
+    out_dir = out_dir or Path("results") / name
+    if datasets and out_dir.resolve() == Path("results/synthetic").resolve():
+        raise click.BadParameter(
+            "results/synthetic holds the reference results of the bundled synthetic suite; "
+            "a study of other datasets needs its own --out",
+            param_hint="--out",
+        )
     try:
         config = load_config(config_path, {"batch.workers": workers})
-        roots = _parse_datasets(datasets) if datasets else [(p, synth_dir / p) for p in SYNTH_PROFILES]
         with DaskSession(workers, config.batch.scheduler, "projscore.pipeline.stages.score") as session:
             if not datasets:
                 click.echo(f"reproduce: synth --suite default --out {synth_dir}")
@@ -138,7 +184,13 @@ def main(
                 if not report.ok:
                     _print(report)
                     sys.exit("reproduce: generating the synthetic suite failed")
-            failures = run_study(run_dir, out_dir, roots, config, session)
+            failures = map_and_score(run_dir, roots, config, session)
+            reference_runs = []
+            for ref_name, root in references:
+                ref_run = run_dir.parent / f"reference-{ref_name}"
+                failures += map_and_score(ref_run, [(ref_name, root)], config, session)
+                reference_runs.append(ref_run)
+        write_study_report(run_dir, out_dir, reference_runs)
         try:
             _warp_example(run_dir, out_dir, config)
         except ProjscoreError as err:

@@ -7,7 +7,8 @@ from pathlib import Path
 import click
 
 from ..io import write_text_atomic
-from ..studies.realism import realism_markdown, realism_tables
+from ..report.realism import realism_markdown
+from ..studies.realism import realism_tables
 
 
 @click.command("realism")

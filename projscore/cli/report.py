@@ -42,11 +42,20 @@ def _roots(values: tuple[str, ...]) -> dict[str, Path]:
     metavar="DATASET=ROOT",
     help="Dataset root of a run dataset without synthetic ground truth: precision/recall from its labelled points.",
 )
-def command(run_dir: Path, out_dir: Path, points: tuple[str, ...]) -> None:
-    """Write Figure 3a/3b, precision/recall, a score gallery, tables and report.md (never recomputes scores)."""
+@click.option(
+    "--reference",
+    "references",
+    multiple=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="A scored run of real scans whose realism rows stand beside this run's (repeatable).",
+)
+def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: tuple[Path, ...]) -> None:
+    """Write Figure 3a/3b, precision/recall, the realism table, a score gallery, tables and report.md
+    (never recomputes scores)."""
     t0 = time.perf_counter()
     roots = _roots(points)
     run = load_run(run_dir)
-    results = compute_studies(run, extra_pr=real_scan_pr(run, roots) if roots else ())
+    extra = real_scan_pr(run, roots) if roots else ()
+    results = compute_studies(run, extra_pr=extra, reference_runs=list(references))
     paths = write_report(results, out_dir)
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

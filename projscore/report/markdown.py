@@ -15,6 +15,7 @@ from ..studies.distance import DISTANCE_LIMIT_M
 from ..studies.run_studies import StudyResults
 from ..studies.surfaces_pr import PAPER_F1_PCT, PAPER_PRECISION_PCT, PAPER_RECALL_PCT
 from ..studies.timing import PAPER_S_PER_POSE
+from .realism import realism_markdown
 from .tables import fmt, markdown_table
 
 PICKED_RADII_M = (0.2, 1.2, 2.0, 4.0, 5.0)
@@ -199,6 +200,9 @@ def _header(res: StudyResults) -> list[str]:
         "and then a reachable cell uniformly; the same starts serve every radius.",
         "",
     ]
+    if res.provenance:
+        out += ["Where each dataset's scenes come from:", ""]
+        out += [f"- **{ds}**: {text}." for ds, text in res.provenance.items()] + [""]
     if run.skipped:
         out += ["Scenes that could not be read (left out):", ""]
         out += [f"- `{k}`: {v}" for k, v in sorted(run.skipped.items())] + [""]
@@ -342,9 +346,38 @@ def _scenes_section(res: StudyResults) -> list[str]:
     return ["## Scenes", "", "![gallery](gallery.png)", "", table, ""]
 
 
+def _realism_section(res: StudyResults) -> list[str]:
+    if res.realism is None or res.realism.empty:
+        return []
+    table = res.realism.copy()
+    kinds = ["real" if str(p).startswith("real") else "synthetic" for p in table["provenance"]]
+    table["dataset"] = [f"{d} ({k})" for d, k in zip(table["dataset"], kinds)]
+    refs = table[table["source"] == "reference"]
+    out = [
+        "## How hard the homes are: the realism table",
+        "",
+        "Every statistic is computed the same way from each run's artifacts (`projscore realism --run RUN`): "
+        "per scene, then its mean over scenes with the range over scenes in brackets. The free share of "
+        "band wall is the share of wall cells 0.5-2.0 m above the floor with nothing within 0.6 m in front; "
+        "'(map)' estimates it from the voxel map for every dataset, '(ground truth)' is exact and exists for "
+        "synthetic homes only. A success is a pose whose rectangle diagonal reaches "
+        f"{res.run.config.study.success_diagonal_m:.3f} m.",
+        "",
+    ]
+    if len(refs):
+        out += [
+            "Real scans, scored with the same config as a reference run of their own: "
+            + "; ".join(f"**{d}**: {p}" for d, p in zip(refs["dataset"], refs["provenance"]))
+            + ".",
+            "",
+        ]
+    return out + [realism_markdown(table).rstrip("\n"), ""]
+
+
 def render_markdown(res: StudyResults) -> str:
     """The text of report.md."""
     sections = (
-        _header, _radius_section, _distance_section, _pr_section, _timing_section, _scenes_section,
+        _header, _radius_section, _distance_section, _pr_section, _realism_section, _timing_section,
+        _scenes_section,
     )  # fmt: skip
     return "\n".join(line for section in sections for line in section(res))

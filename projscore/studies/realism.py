@@ -55,7 +55,7 @@ from ..io.maps import load_voxel_map
 from ..io.scene_folder import SceneFolder
 from ..io.walls import load_walls
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, WallSet
-from .loader import SceneData, load_run
+from .loader import RunData, SceneData, load_run
 from .search_radius import dataset_rng, dataset_selections, radius_scene, sample_starts, select_poses
 
 PROJECTION_BAND_M = (0.5, 2.0)
@@ -298,7 +298,7 @@ def scene_realism(
 
 
 def realism_tables(
-    run_dir: str | Path,
+    run_dir: str | Path | RunData,
     datasets: Sequence[str] | None = None,
     radii_m: Sequence[float] = TABLE_RADII_M,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -308,12 +308,16 @@ def realism_tables(
     over scenes and ``<name>_min`` / ``<name>_max`` over scenes, plus
     ``scenes``, ``no_success_share``, ``pooled_median_best_score``,
     ``pooled_p90_best_score`` and ``success_pct_<r>m`` at each radius.
+    ``run_dir`` may be a run already loaded.  Scenes without a map or walls
+    (a run folder made by hand) are left out.
     """
-    run = load_run(run_dir, datasets)
+    run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir, datasets)
     study = run.config.study
     rows, pooled = [], {}
     for scene in run.scenes:
-        folder = SceneFolder.at(run.run_dir / scene.dataset / scene.scene_id)
+        folder = SceneFolder(run.run_dir, scene.dataset, scene.scene_id)
+        if not folder.has("map", "walls", "walls_cells"):
+            continue
         vmap = load_voxel_map(folder.path("map"))
         walls = load_walls(folder.dir)
         row, best = scene_realism(scene, vmap, walls, study)
@@ -323,6 +327,8 @@ def realism_tables(
     radii = np.asarray(radii_m, dtype=np.float64)
     out = []
     for dataset in run.datasets:
+        if dataset not in pooled:  # no scene of it has a map and walls
+            continue
         scenes = run.scenes_of(dataset)
         rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in scenes]
         # The study's own starts (as Figure 3a), read at the table's radii.
@@ -352,64 +358,3 @@ def realism_tables(
 def _selections_at(dataset: str, rs: list, study: StudyConfig, seed: int, radii: np.ndarray) -> pd.DataFrame:
     starts = sample_starts(rs, study.samples_per_radius, dataset_rng(seed, dataset))
     return select_poses(rs, starts, radii, study.success_diagonal_m, ("euclidean",))
-
-
-# ----------------------------------------------------------------- markdown
-
-_ROWS: tuple[tuple[str, str, str], ...] = (
-    ("observed floor area (m²)", "floor_area_m2", "{:.1f}"),
-    ("reachable share of it", "reachable_share", "{:.2f}"),
-    ("walls per scene", "walls", "{:.1f}"),
-    ("wall length per scene (m)", "wall_length_m", "{:.1f}"),
-    ("free share of band wall (map)", "free_wall_share", "{:.2f}"),
-    ("free share of band wall (ground truth)", "gt_free_wall_share", "{:.2f}"),
-    ("median best score, reachable cells", "median_best_score", "{:.2f}"),
-    ("90th pct best score, reachable cells", "p90_best_score", "{:.2f}"),
-    ("share of reachable cells with a success", "success_cell_share", "{:.2f}"),
-    ("band wall found by a segment (≤ 0.1 m)", "wall_found_share", "{:.2f}"),
-    ("segments per labelled wall instance", "segments_per_wall", "{:.2f}"),
-)
-
-
-def _cell(rec: pd.Series, key: str, fmt: str) -> str:
-    v = rec.get(key, float("nan"))
-    if not np.isfinite(v):
-        return "—"
-    lo, hi = rec.get(f"{key}_min", np.nan), rec.get(f"{key}_max", np.nan)
-    if np.isfinite(lo) and np.isfinite(hi) and rec.get("scenes", 1) > 1:
-        return f"{fmt.format(v)} ({fmt.format(lo)}–{fmt.format(hi)})"
-    return fmt.format(v)
-
-
-def realism_markdown(table: pd.DataFrame, radii_m: Sequence[float] = TABLE_RADII_M) -> str:
-    """The dataset table as markdown: one column per dataset, scene mean (min–max over scenes)."""
-    if table.empty:
-        return "(no scored scenes)\n"
-    cols = [str(d) for d in table["dataset"]]
-    lines = ["| statistic | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
-    recs = [table.iloc[i] for i in range(len(table))]
-    lines.append("| scenes | " + " | ".join(f"{int(r['scenes'])}" for r in recs) + " |")
-    for label, key, fmt in _ROWS:
-        lines.append(f"| {label} | " + " | ".join(_cell(r, key, fmt) for r in recs) + " |")
-    lines.append(
-        "| best score, pooled median / 90th pct | "
-        + " | ".join(f"{r['pooled_median_best_score']:.2f} / {r['pooled_p90_best_score']:.2f}" for r in recs)
-        + " |"
-    )
-    lines.append(
-        "| share of scenes with no success | "
-        + " | ".join(f"{r['no_success_share']:.2f}" for r in recs)
-        + " |"
-    )
-    for rad in radii_m:
-        key = f"success_pct_{rad:g}m"
-        lines.append(
-            f"| search-radius success at {rad:g} m (%) | " + " | ".join(f"{r[key]:.0f}" for r in recs) + " |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def realism_report(run_dir: str | Path, datasets: Sequence[str] | None = None) -> tuple[pd.DataFrame, str]:
-    """The per-dataset realism table of a run and its markdown."""
-    table, _ = realism_tables(run_dir, datasets)
-    return table, realism_markdown(table)

@@ -11,12 +11,14 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pandas as pd
 
 from ..io.scene_folder import run_file
 from .distance import distance_table
-from .loader import RunData
+from .loader import RunData, load_run
+from .realism import realism_tables
 from .search_radius import dataset_selections, radius_scene, success_table
 from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
 from .timing import dataset_timing, scene_table, table1
@@ -45,6 +47,12 @@ class StudyResults:
     table1: pd.DataFrame
     scenes: pd.DataFrame
     timing: pd.DataFrame
+    provenance: dict[str, str] = field(default_factory=dict)
+    """dataset -> where its scenes come from (real scans, or a synthetic profile and its calibration)."""
+    realism: pd.DataFrame | None = None
+    """The realism table (:func:`projscore.studies.realism.realism_tables`): one row per dataset of the
+    run, then of each reference run of real scans, with ``source`` (``run`` or ``reference``) and
+    ``provenance`` columns; None when not computed."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds of the studies, by study."""
 
@@ -95,13 +103,52 @@ def ground_truth_pr(run: RunData) -> list[tuple[str, ScenePR]]:
     ]
 
 
+def dataset_provenance(run: RunData) -> dict[str, str]:
+    """dataset -> "synthetic, profile P: <calibration>" when every scene has synthetic ground truth,
+    else "real scans ...", naming the dataset root's folder (not its absolute path, which differs per machine)."""
+    from ..synth.profiles import CALIBRATION
+
+    out = {}
+    for ds in run.datasets:
+        scenes = run.scenes_of(ds)
+        profile = dataset_profiles(run)[ds]
+        if all(s.ground_truth is not None for s in scenes) and profile in CALIBRATION:
+            out[ds] = f"synthetic homes, {profile} profile: {CALIBRATION[profile]}"
+        else:
+            roots = sorted({Path(str(s.summary.get("source_path", ""))).parent.name for s in scenes} - {""})
+            folders = ", ".join(f"`{r}`" for r in roots)
+            out[ds] = f"real scans, read by the {ds} adapter" + (f" from a folder {folders}" if roots else "")
+    return out
+
+
+def realism_with_references(run: RunData, reference_runs: Sequence[str | Path] = ()) -> pd.DataFrame:
+    """The realism table of ``run`` and, below it, of each reference run (real scans to compare with)."""
+    tables = []
+    for source, run_dir in (("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)):
+        loaded = run if source == "run" else load_run(run_dir)
+        table, _ = realism_tables(loaded)
+        if table.empty:
+            continue
+        provenance = dataset_provenance(loaded)
+        table.insert(1, "source", source)
+        table.insert(2, "provenance", [provenance[d] for d in table["dataset"]])
+        tables.append(table)
+    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
+
+
 def compute_studies(
-    run: RunData, *, extra_pr: Sequence[tuple[str, ScenePR]] = (), weighting: str = "scene"
+    run: RunData,
+    *,
+    extra_pr: Sequence[tuple[str, ScenePR]] = (),
+    weighting: str = "scene",
+    reference_runs: Sequence[str | Path] = (),
+    realism: bool = True,
 ) -> StudyResults:
-    """Run the search-radius, distance, precision/recall and timing studies on a loaded run.
+    """Run the search-radius, distance, precision/recall, timing and realism studies on a loaded run.
 
     ``extra_pr`` adds scene results computed elsewhere (real scans:
-    :func:`projscore.studies.real_scans.real_scan_pr`).
+    :func:`projscore.studies.dataset_points.real_scan_pr`); ``reference_runs``
+    are scored runs of real scans whose realism rows are put beside the run's.
     """
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -112,6 +159,9 @@ def compute_studies(
     pr_scenes, pr_datasets = pr_tables(pr)
     secs["precision_recall"] = time.perf_counter() - t0
     scenes = scene_table(run.scenes)
+    t0 = time.perf_counter()
+    realism_table = realism_with_references(run, reference_runs) if realism else None
+    secs["realism"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
         config_label=config_label(run),
@@ -126,5 +176,7 @@ def compute_studies(
         table1=table1(run.config, {s.profile for s in run.scenes}),
         scenes=scenes,
         timing=dataset_timing(scenes),
+        provenance=dataset_provenance(run),
+        realism=realism_table,
         seconds=secs,
     )

@@ -30,6 +30,16 @@ from dataclasses import dataclass, fields
 
 PROFILE_NAMES = ("hypersim", "scannet", "morphia")
 
+CALIBRATION: dict[str, str] = {
+    "scannet": "calibrated against the real ScanNet v2 scans (rates per metre of wall, room sizes and "
+    "scan defects measured on their labels; the realism table compares the two)",
+    "hypersim": "parameters derived from Hypersim's published description (Roberts et al., 2021) and the "
+    "paper's section 4.2; no real Hypersim scene is at hand, so matching the paper is no evidence",
+    "morphia": "parameters derived from the paper's description of the MORPHIA homes (section 4); no "
+    "MORPHIA scan is at hand, so matching the paper is no evidence",
+}
+"""Where each profile's realism parameters come from, in one sentence (the report's provenance)."""
+
 
 @dataclass(frozen=True)
 class Realism:
