@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..io.scene_folder import run_file
 from .distance import distance_table
-from .loader import RunData, load_run
+from .loader import RunData, SceneData, load_run
 from .realism import realism_tables
 from .search_radius import dataset_selections, radius_scene, success_table
 from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
@@ -103,6 +103,13 @@ def ground_truth_pr(run: RunData) -> list[tuple[str, ScenePR]]:
     ]
 
 
+def _root_folder(scene: SceneData) -> str:
+    """The name of the dataset root a scene was read from (its own folder's parent, or the root itself
+    for flat layouts such as ScanNet exports)."""
+    source = Path(str(scene.summary.get("source_path", "")))
+    return source.parent.name if source.name == scene.scene_id else source.name
+
+
 def dataset_provenance(run: RunData) -> dict[str, str]:
     """dataset -> "synthetic, profile P: <calibration>" when every scene has synthetic ground truth,
     else "real scans ...", naming the dataset root's folder (not its absolute path, which differs per machine)."""
@@ -115,7 +122,7 @@ def dataset_provenance(run: RunData) -> dict[str, str]:
         if all(s.ground_truth is not None for s in scenes) and profile in CALIBRATION:
             out[ds] = f"synthetic homes, {profile} profile: {CALIBRATION[profile]}"
         else:
-            roots = sorted({Path(str(s.summary.get("source_path", ""))).parent.name for s in scenes} - {""})
+            roots = sorted({_root_folder(s) for s in scenes} - {""})
             folders = ", ".join(f"`{r}`" for r in roots)
             out[ds] = f"real scans, read by the {ds} adapter" + (f" from a folder {folders}" if roots else "")
     return out

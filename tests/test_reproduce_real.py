@@ -1,0 +1,45 @@
+"""`make reproduce DATASETS=...` on real scans: its own run and results folders, provenance in the report."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from projscore.reproduce import main
+
+SCANS = ("scene0001_00", "scene0004_00")  # a room with walls to project on, and the glass-walled one
+
+
+def _two_scans(realdata_scannet: Path, root: Path) -> Path:
+    root.mkdir(parents=True)
+    for scene in SCANS:
+        for part in ("vert", "sem_label", "ins_label", "bbox"):
+            shutil.copyfile(realdata_scannet / f"{scene}_{part}.npy", root / f"{scene}_{part}.npy")
+    return root
+
+
+def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
+    realdata_scannet: Path, tmp_path: Path, monkeypatch
+) -> None:
+    scans = _two_scans(realdata_scannet, tmp_path / "scans")
+    monkeypatch.chdir(tmp_path)
+    args = ["--datasets", f"scannet-export={scans}", "--workers", "1"]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    report = (tmp_path / "results" / "scannet-export" / "report.md").read_text()
+    assert (tmp_path / "runs" / "scannet-export" / "scannet-export" / "scene0001_00" / "scores.npz").is_file()
+    assert (
+        not (tmp_path / "results" / "synthetic").exists() and not (tmp_path / "runs" / "synthetic").exists()
+    )
+    assert not (tmp_path / "datasets").exists()  # no synthetic suite is generated for a real study
+    assert (
+        "- **scannet-export**: real scans, read by the scannet-export adapter from a folder `scans`."
+        in report
+    )
+    assert "synthetic homes," not in report  # no dataset is called synthetic
+    assert "| statistic | scannet-export (real) |" in report  # the realism table of the real scans
+    # The committed reference results of the synthetic suite are never the target of another study.
+    res = CliRunner().invoke(main, [*args, "--out", "results/synthetic"])
+    assert res.exit_code == 2 and "results/synthetic holds the reference results" in res.output
