@@ -71,11 +71,23 @@ def _paper_marker(ax, x: float, y: float, marker: str, colour, size: int, label:
     ax.plot([x], [y], marker, mfc="none", mec=colour, ms=size, mew=1.6, label=label)
 
 
-def plot_success(success: pd.DataFrame, profiles: Mapping[str, str], stem: str | Path) -> list[Path]:
-    """Figure 3a: success percentage vs search radius, with the paper's reference values."""
+def plot_success(
+    success: pd.DataFrame,
+    profiles: Mapping[str, str],
+    stem: str | Path,
+    reference: pd.DataFrame | None = None,
+) -> list[Path]:
+    """Figure 3a: success percentage vs search radius, with the paper's reference values and, when given,
+    the straight-line curves of real scans (``reference``, as ``success``) in black."""
     colours = dataset_colours(profiles)
     fig, ax = plt.subplots(figsize=(8.0, 5.2))
     _curves(ax, success, "success_pct", colours)
+    if reference is not None and len(reference):
+        for dataset, g in reference[reference["metric"] == "euclidean"].groupby("dataset", sort=True):
+            g = g.sort_values("radius_m")
+            ax.plot(
+                g["radius_m"], g["success_pct"], "-", color="black", lw=1.4, label=f"real scans: {dataset}"
+            )
     c = PROFILE_COLOURS
     _paper_marker(ax, 0.2, 88.0, "D", c["morphia"], 8, "paper MORPHIA: just below 90 % at 0.2 m")
     _paper_marker(ax, 1.2, 100.0, "s", c["morphia"], 9, "paper MORPHIA: 100 % at 1.2 m")

@@ -45,7 +45,7 @@ def write_report(res: StudyResults, out_dir: str | Path) -> list[Path]:
         paths.append(write_csv(res.pr_surfaces, out / "pr_surfaces.csv"))
     if res.realism is not None and not res.realism.empty:
         paths.append(write_csv(res.realism, out / "realism.csv"))
-    paths += plots.plot_success(res.success, res.profiles, out / "fig3a_success")
+    paths += plots.plot_success(res.success, res.profiles, out / "fig3a_success", res.reference_success)
     paths += plots.plot_distance(res.distance, res.profiles, out / "fig3b_distance")
     paths += plots.plot_pr(res.pr_datasets, out / "pr")
     paths += plots.plot_gallery(

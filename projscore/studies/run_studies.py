@@ -49,6 +49,8 @@ class StudyResults:
     timing: pd.DataFrame
     provenance: dict[str, str] = field(default_factory=dict)
     """dataset -> where its scenes come from (real scans, or a synthetic profile and its calibration)."""
+    reference_success: pd.DataFrame | None = None
+    """The search-radius success of each reference run of real scans (as :attr:`success`), None if none."""
     realism: pd.DataFrame | None = None
     """The realism table (:func:`projscore.studies.realism.realism_tables`): one row per dataset of the
     run, then of each reference run of real scans, with ``source`` (``run`` or ``reference``) and
@@ -168,6 +170,12 @@ def compute_studies(
     scenes = scene_table(run.scenes)
     t0 = time.perf_counter()
     realism_table = realism_with_references(run, reference_runs) if realism else None
+    references = [load_run(r) for r in reference_runs]
+    reference_success = (
+        pd.concat([success_table(radius_selections(ref, weighting)) for ref in references], ignore_index=True)
+        if references
+        else None
+    )
     secs["realism"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
@@ -184,6 +192,7 @@ def compute_studies(
         scenes=scenes,
         timing=dataset_timing(scenes),
         provenance=dataset_provenance(run),
+        reference_success=reference_success,
         realism=realism_table,
         seconds=secs,
     )
