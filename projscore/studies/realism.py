@@ -89,19 +89,8 @@ SCENE_COLUMNS: tuple[str, ...] = (
 )
 """Columns of :func:`scene_realism` rows."""
 
-_MEAN_COLUMNS = (
-    "floor_area_m2",
-    "reachable_share",
-    "walls",
-    "wall_length_m",
-    "free_wall_share",
-    "gt_free_wall_share",
-    "median_best_score",
-    "p90_best_score",
-    "success_cell_share",
-    "wall_found_share",
-    "segments_per_wall",
-)
+_MEAN_COLUMNS = tuple(c for c in SCENE_COLUMNS if c not in ("dataset", "scene_id", "no_success"))
+"""Scene statistics averaged over a dataset's scenes (with their range)."""
 
 
 # ----------------------------------------------------------------- per scene
