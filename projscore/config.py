@@ -29,6 +29,20 @@ def _require(ok: bool, key: str, rule: str, value: Any) -> None:
         raise ConfigError(f"config key '{key}' must be {rule}, got {value!r}")
 
 
+_OMIT_DEFAULT = {"hash": "omit_default"}
+"""Field metadata: the field is left out of :func:`config_hash` while it has its default value.
+
+Switches added after artifacts were first written (the scoring methods and their ablations) carry it, so
+that a config at its defaults keeps the hash, and the artifact bytes, it had before the switch existed."""
+
+
+def _switch(default: Any, **kwargs: Any) -> Any:
+    """A dataclass field left out of the config hash while at ``default`` (see ``_OMIT_DEFAULT``)."""
+    if dataclasses.is_dataclass(default) or callable(default):
+        return field(default_factory=default, metadata=_OMIT_DEFAULT, **kwargs)
+    return field(default=default, metadata=_OMIT_DEFAULT, **kwargs)
+
+
 def _positive(section: str, obj: Any, *names: str) -> None:
     for name in names:
         v = getattr(obj, name)
@@ -75,6 +89,12 @@ class WallsConfig:
     """RANSAC hypotheses per wall."""
     max_walls: int = 100
     """Safety bound on the number of walls per scene."""
+    semantics: bool = _switch(True)
+    """False (ablation ``no-semantics``): every occupied cell but floor and ceiling is a wall candidate,
+    so every vertical planar structure (pictures, doors, TVs, windows, cabinet fronts) can become a wall."""
+    thin_refit: bool = _switch(True)
+    """False (ablation ``no-thin-set``): Algorithm 1 without the B_thin refit: the wall line is the thick
+    RANSAC line and the surface cells are the whole thick set."""
 
     def alpha_for(self, dataset: str) -> float:
         """alpha in metres for a dataset profile name."""
@@ -190,6 +210,10 @@ class ScoreConfig:
     """True: the distance factor is 1 (a projector with auto-focus)."""
     raycast_threads: int = 0
     """Threads per Open3D ray-casting call (0 = OMP_NUM_THREADS if set, else all cores; results never depend on it)."""
+    occlusion: bool = _switch(True)
+    """False (ablation ``no-occlusion``): no visibility test; every wall cell in the field of view is usable."""
+    angle_term: bool = _switch(True)
+    """False (ablation ``no-angle``): the incidence factor ``|sin(wall_angle - pose_angle)|`` is 1."""
 
     def __post_init__(self) -> None:
         _positive("score", self, "step_m", "angles", "d_tol_m", "aspect_w", "aspect_h")
@@ -273,6 +297,24 @@ class SynthConfig:
 
 
 @dataclass(frozen=True)
+class Map2dConfig:
+    """The ``2d-map`` method: what a robot with a 2D laser occupancy map knows (Stricker et al. 2015)."""
+
+    laser_height_m: float = 0.3
+    """Height of the laser scan plane above the floor, metres: the map is the layer of cells it cuts."""
+    nominal_height_m: float = 2.5
+    """Every wall is assumed free and flat from the floor to this height, metres."""
+    min_wall_cells: int = 8
+    """Stop fitting lines when a line has fewer occupied map cells than this."""
+    obstacle_depth_m: float = 0.6
+    """An occupied cell of the slice at most this far in front of a wall blocks its columns behind it, metres."""
+
+    def __post_init__(self) -> None:
+        _positive("map2d", self, "laser_height_m", "nominal_height_m", "min_wall_cells")
+        _require(self.obstacle_depth_m >= 0, "map2d.obstacle_depth_m", ">= 0", self.obstacle_depth_m)
+
+
+@dataclass(frozen=True)
 class BatchConfig:
     """Running stages over scenes."""
 
@@ -303,17 +345,38 @@ class Config:
     study: StudyConfig = field(default_factory=StudyConfig)
     synth: SynthConfig = field(default_factory=SynthConfig)
     batch: BatchConfig = field(default_factory=BatchConfig)
+    method: str = _switch("paper")
+    """The scoring method (:data:`projscore.methods.METHODS`): ``paper`` or a baseline or ablation."""
+    map2d: Map2dConfig = _switch(Map2dConfig)
 
 
 # ---------------------------------------------------------------- conversion
 
 
-def to_dict(cfg: Any) -> dict[str, Any]:
-    """Plain, JSON/YAML-ready dict of a config dataclass (tuples become lists)."""
+def _at_default(obj: Any, f: dataclasses.Field) -> bool:
+    if f.default is not dataclasses.MISSING:
+        default = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
+    else:
+        return False
+    return getattr(obj, f.name) == default
+
+
+def to_dict(cfg: Any, hashing: bool = False) -> dict[str, Any]:
+    """Plain, JSON/YAML-ready dict of a config dataclass (tuples become lists).
+
+    ``hashing=True`` leaves out the switches (fields made with ``_switch``) that have their default value:
+    the dict a hash is taken of.
+    """
 
     def conv(v: Any) -> Any:
         if dataclasses.is_dataclass(v):
-            return {f.name: conv(getattr(v, f.name)) for f in fields(v)}
+            return {
+                f.name: conv(getattr(v, f.name))
+                for f in fields(v)
+                if not (hashing and f.metadata.get("hash") == "omit_default" and _at_default(v, f))
+            }
         if isinstance(v, (tuple, list)):
             return [conv(x) for x in v]
         if isinstance(v, dict):
@@ -447,5 +510,5 @@ def dump_config(cfg: Config) -> str:
 
 def config_hash(cfg: Any) -> str:
     """16 hex digits identifying a config (or a section of it)."""
-    text = json.dumps(to_dict(cfg), sort_keys=True, separators=(",", ":"))
+    text = json.dumps(to_dict(cfg, hashing=True), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

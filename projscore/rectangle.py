@@ -94,6 +94,8 @@ class Focus(NamedTuple):
     d_opt_m: float
     d_tol_m: float
     autofocus: bool
+    angle_term: bool = True
+    """False: the angle factor ``|cos(incidence)|`` is 1 (ablation ``no-angle``)."""
 
 
 class ImageSizes(NamedTuple):
@@ -182,7 +184,7 @@ def _factors(uc, zc, view, focus):
     rho = math.sqrt(rx * rx + ry * ry)
     if rho <= 0.0:
         return 0.0, 0.0
-    cos_inc = abs(rx * view.nx + ry * view.ny) / rho
+    cos_inc = abs(rx * view.nx + ry * view.ny) / rho if focus.angle_term else 1.0
     if focus.autofocus:
         dist_f = 1.0
     else:

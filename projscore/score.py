@@ -343,7 +343,7 @@ def _wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_h
         rho_min = math.hypot(ax + uf * tx, ay + uf * ty)
         rho_max = max(math.hypot(ax + ua * tx, ay + ua * ty), math.hypot(ax + ub_u * tx, ay + ub_u * ty))
         num_max = max(abs(a_n + ua * t_n), abs(a_n + ub_u * t_n))
-        cos_ub = min(1.0, num_max / rho_min) if rho_min > 0.0 else 1.0
+        cos_ub = min(1.0, num_max / rho_min) if rho_min > 0.0 and focus.angle_term else 1.0
         if focus.autofocus:
             dist_ub = 1.0
         else:
@@ -585,7 +585,10 @@ class PoseScorer:
         max_cols = int(cells.nu.max()) if n else 0
         self.sizes = image_sizes(max_rows, max_cols, *self.aspect, vs)
         self.rule = ScoreRule(
-            Focus(self.d_opt, self.d_tol, self.autofocus), self.sizes, self.aspect[0] / self.aspect[1], vs**2
+            Focus(self.d_opt, self.d_tol, self.autofocus, bool(sc.angle_term)),
+            self.sizes,
+            self.aspect[0] / self.aspect[1],
+            vs**2,
         )
         # Largest half-diagonal of a block on each wall (rows <= nv, columns <= ceil(aw/ah * nv)).
         block_cols = np.minimum(cells.nu, -(-self.aspect[0] * cells.nv // self.aspect[1]))
@@ -597,7 +600,8 @@ class PoseScorer:
             self.cell_reach_m = self.d_opt + self.d_tol + half_diag
             reach_m = float(self.cell_reach_m.max()) if n else 0.0
         self.scene = build_obstacle_scene(walls, reach_m=reach_m, threads=int(sc.raycast_threads))
-        self.plan_check = bool(plan_check)
+        self.occlusion = bool(sc.occlusion)
+        self.plan_check = bool(plan_check) and self.occlusion
         self.plan: PlanOccluders = build_plan_occluders(walls, self.optical_z)
         # Bounds of the cell centres per wall, for culling.
         self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
@@ -648,9 +652,14 @@ class PoseScorer:
             return usable
         idx, targets, owner = self._candidate_cells(x, y, cand)
         if idx.size:
-            origin = np.array([x, y, self.optical_z])
-            usable[idx] = visible_cells(origin, targets, self.scene, owner)
+            usable[idx] = self._visible(x, y, targets, owner)
         return usable
+
+    def _visible(self, x: float, y: float, targets: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        """Visibility of ``targets`` from the optical centre above (x, y); all True without occlusion test."""
+        if not self.occlusion:
+            return np.ones(targets.shape[0], dtype=bool)
+        return visible_cells(np.array([x, y, self.optical_z]), targets, self.scene, owner)
 
     def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
         """Best wall and image per yaw (:class:`YawBest`, arrays (K,)).
@@ -677,7 +686,6 @@ class PoseScorer:
         _score_bounds(cand, maybe, self.cells, float(x), float(y), self.projector, yaws, self.rule, bounds)
         ub = bounds.score_ub
         usable = np.zeros(self.cells.thin.shape[0], dtype=bool)
-        origin = np.array([x, y, self.optical_z])
         done = np.zeros(m, dtype=bool)
         first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
         for round_ in range(2):
@@ -691,7 +699,7 @@ class PoseScorer:
             walls = cand[js]
             sel = np.isin(owner, walls)
             if sel.any():
-                usable[idx[sel]] = visible_cells(origin, targets[sel], self.scene, owner[sel])
+                usable[idx[sel]] = self._visible(x, y, targets[sel], owner[sel])
             _search_walls(walls, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
         return out
 

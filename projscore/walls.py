@@ -19,6 +19,11 @@ Walls are vertical planes, so a wall is a line in the floor plane.  Each round:
 4. Stop when the thin set has fewer than ``min_wall_size_cells`` cells;
    otherwise record the wall, remove its thick cells and go on.
 
+Two switches of :class:`~projscore.config.WallsConfig` turn parts off for the
+ablations: ``semantics=False`` takes every cell but floor and ceiling as a
+candidate (step 1 on all vertical structure), ``thin_refit=False`` skips step 2
+(the thin set is the thick set, the line the first RANSAC line).
+
 RANSAC is a small vectorised 2D line RANSAC written here rather than Open3D's
 ``segment_plane``: the model is vertical by construction (two samples per
 hypothesis instead of three, no hypotheses to reject for not being vertical),
@@ -172,7 +177,10 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
         raise SceneError(f"scene {vmap.scene_id}: wall RANSAC threshold alpha must be > 0, got {alpha_m}")
     voxel = float(vmap.voxel_size)
     thin_thresh = 0.5 * voxel
-    surface = np.flatnonzero(np.isin(vmap.semantic, np.asarray(cfg.surface_labels)))
+    if cfg.semantics:
+        surface = np.flatnonzero(np.isin(vmap.semantic, np.asarray(cfg.surface_labels)))
+    else:  # every vertical planar structure is a candidate: all cells but the floor and the ceiling
+        surface = np.flatnonzero(~np.isin(vmap.semantic, np.array([NYU40_FLOOR, NYU40_CEILING])))
     if surface.size == 0:
         names = ", ".join(str(v) for v in cfg.surface_labels)
         raise SceneError(f"scene {vmap.scene_id}: no cells labelled as a wall surface (NYU40 ids {names})")
@@ -195,21 +203,24 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
         normal, offset = model
         thick = remaining[np.abs(xy @ normal - offset) < alpha_m]
         thick_xy = xy_all[thick]
-        model = _ransac_line(thick_xy, thin_thresh, cfg.ransac_iterations, min_sep, rng)
-        if model is None:
-            break
-        normal, offset = model
-        thin_mask = np.abs(thick_xy @ normal - offset) < thin_thresh
-        for _ in range(2):  # least-squares refinement, then re-collect the thin inliers
-            if np.count_nonzero(thin_mask) < 2:
+        if cfg.thin_refit:
+            model = _ransac_line(thick_xy, thin_thresh, cfg.ransac_iterations, min_sep, rng)
+            if model is None:
                 break
-            normal, offset = _fit_line_lsq(thick_xy[thin_mask])
+            normal, offset = model
             thin_mask = np.abs(thick_xy @ normal - offset) < thin_thresh
-        # Re-collect the thick set around the refined line: the RANSAC hypothesis that found the wall can
-        # be off by up to alpha, which would make the occluder lopsided and eat into neighbouring walls.
-        thick = remaining[np.abs(xy @ normal - offset) < alpha_m]
-        thick_xy = xy_all[thick]
-        thin = thick[np.abs(thick_xy @ normal - offset) < thin_thresh]
+            for _ in range(2):  # least-squares refinement, then re-collect the thin inliers
+                if np.count_nonzero(thin_mask) < 2:
+                    break
+                normal, offset = _fit_line_lsq(thick_xy[thin_mask])
+                thin_mask = np.abs(thick_xy @ normal - offset) < thin_thresh
+            # Re-collect the thick set around the refined line: the RANSAC hypothesis that found the wall
+            # can be off by up to alpha, which would make the occluder lopsided and eat into neighbours.
+            thick = remaining[np.abs(xy @ normal - offset) < alpha_m]
+            thick_xy = xy_all[thick]
+            thin = thick[np.abs(thick_xy @ normal - offset) < thin_thresh]
+        else:  # no B_thin refit: the thick RANSAC line is the wall and its whole thick set the surface
+            thin = thick
         if thin.size < cfg.min_wall_size_cells:
             break
         direction = np.array([normal[1], -normal[0]])

@@ -132,7 +132,7 @@ def stage_config_hash(stage: Stage, config: Any) -> str:
     unknown = [name for name in stage.config_sections if not hasattr(config, name)]
     if unknown:
         raise ConfigError(f"stage {stage.name} depends on unknown config section(s) {', '.join(unknown)}")
-    sections = {name: to_dict(getattr(config, name)) for name in stage.config_sections}
+    sections = {name: to_dict(getattr(config, name), hashing=True) for name in stage.config_sections}
     return config_hash({"stage": stage.name, "sections": sections})
 
 

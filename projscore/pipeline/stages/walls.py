@@ -26,7 +26,7 @@ def scene_profile(scene_dir: Path, default: str) -> str:
 
 def walls_hash(config: Config, alpha_m: float) -> str:
     """The provenance hash written into ``walls.json``: the walls settings, alpha and seed."""
-    return config_hash({"walls": to_dict(config.walls), "alpha_m": alpha_m, "seed": config.seed})
+    return config_hash({"walls": to_dict(config.walls, hashing=True), "alpha_m": alpha_m, "seed": config.seed})
 
 
 def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str) -> tuple[WallSet, float]:

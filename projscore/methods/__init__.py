@@ -1,0 +1,41 @@
+"""Scoring methods by name: how the walls and the pose scores of a scene are computed.
+
+A :class:`Method` turns the run's config into the config it scores with
+(:meth:`Method.configure`: the ablations are one switch each of the paper's
+method) and extracts the scene's walls from its voxel map
+(:meth:`Method.extract`).  The score itself is always
+:class:`projscore.score.PoseScorer` on the method's walls, so methods differ
+only in what they name.
+
+``paper`` is the paper's method (today's code path, the default).  Its
+artifacts stay where they always were; every other method's live in the
+scene's method sub-folder (:mod:`projscore.io.scene_folder`).
+"""
+
+from __future__ import annotations
+
+from ..errors import ConfigError
+from .ablations import NO_ANGLE, NO_DISTANCE, NO_OCCLUSION, NO_SEMANTICS, NO_THIN_SET
+from .base import Method
+from .map2d import MAP2D
+from .paper import PAPER
+
+METHODS: dict[str, Method] = {
+    m.name: m for m in (PAPER, MAP2D, NO_SEMANTICS, NO_OCCLUSION, NO_THIN_SET, NO_ANGLE, NO_DISTANCE)
+}
+"""Every scoring method by name."""
+
+DEFAULT_METHOD = PAPER.name
+
+
+def get_method(name: str) -> Method:
+    """The method called ``name``; :class:`ConfigError` naming the known ones otherwise."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ConfigError(
+            f"config key 'method': unknown scoring method {name!r} (known: {', '.join(METHODS)})"
+        ) from None
+
+
+__all__ = ["DEFAULT_METHOD", "METHODS", "Method", "get_method"]

@@ -1,0 +1,42 @@
+"""The :class:`Method` record: a name, the config switches it sets, and its wall extraction."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..config import Config
+from ..types import VoxelMap, WallSet
+from ..walls import extract_walls
+
+
+def paper_walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
+    """Algorithm 1 under ``config.walls`` (the paper's walls, or an ablation of them)."""
+    return extract_walls(vmap, config.walls, alpha_m, config.seed)
+
+
+@dataclass(frozen=True)
+class Method:
+    """One scoring method."""
+
+    name: str
+    """Registry name, also the scene sub-folder of its artifacts (``paper``: the scene folder itself)."""
+    summary: str
+    """One line: what the method changes with respect to ``paper``."""
+    switches: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Config section -> field -> value the method sets (the ablations: one switch each)."""
+    walls: Callable[[VoxelMap, Config, float], WallSet] = paper_walls
+    """Walls of a scene from its voxel map, the config (after :meth:`configure`) and alpha in metres."""
+
+    def configure(self, config: Config) -> Config:
+        """``config`` with this method's switches set and ``method`` naming it."""
+        changes: dict[str, Any] = {"method": self.name}
+        for section, values in self.switches.items():
+            changes[section] = dataclasses.replace(getattr(config, section), **dict(values))
+        return dataclasses.replace(config, **changes)
+
+    def extract(self, vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
+        """The walls this method scores on (``config`` as given by :meth:`configure`)."""
+        return self.walls(vmap, config, alpha_m)
