@@ -363,11 +363,11 @@ def _at_default(obj: Any, f: dataclasses.Field) -> bool:
     return getattr(obj, f.name) == default
 
 
-def to_dict(cfg: Any, hashing: bool = False) -> dict[str, Any]:
+def to_dict(cfg: Any, compact: bool = False) -> dict[str, Any]:
     """Plain, JSON/YAML-ready dict of a config dataclass (tuples become lists).
 
-    ``hashing=True`` leaves out the switches (fields made with ``_switch``) that have their default value:
-    the dict a hash is taken of.
+    ``compact=True`` leaves out the switches (fields made with ``_switch``) that have their default value:
+    the dict the config hash is taken of and the run's config.yaml is written from.
     """
 
     def conv(v: Any) -> Any:
@@ -375,7 +375,7 @@ def to_dict(cfg: Any, hashing: bool = False) -> dict[str, Any]:
             return {
                 f.name: conv(getattr(v, f.name))
                 for f in fields(v)
-                if not (hashing and f.metadata.get("hash") == "omit_default" and _at_default(v, f))
+                if not (compact and f.metadata.get("hash") == "omit_default" and _at_default(v, f))
             }
         if isinstance(v, (tuple, list)):
             return [conv(x) for x in v]
@@ -505,10 +505,10 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
 
 def dump_config(cfg: Config) -> str:
     """The resolved config as YAML text (stable key order)."""
-    return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None)
+    return yaml.safe_dump(to_dict(cfg, compact=True), sort_keys=False, default_flow_style=None)
 
 
 def config_hash(cfg: Any) -> str:
     """16 hex digits identifying a config (or a section of it)."""
-    text = json.dumps(to_dict(cfg, hashing=True), sort_keys=True, separators=(",", ":"))
+    text = json.dumps(to_dict(cfg, compact=True), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

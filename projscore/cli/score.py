@@ -7,7 +7,9 @@ import sys
 
 import click
 
+from ..methods import get_method
 from ..pipeline.lock import run_lock
+from ..pipeline.stage import stage_name
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import config_option, parse_scenes, run_config, run_scenes_options, write_run_config
@@ -24,19 +26,28 @@ from ._common import config_option, parse_scenes, run_config, run_scenes_options
 @click.option(
     "--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36]."
 )
+@click.option(
+    "--method",
+    "method",
+    default=None,
+    help="Scoring method: paper, 2d-map, no-semantics, no-occlusion, no-thin-set, no-angle, no-distance "
+    "[config: method, paper]; any but paper writes into RUN/<dataset>/<scene>/<method>/.",
+)
 @config_option
 @batch_options
-def command(run_dir, step, angles, scenes, config_path, workers, scheduler, force) -> None:
+def command(run_dir, step, angles, method, scenes, config_path, workers, scheduler, force) -> None:
     """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN.
 
     The walls and reach stages run first where their artifacts are missing or out of date.
     """
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
     cfg = run_config(run_dir, config_path, overrides)
+    chosen = get_method(method or cfg.method)  # the stage runs under chosen.configure(cfg)
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
     show = sys.stderr.isatty()
     tasks = [dataclasses.replace(t, params=(*t.params, ("_progress", show))) for t in tasks]
     with run_lock(run_dir):
         write_run_config(run_dir, cfg)
-        code = run_and_report(["score"], tasks, cfg, run_dir, force=force, progress=show)
+        stage = stage_name("score", chosen.name)
+        code = run_and_report([stage], tasks, cfg, run_dir, force=force, progress=show)
     sys.exit(code)

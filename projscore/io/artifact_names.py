@@ -26,5 +26,19 @@ ARTIFACTS: dict[str, str] = {
 }
 """Artifact name -> file name inside the scene folder."""
 
+METHOD_ARTIFACTS: tuple[str, ...] = ("walls", "walls_cells", "scores", "surfaces", "heatmap", "timing")
+"""Artifacts each scoring method writes for itself: those of a method other than ``paper`` live in the
+scene's method sub-folder ``RUN/<dataset>/<scene>/<method>/``; ``paper``'s in the scene folder itself."""
+
+DEFAULT_METHOD = "paper"
+"""The method whose artifacts are the scene folder's own."""
+
+
+def method_file(artifact: str, method: str = DEFAULT_METHOD) -> str:
+    """The file of ``artifact`` relative to the scene folder for ``method`` (``2d-map/scores.npz``)."""
+    name = ARTIFACTS[artifact]
+    return name if method == DEFAULT_METHOD or artifact not in METHOD_ARTIFACTS else f"{method}/{name}"
+
+
 RUN_FILES: dict[str, str] = {"manifest": "manifest.json", "config": "config.yaml", "lock": ".lock"}
 """Run-level file name by name (in ``RUN/``)."""

@@ -21,10 +21,18 @@ import pandas as pd
 
 from ..types import ReachMap, ScoreGrid, VoxelMap, WallSet
 from . import ground_truth, maps, reach, read_json_object, scores, walls, write_json_atomic
-from .artifact_names import ARTIFACTS, RUN_FILES
+from .artifact_names import ARTIFACTS, DEFAULT_METHOD, METHOD_ARTIFACTS, RUN_FILES, method_file
 from .ground_truth import GroundTruth
 
-__all__ = ["ARTIFACTS", "RUN_FILES", "SceneFolder", "folder_name", "run_file", "scene_folders", "scene_id_of"]
+__all__ = [
+    "ARTIFACTS", "DEFAULT_METHOD", "METHOD_ARTIFACTS", "RUN_FILES", "SceneFolder", "folder_name", "method_dir",
+    "method_file", "run_file", "scene_folders", "scene_id_of",
+]  # fmt: skip
+
+
+def method_dir(scene_dir: str | Path, method: str = DEFAULT_METHOD) -> Path:
+    """The folder of ``method``'s own artifacts (:data:`METHOD_ARTIFACTS`) in the scene folder ``scene_dir``."""
+    return Path(scene_dir) if method == DEFAULT_METHOD else Path(scene_dir) / method
 
 
 def folder_name(scene_id: str) -> str:
@@ -40,21 +48,31 @@ def scene_id_of(name: str) -> str:
 
 @dataclass(frozen=True)
 class SceneFolder:
-    """The folder ``RUN/<dataset>/<scene_id>`` and the artifacts in it."""
+    """The folder ``RUN/<dataset>/<scene_id>`` and the artifacts in it, as one scoring method sees them.
+
+    The artifacts of :data:`METHOD_ARTIFACTS` (walls, scores, surfaces, heatmap, timing) are ``method``'s:
+    in the scene folder for ``paper``, in its sub-folder ``<method>/`` for any other.
+    """
 
     run_dir: Path
     dataset: str
     scene_id: str
+    method: str = DEFAULT_METHOD
 
     @classmethod
-    def at(cls, scene_dir: str | Path) -> SceneFolder:
+    def at(cls, scene_dir: str | Path, method: str = DEFAULT_METHOD) -> SceneFolder:
         """The scene folder at ``scene_dir`` (its parent's name is the dataset)."""
         scene_dir = Path(scene_dir)
-        return cls(scene_dir.parent.parent, scene_dir.parent.name, scene_id_of(scene_dir.name))
+        return cls(scene_dir.parent.parent, scene_dir.parent.name, scene_id_of(scene_dir.name), method)
 
     @property
     def dir(self) -> Path:
         return Path(self.run_dir) / self.dataset / folder_name(self.scene_id)
+
+    @property
+    def method_dir(self) -> Path:
+        """Where this method's own artifacts are (the scene folder for ``paper``)."""
+        return method_dir(self.dir, self.method)
 
     @property
     def key(self) -> str:
@@ -63,7 +81,7 @@ class SceneFolder:
     def path(self, artifact: str) -> Path:
         """The file of ``artifact`` (a key of :data:`ARTIFACTS`)."""
         try:
-            return self.dir / ARTIFACTS[artifact]
+            return self.dir / method_file(artifact, self.method)
         except KeyError:
             raise KeyError(f"unknown artifact {artifact!r}; known: {', '.join(ARTIFACTS)}") from None
 
@@ -93,17 +111,17 @@ class SceneFolder:
 
     # -- walls.json + walls.npz (walls/1)
     def load_walls(self) -> WallSet:
-        return walls.load_walls(self.dir)
+        return walls.load_walls(self.method_dir)
 
     def load_wall_lines(self) -> np.ndarray:
         """(n, 2, 2) wall end points from walls.json alone."""
-        return walls.load_wall_lines(self.dir)
+        return walls.load_wall_lines(self.method_dir)
 
     def save_walls(self, wall_set: WallSet, config_hash: str = "", extra: dict | None = None) -> None:
-        walls.save_walls(self.dir, wall_set, config_hash, extra)
+        walls.save_walls(self.method_dir, wall_set, config_hash, extra)
 
     def walls_config_hash(self) -> str | None:
-        return walls.walls_config_hash(self.dir)
+        return walls.walls_config_hash(self.method_dir)
 
     # -- reach.npz (reach/1) and the map_server pair
     def load_reach(self) -> ReachMap:

@@ -29,6 +29,8 @@ class Method:
     """Config section -> field -> value the method sets (the ablations: one switch each)."""
     walls: Callable[[VoxelMap, Config, float], WallSet] = paper_walls
     """Walls of a scene from its voxel map, the config (after :meth:`configure`) and alpha in metres."""
+    config_sections: tuple[str, ...] = ()
+    """Config sections of its own that its walls depend on (besides ``walls`` and ``seed``)."""
 
     def configure(self, config: Config) -> Config:
         """``config`` with this method's switches set and ``method`` naming it."""

@@ -22,4 +22,5 @@ MAP2D = Method(
     "2d-map",
     "walls from the 2D laser occupancy slice, assumed free and flat to a nominal height",
     walls=_walls,
+    config_sections=("map2d",),
 )

@@ -18,6 +18,8 @@ use, so that a command imports only the stages it runs).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,7 +28,7 @@ from typing import Any
 
 from ..config import config_hash, to_dict
 from ..errors import ConfigError
-from ..io.scene_folder import ARTIFACTS
+from ..io.scene_folder import ARTIFACTS, DEFAULT_METHOD, METHOD_ARTIFACTS, method_file
 
 
 @dataclass(frozen=True)
@@ -105,6 +107,9 @@ class Stage:
     """``run_chunk(task, config, chunk[, prepared]) -> part``: computes one piece, writes nothing."""
     merge: Callable[..., dict] | None = None
     """``merge(task, config, parts[, prepared]) -> dict``: parts in chunk order; writes the outputs."""
+    per_method: bool = False
+    """True: the stage runs once per scoring method, as ``NAME/METHOD`` for a method other than ``paper``
+    (:func:`method_stage`), its method artifacts in the scene's method sub-folder."""
 
     def __post_init__(self) -> None:
         chunked = (self.chunks, self.run_chunk, self.merge)
@@ -132,7 +137,7 @@ def stage_config_hash(stage: Stage, config: Any) -> str:
     unknown = [name for name in stage.config_sections if not hasattr(config, name)]
     if unknown:
         raise ConfigError(f"stage {stage.name} depends on unknown config section(s) {', '.join(unknown)}")
-    sections = {name: to_dict(getattr(config, name), hashing=True) for name in stage.config_sections}
+    sections = {name: to_dict(getattr(config, name), compact=True) for name in stage.config_sections}
     return config_hash({"stage": stage.name, "sections": sections})
 
 
@@ -146,8 +151,54 @@ STAGES: dict[str, str] = {
 """Stage name -> ``module:attribute`` of its :class:`Stage`."""
 
 
+def method_stage(stage: Stage, method: str) -> Stage:
+    """``stage`` for the scoring method ``method``: its own name, method artifacts and config sections.
+
+    The stage functions are the same, called with ``method=`` (they run under the method's config,
+    :meth:`projscore.methods.Method.configure` of the run's).  Its name (which enters the hash), manifest
+    entry and outputs are its own, so the methods of a run are fresh or stale independently, by the one
+    freshness rule.
+    """
+    from ..methods import get_method
+
+    if method == DEFAULT_METHOD:
+        return stage
+    if not stage.per_method:
+        raise ConfigError(f"stage {stage.name} does not run per scoring method")
+    m = get_method(method)
+
+    def file(artifact: str) -> str:
+        return method_file(artifact, method) if artifact in METHOD_ARTIFACTS else artifact
+
+    def bound(fn: Callable[..., Any] | None) -> Callable[..., Any] | None:
+        return None if fn is None else functools.partial(fn, method=m.name)
+
+    needs = tuple(f"{n}/{method}" if get_stage(n).per_method else n for n in stage.needs)
+    return dataclasses.replace(
+        stage,
+        name=f"{stage.name}/{method}",
+        run=bound(stage.run),
+        prepare=bound(stage.prepare),
+        chunks=bound(stage.chunks),
+        run_chunk=bound(stage.run_chunk),
+        merge=bound(stage.merge),
+        outputs=tuple(file(a) for a in stage.outputs),
+        inputs=tuple(file(a) for a in stage.inputs),
+        needs=needs,
+        config_sections=(*stage.config_sections, *m.config_sections),
+    )
+
+
+def stage_name(base: str, method: str) -> str:
+    """The name of stage ``base`` run for ``method`` (``score``, ``score/2d-map``)."""
+    return base if method == DEFAULT_METHOD else f"{base}/{method}"
+
+
 def get_stage(name: str) -> Stage:
-    """The stage registered under ``name``."""
+    """The stage registered under ``name``; ``NAME/METHOD`` is stage NAME for a scoring method."""
+    if "/" in name:
+        base, method = name.split("/", 1)
+        return method_stage(get_stage(base), method)
     if name not in STAGES:
         raise ConfigError(f"unknown stage '{name}'; known: {', '.join(STAGES)}")
     module, attr = STAGES[name].split(":")

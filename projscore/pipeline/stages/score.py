@@ -2,7 +2,9 @@
 
 Writes ``scores.npz``, ``surfaces.parquet``, ``heatmap.png`` and ``timing.json``
 (seconds per part, poses, ms per pose, and a message when nothing can score).
-It needs the walls and reach stages; a scene whose walls or reach map cannot be
+Per scoring method (``score/<method>`` for one other than ``paper``: the method's walls in, its
+artifacts out, in the scene's method folder; the reach map is every method's).  It needs the walls and
+reach stages; a scene whose walls or reach map cannot be
 built (a :class:`SceneError` there: no walls, no floor) gets all-zero scores
 and a message, not an error.  In chunks of grid rows, each worker loads the
 walls and reach and builds the scorer once per scene (:func:`prepare`).
@@ -22,8 +24,9 @@ from ...config import Config
 from ...errors import ProjscoreError
 from ...io import write_json_atomic
 from ...io.reach import load_reach
-from ...io.scene_folder import ARTIFACTS
+from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
 from ...io.walls import load_walls
+from ...methods import get_method
 from ...types import UNKNOWN, Grid2D, ReachMap, WallSet
 from ..engine import results_config_hash
 from ..stage import SceneTask, Stage
@@ -55,11 +58,15 @@ class Prepared:
     times: dict[str, float] = field(default_factory=dict)
 
 
-def _walls_and_reach(task: SceneTask) -> tuple[WallSet, ReachMap, list[str]]:
+def _walls_and_reach(task: SceneTask, config: Config) -> tuple[WallSet, ReachMap, list[str]]:
     """The scene's walls and reach map as saved, or the empty scene when a needed stage could not build them."""
     if not task.failed_needs:
         scene_dir = Path(task.scene_dir)
-        return load_walls(scene_dir), load_reach(scene_dir / ARTIFACTS["reach"]), []
+        return (
+            load_walls(method_dir(scene_dir, config.method)),
+            load_reach(scene_dir / ARTIFACTS["reach"]),
+            [],
+        )
     faults = [f for f in task.failed_needs if f.error_type != "SceneError"]
     if faults:  # a bad file or a bug upstream: not a result
         raise ProjscoreError(f"not run: {faults[0].stage} failed ({faults[0].error})")
@@ -68,11 +75,12 @@ def _walls_and_reach(task: SceneTask) -> tuple[WallSet, ReachMap, list[str]]:
     return walls, reach, [f"walls/reach could not be built ({task.failed_needs[0].error}): every score is 0"]
 
 
-def prepare(task: SceneTask, config: Config) -> Prepared:
-    """Walls and reach of one scene and its scorer."""
+def prepare(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> Prepared:
+    """Walls and reach of one scene and its scorer (under ``method``)."""
+    config = get_method(method).configure(config)
     times: dict[str, float] = {}
     t0 = time.perf_counter()
-    walls, reach, messages = _walls_and_reach(task)
+    walls, reach, messages = _walls_and_reach(task, config)
     times["walls_and_reach_s"] = time.perf_counter() - t0
     from ...score import PoseScorer
 
@@ -114,7 +122,7 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     from ...io.scores import save_score_grid, save_surfaces
     from ...report.heatmap import write_heatmap
 
-    scene_dir = Path(task.scene_dir)
+    scene_dir = method_dir(task.scene_dir, config.method)
     if grid.score.max(initial=0.0) <= 0 and not messages:
         messages.append("no pose scores above 0 (no wall in range or none visible)")
     t0 = time.perf_counter()
@@ -157,8 +165,9 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     }
 
 
-def run(task: SceneTask, config: Config, prepared: Prepared) -> dict:
+def run(task: SceneTask, config: Config, prepared: Prepared, method: str = DEFAULT_METHOD) -> dict:
     """Score every pose of one scene and write its artifacts; returns counts and seconds."""
+    config = get_method(method).configure(config)
     times = dict(prepared.times)
     t0 = time.perf_counter()
     grid, table = _score_rows(task, config, prepared.scorer, prepared.reach, None)
@@ -169,8 +178,11 @@ def run(task: SceneTask, config: Config, prepared: Prepared) -> dict:
 # ------------------------------------------------ chunks of grid rows
 
 
-def chunks(task: SceneTask, config: Config, prepared: Prepared) -> list[tuple[int, int]]:
+def chunks(
+    task: SceneTask, config: Config, prepared: Prepared, method: str = DEFAULT_METHOD
+) -> list[tuple[int, int]]:
     """Row ranges of ``config.batch.chunk_rows`` grid rows ([] = score the scene whole)."""
+    config = get_method(method).configure(config)
     if config.batch.chunk_rows <= 0 or task.failed_needs:
         return []  # nothing to split for the all-zero result
     from ...score import grid_spec
@@ -180,15 +192,21 @@ def chunks(task: SceneTask, config: Config, prepared: Prepared) -> list[tuple[in
     return [(r, min(h, r + step)) for r in range(0, h, step)] if h > step else []
 
 
-def run_chunk(task: SceneTask, config: Config, chunk: tuple[int, int], prepared: Prepared) -> dict:
+def run_chunk(
+    task: SceneTask, config: Config, chunk: tuple[int, int], prepared: Prepared, method: str = DEFAULT_METHOD
+) -> dict:
     """Score grid rows ``chunk[0]:chunk[1]``; writes nothing."""
+    config = get_method(method).configure(config)
     t0 = time.perf_counter()
     grid, table = _score_rows(task, config, prepared.scorer, prepared.reach, slice(*chunk))
     return {"grid": grid, "table": table, "score_s": time.perf_counter() - t0}
 
 
-def merge(task: SceneTask, config: Config, parts: list[dict], prepared: Prepared) -> dict:
+def merge(
+    task: SceneTask, config: Config, parts: list[dict], prepared: Prepared, method: str = DEFAULT_METHOD
+) -> dict:
     """Join the chunks (in row order) into the same artifacts a whole-scene run writes."""
+    config = get_method(method).configure(config)
     import dataclasses
 
     import pandas as pd
@@ -214,4 +232,5 @@ STAGE = Stage(
     chunks=chunks,
     run_chunk=run_chunk,
     merge=merge,
+    per_method=True,
 )

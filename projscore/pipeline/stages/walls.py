@@ -1,4 +1,7 @@
-"""walls stage: ``map.npz`` (+ ``summary.json``) -> ``walls.json`` + ``walls.npz``."""
+"""walls stage: ``map.npz`` (+ ``summary.json``) -> ``walls.json`` + ``walls.npz``.
+
+Per scoring method (``walls/<method>`` for one other than ``paper``, into the scene's method folder).
+"""
 
 from __future__ import annotations
 
@@ -8,10 +11,10 @@ from pathlib import Path
 from ...config import Config, config_hash, to_dict
 from ...io import read_json
 from ...io.maps import load_voxel_map
-from ...io.scene_folder import ARTIFACTS
+from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
 from ...io.walls import load_walls, save_walls
+from ...methods import get_method
 from ...types import VoxelMap, WallSet
-from ...walls import extract_walls
 from ..stage import SceneTask, Stage
 
 
@@ -25,23 +28,32 @@ def scene_profile(scene_dir: Path, default: str) -> str:
 
 
 def walls_hash(config: Config, alpha_m: float) -> str:
-    """The provenance hash written into ``walls.json``: the walls settings, alpha and seed."""
-    return config_hash({"walls": to_dict(config.walls, hashing=True), "alpha_m": alpha_m, "seed": config.seed})
+    """The provenance hash written into ``walls.json``: the walls settings, alpha and seed (and for a method
+    with a wall extraction of its own, its name and config sections)."""
+    doc = {"walls": to_dict(config.walls, compact=True), "alpha_m": alpha_m, "seed": config.seed}
+    method = get_method(config.method)
+    if method.config_sections:
+        doc["method"] = method.name
+        doc.update({name: to_dict(getattr(config, name), compact=True) for name in method.config_sections})
+    return config_hash(doc)
 
 
 def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str) -> tuple[WallSet, float]:
-    """Extract and write the walls of one scene; returns them (as saved) and the alpha used."""
+    """Extract and write the walls of one scene under ``config.method``; returns them (as saved) and alpha.
+
+    They go to the method's folder (:func:`~projscore.io.scene_folder.method_dir`).
+    """
     alpha = config.walls.alpha_for(scene_profile(scene_dir, dataset))
-    walls = extract_walls(vmap, config.walls, alpha, config.seed)
-    save_walls(
-        scene_dir, walls, walls_hash(config, alpha), extra={"alpha_m": alpha, "scene_id": vmap.scene_id}
-    )
+    walls = get_method(config.method).extract(vmap, config, alpha)
+    out = method_dir(scene_dir, config.method)
+    save_walls(out, walls, walls_hash(config, alpha), extra={"alpha_m": alpha, "scene_id": vmap.scene_id})
     # The walls as saved (walls.json rounds its numbers) are what every later stage reads.
-    return load_walls(scene_dir), alpha
+    return load_walls(out), alpha
 
 
-def run(task: SceneTask, config: Config) -> dict:
-    """Walls of one scene: read ``map.npz``, write ``walls.json``/``walls.npz``."""
+def run(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> dict:
+    """Walls of one scene under ``method``: read ``map.npz``, write ``walls.json``/``walls.npz``."""
+    config = get_method(method).configure(config)
     t0 = time.perf_counter()
     vmap = load_voxel_map(Path(task.scene_dir) / ARTIFACTS["map"])
     walls, alpha = compute_walls(Path(task.scene_dir), vmap, config, task.dataset)
@@ -60,4 +72,5 @@ STAGE = Stage(
     inputs=("map", "summary"),  # summary.json: the profile, which selects alpha
     outputs=("walls", "walls_cells"),
     config_sections=("walls", "seed"),
+    per_method=True,
 )

@@ -1,0 +1,94 @@
+"""Scoring methods in a run: ``projscore score --method``, the method sub-folders and their freshness."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+from test_build_maps import _write_morphia_scene
+
+from projscore.cli import cli
+from projscore.errors import ConfigError
+from projscore.io.scene_folder import METHOD_ARTIFACTS, SceneFolder, method_file
+from projscore.pipeline.stage import get_stage
+
+SMALL = ("--step", "0.5", "--angles", "4")
+FILES = ("walls.json", "walls.npz", "scores.npz", "surfaces.parquet", "heatmap.png")
+
+
+def _invoke(*args: str, code: int = 0):
+    res = CliRunner().invoke(cli, list(args))
+    assert res.exit_code == code, res.output
+    return res
+
+
+@pytest.fixture
+def scored(tmp_path: Path) -> Path:
+    """A run with one box-room scene scored by ``paper``."""
+    _write_morphia_scene(tmp_path / "homes", "room")
+    run = tmp_path / "run"
+    _invoke("build-maps", "--dataset", "morphia", "--root", str(tmp_path / "homes"), "--out", str(run))
+    _invoke("score", "--run", str(run), *SMALL)
+    return run
+
+
+def _bytes(folder: Path) -> dict[str, bytes]:
+    return {name: (folder / name).read_bytes() for name in FILES}
+
+
+def test_method_stages_have_their_own_names_outputs_and_needs():
+    stage = get_stage("score/2d-map")
+    assert stage.name == "score/2d-map"
+    assert stage.needs == ("walls/2d-map", "reach")
+    assert "2d-map/scores.npz" in stage.outputs and "2d-map/walls.json" in stage.inputs
+    assert "reach" in stage.inputs and "map2d" in stage.config_sections
+    assert get_stage("walls/no-angle").outputs == ("no-angle/walls.json", "no-angle/walls.npz")
+    assert get_stage("score/paper") is get_stage("score")
+    with pytest.raises(ConfigError, match="unknown scoring method 'nope'"):
+        get_stage("score/nope")
+    with pytest.raises(ConfigError, match="does not run per scoring method"):
+        get_stage("reach/2d-map")
+    assert method_file("scores", "paper") == "scores.npz" and method_file("reach", "2d-map") == "reach.npz"
+    assert set(METHOD_ARTIFACTS) == {"walls", "walls_cells", "scores", "surfaces", "heatmap", "timing"}
+
+
+def test_methods_write_side_by_side_and_leave_paper_untouched(scored: Path):
+    scene = SceneFolder.at(scored / "morphia" / "room")
+    paper = _bytes(scene.dir)
+    for method in ("no-occlusion", "2d-map", "no-angle"):
+        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method).output
+        assert f"score/{method}: 1 done" in out
+        assert _bytes(scene.dir) == paper  # paper's artifacts are not rewritten
+    occ = SceneFolder.at(scene.dir, "no-occlusion")
+    assert occ.path("scores") == scene.dir / "no-occlusion" / "scores.npz"
+    got = _bytes(occ.method_dir)
+    # A score switch: the walls are the paper's byte for byte, the scores are not.
+    assert got["walls.json"] == paper["walls.json"] and got["walls.npz"] == paper["walls.npz"]
+    assert got["scores.npz"] != paper["scores.npz"]
+    no_angle, with_angle = SceneFolder.at(scene.dir, "no-angle").load_surfaces(), scene.load_surfaces()
+    assert (no_angle.score.to_numpy() >= with_angle.score.to_numpy() - 1e-12).all()  # the same poses score
+    assert no_angle.score.sum() > with_angle.score.sum() * 1.001
+    m2d = SceneFolder.at(scene.dir, "2d-map")
+    assert m2d.load_walls().walls and _bytes(m2d.method_dir)["walls.json"] != paper["walls.json"]
+    timing = json.loads(m2d.path("timing").read_text())
+    assert timing["poses"] > 0 and timing["walls"] == len(m2d.load_walls().walls)
+    # Each method is fresh by itself: rerunning any of them does nothing.
+    for method in ("paper", "no-occlusion", "2d-map"):
+        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method).output
+        name = "score" if method == "paper" else f"score/{method}"
+        assert f"{name}: 0 done, 0 failed, 1 skipped" in out
+    # A method's own config section decides its freshness and no other's.
+    cfg = scored.parent / "lower.yaml"
+    cfg.write_text("map2d:\n  nominal_height_m: 2.0\n")
+    for method, runs in (("2d-map", True), ("no-occlusion", False), ("paper", False)):
+        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method, "--config", str(cfg)).output
+        name = "score" if method == "paper" else f"score/{method}"
+        assert (f"{name}: 1 done" in out) == runs, out
+    assert _bytes(scene.dir) == paper
+
+
+def test_unknown_method_is_one_line_error(scored: Path):
+    res = _invoke("score", "--run", str(scored), "--method", "nope", code=1)
+    assert "unknown scoring method 'nope'" in res.output
