@@ -151,6 +151,31 @@ def _scan_defects(
     return keep, facts
 
 
+def _scanned(
+    scene: SceneDescription,
+    rng: np.random.Generator,
+    xyz: np.ndarray,
+    sem: np.ndarray,
+    ins: np.ndarray,
+    profile: str,
+    defects: bool,
+    hidden_key: str,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Which surface samples (face centroids or points) a scan of ``profile`` holds, and its facts.
+
+    Samples inside objects are never seen; with ``defects`` the profile's scan defects
+    (:func:`_scan_defects`) and the wall behind furniture (:func:`_behind_furniture`) are removed too.
+    """
+    keep = ~_inside_objects(scene, xyz, ins, 0.008)
+    facts: dict[str, Any] = {hidden_key: float(1 - keep.mean())}
+    if defects:
+        real = REALISM[profile]
+        k2, more = _scan_defects(scene, rng, xyz, sem, ins, ceiling_keep_p=real.ceiling_kept_p)
+        keep &= k2 & ~_behind_furniture(scene, xyz, sem, real.occluded_wall_gap_m)
+        facts.update(more)
+    return keep, facts
+
+
 def _behind_furniture(
     scene: SceneDescription, xyz: np.ndarray, semantic: np.ndarray, gap_m: float
 ) -> np.ndarray:
@@ -252,13 +277,9 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     f = np.asarray(sm.mesh.faces)
     sem, ins = sm.face_semantic, sm.face_instance
     centroid = v[f].mean(1)
-    keep = ~_inside_objects(scene, centroid, ins, 0.008)
-    facts: dict[str, Any] = {"hidden_face_fraction": float(1 - keep.mean())}
-    if cfg.scan_defects:
-        real = REALISM["scannet"]
-        k2, more = _scan_defects(scene, rng, centroid, sem, ins, ceiling_keep_p=real.ceiling_kept_p)
-        keep &= k2 & ~_behind_furniture(scene, centroid, sem, real.occluded_wall_gap_m)
-        facts.update(more)
+    keep, facts = _scanned(
+        scene, rng, centroid, sem, ins, "scannet", cfg.scan_defects, "hidden_face_fraction"
+    )
     f, sem, ins = f[keep], sem[keep], ins[keep]
     used = np.unique(f)
     remap = np.full(len(v), -1, np.int64)
@@ -372,13 +393,7 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     t = tri[face]
     xyz = t[:, 0] + r1[:, None] * (t[:, 1] - t[:, 0]) + r2[:, None] * (t[:, 2] - t[:, 0])
     sem, ins = sm.face_semantic[face].astype(np.int64), sm.face_instance[face].astype(np.int64)
-    keep = ~_inside_objects(scene, xyz, ins, 0.008)
-    facts: dict[str, Any] = {"hidden_point_fraction": float(1 - keep.mean())}
-    if cfg.scan_defects:
-        real = REALISM["morphia"]
-        k2, more = _scan_defects(scene, rng, xyz, sem, ins, ceiling_keep_p=real.ceiling_kept_p)
-        keep &= k2 & ~_behind_furniture(scene, xyz, sem, real.occluded_wall_gap_m)
-        facts.update(more)
+    keep, facts = _scanned(scene, rng, xyz, sem, ins, "morphia", cfg.scan_defects, "hidden_point_fraction")
     xyz, sem, ins = xyz[keep], sem[keep], ins[keep]
     fine = {o.instance: o.name.replace(" (open)", "") for o in scene.objects}
     label_of_name = {name: lid for lid, name, _ in MORPHIA_LABELS}
