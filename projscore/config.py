@@ -347,6 +347,9 @@ class Config:
     batch: BatchConfig = field(default_factory=BatchConfig)
     method: str = _switch("paper")
     """The scoring method (:data:`projscore.methods.METHODS`): ``paper`` or a baseline or ablation."""
+    methods: tuple[str, ...] = _switch(())
+    """The scoring methods ``make reproduce`` scores and compares side by side (``paper`` always);
+    empty: every method of :data:`projscore.methods.METHODS`."""
     map2d: Map2dConfig = _switch(Map2dConfig)
 
 

@@ -2,8 +2,9 @@
 
 By default on the bundled synthetic suite (generated on first use into
 ``datasets/synthetic``): synth -> build-maps (hypersim, scannet and morphia
-profiles, read by the real adapters) -> score (after walls and reach) ->
-report, then one warp example.  With
+profiles, read by the real adapters) -> score (after walls and reach) of
+``paper`` and of every other scoring method (config ``methods``; the
+baseline and the ablations side by side) -> report, then one warp example.  With
 ``--datasets "scannet=/data/scannet hypersim=/data/hypersim"`` it runs the same
 stages on real dataset roots instead, into a run and results folder of their
 own (``runs/<names>``, ``results/<names>``: never the committed
@@ -25,10 +26,12 @@ import click
 
 from .config import Config, load_config
 from .errors import ProjscoreError
+from .methods import DEFAULT_METHOD, METHODS, get_method
 from .pipeline.engine import DaskSession, StageReport, run_stage
 from .pipeline.graph import run_pipeline
 from .pipeline.lock import run_lock
 from .pipeline.run_config import write_run_config
+from .pipeline.stage import stage_name
 from .pipeline.stages import build_maps, find_scene_tasks
 from .pipeline.stages.synth import run_synth
 from .synth.suite import plan_suite
@@ -91,8 +94,21 @@ def _warp_example(run_dir: Path, out_dir: Path, config: Config) -> None:
         click.echo(f"warp: {path}")
 
 
-def map_and_score(run_dir: Path, roots: list[tuple[str, Path]], config: Config, session: DaskSession) -> int:
-    """build-maps of every root into ``run_dir``, then score (after the stages it needs); failed stage count."""
+def study_methods(config: Config) -> tuple[str, ...]:
+    """The scoring methods of the study: ``config.methods`` (every registered one if empty), ``paper`` first."""
+    names = list(config.methods) or list(METHODS)
+    return (DEFAULT_METHOD, *dict.fromkeys(get_method(n).name for n in names if n != DEFAULT_METHOD))
+
+
+def map_and_score(
+    run_dir: Path,
+    roots: list[tuple[str, Path]],
+    config: Config,
+    session: DaskSession,
+    methods: tuple[str, ...] = (DEFAULT_METHOD,),
+) -> int:
+    """build-maps of every root into ``run_dir``, then score each of ``methods`` (after the stages it
+    needs); the number of stages that reported failed scenes."""
     failures = 0
     with run_lock(run_dir):
         write_run_config(run_dir, config)
@@ -102,23 +118,35 @@ def map_and_score(run_dir: Path, roots: list[tuple[str, Path]], config: Config, 
             report = run_stage(build_maps.STAGE, tasks, config, run_dir=run_dir, session=session)
             _print(report)
             failures += not report.ok
-        click.echo(f"\nreproduce: score --run {run_dir} (walls and reach first)")
-        reports = run_pipeline(
-            ["score"], find_scene_tasks(run_dir), config, run_dir=run_dir, session=session, on_report=_print
-        )
-        failures += not reports[-1].ok
+        for method in methods:
+            click.echo(f"\nreproduce: score --run {run_dir} --method {method} (walls and reach first)")
+            reports = run_pipeline(
+                [stage_name("score", method)],
+                find_scene_tasks(run_dir),
+                config,
+                run_dir=run_dir,
+                session=session,
+                on_report=_print,
+            )
+            failures += not reports[-1].ok
     return failures
 
 
-def write_study_report(run_dir: Path, out_dir: Path, reference_runs: list[Path]) -> Path:
-    """Compute every study of ``run_dir`` (realism beside ``reference_runs``) and write the report."""
+def write_study_report(
+    run_dir: Path, out_dir: Path, reference_runs: list[Path], points: dict[str, Path] | None = None
+) -> Path:
+    """Compute every study of ``run_dir`` (realism beside ``reference_runs``; real scans of ``points``,
+    run dataset -> root, judged against their labelled points) and write the report."""
     from .report.render import write_report
+    from .studies.dataset_points import real_scan_pr
     from .studies.loader import load_run
     from .studies.run_studies import compute_studies
 
     click.echo("\nreproduce: report")
+    extra_of = (lambda loaded: real_scan_pr(loaded, points)) if points else None
     with run_lock(run_dir):
-        paths = write_report(compute_studies(load_run(run_dir), reference_runs=reference_runs), out_dir)
+        results = compute_studies(load_run(run_dir), extra_pr_of=extra_of, reference_runs=reference_runs)
+        paths = write_report(results, out_dir)
     click.echo(f"report: {paths[-1]}")
     return paths[-1]
 
@@ -184,13 +212,13 @@ def main(
                 if not report.ok:
                     _print(report)
                     sys.exit("reproduce: generating the synthetic suite failed")
-            failures = map_and_score(run_dir, roots, config, session)
+            failures = map_and_score(run_dir, roots, config, session, study_methods(config))
             reference_runs = []
             for ref_name, root in references:
                 ref_run = run_dir.parent / f"reference-{ref_name}"
                 failures += map_and_score(ref_run, [(ref_name, root)], config, session)
                 reference_runs.append(ref_run)
-        write_study_report(run_dir, out_dir, reference_runs)
+        write_study_report(run_dir, out_dir, reference_runs, dict(roots) if datasets else None)
         try:
             _warp_example(run_dir, out_dir, config)
         except ProjscoreError as err:

@@ -24,10 +24,12 @@ from projscore.studies.timing import ms_per_pose
 ROOM_X, ROOM_Y = 3.0, 2.0
 
 
-def write_scene(folder: Path, profile: str, diagonal_m: float, gt: bool, walls_ms: float = 4.0) -> None:
+def write_scene(
+    folder: Path, profile: str, diagonal_m: float, gt: bool, walls_ms: float = 4.0, u0_m: float = 0.5
+) -> None:
     """A 3 x 2 m room: every grid point 0.4 m or more from the walls scores 1 + ix on yaw 0.
 
-    Each scoring pose's rectangle sits on the wall y = 0 at u in [0.5, 0.5 + w], z in [1.0, 1.0 + h]
+    Each scoring pose's rectangle sits on the wall y = 0 at u in [u0_m, u0_m + w], z in [1.0, 1.0 + h]
     with the given diagonal.
     """
     folder.mkdir(parents=True)
@@ -74,7 +76,7 @@ def write_scene(folder: Path, profile: str, diagonal_m: float, gt: bool, walls_m
     hd = diagonal_m * 9 / math.hypot(16, 9)
     rows = []
     for iy, ix, kk in np.argwhere(score > 0):
-        u0, u1, z0, z1 = 0.5, 0.5 + wd, 1.0, 1.0 + hd
+        u0, u1, z0, z1 = u0_m, u0_m + wd, 1.0, 1.0 + hd
         corners = [(u1, 0, z0), (u0, 0, z0), (u0, 0, z1), (u1, 0, z1)]
         row = dict(zip(SURFACE_CORNER_COLUMNS, np.ravel(corners).astype(float)))
         row.update(
@@ -136,8 +138,8 @@ def write_scene(folder: Path, profile: str, diagonal_m: float, gt: bool, walls_m
         )
 
 
-@pytest.fixture
-def tiny_run(tmp_path: Path) -> Path:
+def make_tiny_run(tmp_path: Path) -> Path:
+    """Two MORPHIA-like homes whose images (1 m) succeed and one ScanNet-like scene whose (0.5 m) do not."""
     run = tmp_path / "run"
     write_scene(run / "synth-morphia" / "home_a", "morphia", 1.0, gt=True)
     write_scene(run / "synth-morphia" / "home_b", "morphia", 1.0, gt=True)
@@ -145,6 +147,11 @@ def tiny_run(tmp_path: Path) -> Path:
     cfg = "# config hash: 0123456789abcdef\nseed: 3\nstudy: {samples_per_radius: 20, radius_max_m: 2.0}\n"
     (run / "config.yaml").write_text(cfg)
     return run
+
+
+@pytest.fixture
+def tiny_run(tmp_path: Path) -> Path:
+    return make_tiny_run(tmp_path)
 
 
 def test_loader_reads_the_contract(tiny_run: Path):

@@ -55,7 +55,7 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     t0 = time.perf_counter()
     roots = _roots(points)
     run = load_run(run_dir)
-    extra = real_scan_pr(run, roots) if roots else ()
-    results = compute_studies(run, extra_pr=extra, reference_runs=list(references))
+    extra_of = (lambda loaded: real_scan_pr(loaded, roots)) if roots else None
+    results = compute_studies(run, extra_pr_of=extra_of, reference_runs=list(references))
     paths = write_report(results, out_dir)
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

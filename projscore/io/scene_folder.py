@@ -176,6 +176,10 @@ def run_file(run_dir: str | Path, name: str) -> Path:
     return Path(run_dir) / RUN_FILES[name]
 
 
-def scene_folders(run_dir: str | Path, having: str = "scores") -> list[SceneFolder]:
-    """Every ``RUN/<dataset>/<scene>/`` holding the artifact ``having``, sorted by dataset and scene."""
-    return [SceneFolder.at(p.parent) for p in sorted(Path(run_dir).glob(f"*/*/{ARTIFACTS[having]}"))]
+def scene_folders(
+    run_dir: str | Path, having: str = "scores", method: str = DEFAULT_METHOD
+) -> list[SceneFolder]:
+    """Every ``RUN/<dataset>/<scene>/`` holding ``method``'s artifact ``having``, sorted by dataset and scene."""
+    rel = Path(method_file(having, method))
+    found = sorted(Path(run_dir).glob(f"*/*/{rel.as_posix()}"))
+    return [SceneFolder.at(p.parents[len(rel.parts) - 1], method) for p in found]

@@ -15,6 +15,7 @@ from ..studies.distance import DISTANCE_LIMIT_M
 from ..studies.run_studies import StudyResults
 from ..studies.surfaces_pr import PAPER_F1_PCT, PAPER_PRECISION_PCT, PAPER_RECALL_PCT
 from ..studies.timing import PAPER_S_PER_POSE
+from .methods import methods_markdown
 from .realism import realism_markdown
 from .tables import fmt, markdown_table
 
@@ -374,10 +375,16 @@ def _realism_section(res: StudyResults) -> list[str]:
     return out + [realism_markdown(table).rstrip("\n"), ""]
 
 
+def _methods_section(res: StudyResults) -> list[str]:
+    if res.methods is None or len(res.methods.methods) < 2:
+        return []
+    return methods_markdown(res.methods)
+
+
 def render_markdown(res: StudyResults) -> str:
     """The text of report.md."""
     sections = (
-        _header, _radius_section, _distance_section, _pr_section, _realism_section, _timing_section,
-        _scenes_section,
+        _header, _radius_section, _distance_section, _pr_section, _methods_section, _realism_section,
+        _timing_section, _scenes_section,
     )  # fmt: skip
     return "\n".join(line for section in sections for line in section(res))

@@ -10,8 +10,9 @@ output folder::
     fig3b_distance.png/.pdf    mean distance to the selected pose vs search radius
     pr.png/.pdf                precision / recall / F1 per dataset and the paper's
     gallery.png/.pdf           per-scene score heat maps with the chosen surfaces
+    methods_<dataset>.png/.pdf every scoring method side by side (when the run has more than one)
     fig3a_success.csv fig3b_distance.csv pr_scenes.csv pr_datasets.csv pr_surfaces.csv
-    table1.csv scenes.csv timing.csv
+    table1.csv scenes.csv timing.csv realism.csv methods.csv methods_success.csv fp_causes.csv
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from ..io import write_text_atomic
 from ..studies.run_studies import StudyResults
 from . import plots
 from .markdown import render_markdown
+from .methods import plot_methods
 from .tables import write_csv
 
 CSV_TABLES: dict[str, str] = {
@@ -45,6 +47,11 @@ def write_report(res: StudyResults, out_dir: str | Path) -> list[Path]:
         paths.append(write_csv(res.pr_surfaces, out / "pr_surfaces.csv"))
     if res.realism is not None and not res.realism.empty:
         paths.append(write_csv(res.realism, out / "realism.csv"))
+    if res.methods is not None and len(res.methods.methods) > 1:
+        paths.append(write_csv(res.methods.table, out / "methods.csv"))
+        paths.append(write_csv(res.methods.success, out / "methods_success.csv"))
+        paths.append(write_csv(res.methods.fp_causes, out / "fp_causes.csv"))
+        paths += plot_methods(res.methods, out)
     paths += plots.plot_success(res.success, res.profiles, out / "fig3a_success", res.reference_success)
     paths += plots.plot_distance(res.distance, res.profiles, out / "fig3b_distance")
     paths += plots.plot_pr(res.pr_datasets, out / "pr")

@@ -4,7 +4,10 @@ The studies and the report never recompute scores: everything they need is in
 the run folder (see ``docs/artifacts.md``).  :func:`load_run` finds every
 scene that has a ``scores.npz`` under ``RUN/<dataset>/<scene_id>/`` and reads
 its scores, surfaces, reachability, summary, timing and (synthetic scenes)
-ground truth.  A scene whose artifacts are missing or broken is recorded in
+ground truth.  ``load_run(run, method=M)`` reads scoring method ``M``'s own
+artifacts (walls, scores, surfaces, timing: in the scene's method sub-folder)
+with the reach map, summary and ground truth every method shares;
+:func:`run_methods` lists the methods a run has scores of.  A scene whose artifacts are missing or broken is recorded in
 ``RunData.skipped`` with a one-line reason and the others are still loaded.
 """
 
@@ -21,7 +24,7 @@ import pandas as pd
 from ..config import Config, load_config
 from ..errors import InputError, ProjscoreError
 from ..io.ground_truth import GroundTruth, GroundTruthWall
-from ..io.scene_folder import ARTIFACTS, SceneFolder, run_file, scene_folders
+from ..io.scene_folder import ARTIFACTS, DEFAULT_METHOD, SceneFolder, run_file, scene_folders
 from ..io.scores import SURFACE_COLUMNS, SURFACE_CORNER_COLUMNS, SURFACE_INTEGER_COLUMNS
 from ..types import ReachMap, ScoreGrid
 
@@ -35,6 +38,7 @@ __all__ = [
     "find_scene_dirs",
     "load_run",
     "load_scene",
+    "run_methods",
 ]
 
 
@@ -71,6 +75,8 @@ class RunData:
     scenes: tuple[SceneData, ...]
     skipped: dict[str, str] = field(default_factory=dict)
     """``dataset/scene`` -> one-line reason for scenes that could not be loaded."""
+    method: str = DEFAULT_METHOD
+    """The scoring method whose artifacts were loaded."""
 
     @property
     def datasets(self) -> list[str]:
@@ -80,9 +86,9 @@ class RunData:
         return [s for s in self.scenes if s.dataset == dataset]
 
 
-def load_scene(scene_dir: Path, dataset: str) -> SceneData:
-    """Read one scene folder ``RUN/<dataset>/<scene_id>`` (every artifact through :class:`SceneFolder`)."""
-    folder = SceneFolder.at(scene_dir)
+def load_scene(scene_dir: Path, dataset: str, method: str = DEFAULT_METHOD) -> SceneData:
+    """Read one scene folder ``RUN/<dataset>/<scene_id>`` as ``method`` sees it (through :class:`SceneFolder`)."""
+    folder = SceneFolder.at(scene_dir, method)
     summary = folder.load_summary() if folder.has("summary") else {}
     timing = folder.load_timing() if folder.has("timing") else {}
     scores, reach = folder.load_scores(), folder.load_reach()
@@ -103,13 +109,20 @@ def load_scene(scene_dir: Path, dataset: str) -> SceneData:
     )
 
 
-def find_scene_dirs(run_dir: Path) -> list[tuple[str, Path]]:
-    """``(dataset, scene_dir)`` of every folder ``RUN/<dataset>/<scene>/`` holding scores.npz, sorted."""
-    return [(f.dataset, f.dir) for f in scene_folders(run_dir, having="scores")]
+def find_scene_dirs(run_dir: Path, method: str = DEFAULT_METHOD) -> list[tuple[str, Path]]:
+    """``(dataset, scene_dir)`` of every folder ``RUN/<dataset>/<scene>/`` with ``method``'s scores.npz, sorted."""
+    return [(f.dataset, f.dir) for f in scene_folders(run_dir, having="scores", method=method)]
 
 
-def load_run(run_dir: str | Path, datasets: Sequence[str] | None = None) -> RunData:
-    """Load every scored scene of a run (optionally only ``datasets``)."""
+def run_methods(run_dir: str | Path, known: Sequence[str]) -> list[str]:
+    """The methods of ``known`` (in that order) that have scores of at least one scene of the run."""
+    return [m for m in known if scene_folders(run_dir, having="scores", method=m)]
+
+
+def load_run(
+    run_dir: str | Path, datasets: Sequence[str] | None = None, method: str = DEFAULT_METHOD
+) -> RunData:
+    """Load every scene of a run scored by ``method`` (optionally only ``datasets``)."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise InputError(f"{run_dir}: run folder not found")
@@ -117,15 +130,14 @@ def load_run(run_dir: str | Path, datasets: Sequence[str] | None = None) -> RunD
     config = load_config(cfg_path) if cfg_path.exists() else Config()
     scenes: list[SceneData] = []
     skipped: dict[str, str] = {}
-    for dataset, scene_dir in find_scene_dirs(run_dir):
+    for dataset, scene_dir in find_scene_dirs(run_dir, method):
         if datasets is not None and dataset not in datasets:
             continue
         try:
-            scenes.append(load_scene(scene_dir, dataset))
+            scenes.append(load_scene(scene_dir, dataset, method))
         except ProjscoreError as err:
             skipped[f"{dataset}/{scene_dir.name}"] = str(err)
     if not scenes:
-        raise InputError(
-            f"{run_dir}: no scene with {ARTIFACTS['scores']} under <dataset>/<scene>/ could be loaded"
-        )
-    return RunData(run_dir=run_dir, config=config, scenes=tuple(scenes), skipped=skipped)
+        where = "<dataset>/<scene>/" + ("" if method == DEFAULT_METHOD else f"{method}/")
+        raise InputError(f"{run_dir}: no scene with {ARTIFACTS['scores']} under {where} could be loaded")
+    return RunData(run_dir=run_dir, config=config, scenes=tuple(scenes), skipped=skipped, method=method)

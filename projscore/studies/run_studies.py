@@ -9,7 +9,7 @@ the result as figures, CSV tables and report.md; it computes nothing itself.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +18,7 @@ import pandas as pd
 from ..io.scene_folder import run_file
 from .distance import distance_table
 from .loader import RunData, SceneData, load_run
+from .method_comparison import MethodComparison, compare_methods
 from .realism import realism_tables
 from .search_radius import dataset_selections, radius_scene, success_table
 from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
@@ -55,6 +56,8 @@ class StudyResults:
     """The realism table (:func:`projscore.studies.realism.realism_tables`): one row per dataset of the
     run, then of each reference run of real scans, with ``source`` (``run`` or ``reference``) and
     ``provenance`` columns; None when not computed."""
+    methods: MethodComparison | None = None
+    """Every scoring method of the run side by side (None when not computed)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds of the studies, by study."""
 
@@ -148,23 +151,29 @@ def realism_with_references(run: RunData, reference_runs: Sequence[str | Path] =
 def compute_studies(
     run: RunData,
     *,
-    extra_pr: Sequence[tuple[str, ScenePR]] = (),
+    extra_pr_of: Callable[[RunData], Sequence[tuple[str, ScenePR]]] | None = None,
     weighting: str = "scene",
     reference_runs: Sequence[str | Path] = (),
     realism: bool = True,
+    methods: bool = True,
 ) -> StudyResults:
-    """Run the search-radius, distance, precision/recall, timing and realism studies on a loaded run.
+    """Run the search-radius, distance, precision/recall, timing, realism and method studies on a loaded run.
 
-    ``extra_pr`` adds scene results computed elsewhere (real scans:
-    :func:`projscore.studies.dataset_points.real_scan_pr`); ``reference_runs``
+    ``extra_pr_of`` judges the scenes without synthetic ground truth of a
+    loaded run (real scans: :func:`projscore.studies.dataset_points.real_scan_pr`),
+    for ``run`` and for each other scoring method's artifacts; ``reference_runs``
     are scored runs of real scans whose realism rows are put beside the run's.
     """
+
+    def pr_of(loaded: RunData) -> list[tuple[str, ScenePR]]:
+        return ground_truth_pr(loaded) + (list(extra_pr_of(loaded)) if extra_pr_of else [])
+
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
     selections = radius_selections(run, weighting)
     secs["radius_and_distance"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    pr = ground_truth_pr(run) + list(extra_pr)
+    pr = pr_of(run)
     pr_scenes, pr_datasets = pr_tables(pr)
     secs["precision_recall"] = time.perf_counter() - t0
     scenes = scene_table(run.scenes)
@@ -177,6 +186,15 @@ def compute_studies(
         else None
     )
     secs["realism"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    comparison = (
+        compare_methods(
+            run, selections, pr, selections_of=lambda r: radius_selections(r, weighting), pr_of=pr_of
+        )
+        if methods
+        else None
+    )
+    secs["methods"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
         config_label=config_label(run),
@@ -194,5 +212,6 @@ def compute_studies(
         provenance=dataset_provenance(run),
         reference_success=reference_success,
         realism=realism_table,
+        methods=comparison,
         seconds=secs,
     )
