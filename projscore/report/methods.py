@@ -100,7 +100,11 @@ def plot_methods(cmp: MethodComparison, out_dir: str | Path) -> list[Path]:
         fig, axes = plt.subplots(1, 3, figsize=(14.5, 4.2))
         _success_panel(axes[0], cmp, dataset, colours)
         _pr_panel(axes[1], cmp.table[cmp.table["dataset"] == dataset], colours)
-        _cause_panel(axes[2], cmp.fp_causes[cmp.fp_causes["dataset"] == dataset], cmp.methods)
+        fp = cmp.fp_causes[cmp.fp_causes["dataset"] == dataset]
+        if fp.empty:  # no cause known: all false positives in one bar per method
+            rows = cmp.table[cmp.table["dataset"] == dataset]
+            fp = pd.DataFrame({"method": rows["method"], "cause": "any", "fp": rows["fp"].fillna(0)})
+        _cause_panel(axes[2], fp, cmp.methods)
         fig.suptitle(f"{dataset}: methods side by side", fontsize=11)
         paths += save_figure(fig, Path(out_dir) / figure_stem(dataset))
     return paths

@@ -107,16 +107,25 @@ def _selected_corners(scene: SceneData, rows: pd.DataFrame) -> np.ndarray:
 def true_success(
     run: RunData, selections: pd.DataFrame, truth: dict[str, GroundTruth], obstructed_fraction: float
 ) -> pd.Series:
-    """Per selection row: success whose rectangle is free in the scene's ground truth (False without truth)."""
+    """Per selection row: success whose rectangle is free in the scene's ground truth (False without truth).
+
+    Each distinct selected pose (scene, x, y, k) is judged once.
+    """
     out = pd.Series(False, index=selections.index)
     scenes = {(s.dataset, s.scene_id): s for s in run.scenes}
-    for (ds, scene_id), rows in selections[selections["success"]].groupby(["dataset", "scene_id"]):
+    pose = ["dataset", "scene_id", "x", "y", "k"]
+    won = selections[selections["success"]]
+    for (ds, scene_id), rows in won.drop_duplicates(pose).groupby(["dataset", "scene_id"]):
         gt = truth.get(f"{ds}/{scene_id}")
         if gt is None:
             continue
-        for idx, c in zip(rows.index, _selected_corners(scenes[ds, scene_id], rows)):
+        free = []
+        for c in _selected_corners(scenes[ds, scene_id], rows):
             wi = match_gt_wall(c, gt)
-            out.at[idx] = wi >= 0 and 1.0 - free_fraction(c, gt.walls[wi]) <= obstructed_fraction + 1e-12
+            free.append(wi >= 0 and 1.0 - free_fraction(c, gt.walls[wi]) <= obstructed_fraction + 1e-12)
+        judged = rows[pose].assign(_free=free)
+        at = won.reset_index().merge(judged, on=pose, how="inner").set_index("index")["_free"]
+        out.loc[at.index] = at.to_numpy(bool)
     return out
 
 
