@@ -33,3 +33,10 @@ synth: {image_width_px: 256, image_height_px: 192, frames_per_camera: 80, meters
   scannet_max_edge_m: 0.1, morphia_points_per_m2: 400.0, scan_noise_base_m: 0.005,
   scan_noise_per_m: 0.008, scan_noise_scale: 1.0, scan_defects: true, label_error_fraction: 0.03}
 batch: {workers: 1, scheduler: '', chunk_rows: 0}
+# Scoring methods (left out of the config hash while at these defaults; see projscore/methods/):
+# method: paper             # the method `projscore score` uses: paper, 2d-map, no-semantics, no-occlusion,
+#                           # no-thin-set, no-angle, no-distance
+# methods: []               # the methods `make reproduce` scores and compares (empty: all of them)
+# walls: {semantics: true, thin_refit: true}    # the no-semantics and no-thin-set switches
+# score: {occlusion: true, angle_term: true}    # the no-occlusion and no-angle switches
+# map2d: {laser_height_m: 0.3, nominal_height_m: 2.5, min_wall_cells: 8, obstacle_depth_m: 0.6}

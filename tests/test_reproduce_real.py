@@ -5,6 +5,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pandas as pd
 from click.testing import CliRunner
 
 from projscore.reproduce import main
@@ -25,7 +26,8 @@ def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
 ) -> None:
     scans = _two_scans(realdata_scannet, tmp_path / "scans")
     monkeypatch.chdir(tmp_path)
-    args = ["--datasets", f"scannet-export={scans}", "--workers", "1"]
+    (tmp_path / "two.yaml").write_text("methods: [paper, 2d-map]\n")
+    args = ["--datasets", f"scannet-export={scans}", "--workers", "1", "--config", "two.yaml"]
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 0, res.output
     report = (tmp_path / "results" / "scannet-export" / "report.md").read_text()
@@ -40,6 +42,12 @@ def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
     )
     assert "synthetic homes," not in report  # no dataset is called synthetic
     assert "| statistic | scannet-export (real) |" in report  # the realism table of the real scans
+    # Both methods, judged against the scans' own labelled points.
+    assert (tmp_path / "runs" / "scannet-export" / "scannet-export" / "scene0001_00" / "2d-map").is_dir()
+    methods = pd.read_csv(tmp_path / "results" / "scannet-export" / "methods.csv")
+    assert list(methods["method"]) == ["paper", "2d-map"]
+    assert methods["precision_pct"].notna().all() and methods["true_success_pct_1.2m"].notna().all()
+    assert "## Methods side by side" in report
     # The committed reference results of the synthetic suite are never the target of another study.
     res = CliRunner().invoke(main, [*args, "--out", "results/synthetic"])
     assert res.exit_code == 2 and "results/synthetic holds the reference results" in res.output
