@@ -5,7 +5,8 @@ it), ``build-maps`` copies it into the run's scene folder, and the studies read
 it as a :class:`GroundTruth`.  :func:`read_ground_truth_document` is the one
 reader of the files: it checks the schema tag, every wall entry (``p0``,
 ``p1``, ``normal`` two floats each, ``z_min_m`` not above ``z_max_m``, a
-``mask_key``) and that every wall's mask exists and is 2-D.
+``mask_key``, an optional ``blocked`` list of ``{reason, u0_m, u1_m, z0_m,
+z1_m}`` rectangles) and that every wall's mask exists and is 2-D.
 """
 
 from __future__ import annotations
@@ -25,6 +26,21 @@ VERSION = 1
 
 
 @dataclass(frozen=True)
+class BlockedRect:
+    """A rectangle of a wall face that is not free, and why (a synthetic scene's ``blocked`` entry)."""
+
+    reason: str
+    """Opening kind (``door``, ``doorway``, ``window``), scan defect (``unscanned_wall``, ``wall_cut``)
+    or the name of the object in front of the face (``picture``, ``wardrobe``...)."""
+    u0_m: float
+    """Start along the wall (p0 -> p1), metres."""
+    u1_m: float
+    z0_m: float
+    """Bottom, metres (absolute height, like ``z_min_m``)."""
+    z1_m: float
+
+
+@dataclass(frozen=True)
 class GroundTruthWall:
     """One ground-truth wall and its free-projection mask (the ``ground_truth/1`` structure)."""
 
@@ -41,6 +57,10 @@ class GroundTruthWall:
     """Mask cell edge, metres."""
     mask: np.ndarray
     """(n_v, n_u) bool: cell [iv, iu] covers u in [iu, iu+1)*res, z in z_min + [iv, iv+1)*res; True = free."""
+    blocked: tuple[BlockedRect, ...] = ()
+    """Why cells are not free (synthetic ground truth); empty when unknown."""
+    obstruction: np.ndarray | None = None
+    """(n_v, n_u) uint16 NYU40 class of the points obstructing each cell, 0 = none (real scans); or None."""
 
     @property
     def length_m(self) -> float:
@@ -91,6 +111,27 @@ def _floats(json_path: Path, i: int, entry: dict, key: str, n: int) -> list[floa
     return values
 
 
+def _blocked(json_path: Path, i: int, entry: dict) -> tuple[BlockedRect, ...]:
+    """The wall's optional ``blocked`` rectangles, checked."""
+    items = entry.get("blocked", [])
+    if not isinstance(items, list):
+        raise InputError(f"{json_path}: wall {i} 'blocked' must be a list")
+    out = []
+    for j, b in enumerate(items):
+        if not isinstance(b, dict) or not isinstance(b.get("reason"), str):
+            raise InputError(f"{json_path}: wall {i} blocked entry {j} needs a 'reason' string")
+        try:
+            box = [float(b[k]) for k in ("u0_m", "u1_m", "z0_m", "z1_m")]
+        except (KeyError, TypeError, ValueError):
+            raise InputError(
+                f"{json_path}: wall {i} blocked entry {j} needs numbers u0_m u1_m z0_m z1_m"
+            ) from None
+        if not np.isfinite(box).all():
+            raise InputError(f"{json_path}: wall {i} blocked entry {j} holds a NaN or infinite bound")
+        out.append(BlockedRect(b["reason"], *box))
+    return tuple(out)
+
+
 def _check_wall(json_path: Path, masks_path: Path, i: int, entry: Any, masks: dict[str, np.ndarray]) -> None:
     if not isinstance(entry, dict):
         raise InputError(f"{json_path}: wall {i} is not an object")
@@ -112,6 +153,7 @@ def _check_wall(json_path: Path, masks_path: Path, i: int, entry: Any, masks: di
         raise InputError(f"{masks_path}: no mask {key!r} (wall {i} of {json_path.name})")
     if masks[key].ndim != 2:
         raise InputError(f"{masks_path}: mask {key} must be 2-D (n_v, n_u), got shape {masks[key].shape}")
+    _blocked(json_path, i, entry)
 
 
 def read_ground_truth_document(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -136,6 +178,7 @@ def read_ground_truth_document(folder: str | Path) -> tuple[dict[str, Any], dict
 def load_ground_truth(folder: str | Path) -> GroundTruth:
     """The ground truth of a scene folder as a :class:`GroundTruth`."""
     doc, masks = read_ground_truth_document(folder)
+    json_path = ground_truth_paths(folder)[0]
     res = float(doc["resolution_m"])
     walls = tuple(
         GroundTruthWall(
@@ -147,6 +190,7 @@ def load_ground_truth(folder: str | Path) -> GroundTruth:
             z_max_m=float(w["z_max_m"]),
             resolution_m=res,
             mask=masks[w["mask_key"]].astype(bool),
+            blocked=_blocked(json_path, i, w),
         )
         for i, w in enumerate(doc["walls"])
     )

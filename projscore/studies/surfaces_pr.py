@@ -22,6 +22,10 @@ leaves open:
    rectangle's area (cells of the ground-truth mask whose centres fall in the
    rectangle; cells beyond the wall's mask count as not free) is not free,
    or when it has no matching wall.  Otherwise a true positive.
+   Each surface gets a ``cause`` (:mod:`projscore.studies.fp_causes`): ``free
+   wall`` for a true positive, else what covers most of its non-free area
+   (``picture``, ``door``, ``window``, ``furniture``, ``unscanned``), or ``no
+   wall``.
 5. **False negative**: a free region of the ground truth (a 4-connected
    component of a wall's free mask) that holds an axis-aligned 16:9
    rectangle of diagonal ``study.pr_min_diagonal_m`` and that no true
@@ -48,6 +52,8 @@ from scipy import ndimage
 
 from ..config import StudyConfig
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall, WallSet
+from .fp_causes import FREE_WALL, NO_WALL, check_reasons, obstructed_cause
+from .fp_causes import fp_causes as fp_causes  # the false-positive table sits beside pr_tables
 from .loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
 
 PAPER_PRECISION_PCT = 79.2
@@ -61,7 +67,8 @@ class ScenePR:
 
     scene_id: str
     surfaces: pd.DataFrame
-    """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP)."""
+    """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP),
+    cause (:mod:`projscore.studies.fp_causes`)."""
     regions: pd.DataFrame
     """One row per qualifying ground-truth free region: gt_wall, region, area_m2, covered."""
     n_candidates: int
@@ -214,6 +221,18 @@ def _clip_window(wall: GroundTruthWall, cells: tuple[int, int, int, int]) -> tup
     return sv, su, total
 
 
+def surface_cause(corners: np.ndarray, gt: GroundTruth, wall_index: int, is_tp: bool) -> str:
+    """``free wall`` (a TP), ``no wall`` (no matching wall) or what covers most of the non-free area."""
+    if is_tp:
+        return FREE_WALL
+    if wall_index < 0:
+        return NO_WALL
+    wall = gt.walls[wall_index]
+    sv, su, total = _clip_window(wall, rect_cells(corners, wall))
+    inside = (sv.stop - sv.start) * (su.stop - su.start)
+    return obstructed_cause(wall, sv, su, total - inside)
+
+
 def free_fraction(corners: np.ndarray, wall: GroundTruthWall) -> float:
     """Fraction of a rectangle's mask cells that are free (cells beyond the mask count as not free)."""
     sv, su, total = _clip_window(wall, rect_cells(corners, wall))
@@ -274,8 +293,9 @@ def evaluate_surfaces(
         lab, good = free_regions(w, min_w, min_h)
         region_labels.append(lab)
         qualifying.append(good)
+    check_reasons(gt)
     covered = [set() for _ in gt.walls]
-    gt_idx, fracs, labels = [], [], []
+    gt_idx, fracs, labels, causes = [], [], [], []
     corners_all = _corners(merged) if len(merged) else np.zeros((0, 4, 3))
     for c in corners_all:
         wi = match_gt_wall(c, gt, max_plane_distance_m, max_angle_deg)
@@ -284,6 +304,7 @@ def evaluate_surfaces(
         gt_idx.append(gt.walls[wi].wall_id if wi >= 0 else -1)
         fracs.append(frac)
         labels.append("TP" if is_tp else "FP")
+        causes.append(surface_cause(c, gt, wi, is_tp))
         if is_tp and qualifying[wi]:
             sv, su, total = _clip_window(gt.walls[wi], rect_cells(c, gt.walls[wi]))
             under = region_labels[wi][sv, su].ravel()
@@ -295,6 +316,7 @@ def evaluate_surfaces(
     merged["gt_wall"] = np.asarray(gt_idx, dtype=np.int64)
     merged["free_fraction"] = np.asarray(fracs, dtype=np.float64)
     merged["label"] = labels
+    merged["cause"] = pd.Series(causes, index=merged.index, dtype=object)
     rows = []
     for wi, w in enumerate(gt.walls):
         for g in qualifying[wi]:
