@@ -245,17 +245,12 @@ def test_report_points_gives_real_scans_precision_recall(tiny_run: Path, tmp_pat
     from rooms import Box, box_room
 
     import projscore.studies.dataset_points as dataset_points
-    from projscore.studies.surfaces_pr import run_real_scan_pr
-    from projscore.types import Wall
+    from projscore.studies.surfaces_pr import evaluate_surfaces
+    from projscore.studies.truth_walls import real_scan_truth
 
     write_scene(tiny_run / "real" / "room", "scannet", 1.0, gt=False)
     # A picture hangs in front of every rectangle (u 0.5-1.37 m, z 1.0-1.49 m on the wall y = 0).
     scan = box_room(size=(ROOM_X, ROOM_Y, 2.5), objects=[Box((0.4, 0.0, 0.9, 1.5, 0.05, 1.6), 11, 9)])
-    wall = Wall(
-        p0=np.array([0.0, 0.0]), p1=np.array([ROOM_X, 0.0]), normal=np.array([0.0, 1.0]), z_min=0.0,
-        z_max=2.5, thin_ijk=np.zeros((0, 3), np.int32), thick_ijk=np.zeros((0, 3), np.int32), rms_m=0.0,
-        inliers=0,
-    )  # fmt: skip
     loads = []
 
     class Adapter:
@@ -264,7 +259,6 @@ def test_report_points_gives_real_scans_precision_recall(tiny_run: Path, tmp_pat
             return scan
 
     monkeypatch.setattr(dataset_points, "get_adapter", lambda name: Adapter())
-    monkeypatch.setattr(dataset_points, "load_walls", lambda folder: [wall])
     out = tmp_path / "out"
     res = CliRunner().invoke(
         cli, ["report", "--run", str(tiny_run), "--out", str(out), "--points", f"real={tmp_path}"]
@@ -275,7 +269,7 @@ def test_report_points_gives_real_scans_precision_recall(tiny_run: Path, tmp_pat
     assert (row.tp, row.fp) == (0, 1)  # the one merged surface is covered by the picture
     run = load_run(tiny_run)
     (scene,) = [sc for sc in run.scenes if sc.key == "real/room"]
-    want = run_real_scan_pr(scan, [wall], scene.surfaces, run.config.study)
+    want = evaluate_surfaces(scene.surfaces, real_scan_truth(scan), run.config.study)
     assert (row.tp, row.fp, row.fn) == (want.tp, want.fp, want.fn)
     bad = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out), "--points", "real"])
     assert bad.exit_code == 2 and "DATASET=ROOT" in bad.output

@@ -2,48 +2,81 @@
 
 Two things need the points themselves rather than the run's artifacts:
 precision/recall of a real scan, whose ground truth is made from its
-full-resolution labelled points
-(:func:`projscore.studies.surfaces_pr.ground_truth_from_points`), and the
-pictures of synthetic scenes beside their scans.  This is the only studies
+full-resolution labelled points on walls fitted from its wall-labelled points
+(:func:`projscore.studies.truth_walls.real_scan_truth`, the same for every
+method), and the pictures of synthetic scenes beside their scans.  This is the only studies
 module that imports :mod:`projscore.datasets`; the report receives what it
 returns and never imports an adapter.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+
+import pandas as pd
 
 from ..config import Config
 from ..datasets import get_adapter
-from ..io.scene_folder import SceneFolder
-from ..io.walls import load_walls
 from ..synth.generator import generate_scene
 from ..synth.suite import SceneJob
-from .loader import RunData
-from .surfaces_pr import ScenePR, run_real_scan_pr
+from ..types import LabelledPoints
+from .loader import GroundTruth, RunData, SceneData
+from .surfaces_pr import ScenePR, evaluate_surfaces
 from .synth_scenes import SCAN_PROFILES, ProfileScene, first_of_each_profile
+from .truth_walls import TruthWallOptions, real_scan_truth
+
+
+def _real_scenes(run: RunData, roots: Mapping[str, str | Path]) -> list[SceneData]:
+    """The run's scenes without synthetic ground truth whose dataset has a root in ``roots``."""
+    return [sc for sc in run.scenes if sc.ground_truth is None and sc.dataset in roots]
+
+
+def scene_points(sc: SceneData, roots: Mapping[str, str | Path], config: Config) -> LabelledPoints:
+    """A scene's full-resolution labelled points, read by its adapter (``summary.json`` ``dataset``)."""
+    adapter = get_adapter(str(sc.summary.get("dataset", sc.dataset)))
+    return adapter.load(Path(roots[sc.dataset]), sc.scene_id, config)
+
+
+def real_scan_truths(
+    run: RunData,
+    roots: Mapping[str, str | Path],
+    config: Config | None = None,
+    options: TruthWallOptions | None = None,
+) -> dict[str, GroundTruth]:
+    """``dataset/scene_id`` -> ground truth of each real scan of the run, on walls fitted from its own
+    wall-labelled points (:func:`projscore.studies.truth_walls.real_scan_truth`).
+
+    It depends on the points only, not on any method: compute it once and pass
+    it to :func:`real_scan_pr` for every method.  ``roots`` maps a run dataset
+    folder name to the dataset root its adapter reads; ``options`` are the
+    fitting choices (the defaults of :class:`TruthWallOptions` when None).
+    """
+    cfg, opts = config or run.config, options or TruthWallOptions()
+    return {sc.key: real_scan_truth(scene_points(sc, roots, cfg), opts) for sc in _real_scenes(run, roots)}
 
 
 def real_scan_pr(
-    run: RunData, roots: Mapping[str, str | Path], config: Config | None = None
+    run: RunData,
+    roots: Mapping[str, str | Path],
+    config: Config | None = None,
+    *,
+    surfaces_of: Callable[[SceneData], pd.DataFrame] | None = None,
+    truths: Mapping[str, GroundTruth] | None = None,
 ) -> list[tuple[str, ScenePR]]:
-    """Precision/recall of the run's scenes without synthetic ground truth, from their labelled points.
+    """Precision/recall of the run's real scans (scenes without synthetic ground truth, dataset in ``roots``).
 
-    ``roots`` maps a run dataset folder name to the dataset root its adapter
-    (``summary.json`` ``dataset``) reads; the walls come from the scene's
-    walls.json / walls.npz.  Pass the result to
-    :func:`projscore.studies.run_studies.compute_studies` as ``extra_pr``.
+    ``surfaces_of(scene)`` gives the surfaces to judge (default: the scene's
+    surfaces.parquet, the ``paper`` method's); ``truths`` is
+    :func:`real_scan_truths` of the run (computed here when None).  Pass the
+    result to :func:`projscore.studies.run_studies.compute_studies` as ``extra_pr``.
     """
     cfg = config or run.config
+    truths = real_scan_truths(run, roots, cfg) if truths is None else truths
     out = []
-    for sc in run.scenes:
-        if sc.ground_truth is not None or sc.dataset not in roots:
-            continue
-        adapter = get_adapter(str(sc.summary.get("dataset", sc.dataset)))
-        points = adapter.load(Path(roots[sc.dataset]), sc.scene_id, cfg)
-        walls = load_walls(SceneFolder(run.run_dir, sc.dataset, sc.scene_id).dir)
-        out.append((sc.dataset, run_real_scan_pr(points, walls, sc.surfaces, cfg.study)))
+    for sc in _real_scenes(run, roots):
+        surfaces = sc.surfaces if surfaces_of is None else surfaces_of(sc)
+        out.append((sc.dataset, evaluate_surfaces(surfaces, truths[sc.key], cfg.study, scene_id=sc.scene_id)))
     return out
 
 

@@ -391,10 +391,32 @@ def _grown(mask: np.ndarray, cells: int) -> np.ndarray:
     return ndimage.binary_dilation(mask, np.ones((2 * cells + 1,) * 2, dtype=bool))
 
 
+def _majority_labels(cells: np.ndarray, labels: np.ndarray, n_cells: int) -> np.ndarray:
+    """(n_cells,) most frequent label per cell (ties: smallest id; 0 where no point)."""
+    out = np.zeros(n_cells, dtype=np.uint16)
+    if cells.size == 0:
+        return out
+    values, inverse = np.unique(labels, return_inverse=True)
+    counts = np.zeros((n_cells, values.size), dtype=np.int64)
+    np.add.at(counts, (cells, inverse), 1)
+    has = counts.sum(1) > 0
+    out[has] = values[counts[has].argmax(1)]
+    return out
+
+
+def _spread_labels(labels: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """``labels`` with the unlabelled cells of ``region`` given the label of the nearest labelled cell."""
+    if not labels.any():
+        return labels
+    _, (iv, iu) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    return np.where(region & (labels == 0), labels[iv, iu], labels)
+
+
 def _wall_truth(
     wall_id: int,
     w: Wall,
     xyz: np.ndarray,
+    semantic: np.ndarray,
     is_surface: np.ndarray,
     is_obstacle: np.ndarray,
     resolution_m: float,
@@ -403,7 +425,8 @@ def _wall_truth(
     fill_cells: int,
     obstacle_grow_cells: int,
 ) -> GroundTruthWall:
-    """One wall's free mask: cells backed by surface points and with no obstacle point in front."""
+    """One wall's free mask: cells backed by surface points and with no obstacle point in front;
+    and per obstructed cell the majority NYU40 class of the points in front of it."""
     p0 = np.asarray(w.p0, dtype=np.float64)
     p1 = np.asarray(w.p1, dtype=np.float64)
     normal = np.asarray(w.normal, dtype=np.float64)
@@ -423,6 +446,9 @@ def _wall_truth(
     backed[iv[on_wall], iu[on_wall]] = True
     blocked = np.zeros((n_v, n_u), dtype=bool)
     blocked[iv[in_front], iu[in_front]] = True
+    grown = _grown(blocked, obstacle_grow_cells)
+    cells = iv[in_front] * n_u + iu[in_front]
+    labels = _majority_labels(cells, semantic[in_front], n_v * n_u).reshape(n_v, n_u)
     return GroundTruthWall(
         wall_id=wall_id,
         p0=p0,
@@ -431,7 +457,8 @@ def _wall_truth(
         z_min_m=float(w.z_min),
         z_max_m=float(w.z_min + n_v * resolution_m),
         resolution_m=resolution_m,
-        mask=_closed(backed, fill_cells) & ~_grown(blocked, obstacle_grow_cells),
+        mask=_closed(backed, fill_cells) & ~grown,
+        obstruction=_spread_labels(labels, grown),
     )
 
 
@@ -460,6 +487,10 @@ def ground_truth_from_points(
     itself, furniture before it).  Obstructed cells are grown by
     ``obstacle_grow_cells`` for the point spacing.  Floor, ceiling and
     unlabelled points (``ignore_labels``) neither obstruct nor back a wall.
+    Each wall's ``obstruction`` holds per obstructed cell the most frequent
+    NYU40 class of the points in front of it (ties: the smallest id; a grown
+    cell takes the class of the nearest obstructed cell; 0 elsewhere), which
+    names the cause of a false positive there.
     """
     wall_list = walls.walls if isinstance(walls, WallSet) else tuple(walls)
     xyz = np.asarray(xyz, dtype=np.float64)
@@ -467,7 +498,9 @@ def ground_truth_from_points(
     is_surface = np.isin(semantic, np.asarray(surface_labels))
     is_obstacle = ~is_surface & ~np.isin(semantic, np.asarray(ignore_labels))
     options = (resolution_m, wall_band_m, clearance_m, fill_cells, obstacle_grow_cells)
-    truths = [_wall_truth(i, w, xyz, is_surface, is_obstacle, *options) for i, w in enumerate(wall_list)]
+    truths = [
+        _wall_truth(i, w, xyz, semantic, is_surface, is_obstacle, *options) for i, w in enumerate(wall_list)
+    ]
     return GroundTruth(scene_id=scene_id, walls=tuple(truths))
 
 
