@@ -7,23 +7,26 @@ negative, and methods with different walls must be judged on the same walls.
 wall (NYU40 1):
 
 1. **Planes**: walls are vertical, so a vertical plane is a line in the floor
-   plane.  Repeatedly, a seeded RANSAC line fit on the remaining wall points'
-   (x, y) (``iterations`` hypotheses of two points each, inliers within
-   ``distance_m``) takes the line with the most inliers, refits it by total
-   least squares and takes the inliers again; the wall points within
-   ``absorb_m`` of it leave the pool with them.  The inliers' 3D plane (their
-   smallest principal axis) must be within ``max_tilt_deg`` of horizontal
-   normal, i.e. the plane near-vertical; other planes (mislabelled floor or
-   ceiling patches) are dropped, their points gone from the pool too.  The
-   loop stops when fewer than ``min_points`` points remain or the best line
-   holds fewer than ``min_points``.  (open3d's ``segment_plane`` draws its
-   hypotheses in parallel threads, so its planes differ from run to run even
-   with a fixed seed; this fit is the same for the same seed.)
-2. **Stretches**: a plane's inliers, sorted along the line, split wherever
+   plane.  Repeatedly, a seeded RANSAC line fit on the pool of remaining wall
+   points' (x, y) (``iterations`` hypotheses of two points each, inliers
+   within ``distance_m``) takes the line with the most inliers and refits it
+   by total least squares to them.  The pool's points within ``absorb_m`` of
+   the line leave it (the noise and thickness of a real wall would otherwise
+   make a second, parallel plane a few centimetres beside it), but the wall
+   is built from all wall points within ``distance_m`` of the line, so that a
+   wall fitted later still reaches the corner it shares with an earlier one.
+   The loop stops when fewer than ``min_points`` points remain, the best line
+   holds fewer than ``min_points`` or ``max_planes`` lines are fitted.
+   (open3d's ``segment_plane`` draws its hypotheses in parallel threads, so
+   its planes differ from run to run even with a fixed seed; this fit is the
+   same for the same seed.)
+2. **Stretches**: a line's points, sorted along it, split wherever
    consecutive points are more than ``gap_m`` apart (doors and windows with
-   wall above them do not split a wall; a stretch of missing wall does).
-   A stretch shorter than ``min_length_m`` or with fewer than ``min_points``
-   points is dropped.
+   wall above them do not split a wall; a stretch of missing wall does).  A
+   stretch is kept when it is at least ``min_length_m`` long, has at least
+   ``min_points`` points and is near-vertical: the normal of its points' 3D
+   plane (their smallest principal axis) within ``max_tilt_deg`` of the floor
+   plane (a mislabelled floor, ceiling or sloped patch is not a wall).
 3. **Extent**: p0, p1 at the stretch's first and last point along the line,
    z from the lowest to the highest of its points.
 4. **Into the room**: the normal points to the side of the stretch with more
@@ -65,8 +68,8 @@ class TruthWallOptions:
     min_length_m: float = 0.3
     """Shortest stretch kept, metres."""
     absorb_m: float = 0.1
-    """Wall points this close to a fitted plane leave the pool with its inliers (the wall's noise and
-    thickness would otherwise make a second plane beside it), metres; the wall band of the ground truth."""
+    """Wall points this close to a fitted plane leave the pool of later fits, metres
+    (the wall band of the ground truth)."""
     room_band_m: float = 1.0
     """How far from the wall the points that decide its room side may lie, metres."""
     max_planes: int = 60
@@ -93,12 +96,16 @@ def _ransac_line(xy: np.ndarray, options: TruthWallOptions, rng: np.random.Gener
     return best
 
 
+def _line_distance(xyz: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Distance of points to the vertical plane through ``centre`` along ``direction``, metres."""
+    return np.abs((xyz[:, :2] - centre) @ np.array([-direction[1], direction[0]]))
+
+
 def _refit(xy: np.ndarray, inliers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(centre, unit direction, distance of every point) of the total-least-squares line of the inliers."""
     centre = xy[inliers].mean(0)
     direction = np.linalg.svd(xy[inliers] - centre, full_matrices=False)[2][0]
-    normal = np.array([-direction[1], direction[0]])
-    return centre, direction, np.abs((xy - centre) @ normal)
+    return centre, direction, _line_distance(xy, centre, direction)
 
 
 def _is_vertical(xyz: np.ndarray, max_tilt_deg: float) -> bool:
@@ -168,7 +175,8 @@ def fit_truth_walls(
     """
     xyz = np.asarray(xyz, dtype=np.float64)
     semantic = np.asarray(semantic)
-    pool = xyz[semantic == NYU40_WALL]
+    wall_points = xyz[semantic == NYU40_WALL]
+    pool = wall_points
     others = xyz[~np.isin(semantic, (0, NYU40_WALL, NYU40_CEILING)), :2]
     scan_centre = xyz[:, :2].mean(0) if len(xyz) else np.zeros(2)
     rng = np.random.default_rng(options.seed)
@@ -180,12 +188,12 @@ def fit_truth_walls(
         if inliers.sum() < options.min_points:
             break
         centre, direction, dist = _refit(pool[:, :2], inliers)
-        plane, pool = pool[dist <= options.distance_m], pool[dist > max(options.absorb_m, options.distance_m)]
-        if len(plane) < options.min_points or not _is_vertical(plane, options.max_tilt_deg):
-            continue
+        pool = pool[dist > max(options.absorb_m, options.distance_m)]
+        plane = wall_points[_line_distance(wall_points, centre, direction) <= options.distance_m]
         for idx in _stretches((plane[:, :2] - centre) @ direction, options.gap_m):
             w = _stretch_wall(plane[idx], centre, direction, others, scan_centre, options)
-            if len(idx) >= options.min_points and w.length_m >= options.min_length_m:
+            big = len(idx) >= options.min_points and w.length_m >= options.min_length_m
+            if big and _is_vertical(plane[idx], options.max_tilt_deg):
                 walls.append(w)
     return tuple(walls)
 
