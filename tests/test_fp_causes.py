@@ -12,9 +12,9 @@ from rooms import Box, box_room
 from projscore.config import StudyConfig
 from projscore.errors import InputError
 from projscore.io.ground_truth import BlockedRect, load_ground_truth
-from projscore.studies.fp_causes import FP_CAUSES, REASON_CAUSES, fp_causes
 from projscore.studies.loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
-from projscore.studies.surfaces_pr import evaluate_surfaces, ground_truth_from_points
+from projscore.studies.surface_causes import FP_CAUSES, REASON_CAUSES
+from projscore.studies.surfaces_pr import evaluate_surfaces, fp_causes, ground_truth_from_points
 from projscore.types import Wall
 
 RES = 0.01

@@ -1,10 +1,13 @@
 """Precision and recall of the found projection surfaces against ground truth (paper 4.4).
 
 The paper had three people judge the surfaces; here the judgement is made
-automatically against a ground truth of free wall regions (the synthetic
-scene's description, or a real scan's full-resolution labelled points via
-:func:`ground_truth_from_points`).  The steps, with the choices the paper
-leaves open:
+automatically against a ground truth of free wall regions: the synthetic
+scene's description, or a real scan's full-resolution labelled points
+(:func:`ground_truth_from_points`) on ground-truth walls fitted from its
+wall-labelled points by :func:`projscore.studies.truth_walls.fit_truth_walls`,
+independently of any method's wall extraction, so that a wall a method misses
+counts as a false negative and every method is judged on the same walls.  The
+steps, with the choices the paper leaves open:
 
 1. **Candidates**: the rectangles (``surfaces.parquet`` rows) of the poses
    whose score is strictly above the median of the scene's non-zero scores.
@@ -22,7 +25,7 @@ leaves open:
    rectangle's area (cells of the ground-truth mask whose centres fall in the
    rectangle; cells beyond the wall's mask count as not free) is not free,
    or when it has no matching wall.  Otherwise a true positive.
-   Each surface gets a ``cause`` (:mod:`projscore.studies.fp_causes`): ``free
+   Each surface gets a ``cause`` (:mod:`projscore.studies.surface_causes`): ``free
    wall`` for a true positive, else what covers most of its non-free area
    (``picture``, ``door``, ``window``, ``furniture``, ``unscanned``), or ``no
    wall``.
@@ -52,9 +55,8 @@ from scipy import ndimage
 
 from ..config import StudyConfig
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall, WallSet
-from .fp_causes import FREE_WALL, NO_WALL, check_reasons, obstructed_cause
-from .fp_causes import fp_causes as fp_causes  # the false-positive table sits beside pr_tables
 from .loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
+from .surface_causes import FP_CAUSES, FREE_WALL, NO_WALL, check_reasons, obstructed_cause
 
 PAPER_PRECISION_PCT = 79.2
 PAPER_RECALL_PCT = 73.6
@@ -68,7 +70,7 @@ class ScenePR:
     scene_id: str
     surfaces: pd.DataFrame
     """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP),
-    cause (:mod:`projscore.studies.fp_causes`)."""
+    cause (:mod:`projscore.studies.surface_causes`)."""
     regions: pd.DataFrame
     """One row per qualifying ground-truth free region: gt_wall, region, area_m2, covered."""
     n_candidates: int
@@ -361,6 +363,28 @@ def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.
     return scenes, per_ds
 
 
+def fp_causes(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame:
+    """False positives by cause: one row per (dataset, cause of :data:`FP_CAUSES`), with ``fp`` (count)
+    and ``share_pct`` (of the dataset's false positives; NaN when it has none)."""
+    rows = []
+    for dataset in sorted({ds for ds, _ in pr}):
+        judged = [r.surfaces for ds, r in pr if ds == dataset and len(r.surfaces)]
+        table = pd.concat(judged) if judged else pd.DataFrame({"label": [], "cause": []})
+        causes = table.loc[table["label"] == "FP", "cause"]
+        total = len(causes)
+        for cause in FP_CAUSES:
+            n = int((causes == cause).sum())
+            rows.append(
+                {
+                    "dataset": dataset,
+                    "cause": cause,
+                    "fp": n,
+                    "share_pct": 100.0 * n / total if total else np.nan,
+                }
+            )
+    return pd.DataFrame(rows, columns=["dataset", "cause", "fp", "share_pct"])
+
+
 def _with_prf(df: pd.DataFrame) -> pd.DataFrame:
     df = df.copy()
     vals = [
@@ -511,10 +535,13 @@ def run_real_scan_pr(
     study: StudyConfig,
     **ground_truth_options: float,
 ) -> ScenePR:
-    """Precision/recall of one real labelled scan: ground truth from its points, then :func:`evaluate_surfaces`.
+    """Precision/recall of one real labelled scan on given walls: ground truth from its points on
+    ``walls``, then :func:`evaluate_surfaces`.
 
-    ``walls`` are the scene's extracted walls (walls.json), ``surfaces`` its
-    surfaces.parquet; ``ground_truth_options`` go to :func:`ground_truth_from_points`.
+    The studies pass walls fitted from the points
+    (:func:`projscore.studies.dataset_points.real_scan_pr`); ``walls`` may
+    also be a method's extracted walls (walls.json), for comparison.
+    ``ground_truth_options`` go to :func:`ground_truth_from_points`.
     """
     gt = ground_truth_from_points(
         points.xyz, points.semantic, walls, scene_id=points.scene_id, **ground_truth_options

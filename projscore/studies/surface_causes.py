@@ -24,22 +24,16 @@ Synthetic ground truth names the reason of each blocked rectangle
 a cell counts for every category that covers it.  A real scan's ground truth
 keeps per cell the NYU40 class of the obstructing points.  Ties go to the
 category first in :data:`FP_CAUSES`.  An unknown synthetic reason is an error,
-never silently ``furniture``.
+never silently ``furniture``.  :func:`projscore.studies.surfaces_pr.fp_causes`
+counts the false positives of a set of scenes by cause.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
-
 import numpy as np
-import pandas as pd
 
 from ..errors import InputError
 from .loader import GroundTruth, GroundTruthWall
-
-if TYPE_CHECKING:
-    from .surfaces_pr import ScenePR
 
 FREE_WALL = "free wall"
 NO_WALL = "no wall"
@@ -133,25 +127,3 @@ def obstructed_cause(wall: GroundTruthWall, sv: slice, su: slice, outside_cells:
     counts["unscanned"] += int((nonfree & ~covered).sum())
     counts[NO_WALL] += outside_cells
     return max(FP_CAUSES, key=lambda c: (counts[c], -FP_CAUSES.index(c)))
-
-
-def fp_causes(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame:
-    """False positives by cause: one row per (dataset, cause of :data:`FP_CAUSES`), with ``fp`` (count)
-    and ``share_pct`` (of the dataset's false positives; NaN when it has none)."""
-    rows = []
-    for dataset in sorted({ds for ds, _ in pr}):
-        judged = [r.surfaces for ds, r in pr if ds == dataset and len(r.surfaces)]
-        table = pd.concat(judged) if judged else pd.DataFrame({"label": [], "cause": []})
-        causes = table.loc[table["label"] == "FP", "cause"]
-        total = len(causes)
-        for cause in FP_CAUSES:
-            n = int((causes == cause).sum())
-            rows.append(
-                {
-                    "dataset": dataset,
-                    "cause": cause,
-                    "fp": n,
-                    "share_pct": 100.0 * n / total if total else np.nan,
-                }
-            )
-    return pd.DataFrame(rows, columns=["dataset", "cause", "fp", "share_pct"])
