@@ -44,15 +44,19 @@ def _wall_points(p0, p1, spacing: float) -> np.ndarray:
 
 
 def l_room(
-    spacing: float = 0.03, noise_m: float = 0.005, extra: list[tuple[np.ndarray, int]] = ()
+    spacing: float = 0.03,
+    noise_m: float = 0.005,
+    extra: list[tuple[np.ndarray, int]] = (),
+    floor: bool = True,
 ) -> LabelledPoints:
     """Wall, floor and ceiling points of the L-shaped room [0, 6] x [0, 5] less [3, 6] x [3, 5]."""
     parts = [(_wall_points(a, b, spacing), NYU40_WALL) for a, b in L_WALLS]
     x, y = plane_lattice(0.0, 6.0, 0.0, 5.0, spacing)
     inside = ~((x > 3.0) & (y > 3.0))
     x, y = x[inside], y[inside]
-    parts.append((np.column_stack([x, y, np.zeros_like(x)]), NYU40_FLOOR))
-    parts.append((np.column_stack([x, y, np.full_like(x, HEIGHT)]), NYU40_CEILING))
+    if floor:
+        parts.append((np.column_stack([x, y, np.zeros_like(x)]), NYU40_FLOOR))
+        parts.append((np.column_stack([x, y, np.full_like(x, HEIGHT)]), NYU40_CEILING))
     parts += list(extra)
     xyz = np.concatenate([p for p, _ in parts])
     sem = np.concatenate([np.full(len(p), lab) for p, lab in parts])
@@ -95,6 +99,28 @@ def test_l_room_walls_match_the_known_planes_and_face_inward():
     assert all(
         np.array_equal(a.p0, b.p0) and np.array_equal(a.normal, b.normal) for a, b in zip(walls, again)
     )
+
+
+def _normal_of(walls, p0, p1) -> np.ndarray:
+    (w,) = _match(walls, p0, p1)
+    return np.round(w.normal, 2)
+
+
+def test_room_side_floor_first_then_other_points_then_the_centroid():
+    a, b = plane_lattice(0.3, 2.7, 0.0, 1.0, 0.03)
+    outside = np.column_stack([6.1 + 0.8 * b, a, 0.5 + 0 * a])  # a pile of points beyond the wall x = 6
+    walls = fit_truth_walls(*_xyz_sem(l_room(extra=[(outside, 38)])))
+    assert list(_normal_of(walls, (6.0, 0.0), (6.0, 3.0))) == [-1.0, 0.0]  # the floor decides: inward
+    walls = fit_truth_walls(*_xyz_sem(l_room(extra=[(outside, 38)], floor=False)))
+    assert list(_normal_of(walls, (6.0, 3.0), (6.0, 0.0))) == [1.0, 0.0]  # no floor: the pile decides
+    walls = fit_truth_walls(*_xyz_sem(l_room(floor=False)))  # nothing but walls: towards the centroid
+    for p0, p1 in L_WALLS:
+        d = np.subtract(p1, p0) / np.linalg.norm(np.subtract(p1, p0))
+        assert list(_normal_of(walls, p0, p1)) == [-d[1], d[0]]
+
+
+def _xyz_sem(pts: LabelledPoints) -> tuple[np.ndarray, np.ndarray]:
+    return pts.xyz, pts.semantic
 
 
 def test_gap_and_minimum_length_options():

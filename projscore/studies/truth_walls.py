@@ -30,9 +30,10 @@ wall (NYU40 1):
 3. **Extent**: p0, p1 at the stretch's first and last point along the line,
    z from the lowest to the highest of its points.
 4. **Into the room**: the normal points to the side of the stretch with more
-   non-wall labelled points (floor, furniture...) within ``room_band_m`` of it
-   over its extent: a scan sees a wall from inside its room.  On a tie, towards
-   the centroid of all points.  p0 -> p1 then runs so that the normal is its
+   floor points within ``room_band_m`` of it over its extent (the floor lies
+   in the room: a scan sees a wall from inside); on a tie (no floor there) the
+   side with more other labelled non-wall, non-ceiling points (furniture...);
+   on a tie again, towards the centroid of all points.  p0 -> p1 then runs so that the normal is its
    left (as the synthetic ground truth's faces).
 
 :func:`real_scan_truth` builds the scan's :class:`GroundTruth` on these walls
@@ -46,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..types import NYU40_CEILING, NYU40_WALL, LabelledPoints, Wall
+from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall
 from .loader import GroundTruth
 from .surfaces_pr import ground_truth_from_points
 
@@ -121,42 +122,54 @@ def _stretches(u: np.ndarray, gap_m: float) -> list[np.ndarray]:
     return np.split(order, breaks)
 
 
-def _room_side(
+def _sides(
+    xy: np.ndarray,
     centre: np.ndarray,
     direction: np.ndarray,
     extent: tuple[float, float],
-    others: np.ndarray,
-    scan_centre: np.ndarray,
     options: TruthWallOptions,
-) -> np.ndarray:
-    """The unit normal of the line pointing to the side with more non-wall points (module doc, step 4)."""
-    normal = np.array([-direction[1], direction[0]])
-    rel = others - centre
-    u, s = rel @ direction, rel @ normal
+) -> tuple[int, int]:
+    """(ahead, behind): points within ``room_band_m`` on the left / right of the line over its extent."""
+    rel = xy - centre
+    u, s = rel @ direction, rel @ np.array([-direction[1], direction[0]])
     near = (
         (u >= extent[0])
         & (u <= extent[1])
         & (np.abs(s) > options.distance_m)
         & (np.abs(s) <= options.room_band_m)
     )
-    ahead, behind = int((near & (s > 0)).sum()), int((near & (s < 0)).sum())
-    if ahead == behind:
-        ahead, behind = float((scan_centre - centre) @ normal), 0.0
-    return normal if ahead >= behind else -normal
+    return int((near & (s > 0)).sum()), int((near & (s < 0)).sum())
+
+
+def _room_side(
+    centre: np.ndarray,
+    direction: np.ndarray,
+    extent: tuple[float, float],
+    evidence: tuple[np.ndarray, ...],
+    options: TruthWallOptions,
+) -> np.ndarray:
+    """The unit normal of the line into the room (module doc, step 4): the side with more points of the
+    first of ``evidence[:-1]`` (floor points, other non-wall points) that tells the sides apart, else
+    the side of ``evidence[-1]`` (the scan's centroid)."""
+    normal = np.array([-direction[1], direction[0]])
+    for xy in evidence[:-1]:
+        ahead, behind = _sides(xy, centre, direction, extent, options)
+        if ahead != behind:
+            return normal if ahead > behind else -normal
+    return normal if float((evidence[-1][0] - centre) @ normal) >= 0 else -normal
 
 
 def _stretch_wall(
     xyz: np.ndarray,
     centre: np.ndarray,
     direction: np.ndarray,
-    others: np.ndarray,
-    scan_centre: np.ndarray,
+    evidence: tuple[np.ndarray, ...],
     options: TruthWallOptions,
 ) -> Wall:
     """The wall of one stretch's points: extent along the line, z range, normal into the room."""
     u = (xyz[:, :2] - centre) @ direction
     extent = (float(u.min()), float(u.max()))
-    normal = _room_side(centre, direction, extent, others, scan_centre, options)
+    normal = _room_side(centre, direction, extent, evidence, options)
     ends = [centre + extent[0] * direction, centre + extent[1] * direction]
     d = np.array([normal[1], -normal[0]])  # normal = left of p0 -> p1
     p0, p1 = sorted(ends, key=lambda p: float(p @ d))
@@ -177,8 +190,9 @@ def fit_truth_walls(
     semantic = np.asarray(semantic)
     wall_points = xyz[semantic == NYU40_WALL]
     pool = wall_points
-    others = xyz[~np.isin(semantic, (0, NYU40_WALL, NYU40_CEILING)), :2]
-    scan_centre = xyz[:, :2].mean(0) if len(xyz) else np.zeros(2)
+    floor = xyz[semantic == NYU40_FLOOR, :2]
+    others = xyz[~np.isin(semantic, (0, NYU40_WALL, NYU40_FLOOR, NYU40_CEILING)), :2]
+    evidence = (floor, others, xyz[:, :2].mean(0, keepdims=True) if len(xyz) else np.zeros((1, 2)))
     rng = np.random.default_rng(options.seed)
     walls: list[Wall] = []
     for _ in range(options.max_planes):
@@ -191,7 +205,7 @@ def fit_truth_walls(
         pool = pool[dist > max(options.absorb_m, options.distance_m)]
         plane = wall_points[_line_distance(wall_points, centre, direction) <= options.distance_m]
         for idx in _stretches((plane[:, :2] - centre) @ direction, options.gap_m):
-            w = _stretch_wall(plane[idx], centre, direction, others, scan_centre, options)
+            w = _stretch_wall(plane[idx], centre, direction, evidence, options)
             big = len(idx) >= options.min_points and w.length_m >= options.min_length_m
             if big and _is_vertical(plane[idx], options.max_tilt_deg):
                 walls.append(w)
