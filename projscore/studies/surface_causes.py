@@ -14,7 +14,10 @@ gets one ``cause``:
     15, 16, 19, 25, 30);
   - ``door``: door, doorway, open door leaf, door frame (NYU40 8);
   - ``window``: window, sill (NYU40 9);
-  - ``furniture``: any other object standing in front of the wall;
+  - ``furniture``: any other object standing in front of the wall (the
+    synthetic homes' floor-standing ``shelves`` too, while a real scan's NYU40
+    15 ``shelves`` count as wall-mounted: in ScanNet they are mostly shelves
+    on the wall, the standing ones being ``bookshelf``, 10);
   - ``unscanned``: synthetic scans' ``unscanned_wall`` stretches and
     ``wall_cut`` tops; on a real scan the non-free cells without obstructing
     points (no wall points there either: the scan did not see that wall).
@@ -22,7 +25,9 @@ gets one ``cause``:
 Synthetic ground truth names the reason of each blocked rectangle
 (:class:`projscore.io.ground_truth.BlockedRect`); rectangles may overlap, and
 a cell counts for every category that covers it.  A real scan's ground truth
-keeps per cell the NYU40 class of the obstructing points.  Ties go to the
+keeps per cell the NYU40 class of the obstructing points.  Non-free cells that
+no rectangle or class explains count as ``unscanned`` (on a ground truth that
+records neither, all of them).  Ties go to the
 category first in :data:`FP_CAUSES`.  An unknown synthetic reason is an error,
 never silently ``furniture``.  :func:`projscore.studies.surfaces_pr.fp_causes`
 counts the false positives of a set of scenes by cause.
