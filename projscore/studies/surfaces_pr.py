@@ -1,10 +1,13 @@
 """Precision and recall of the found projection surfaces against ground truth (paper 4.4).
 
 The paper had three people judge the surfaces; here the judgement is made
-automatically against a ground truth of free wall regions (the synthetic
-scene's description, or a real scan's full-resolution labelled points via
-:func:`ground_truth_from_points`).  The steps, with the choices the paper
-leaves open:
+automatically against a ground truth of free wall regions: the synthetic
+scene's description, or a real scan's full-resolution labelled points
+(:func:`ground_truth_from_points`) on ground-truth walls fitted from its
+wall-labelled points by :func:`projscore.studies.truth_walls.fit_truth_walls`,
+independently of any method's wall extraction, so that a wall a method misses
+counts as a false negative and every method is judged on the same walls.  The
+steps, with the choices the paper leaves open:
 
 1. **Candidates**: the rectangles (``surfaces.parquet`` rows) of the poses
    whose score is strictly above the median of the scene's non-zero scores.
@@ -22,6 +25,10 @@ leaves open:
    rectangle's area (cells of the ground-truth mask whose centres fall in the
    rectangle; cells beyond the wall's mask count as not free) is not free,
    or when it has no matching wall.  Otherwise a true positive.
+   Each surface gets a ``cause`` (:mod:`projscore.studies.surface_causes`): ``free
+   wall`` for a true positive, else what covers most of its non-free area
+   (``picture``, ``door``, ``window``, ``furniture``, ``unscanned``), or ``no
+   wall``.
 5. **False negative**: a free region of the ground truth (a 4-connected
    component of a wall's free mask) that holds an axis-aligned 16:9
    rectangle of diagonal ``study.pr_min_diagonal_m`` and that no true
@@ -49,6 +56,7 @@ from scipy import ndimage
 from ..config import StudyConfig
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall, WallSet
 from .loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
+from .surface_causes import FP_CAUSES, FREE_WALL, NO_WALL, check_reasons, obstructed_cause
 
 PAPER_PRECISION_PCT = 79.2
 PAPER_RECALL_PCT = 73.6
@@ -61,7 +69,8 @@ class ScenePR:
 
     scene_id: str
     surfaces: pd.DataFrame
-    """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP)."""
+    """One row per merged surface: wall_id, score, n_merged, corners, gt_wall, free_fraction, label (TP/FP),
+    cause (:mod:`projscore.studies.surface_causes`)."""
     regions: pd.DataFrame
     """One row per qualifying ground-truth free region: gt_wall, region, area_m2, covered."""
     n_candidates: int
@@ -214,6 +223,18 @@ def _clip_window(wall: GroundTruthWall, cells: tuple[int, int, int, int]) -> tup
     return sv, su, total
 
 
+def surface_cause(corners: np.ndarray, gt: GroundTruth, wall_index: int, is_tp: bool) -> str:
+    """``free wall`` (a TP), ``no wall`` (no matching wall) or what covers most of the non-free area."""
+    if is_tp:
+        return FREE_WALL
+    if wall_index < 0:
+        return NO_WALL
+    wall = gt.walls[wall_index]
+    sv, su, total = _clip_window(wall, rect_cells(corners, wall))
+    inside = (sv.stop - sv.start) * (su.stop - su.start)
+    return obstructed_cause(wall, sv, su, total - inside)
+
+
 def free_fraction(corners: np.ndarray, wall: GroundTruthWall) -> float:
     """Fraction of a rectangle's mask cells that are free (cells beyond the mask count as not free)."""
     sv, su, total = _clip_window(wall, rect_cells(corners, wall))
@@ -274,8 +295,9 @@ def evaluate_surfaces(
         lab, good = free_regions(w, min_w, min_h)
         region_labels.append(lab)
         qualifying.append(good)
+    check_reasons(gt)
     covered = [set() for _ in gt.walls]
-    gt_idx, fracs, labels = [], [], []
+    gt_idx, fracs, labels, causes = [], [], [], []
     corners_all = _corners(merged) if len(merged) else np.zeros((0, 4, 3))
     for c in corners_all:
         wi = match_gt_wall(c, gt, max_plane_distance_m, max_angle_deg)
@@ -284,6 +306,7 @@ def evaluate_surfaces(
         gt_idx.append(gt.walls[wi].wall_id if wi >= 0 else -1)
         fracs.append(frac)
         labels.append("TP" if is_tp else "FP")
+        causes.append(surface_cause(c, gt, wi, is_tp))
         if is_tp and qualifying[wi]:
             sv, su, total = _clip_window(gt.walls[wi], rect_cells(c, gt.walls[wi]))
             under = region_labels[wi][sv, su].ravel()
@@ -295,6 +318,7 @@ def evaluate_surfaces(
     merged["gt_wall"] = np.asarray(gt_idx, dtype=np.int64)
     merged["free_fraction"] = np.asarray(fracs, dtype=np.float64)
     merged["label"] = labels
+    merged["cause"] = pd.Series(causes, index=merged.index, dtype=object)
     rows = []
     for wi, w in enumerate(gt.walls):
         for g in qualifying[wi]:
@@ -339,6 +363,28 @@ def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.
     return scenes, per_ds
 
 
+def fp_causes(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame:
+    """False positives by cause: one row per (dataset, cause of :data:`FP_CAUSES`), with ``fp`` (count)
+    and ``share_pct`` (of the dataset's false positives; NaN when it has none)."""
+    rows = []
+    for dataset in sorted({ds for ds, _ in pr}):
+        judged = [r.surfaces for ds, r in pr if ds == dataset and len(r.surfaces)]
+        table = pd.concat(judged) if judged else pd.DataFrame({"label": [], "cause": []})
+        causes = table.loc[table["label"] == "FP", "cause"]
+        total = len(causes)
+        for cause in FP_CAUSES:
+            n = int((causes == cause).sum())
+            rows.append(
+                {
+                    "dataset": dataset,
+                    "cause": cause,
+                    "fp": n,
+                    "share_pct": 100.0 * n / total if total else np.nan,
+                }
+            )
+    return pd.DataFrame(rows, columns=["dataset", "cause", "fp", "share_pct"])
+
+
 def _with_prf(df: pd.DataFrame) -> pd.DataFrame:
     df = df.copy()
     vals = [
@@ -369,10 +415,32 @@ def _grown(mask: np.ndarray, cells: int) -> np.ndarray:
     return ndimage.binary_dilation(mask, np.ones((2 * cells + 1,) * 2, dtype=bool))
 
 
+def _majority_labels(cells: np.ndarray, labels: np.ndarray, n_cells: int) -> np.ndarray:
+    """(n_cells,) most frequent label per cell (ties: smallest id; 0 where no point)."""
+    out = np.zeros(n_cells, dtype=np.uint16)
+    if cells.size == 0:
+        return out
+    values, inverse = np.unique(labels, return_inverse=True)
+    counts = np.zeros((n_cells, values.size), dtype=np.int64)
+    np.add.at(counts, (cells, inverse), 1)
+    has = counts.sum(1) > 0
+    out[has] = values[counts[has].argmax(1)]
+    return out
+
+
+def _spread_labels(labels: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """``labels`` with the unlabelled cells of ``region`` given the label of the nearest labelled cell."""
+    if not labels.any():
+        return labels
+    _, (iv, iu) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    return np.where(region & (labels == 0), labels[iv, iu], labels)
+
+
 def _wall_truth(
     wall_id: int,
     w: Wall,
     xyz: np.ndarray,
+    semantic: np.ndarray,
     is_surface: np.ndarray,
     is_obstacle: np.ndarray,
     resolution_m: float,
@@ -381,7 +449,8 @@ def _wall_truth(
     fill_cells: int,
     obstacle_grow_cells: int,
 ) -> GroundTruthWall:
-    """One wall's free mask: cells backed by surface points and with no obstacle point in front."""
+    """One wall's free mask: cells backed by surface points and with no obstacle point in front;
+    and per obstructed cell the majority NYU40 class of the points in front of it."""
     p0 = np.asarray(w.p0, dtype=np.float64)
     p1 = np.asarray(w.p1, dtype=np.float64)
     normal = np.asarray(w.normal, dtype=np.float64)
@@ -401,6 +470,9 @@ def _wall_truth(
     backed[iv[on_wall], iu[on_wall]] = True
     blocked = np.zeros((n_v, n_u), dtype=bool)
     blocked[iv[in_front], iu[in_front]] = True
+    grown = _grown(blocked, obstacle_grow_cells)
+    cells = iv[in_front] * n_u + iu[in_front]
+    labels = _majority_labels(cells, semantic[in_front], n_v * n_u).reshape(n_v, n_u)
     return GroundTruthWall(
         wall_id=wall_id,
         p0=p0,
@@ -409,7 +481,8 @@ def _wall_truth(
         z_min_m=float(w.z_min),
         z_max_m=float(w.z_min + n_v * resolution_m),
         resolution_m=resolution_m,
-        mask=_closed(backed, fill_cells) & ~_grown(blocked, obstacle_grow_cells),
+        mask=_closed(backed, fill_cells) & ~grown,
+        obstruction=_spread_labels(labels, grown),
     )
 
 
@@ -438,6 +511,10 @@ def ground_truth_from_points(
     itself, furniture before it).  Obstructed cells are grown by
     ``obstacle_grow_cells`` for the point spacing.  Floor, ceiling and
     unlabelled points (``ignore_labels``) neither obstruct nor back a wall.
+    Each wall's ``obstruction`` holds per obstructed cell the most frequent
+    NYU40 class of the points in front of it (ties: the smallest id; a grown
+    cell takes the class of the nearest obstructed cell; 0 elsewhere), which
+    names the cause of a false positive there.
     """
     wall_list = walls.walls if isinstance(walls, WallSet) else tuple(walls)
     xyz = np.asarray(xyz, dtype=np.float64)
@@ -445,7 +522,9 @@ def ground_truth_from_points(
     is_surface = np.isin(semantic, np.asarray(surface_labels))
     is_obstacle = ~is_surface & ~np.isin(semantic, np.asarray(ignore_labels))
     options = (resolution_m, wall_band_m, clearance_m, fill_cells, obstacle_grow_cells)
-    truths = [_wall_truth(i, w, xyz, is_surface, is_obstacle, *options) for i, w in enumerate(wall_list)]
+    truths = [
+        _wall_truth(i, w, xyz, semantic, is_surface, is_obstacle, *options) for i, w in enumerate(wall_list)
+    ]
     return GroundTruth(scene_id=scene_id, walls=tuple(truths))
 
 
@@ -456,10 +535,13 @@ def run_real_scan_pr(
     study: StudyConfig,
     **ground_truth_options: float,
 ) -> ScenePR:
-    """Precision/recall of one real labelled scan: ground truth from its points, then :func:`evaluate_surfaces`.
+    """Precision/recall of one real labelled scan on given walls: ground truth from its points on
+    ``walls``, then :func:`evaluate_surfaces`.
 
-    ``walls`` are the scene's extracted walls (walls.json), ``surfaces`` its
-    surfaces.parquet; ``ground_truth_options`` go to :func:`ground_truth_from_points`.
+    The studies pass walls fitted from the points
+    (:func:`projscore.studies.dataset_points.real_scan_pr`); ``walls`` may
+    also be a method's extracted walls (walls.json), for comparison.
+    ``ground_truth_options`` go to :func:`ground_truth_from_points`.
     """
     gt = ground_truth_from_points(
         points.xyz, points.semantic, walls, scene_id=points.scene_id, **ground_truth_options
