@@ -138,14 +138,15 @@ def write_study_report(
     """Compute every study of ``run_dir`` (realism beside ``reference_runs``; real scans of ``points``,
     run dataset -> root, judged against their labelled points) and write the report."""
     from .report.render import write_report
-    from .studies.dataset_points import real_scan_pr
+    from .studies.dataset_points import real_scan_truths
     from .studies.loader import load_run
     from .studies.run_studies import compute_studies
 
     click.echo("\nreproduce: report")
-    extra_of = (lambda loaded: real_scan_pr(loaded, points)) if points else None
     with run_lock(run_dir):
-        results = compute_studies(load_run(run_dir), extra_pr_of=extra_of, reference_runs=reference_runs)
+        run = load_run(run_dir)
+        truths = real_scan_truths(run, points) if points else None
+        results = compute_studies(run, truths=truths, reference_runs=reference_runs)
         paths = write_report(results, out_dir)
     click.echo(f"report: {paths[-1]}")
     return paths[-1]

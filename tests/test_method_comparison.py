@@ -49,6 +49,8 @@ def test_true_success_asks_the_ground_truth_and_claimed_success_does_not(tiny_ru
     assert paper["true_success_pct_1.2m"] == 100.0 and other["true_success_pct_1.2m"] == 0.0
     assert paper["precision_pct"] == 100.0 and other["precision_pct"] == 0.0
     assert other["fp"] > 0 and paper["fp"] == 0
+    fp = cmp.fp_causes[(cmp.fp_causes["method"] == "2d-map") & (cmp.fp_causes["fp"] > 0)]
+    assert set(fp["cause"]) == {"door"}  # what the ground truth says lies under its rectangles
     # ScanNet-like scene: 0.5 m images never succeed, whatever the wall
     s = t.loc[("synth-scannet", "paper")]
     assert s["success_pct_1.2m"] == 0.0 and s["true_success_pct_1.2m"] == 0.0
@@ -67,5 +69,6 @@ def test_report_shows_the_methods_section_only_with_two_methods(tiny_run: Path, 
     text = (out / "report.md").read_text()
     assert "## Methods side by side" in text
     assert "- **2d-map** (" in text and "0.0 % are free in the ground truth (paper 50.0 %)" in text
+    assert "the false positives it adds over paper's cover mostly door (+3)" in text
     for name in ("methods.csv", "methods_success.csv", "fp_causes.csv", "methods_synth-morphia.png"):
         assert (out / name).is_file(), name

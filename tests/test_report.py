@@ -132,6 +132,7 @@ def write_scene(
                         "z_max_m": 2.5,
                         "length_m": 3.0,
                         "mask_key": "wall_0",
+                        "blocked": [{"reason": "door", "u0_m": 1.5, "u1_m": 2.0, "z0_m": 0.0, "z1_m": 2.5}],
                     }
                 ],
             },

@@ -2,7 +2,8 @@
 
 Load the run (:func:`projscore.studies.loader.load_run`), compute the studies
 (:func:`projscore.studies.run_studies.compute_studies`, with real scans'
-precision/recall from :func:`projscore.studies.dataset_points.real_scan_pr`),
+precision/recall against the ground truth of their labelled points,
+:func:`projscore.studies.dataset_points.real_scan_truths`),
 render them (:func:`projscore.report.render.write_report`).
 """
 
@@ -14,7 +15,7 @@ from pathlib import Path
 import click
 
 from ..report.render import write_report
-from ..studies.dataset_points import real_scan_pr
+from ..studies.dataset_points import real_scan_truths
 from ..studies.loader import load_run
 from ..studies.run_studies import compute_studies
 
@@ -55,7 +56,7 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     t0 = time.perf_counter()
     roots = _roots(points)
     run = load_run(run_dir)
-    extra_of = (lambda loaded: real_scan_pr(loaded, roots)) if roots else None
-    results = compute_studies(run, extra_pr_of=extra_of, reference_runs=list(references))
+    truths = real_scan_truths(run, roots) if roots else None
+    results = compute_studies(run, truths=truths, reference_runs=list(references))
     paths = write_report(results, out_dir)
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

@@ -15,11 +15,12 @@ import pandas as pd
 
 from ..io.scene_folder import DEFAULT_METHOD
 from ..studies.method_comparison import COMPARISON_RADII_M, DRIVEN_RADIUS_M, MethodComparison
+from ..studies.surface_causes import FP_CAUSES
 from .plots import plt, save_figure
 from .tables import fmt, markdown_table
 
 METHOD_COLOURS = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown")
-CAUSE_ORDER = ("picture", "door", "window", "furniture", "unscanned", "no wall")
+CAUSE_ORDER = FP_CAUSES
 
 _COLUMNS = {
     "method": "method",

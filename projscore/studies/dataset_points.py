@@ -11,10 +11,8 @@ returns and never imports an adapter.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-
-import pandas as pd
 
 from ..config import Config
 from ..datasets import get_adapter
@@ -22,7 +20,6 @@ from ..synth.generator import generate_scene
 from ..synth.suite import SceneJob
 from ..types import LabelledPoints
 from .loader import GroundTruth, RunData, SceneData
-from .surfaces_pr import ScenePR, evaluate_surfaces
 from .synth_scenes import SCAN_PROFILES, ProfileScene, first_of_each_profile
 from .truth_walls import TruthWallOptions, real_scan_truth
 
@@ -48,36 +45,12 @@ def real_scan_truths(
     wall-labelled points (:func:`projscore.studies.truth_walls.real_scan_truth`).
 
     It depends on the points only, not on any method: compute it once and pass
-    it to :func:`real_scan_pr` for every method.  ``roots`` maps a run dataset
+    it to :func:`projscore.studies.run_studies.compute_studies` (``truths``), which judges every method with it.  ``roots`` maps a run dataset
     folder name to the dataset root its adapter reads; ``options`` are the
     fitting choices (the defaults of :class:`TruthWallOptions` when None).
     """
     cfg, opts = config or run.config, options or TruthWallOptions()
     return {sc.key: real_scan_truth(scene_points(sc, roots, cfg), opts) for sc in _real_scenes(run, roots)}
-
-
-def real_scan_pr(
-    run: RunData,
-    roots: Mapping[str, str | Path],
-    config: Config | None = None,
-    *,
-    surfaces_of: Callable[[SceneData], pd.DataFrame] | None = None,
-    truths: Mapping[str, GroundTruth] | None = None,
-) -> list[tuple[str, ScenePR]]:
-    """Precision/recall of the run's real scans (scenes without synthetic ground truth, dataset in ``roots``).
-
-    ``surfaces_of(scene)`` gives the surfaces to judge (default: the scene's
-    surfaces.parquet, the ``paper`` method's); ``truths`` is
-    :func:`real_scan_truths` of the run (computed here when None).  Pass the
-    result to :func:`projscore.studies.run_studies.compute_studies` as ``extra_pr``.
-    """
-    cfg = config or run.config
-    truths = real_scan_truths(run, roots, cfg) if truths is None else truths
-    out = []
-    for sc in _real_scenes(run, roots):
-        surfaces = sc.surfaces if surfaces_of is None else surfaces_of(sc)
-        out.append((sc.dataset, evaluate_surfaces(surfaces, truths[sc.key], cfg.study, scene_id=sc.scene_id)))
-    return out
 
 
 def profile_scenes(jobs: Sequence[SceneJob], data_root: Path | None = None) -> list[ProfileScene]:

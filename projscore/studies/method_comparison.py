@@ -42,7 +42,7 @@ from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
 from .search_radius import success_table
-from .surfaces_pr import ScenePR, free_fraction, match_gt_wall, pr_tables
+from .surfaces_pr import ScenePR, fp_causes, free_fraction, match_gt_wall, pr_tables
 
 COMPARISON_RADII_M = (0.2, 1.2, 5.0)
 """Search radii whose success the comparison table shows, metres."""
@@ -129,22 +129,6 @@ def true_success(
     return out
 
 
-def fp_cause_counts(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame:
-    """One row per (dataset, cause) of the false positives of ``pr``: ``fp`` and ``share_pct``."""
-    cols = ["dataset", "cause", "fp", "share_pct"]
-    frames = [r.surfaces.assign(dataset=ds) for ds, r in pr if len(r.surfaces)]
-    if not frames:
-        return pd.DataFrame(columns=cols)
-    df = pd.concat(frames, ignore_index=True)
-    df = df[df["label"] == "FP"]
-    if df.empty or "cause" not in df:
-        return pd.DataFrame(columns=cols)
-    out = df.groupby(["dataset", "cause"], sort=True).size().rename("fp").reset_index()
-    totals = out.groupby("dataset")["fp"].transform("sum")
-    out["share_pct"] = 100.0 * out["fp"] / totals
-    return out[cols]
-
-
 def method_rows(
     method: str,
     run: RunData,
@@ -209,7 +193,7 @@ def compare_methods(
         table, curve = method_rows(m, run, sel, pr, truth)
         tables.append(table)
         curves.append(curve)
-        causes.append(fp_cause_counts(pr).assign(method=m))
+        causes.append(fp_causes(pr).assign(method=m))
     order = {m: i for i, m in enumerate(methods)}
     table = pd.concat(tables, ignore_index=True)
     table = table.sort_values(["dataset", "method"], key=lambda c: c.map(order) if c.name == "method" else c)

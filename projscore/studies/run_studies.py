@@ -9,7 +9,7 @@ the result as figures, CSV tables and report.md; it computes nothing itself.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..io.scene_folder import run_file
 from .distance import distance_table
-from .loader import RunData, SceneData, load_run
+from .loader import GroundTruth, RunData, SceneData, load_run
 from .method_comparison import MethodComparison, compare_methods
 from .realism import realism_tables
 from .search_radius import dataset_selections, radius_scene, success_table
@@ -99,13 +99,20 @@ def radius_selections(run: RunData, weighting: str = "scene") -> pd.DataFrame:
     return pd.concat(sels, ignore_index=True) if sels else pd.DataFrame()
 
 
-def ground_truth_pr(run: RunData) -> list[tuple[str, ScenePR]]:
-    """Precision/recall of every scene with synthetic ground truth (paper 4.4)."""
-    return [
-        (sc.dataset, evaluate_surfaces(sc.surfaces, sc.ground_truth, run.config.study, scene_id=sc.scene_id))
-        for sc in run.scenes
-        if sc.ground_truth is not None
-    ]
+def ground_truth_pr(
+    run: RunData, truths: Mapping[str, GroundTruth] | None = None
+) -> list[tuple[str, ScenePR]]:
+    """Precision/recall of every scene with ground truth: its own (synthetic) or ``truths[dataset/scene]``
+    (real scans) (paper 4.4)."""
+    truths = truths or {}
+    out = []
+    for sc in run.scenes:
+        gt = sc.ground_truth if sc.ground_truth is not None else truths.get(sc.key)
+        if gt is not None:
+            out.append(
+                (sc.dataset, evaluate_surfaces(sc.surfaces, gt, run.config.study, scene_id=sc.scene_id))
+            )
+    return out
 
 
 def _root_folder(scene: SceneData) -> str:
@@ -151,7 +158,7 @@ def realism_with_references(run: RunData, reference_runs: Sequence[str | Path] =
 def compute_studies(
     run: RunData,
     *,
-    extra_pr_of: Callable[[RunData], Sequence[tuple[str, ScenePR]]] | None = None,
+    truths: Mapping[str, GroundTruth] | None = None,
     weighting: str = "scene",
     reference_runs: Sequence[str | Path] = (),
     realism: bool = True,
@@ -159,14 +166,16 @@ def compute_studies(
 ) -> StudyResults:
     """Run the search-radius, distance, precision/recall, timing, realism and method studies on a loaded run.
 
-    ``extra_pr_of`` judges the scenes without synthetic ground truth of a
-    loaded run (real scans: :func:`projscore.studies.dataset_points.real_scan_pr`),
-    for ``run`` and for each other scoring method's artifacts; ``reference_runs``
-    are scored runs of real scans whose realism rows are put beside the run's.
+    ``truths`` (``dataset/scene`` -> ground truth) judges scenes without
+    synthetic ground truth: real scans, from their labelled points
+    (:func:`projscore.studies.dataset_points.real_scan_truths`), the same truth
+    for every scoring method; ``reference_runs`` are scored runs of real scans
+    whose realism rows are put beside the run's.
     """
+    truths = dict(truths or {})
 
     def pr_of(loaded: RunData) -> list[tuple[str, ScenePR]]:
-        return ground_truth_pr(loaded) + (list(extra_pr_of(loaded)) if extra_pr_of else [])
+        return ground_truth_pr(loaded, truths)
 
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -189,7 +198,12 @@ def compute_studies(
     t0 = time.perf_counter()
     comparison = (
         compare_methods(
-            run, selections, pr, selections_of=lambda r: radius_selections(r, weighting), pr_of=pr_of
+            run,
+            selections,
+            pr,
+            selections_of=lambda r: radius_selections(r, weighting),
+            pr_of=pr_of,
+            truth=truths,
         )
         if methods
         else None

@@ -539,7 +539,7 @@ def run_real_scan_pr(
     ``walls``, then :func:`evaluate_surfaces`.
 
     The studies pass walls fitted from the points
-    (:func:`projscore.studies.dataset_points.real_scan_pr`); ``walls`` may
+    (:func:`projscore.studies.dataset_points.real_scan_truths`); ``walls`` may
     also be a method's extracted walls (walls.json), for comparison.
     ``ground_truth_options`` go to :func:`ground_truth_from_points`.
     """
