@@ -131,7 +131,7 @@ def _added_fp_cause(cmp: MethodComparison, method: str) -> str:
     paper = fp[fp["method"] == DEFAULT_METHOD].groupby("cause")["fp"].sum()
     added = mine.sub(paper, fill_value=0).sort_values(ascending=False, kind="stable")
     if added.empty or added.iloc[0] <= 0:
-        return "it adds no false positives of any cause"
+        return f"it has no more false positives than paper of any cause ({int(mine.sum())} against {int(paper.sum())})"
     top = [f"{c} (+{int(n)})" for c, n in added.items() if n > 0][:2]
     return "the false positives it adds over paper's cover mostly " + " and ".join(top)
 
@@ -143,14 +143,11 @@ def method_sentence(cmp: MethodComparison, method: str) -> str:
     f1, f1p = _mean(mine["f1_pct"]), _mean(paper["f1_pct"])
     claimed, true = _mean(mine["success_pct_1.2m"]), _mean(mine["true_success_pct_1.2m"])
     claimed_p, true_p = _mean(paper["success_pct_1.2m"]), _mean(paper["true_success_pct_1.2m"])
-    ms, ms_p = _mean(mine["ms_per_reachable_pose"]), _mean(paper["ms_per_reachable_pose"])
     text = (
         f"**{method}** ({cmp.summaries[method]}): mean F1 {fmt(f1)} % against paper's {fmt(f1p)} %; at 1.2 m it "
         f"claims success from {fmt(claimed)} % of the starts (paper {fmt(claimed_p)} %) and {fmt(true)} % are "
         f"free in the ground truth (paper {fmt(true_p)} %); {_added_fp_cause(cmp, method)}"
     )
-    if math.isfinite(ms) and math.isfinite(ms_p) and ms_p > 0:
-        text += f"; {ms / ms_p:.2f}x paper's time per reachable pose"
     return text + "."
 
 
@@ -164,7 +161,9 @@ def methods_markdown(cmp: MethodComparison) -> list[str]:
         "walls), with the same random starts. *Success* is the paper's: the pose chosen within the radius shows "
         "an image of the required diagonal on what the method believes is free wall; *true success* also asks the "
         "ground truth that the chosen rectangle is free (the rule of a true positive). Driven distance is the "
-        f"mean geodesic distance to the chosen pose within {DRIVEN_RADIUS_M:g} m.",
+        f"mean geodesic distance to the chosen pose within {DRIVEN_RADIUS_M:g} m. Time per reachable pose is each "
+        "method's score stage as it ran (timing.json), under whatever load the machine had then; "
+        "`benchmarks/bench_methods.py` measures the ratios to paper in alternating rounds.",
         "",
     ]
     for dataset in sorted(set(cmp.table["dataset"])):
