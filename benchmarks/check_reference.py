@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from projscore.config import Config, ReachConfig, ScoreConfig, WallsConfig
+from projscore.methods import get_method
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
 from projscore.score import PoseScorer
 from projscore.score_reference import ReferenceScorer
 from projscore.types import LabelledPoints
-from projscore.walls import extract_walls
 
 PROFILES = ("hypersim", "scannet", "morphia")
 REAL_SCENES = ("scene0000_00", "scene0001_00", "scene0002_00", "scene0003_00")
@@ -75,8 +75,9 @@ def real_points(root: Path, scene: str) -> LabelledPoints | None:
 
 
 def prepare(points: LabelledPoints, cfg: Config, profile: str):
+    """Walls (by ``cfg.method``) and reach of a scan."""
     vmap = build_voxel_map(points)
-    walls = extract_walls(vmap, cfg.walls, cfg.walls.alpha_for(profile), cfg.seed)
+    walls = get_method(cfg.method).extract(vmap, cfg, cfg.walls.alpha_for(profile))
     reach = build_reach(vmap, cfg.reach)
     return walls, reach
 
@@ -128,8 +129,11 @@ def scenes(seed: int, synthetic_per_profile: int):
             yield f"scannet/{name}", "scannet", lambda n=name: real_points(root, n)
 
 
-def run(total_poses: int = 540, yaws_per_position: int = 6, synthetic_per_profile: int = 2) -> dict:
+def run(
+    total_poses: int = 540, yaws_per_position: int = 6, synthetic_per_profile: int = 2, method: str = "paper"
+) -> dict:
     cfg = Config(walls=WallsConfig(max_walls=400), reach=ReachConfig(), score=ScoreConfig(raycast_threads=1))
+    cfg = get_method(method).configure(cfg)
     rng = np.random.default_rng(cfg.seed)
     todo = list(scenes(cfg.seed, synthetic_per_profile))
     per_scene = -(-total_poses // (len(todo) * yaws_per_position))
@@ -154,9 +158,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--poses", type=int, default=540, help="Poses in total over all scenes.")
     ap.add_argument("--yaws", type=int, default=6, help="Random yaws per position.")
     ap.add_argument("--synthetic", type=int, default=2, help="Synthetic homes per profile.")
+    ap.add_argument(
+        "--method", default="paper", help="Scoring method whose walls and switches both scorers use."
+    )
     ap.add_argument("--out", type=Path, default=None, help="Folder for check_reference.json.")
     args = ap.parse_args(argv)
-    result = run(args.poses, args.yaws, args.synthetic)
+    result = run(args.poses, args.yaws, args.synthetic, args.method)
     print(f"total: {result['agree']}/{result['poses']} poses agree ({result['scored']} with a surface)")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

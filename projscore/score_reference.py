@@ -7,6 +7,8 @@ exhaustive search over every minimal block size and position, each image tested
 for the projector frame (:func:`tilt_interval`, written here in numpy from the
 pinhole model of :mod:`projscore.projector`) without any column window.  No wall or cell is culled by distance (the fast
 scorer's culling must not change any result), no ray-casting library is used.
+The ablation switches of ``score`` (``occlusion``, ``angle_term``,
+``autofocus``) mean here what they mean there.
 """
 
 from __future__ import annotations
@@ -147,7 +149,7 @@ class ReferenceScorer:
         c = g.p0 + g.tangent * uc
         pose_angle = math.atan2(c[1] - y, c[0] - x)
         wall_angle = math.atan2(g.tangent[1], g.tangent[0])
-        angle_f = abs(math.sin(wall_angle - pose_angle))
+        angle_f = abs(math.sin(wall_angle - pose_angle)) if self.sc.angle_term else 1.0
         d = math.sqrt((c[0] - x) ** 2 + (c[1] - y) ** 2 + (zc - self.zo) ** 2)
         dist_f = 1.0 if self.sc.autofocus else 1.0 - min(1.0, abs(d - self.sc.d_opt_m) / self.sc.d_tol_m)
         return angle_f, dist_f, d
@@ -163,7 +165,7 @@ class ReferenceScorer:
         az = np.arctan2(cy - y, cx - x)
         lit = float((np.array([x, y]) - g.p0) @ g.normal) > 0
         usable = g.thin & lit & (el >= self.el_lo) & (el <= self.el_hi)
-        if usable.any():
+        if usable.any() and self.sc.occlusion:
             rr, cc = np.nonzero(usable)
             targets = np.column_stack([cx[cc], cy[cc], g.row_z[rr]])
             others = self.box_owner != i
