@@ -95,6 +95,41 @@ class WallsConfig:
     thin_refit: bool = _switch(True)
     """False (ablation ``no-thin-set``): Algorithm 1 without the B_thin refit: the wall line is the thick
     RANSAC line and the surface cells are the whole thick set."""
+    surface_classes: tuple[str, ...] = _switch(("wall",))
+    """Kinds of surface an image may be projected on (:data:`projscore.types.SURFACE_CLASS_LABELS`): ``wall``
+    (the cells of ``surface_labels``), ``door`` and the large vertical faces of furniture (``cabinet``,
+    ``bookshelf``, ``dresser``, ``refrigerator``, ``otherfurniture``).  Each kind other than ``wall`` is
+    found after the walls, by the same RANSAC and gap rules on its own cells, with its own minimum size
+    (``class_min_area_m2``).  Pictures, TVs, mirrors, windows and whiteboards cannot be named."""
+    class_min_area_m2: dict[str, float] = _switch(
+        lambda: {"door": 1.0, "cabinet": 0.6, "bookshelf": 0.6, "dresser": 0.5, "refrigerator": 0.8,
+                 "otherfurniture": 0.8}  # fmt: skip
+    )
+    """Smallest thin face, m^2, of a segment of each surface kind other than ``wall`` (which keeps
+    ``min_wall_size_cells``); a kind not listed uses ``min_wall_size_cells``."""
+    store_colours: bool = _switch(False)
+    """True: each wall keeps the mean colour of its thin cells (``walls.npz``), which the appearance
+    factor of the score (``score.appearance``) reads."""
+
+    def __post_init__(self) -> None:
+        from .types import SURFACE_CLASS_LABELS, UNSUITABLE_CLASSES
+
+        for name in self.surface_classes:
+            if name in UNSUITABLE_CLASSES:
+                raise ConfigError(
+                    f"config key 'walls.surface_classes': {name!r} is not a projection surface "
+                    f"(excluded: {', '.join(UNSUITABLE_CLASSES)})"
+                )
+            _require(name in SURFACE_CLASS_LABELS, "walls.surface_classes", f"names from {', '.join(SURFACE_CLASS_LABELS)}", name)
+        _require("wall" in self.surface_classes, "walls.surface_classes", "a list that holds 'wall'", self.surface_classes)
+        for name, area in self.class_min_area_m2.items():
+            _require(area > 0, f"walls.class_min_area_m2.{name}", "> 0", area)
+
+    def min_cells_for(self, surface_class: str, voxel_size_m: float) -> int:
+        """Smallest thin set, in cells of ``voxel_size_m``, of a segment of ``surface_class``."""
+        if surface_class == "wall" or surface_class not in self.class_min_area_m2:
+            return int(self.min_wall_size_cells)
+        return max(1, int(math.ceil(self.class_min_area_m2[surface_class] / voxel_size_m**2 - 1e-9)))
 
     def alpha_for(self, dataset: str) -> float:
         """alpha in metres for a dataset profile name."""
@@ -214,9 +249,35 @@ class ScoreConfig:
     """False (ablation ``no-occlusion``): no visibility test; every wall cell in the field of view is usable."""
     angle_term: bool = _switch(True)
     """False (ablation ``no-angle``): the incidence factor ``|sin(wall_angle - pose_angle)|`` is 1."""
+    appearance: bool = _switch(False)
+    """True: the appearance factor of :mod:`projscore.appearance` (needs walls with colours,
+    ``walls.store_colours``): cells darker than ``luminance_floor`` or more textured than
+    ``texture_ceiling`` cannot hold the image, and the score is scaled by the image's mean suitability."""
+    luminance_floor: float = _switch(0.35)
+    """Lowest relative luminance (cell luminance / the scene's brightest wall colour) of a usable cell.
+    Physical reading in :mod:`projscore.appearance`: ``pi * A * L_min / (N * r_ref)``."""
+    texture_ceiling: float = _switch(0.12)
+    """Highest texture (standard deviation of relative luminance over the cell and its neighbours) of a
+    usable cell: the Weber contrast of a pattern that still leaves the image readable."""
+    colour_weight: float = _switch(0.5)
+    """Weight of the colour term in the suitability (``1 - colour_weight * saturation``; 0 = ignore colour)."""
+    eye_height_m: float = _switch(0.0)
+    """Viewing height above the floor, metres (seated about 1.2, standing about 1.6); 0 = no preference.
+    The factor is ``1 - min(1, max(0, |z_c - eye| - eye_tolerance_m) / eye_falloff_m)`` of the image
+    centre height ``z_c``."""
+    eye_tolerance_m: float = _switch(0.3)
+    """Image centres within this of the eye height keep their score, metres."""
+    eye_falloff_m: float = _switch(1.5)
+    """Beyond the tolerance the factor falls linearly to 0 over this many metres."""
 
     def __post_init__(self) -> None:
         _positive("score", self, "step_m", "angles", "d_tol_m", "aspect_w", "aspect_h")
+        _positive("score", self, "eye_falloff_m")
+        _require(self.eye_height_m >= 0, "score.eye_height_m", ">= 0", self.eye_height_m)
+        _require(self.eye_tolerance_m >= 0, "score.eye_tolerance_m", ">= 0", self.eye_tolerance_m)
+        _require(0 <= self.luminance_floor <= 1, "score.luminance_floor", "in [0, 1]", self.luminance_floor)
+        _require(self.texture_ceiling > 0, "score.texture_ceiling", "> 0", self.texture_ceiling)
+        _require(0 <= self.colour_weight <= 1, "score.colour_weight", "in [0, 1]", self.colour_weight)
 
 
 @dataclass(frozen=True)

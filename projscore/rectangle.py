@@ -22,7 +22,8 @@ candidate for yaw ``k`` when
 
 1. every cell of the block is usable,
 2. the focus factor at its centre is positive (``|d - d_opt| < d_tol``), unless
-   the projector has auto-focus, and
+   the projector has auto-focus, and so is the viewing-height factor when a
+   viewing height is set (``score.eye_height_m``; it multiplies the factor), and
 3. the image fits in one projector frame (:func:`image_fits`): with the pan
    fixed so that the optical axis heads along the yaw, some tilt in the PTU's
    range puts the image's four outer corners (3D points on the wall plane)
@@ -96,6 +97,12 @@ class Focus(NamedTuple):
     autofocus: bool
     angle_term: bool = True
     """False: the angle factor ``|cos(incidence)|`` is 1 (ablation ``no-angle``)."""
+    eye_z_m: float = math.nan
+    """Viewing height (world z), metres; NaN = no viewing-height factor (``score.eye_height_m``)."""
+    eye_tol_m: float = 0.0
+    """Image centres within this of ``eye_z_m`` keep the factor 1, metres."""
+    eye_falloff_m: float = 1.0
+    """Beyond the tolerance the viewing-height factor falls linearly to 0 over this many metres."""
 
 
 class ImageSizes(NamedTuple):
@@ -176,7 +183,8 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _factors(uc, zc, view, focus):
-    """(angle x distance factor, distance factor) of an image centred at wall coordinates (uc, zc)."""
+    """(angle x distance (x viewing-height) factor, the smaller of the distance and viewing-height factors)
+    of an image centred at wall coordinates (uc, zc)."""
     cx = view.p0x + view.tx * uc
     cy = view.p0y + view.ty * uc
     rx = cx - view.px
@@ -191,6 +199,12 @@ def _factors(uc, zc, view, focus):
         dz = zc - view.zo
         d = math.sqrt(rho * rho + dz * dz)
         dist_f = 1.0 - min(1.0, abs(d - focus.d_opt_m) / focus.d_tol_m)
+    if focus.eye_z_m == focus.eye_z_m:  # a viewing height is set (not NaN)
+        off = abs(zc - focus.eye_z_m) - focus.eye_tol_m
+        if off > 0.0:
+            eye_f = 1.0 - min(1.0, off / focus.eye_falloff_m)
+            # An image no one looks at is no candidate, like one out of focus range.
+            return cos_inc * dist_f * eye_f, min(dist_f, eye_f)
     return cos_inc * dist_f, dist_f
 
 

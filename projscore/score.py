@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 from numba import njit
 
+from .appearance import Appearance, scene_appearance
 from .config import ProjectorConfig, ScoreConfig
 from .rectangle import (
     Focus,
@@ -115,18 +116,35 @@ def wall_grid(wall, origin: np.ndarray, voxel_size: float) -> WallGrid:
     ijk = np.asarray(wall.thin_ijk, dtype=np.int64).reshape(-1, 3)
     if ijk.shape[0] == 0:
         return WallGrid(np.zeros((0, 0), bool), np.zeros(0), np.zeros(0), p0, t, n)
-    centres = np.asarray(origin, dtype=np.float64) + (ijk + 0.5) * vs
-    u = (centres[:, :2] - p0) @ t
-    u_first = float(u.min())
-    col = np.rint((u - u_first) / vs).astype(np.int64)
-    k_min = int(ijk[:, 2].min())
-    row = ijk[:, 2] - k_min
+    row, col, u_first, k_min = _thin_rows_cols(ijk, origin, vs, p0, t)
     nv, nu = int(row.max()) + 1, int(col.max()) + 1
     thin = np.zeros((nv, nu), dtype=bool)
     thin[row, col] = True
     row_z = float(origin[2]) + (k_min + np.arange(nv) + 0.5) * vs
     col_u = u_first + np.arange(nu) * vs
     return WallGrid(thin, row_z, col_u, p0, t, n)
+
+
+def _thin_rows_cols(ijk: np.ndarray, origin: np.ndarray, vs: float, p0: np.ndarray, t: np.ndarray):
+    """Row and column of each thin cell ``ijk (n, 3)`` in its wall's grid, the first column's u and the
+    lowest voxel layer."""
+    centres = np.asarray(origin, dtype=np.float64) + (ijk + 0.5) * vs
+    u = (centres[:, :2] - p0) @ t
+    u_first = float(u.min())
+    col = np.rint((u - u_first) / vs).astype(np.int64)
+    k_min = int(ijk[:, 2].min())
+    return ijk[:, 2] - k_min, col, u_first, k_min
+
+
+def wall_colour_grid(wall, grid: WallGrid, origin: np.ndarray, voxel_size: float) -> np.ndarray:
+    """(nv, nu, 3) float64 mean colour (0-255) of each cell of ``grid`` (NaN: no cell or no colour)."""
+    out = np.full((*grid.thin.shape, 3), np.nan)
+    ijk = np.asarray(wall.thin_ijk, dtype=np.int64).reshape(-1, 3)
+    if wall.thin_rgb is None or ijk.shape[0] == 0:
+        return out
+    row, col, _, _ = _thin_rows_cols(ijk, origin, float(voxel_size), grid.p0, grid.tangent)
+    out[row, col] = np.asarray(wall.thin_rgb, dtype=np.float64)
+    return out
 
 
 # ---------------------------------------------------------------- what the kernels take
@@ -204,6 +222,9 @@ class ScoreRule(NamedTuple):
     aspect_wh: float
     """Image width over height."""
     cell_area_m2: float
+    suitability: np.ndarray = np.zeros(0)
+    """(C,) float64 appearance suitability of every wall cell (:mod:`projscore.appearance`); the score
+    is scaled by its mean over the image's block.  Empty: no appearance factor."""
 
 
 class WallBounds(NamedTuple):
@@ -446,6 +467,12 @@ def _search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
             if found.size[k] < 0:
                 continue
             score = rule.sizes.area_m2[found.size[k]] * found.factor[k]
+            if rule.suitability.shape[0] > 0:
+                s = found.size[k]
+                score *= _block_mean(
+                    rule.suitability, cells, i, found.r0[k] + r_lo, found.c0[k] + c_lo, rule.sizes.rows[s],
+                    rule.sizes.cols[s],
+                )  # fmt: skip
             if score <= 0.0:
                 continue
             if score > best.score[k] or (score == best.score[k] and i < best.wall[k]):
@@ -455,6 +482,18 @@ def _search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
                 best.c0[k] = found.c0[k] + c_lo
                 best.factor[k] = found.factor[k]
                 best.score[k] = score
+
+
+@njit(cache=True)
+def _block_mean(values_flat, cells, i, r0, c0, h, w):
+    """Mean of wall ``i``'s per-cell ``values_flat`` over the block of ``h x w`` cells at ``(r0, c0)``."""
+    nu = cells.nu[i]
+    g0 = cells.grid_off[i]
+    acc = 0.0
+    for r in range(r0, r0 + h):
+        for c in range(c0, c0 + w):
+            acc += values_flat[g0 + r * nu + c]
+    return acc / (h * w)
 
 
 @njit(cache=True)
@@ -584,12 +623,23 @@ class PoseScorer:
         max_rows = int(cells.nv.max()) if n else 0
         max_cols = int(cells.nu.max()) if n else 0
         self.sizes = image_sizes(max_rows, max_cols, *self.aspect, vs)
-        self.rule = ScoreRule(
-            Focus(self.d_opt, self.d_tol, self.autofocus, bool(sc.angle_term)),
-            self.sizes,
-            self.aspect[0] / self.aspect[1],
-            vs**2,
-        )
+        eye_z = floor_z + float(sc.eye_height_m) if sc.eye_height_m > 0 else math.nan
+        focus = Focus(self.d_opt, self.d_tol, self.autofocus, bool(sc.angle_term), eye_z,
+                      float(sc.eye_tolerance_m), float(sc.eye_falloff_m))  # fmt: skip
+        suitability = np.zeros(0)
+        self.appearance: list[Appearance] = []
+        if sc.appearance:
+            origin = np.asarray(walls.origin, dtype=np.float64)
+            colours = [wall_colour_grid(w, g, origin, vs) for w, g in zip(walls.walls, self.grids)]
+            self.appearance = scene_appearance(
+                colours, float(sc.luminance_floor), float(sc.texture_ceiling), float(sc.colour_weight)
+            )
+            # Cells too dark or too textured cannot hold the image: they are no surface cell.
+            usable = np.concatenate([a.usable.ravel() for a in self.appearance] + [np.zeros(0, bool)])
+            suitability = np.concatenate([a.suitability.ravel() for a in self.appearance] + [np.zeros(0)])
+            self.cells = cells = cells._replace(thin=cells.thin & usable)
+            suitability = np.nan_to_num(suitability, nan=0.0)
+        self.rule = ScoreRule(focus, self.sizes, self.aspect[0] / self.aspect[1], vs**2, suitability)
         # Largest half-diagonal of a block on each wall (rows <= nv, columns <= ceil(aw/ah * nv)).
         block_cols = np.minimum(cells.nu, -(-self.aspect[0] * cells.nv // self.aspect[1]))
         half_diag = 0.5 * vs * np.hypot(cells.nv, block_cols)

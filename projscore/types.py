@@ -72,6 +72,22 @@ NYU40_NAMES: dict[int, str] = {
 }
 NYU40_IDS_BY_NAME: dict[str, int] = {v: k for k, v in NYU40_NAMES.items()}
 
+SURFACE_CLASS_LABELS: dict[str, tuple[int, ...]] = {
+    "wall": (1,),
+    "door": (8,),
+    "cabinet": (3,),
+    "bookshelf": (10,),
+    "dresser": (17,),
+    "refrigerator": (24,),
+    "otherfurniture": (39,),
+}
+"""Kinds of projection surface (``walls.surface_classes``) -> their NYU40 ids (``wall``: the config's
+``walls.surface_labels``).  Wardrobes are cabinets (3) in NYU40."""
+FURNITURE_CLASSES: tuple[str, ...] = ("cabinet", "bookshelf", "dresser", "refrigerator", "otherfurniture")
+"""The surface kinds that are the vertical faces of furniture (found on vertical cells only)."""
+UNSUITABLE_CLASSES: tuple[str, ...] = ("window", "picture", "mirror", "television", "whiteboard")
+"""Flat surfaces that are never projection surfaces (glass, images, displays, boards)."""
+
 
 def _check(cond: bool, what: str) -> None:
     if not cond:
@@ -190,6 +206,18 @@ class Wall:
     """RMS distance of the thin cells' NDT means to the fitted line, metres."""
     inliers: int
     """Number of thin inlier cells."""
+    surface_class: str = "wall"
+    """Kind of surface (:data:`SURFACE_CLASS_LABELS`): ``wall``, or a door or furniture face."""
+    thin_rgb: np.ndarray | None = None
+    """Optional (n, 3) float32 mean colour (0-255) of each thin cell, in ``thin_ijk`` order
+    (``walls.store_colours``); the appearance factor of the score reads it."""
+
+    def __post_init__(self) -> None:
+        if self.thin_rgb is not None:
+            n = int(np.asarray(self.thin_ijk).reshape(-1, 3).shape[0])
+            rgb = np.ascontiguousarray(self.thin_rgb, dtype=np.float32)
+            _check(rgb.shape == (n, 3), _shape_msg("thin_rgb", rgb, f"({n}, 3)"))
+            object.__setattr__(self, "thin_rgb", rgb)
 
     @property
     def length_m(self) -> float:

@@ -58,11 +58,14 @@ Conventions of the result:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .config import WallsConfig
 from .errors import SceneError
-from .types import NYU40_CEILING, NYU40_FLOOR, VoxelMap, Wall, WallSet
+from .ndt import covariance_matrix
+from .types import FURNITURE_CLASSES, NYU40_CEILING, NYU40_FLOOR, SURFACE_CLASS_LABELS, VoxelMap, Wall, WallSet
 
 _EVAL_CAP = 2048
 """At most this many cells score the RANSAC hypotheses."""
@@ -165,6 +168,42 @@ def _sorted_ijk(ijk: np.ndarray) -> np.ndarray:
     return ijk[np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))]
 
 
+def _vertical_cells(vmap: VoxelMap, idx: np.ndarray) -> np.ndarray:
+    """The cells of ``idx`` whose points lie on a vertical face: the NDT normal (the covariance's
+    smallest eigenvector) at least 45 degrees from vertical; cells of fewer than 3 points are kept."""
+    if idx.size == 0:
+        return idx
+    cov = covariance_matrix(vmap.cov[idx].astype(np.float64))
+    _, vecs = np.linalg.eigh(cov)
+    normal_z = np.abs(vecs[:, 2, 0])
+    keep = (normal_z < np.sqrt(0.5)) | (vmap.count[idx] < 3)
+    return idx[keep]
+
+
+def _class_cells(vmap: VoxelMap, cfg: WallsConfig, surface_class: str) -> np.ndarray:
+    """Indices of the candidate cells of one surface kind (``wall``: as configured, see the module doc)."""
+    if surface_class == "wall":
+        if cfg.semantics:
+            return np.flatnonzero(np.isin(vmap.semantic, np.asarray(cfg.surface_labels)))
+        # every vertical planar structure is a candidate: all cells but the floor and the ceiling
+        return np.flatnonzero(~np.isin(vmap.semantic, np.array([NYU40_FLOOR, NYU40_CEILING])))
+    idx = np.flatnonzero(np.isin(vmap.semantic, np.asarray(SURFACE_CLASS_LABELS[surface_class])))
+    # A furniture box's top is labelled like its front; only its vertical faces are surfaces.
+    return _vertical_cells(vmap, idx) if surface_class in FURNITURE_CLASSES else idx
+
+
+def _cell_colours(vmap: VoxelMap, ijk: np.ndarray) -> np.ndarray:
+    """(n, 3) float32 ``rgb_mean`` of the map cells ``ijk`` (each one of the map's cells)."""
+    keys = _pack_ijk(vmap.ijk)
+    pos = np.searchsorted(keys, _pack_ijk(ijk))
+    return np.asarray(vmap.rgb_mean, dtype=np.float32)[pos]
+
+
+def _pack_ijk(ijk: np.ndarray) -> np.ndarray:
+    shifted = np.asarray(ijk, dtype=np.int64).reshape(-1, 3) + (1 << 20)
+    return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
+
+
 def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -> WallSet:
     """Algorithm 1: the wall segments of ``vmap`` and the other occluding cells (B_other).
 
@@ -176,25 +215,59 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
     if alpha_m <= 0:
         raise SceneError(f"scene {vmap.scene_id}: wall RANSAC threshold alpha must be > 0, got {alpha_m}")
     voxel = float(vmap.voxel_size)
-    thin_thresh = 0.5 * voxel
-    if cfg.semantics:
-        surface = np.flatnonzero(np.isin(vmap.semantic, np.asarray(cfg.surface_labels)))
-    else:  # every vertical planar structure is a candidate: all cells but the floor and the ceiling
-        surface = np.flatnonzero(~np.isin(vmap.semantic, np.array([NYU40_FLOOR, NYU40_CEILING])))
+    surface = _class_cells(vmap, cfg, "wall")
     if surface.size == 0:
         names = ", ".join(str(v) for v in cfg.surface_labels)
         raise SceneError(f"scene {vmap.scene_id}: no cells labelled as a wall surface (NYU40 ids {names})")
     rng = np.random.default_rng(seed)
     xy_all = vmap.mean[:, :2].astype(np.float64)
-    center_xy_all = vmap.centers()[:, :2]
     floor_sel = vmap.semantic == NYU40_FLOOR
     floor_xy = xy_all[floor_sel]
     fallback_xy = floor_xy.mean(axis=0) if floor_xy.shape[0] else xy_all.mean(axis=0)
-    min_sep = 2.0 * voxel
 
-    remaining = surface.copy()
     in_thick = np.zeros(len(vmap), dtype=bool)
     walls: list[Wall] = []
+    # Walls first (the paper's walls, with the paper's random draws), then the other kinds in config order.
+    for surface_class in ("wall", *(c for c in cfg.surface_classes if c != "wall")):
+        cells = surface if surface_class == "wall" else _class_cells(vmap, cfg, surface_class)
+        cells = cells[~in_thick[cells]]
+        _segments(vmap, cfg, surface_class, cells, alpha_m, rng, in_thick, walls, floor_xy, fallback_xy)
+    if cfg.store_colours and vmap.rgb_mean is not None:
+        walls = [dataclasses.replace(w, thin_rgb=_cell_colours(vmap, w.thin_ijk)) for w in walls]
+
+    boundary = vmap.semantic == NYU40_CEILING
+    if np.isfinite(vmap.floor_z):
+        boundary |= floor_sel & (np.abs(vmap.mean[:, 2] - vmap.floor_z) <= voxel)
+    other = ~in_thick & ~boundary
+    return WallSet(
+        walls=tuple(walls),
+        other_ijk=_sorted_ijk(vmap.ijk[other]),
+        voxel_size=voxel,
+        origin=np.asarray(vmap.origin, dtype=np.float64).copy(),
+        floor_z=float(vmap.floor_z),
+    )
+
+
+def _segments(
+    vmap: VoxelMap,
+    cfg: WallsConfig,
+    surface_class: str,
+    remaining: np.ndarray,
+    alpha_m: float,
+    rng: np.random.Generator,
+    in_thick: np.ndarray,
+    walls: list[Wall],
+    floor_xy: np.ndarray,
+    fallback_xy: np.ndarray,
+) -> None:
+    """Algorithm 1's rounds on the candidate cells ``remaining`` of one surface kind: appends the segments
+    to ``walls`` and marks their thick cells in ``in_thick``."""
+    voxel = float(vmap.voxel_size)
+    thin_thresh = 0.5 * voxel
+    min_sep = 2.0 * voxel
+    min_cells = cfg.min_cells_for(surface_class, voxel)
+    xy_all = vmap.mean[:, :2].astype(np.float64)
+    center_xy_all = vmap.centers()[:, :2]
     while len(walls) < cfg.max_walls and remaining.size >= 2:
         xy = xy_all[remaining]
         model = _ransac_line(xy, alpha_m, cfg.ransac_iterations, min_sep, rng)
@@ -221,7 +294,7 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
             thin = thick[np.abs(thick_xy @ normal - offset) < thin_thresh]
         else:  # no B_thin refit: the thick RANSAC line is the wall and its whole thick set the surface
             thin = thick
-        if thin.size < cfg.min_wall_size_cells:
+        if thin.size < min_cells:
             break
         direction = np.array([normal[1], -normal[0]])
         u_thin = center_xy_all[thin] @ direction
@@ -231,7 +304,7 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
         u_lo, u_hi = run
         in_run = (u_thin >= u_lo) & (u_thin <= u_hi)
         thin, u_thin = thin[in_run], u_thin[in_run]
-        if thin.size < cfg.min_wall_size_cells:
+        if thin.size < min_cells:
             break
         # The segment spans the projected footprints of its thin cells (exact, unlike the bin edges).
         half = 0.5 * voxel * (abs(direction[0]) + abs(direction[1]))
@@ -257,19 +330,8 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
                 thick_ijk=_sorted_ijk(vmap.ijk[thick]),
                 rms_m=float(np.sqrt(np.mean(dist * dist))),
                 inliers=int(thin.size),
+                surface_class=surface_class,
             )
         )
         in_thick[thick] = True
         remaining = remaining[~in_thick[remaining]]
-
-    boundary = vmap.semantic == NYU40_CEILING
-    if np.isfinite(vmap.floor_z):
-        boundary |= floor_sel & (np.abs(vmap.mean[:, 2] - vmap.floor_z) <= voxel)
-    other = ~in_thick & ~boundary
-    return WallSet(
-        walls=tuple(walls),
-        other_ijk=_sorted_ijk(vmap.ijk[other]),
-        voxel_size=voxel,
-        origin=np.asarray(vmap.origin, dtype=np.float64).copy(),
-        floor_z=float(vmap.floor_z),
-    )

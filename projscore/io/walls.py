@@ -4,7 +4,9 @@
 inward normal, height range, residual, inlier count, length); ``walls.npz``
 holds the cell sets: ``thin_<i>`` and ``thick_<i>`` (n, 3) int32 voxel indices
 per wall ``i`` and ``other`` (B_other), plus the grid (``voxel_size``,
-``origin``).  Both carry the schema tag and the same ``config_hash``; the
+``origin``); with ``walls.store_colours`` also ``thin_rgb_<i>`` (n, 3) float32,
+the mean colour of each thin cell.  A segment that is not a wall (a door, a
+furniture face: ``walls.surface_classes``) has ``surface_class`` in its JSON entry.  Both carry the schema tag and the same ``config_hash``; the
 reader refuses a pair whose hashes differ (one half rewritten without the
 other).
 """
@@ -49,6 +51,7 @@ def walls_json(walls: WallSet, config_hash: str = "", extra: dict | None = None)
                 "rms_m": _r(w.rms_m),
                 "inliers": int(w.inliers),
                 "thick_cells": int(len(w.thick_ijk)),
+                **({} if w.surface_class == "wall" else {"surface_class": w.surface_class}),
             }
             for i, w in enumerate(walls.walls)
         ],
@@ -71,6 +74,8 @@ def save_walls(folder: str | Path, walls: WallSet, config_hash: str = "", extra:
     for i, w in enumerate(walls.walls):
         arrays[f"thin_{i}"] = np.asarray(w.thin_ijk, dtype=np.int32).reshape(-1, 3)
         arrays[f"thick_{i}"] = np.asarray(w.thick_ijk, dtype=np.int32).reshape(-1, 3)
+        if w.thin_rgb is not None:
+            arrays[f"thin_rgb_{i}"] = np.asarray(w.thin_rgb, dtype=np.float32).reshape(-1, 3)
     write_npz_atomic(folder / ARTIFACTS["walls_cells"], arrays)
     write_json_atomic(folder / ARTIFACTS["walls"], walls_json(walls, config_hash, extra))
 
@@ -127,6 +132,9 @@ def load_walls(folder: str | Path) -> WallSet:
             thin, thick = data.get(f"thin_{i}"), data.get(f"thick_{i}")
             if thin is None or thick is None:
                 raise InputError(f"{npath}: missing cell arrays of wall {i}")
+            rgb = data.get(f"thin_rgb_{i}")
+            if rgb is not None and rgb.shape != (thin.reshape(-1, 3).shape[0], 3):
+                raise InputError(f"{npath}: thin_rgb_{i} has shape {rgb.shape}, not one colour per thin cell")
             walls.append(
                 Wall(
                     p0=np.asarray(entry["p0"], dtype=np.float64),
@@ -138,6 +146,8 @@ def load_walls(folder: str | Path) -> WallSet:
                     thick_ijk=thick.astype(np.int32).reshape(-1, 3),
                     rms_m=float(entry["rms_m"]),
                     inliers=int(entry["inliers"]),
+                    surface_class=str(entry.get("surface_class", "wall")),
+                    thin_rgb=None if rgb is None else rgb.astype(np.float32),
                 )
             )
     except (KeyError, TypeError, ValueError) as err:

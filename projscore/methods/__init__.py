@@ -19,9 +19,14 @@ from .ablations import NO_ANGLE, NO_DISTANCE, NO_OCCLUSION, NO_SEMANTICS, NO_THI
 from .base import Method
 from .map2d import MAP2D
 from .paper import PAPER
+from .surface import APPEARANCE, EYE_HEIGHT, SURFACE_CLASS_METHOD
 
 METHODS: dict[str, Method] = {
-    m.name: m for m in (PAPER, MAP2D, NO_SEMANTICS, NO_OCCLUSION, NO_THIN_SET, NO_ANGLE, NO_DISTANCE)
+    m.name: m
+    for m in (
+        PAPER, MAP2D, NO_SEMANTICS, NO_OCCLUSION, NO_THIN_SET, NO_ANGLE, NO_DISTANCE, APPEARANCE,
+        SURFACE_CLASS_METHOD, EYE_HEIGHT,
+    )
 }
 """Every scoring method by name."""
 
