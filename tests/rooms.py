@@ -57,8 +57,12 @@ def box_room(
     seed: int = 0,
     scene_id: str = "room",
     ceiling: bool = True,
+    colours: dict[int, tuple[int, int, int]] | None = None,
 ) -> LabelledPoints:
-    """Points of a room [0, L] x [0, W] x [0, H] with walls (instances 1-4), floor (5), ceiling (6)."""
+    """Points of a room [0, L] x [0, W] x [0, H] with walls (instances 1-4), floor (5), ceiling (6).
+
+    With ``colours`` (instance -> sRGB 0-255; unlisted instances are light grey) the points carry colours.
+    """
     length, width, height = size
     parts: list[tuple[np.ndarray, int, int]] = []
     u, v = plane_lattice(0, width, 0, height, spacing)
@@ -87,4 +91,9 @@ def box_room(
     xyz, sem, ins = xyz[~hidden], sem[~hidden], ins[~hidden]
     if noise_m > 0:
         xyz = xyz + np.random.default_rng(seed).normal(0, noise_m, xyz.shape)
-    return LabelledPoints(xyz.astype(np.float32), sem, ins, scene_id=scene_id, source="test")
+    rgb = None
+    if colours is not None:
+        rgb = np.full((len(xyz), 3), 200, dtype=np.uint8)
+        for inst, colour in colours.items():
+            rgb[ins == inst] = colour
+    return LabelledPoints(xyz.astype(np.float32), sem, ins, scene_id=scene_id, source="test", rgb=rgb)
