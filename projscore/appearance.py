@@ -138,6 +138,4 @@ def scene_appearance(
 ) -> list[Appearance]:
     """The :class:`Appearance` of every wall grid of one scene (one reference luminance for all)."""
     y_ref = reference_luminance(colour_grids)
-    return [
-        wall_appearance(g, y_ref, luminance_floor, texture_ceiling, colour_weight) for g in colour_grids
-    ]
+    return [wall_appearance(g, y_ref, luminance_floor, texture_ceiling, colour_weight) for g in colour_grids]

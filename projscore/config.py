@@ -102,8 +102,14 @@ class WallsConfig:
     found after the walls, by the same RANSAC and gap rules on its own cells, with its own minimum size
     (``class_min_area_m2``).  Pictures, TVs, mirrors, windows and whiteboards cannot be named."""
     class_min_area_m2: dict[str, float] = _switch(
-        lambda: {"door": 1.0, "cabinet": 0.6, "bookshelf": 0.6, "dresser": 0.5, "refrigerator": 0.8,
-                 "otherfurniture": 0.8}  # fmt: skip
+        lambda: {
+            "door": 1.0,
+            "cabinet": 0.6,
+            "bookshelf": 0.6,
+            "dresser": 0.5,
+            "refrigerator": 0.8,
+            "otherfurniture": 0.8,
+        }  # fmt: skip
     )
     """Smallest thin face, m^2, of a segment of each surface kind other than ``wall`` (which keeps
     ``min_wall_size_cells``); a kind not listed uses ``min_wall_size_cells``."""
@@ -120,8 +126,18 @@ class WallsConfig:
                     f"config key 'walls.surface_classes': {name!r} is not a projection surface "
                     f"(excluded: {', '.join(UNSUITABLE_CLASSES)})"
                 )
-            _require(name in SURFACE_CLASS_LABELS, "walls.surface_classes", f"names from {', '.join(SURFACE_CLASS_LABELS)}", name)
-        _require("wall" in self.surface_classes, "walls.surface_classes", "a list that holds 'wall'", self.surface_classes)
+            _require(
+                name in SURFACE_CLASS_LABELS,
+                "walls.surface_classes",
+                f"names from {', '.join(SURFACE_CLASS_LABELS)}",
+                name,
+            )
+        _require(
+            "wall" in self.surface_classes,
+            "walls.surface_classes",
+            "a list that holds 'wall'",
+            self.surface_classes,
+        )
         for name, area in self.class_min_area_m2.items():
             _require(area > 0, f"walls.class_min_area_m2.{name}", "> 0", area)
 

@@ -65,7 +65,15 @@ import numpy as np
 from .config import WallsConfig
 from .errors import SceneError
 from .ndt import covariance_matrix
-from .types import FURNITURE_CLASSES, NYU40_CEILING, NYU40_FLOOR, SURFACE_CLASS_LABELS, VoxelMap, Wall, WallSet
+from .types import (
+    FURNITURE_CLASSES,
+    NYU40_CEILING,
+    NYU40_FLOOR,
+    SURFACE_CLASS_LABELS,
+    VoxelMap,
+    Wall,
+    WallSet,
+)
 
 _EVAL_CAP = 2048
 """At most this many cells score the RANSAC hypotheses."""

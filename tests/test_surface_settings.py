@@ -79,7 +79,9 @@ def test_suitability_mask_follows_floor_and_ceiling():
 # ------------------------------------------------------------------ light wall vs dark wall
 
 
-def _light_dark_room(light: tuple[int, int, int] = LIGHT, dark: tuple[int, int, int] = DARK) -> LabelledPoints:
+def _light_dark_room(
+    light: tuple[int, int, int] = LIGHT, dark: tuple[int, int, int] = DARK
+) -> LabelledPoints:
     # Wall x=0 (instance 1) is light, x=5 (2) and the side walls dark; the centre (2.5, 2) is 2.5 m from both.
     return box_room(colours={1: light, 2: dark, 3: dark, 4: dark})
 
@@ -103,9 +105,7 @@ def test_appearance_chooses_the_light_wall():
         if pose.score > 0:
             assert np.allclose(pose.corners[:, 0], 0.0, atol=0.06)
     # The light wall's image is the paper's, scaled by its cells' mean suitability (<= 1).
-    assert best_on.score == pytest.approx(
-        poses_off[k_on].score * _mean_suitability(on, best_on), rel=1e-9
-    )
+    assert best_on.score == pytest.approx(poses_off[k_on].score * _mean_suitability(on, best_on), rel=1e-9)
     assert best_on.score <= poses_off[k_on].score
 
 

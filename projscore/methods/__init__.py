@@ -24,8 +24,16 @@ from .surface import APPEARANCE, EYE_HEIGHT, SURFACE_CLASS_METHOD
 METHODS: dict[str, Method] = {
     m.name: m
     for m in (
-        PAPER, MAP2D, NO_SEMANTICS, NO_OCCLUSION, NO_THIN_SET, NO_ANGLE, NO_DISTANCE, APPEARANCE,
-        SURFACE_CLASS_METHOD, EYE_HEIGHT,
+        PAPER,
+        MAP2D,
+        NO_SEMANTICS,
+        NO_OCCLUSION,
+        NO_THIN_SET,
+        NO_ANGLE,
+        NO_DISTANCE,
+        APPEARANCE,
+        SURFACE_CLASS_METHOD,
+        EYE_HEIGHT,
     )
 }
 """Every scoring method by name."""
