@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from ..methods import get_method
+from ..methods import METHODS, get_method
 from ..pipeline.lock import run_lock
 from ..pipeline.stage import stage_name
 from ..pipeline.stages import find_scene_tasks
@@ -30,7 +30,7 @@ from ._common import config_option, parse_scenes, run_config, run_scenes_options
     "--method",
     "method",
     default=None,
-    help="Scoring method: paper, 2d-map, no-semantics, no-occlusion, no-thin-set, no-angle, no-distance "
+    help=f"Scoring method: {', '.join(METHODS)} "
     "[config: method, paper]; any but paper writes into RUN/<dataset>/<scene>/<method>/.",
 )
 @config_option
