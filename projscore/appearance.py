@@ -55,8 +55,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.ndimage import convolve
 
-REFERENCE_PERCENTILE = 98.0
-"""The scene's brightest wall colour: this percentile of the wall cells' luminance (robust to glare)."""
+REFERENCE_PERCENTILE = 90.0
+"""The scene's brightest wall colour: this percentile of the wall cells' luminance (the brightest tenth of
+the walls; a higher one follows glare, lamps and sunlit patches of an uncalibrated scan)."""
 
 
 class Appearance(NamedTuple):

@@ -266,9 +266,10 @@ class ScoreConfig:
     angle_term: bool = _switch(True)
     """False (ablation ``no-angle``): the incidence factor ``|sin(wall_angle - pose_angle)|`` is 1."""
     appearance: bool = _switch(False)
-    """True: the appearance factor of :mod:`projscore.appearance` (needs walls with colours,
+    """True: the appearance factor of :mod:`projscore.appearance` (on walls with colours,
     ``walls.store_colours``): cells darker than ``luminance_floor`` or more textured than
-    ``texture_ceiling`` cannot hold the image, and the score is scaled by the image's mean suitability."""
+    ``texture_ceiling`` cannot hold the image, and the score is scaled by the image's mean suitability.
+    A wall without colours (a scan without them) is not judged: it scores as in the paper."""
     luminance_floor: float = _switch(0.35)
     """Lowest relative luminance (cell luminance / the scene's brightest wall colour) of a usable cell.
     Physical reading in :mod:`projscore.appearance`: ``pi * A * L_min / (N * r_ref)``."""

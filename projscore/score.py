@@ -635,8 +635,15 @@ class PoseScorer:
                 colours, float(sc.luminance_floor), float(sc.texture_ceiling), float(sc.colour_weight)
             )
             # Cells too dark or too textured cannot hold the image: they are no surface cell.
-            usable = np.concatenate([a.usable.ravel() for a in self.appearance] + [np.zeros(0, bool)])
-            suitability = np.concatenate([a.suitability.ravel() for a in self.appearance] + [np.zeros(0)])
+            # A wall without colours (a scan without them) is not judged: every cell suits fully.
+            usable = np.concatenate(
+                [a.usable.ravel() if w.thin_rgb is not None else np.ones(a.usable.size, bool)
+                 for w, a in zip(walls.walls, self.appearance)] + [np.zeros(0, bool)]
+            )  # fmt: skip
+            suitability = np.concatenate(
+                [a.suitability.ravel() if w.thin_rgb is not None else np.ones(a.usable.size)
+                 for w, a in zip(walls.walls, self.appearance)] + [np.zeros(0)]
+            )  # fmt: skip
             self.cells = cells = cells._replace(thin=cells.thin & usable)
             suitability = np.nan_to_num(suitability, nan=0.0)
         self.rule = ScoreRule(focus, self.sizes, self.aspect[0] / self.aspect[1], vs**2, suitability)

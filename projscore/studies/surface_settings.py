@@ -1,0 +1,160 @@
+"""Beyond the paper, as tables: the best surfaces under each surface setting and how the choice moves.
+
+The settings are the methods of :mod:`projscore.methods.surface` next to ``paper``:
+``appearance`` (how the surface looks), ``surface-classes`` (doors and furniture
+fronts too) and ``eye-height`` (a seated viewer).  Everything here reads a
+run's artifacts (each method's ``walls``/``surfaces`` in its scene sub-folder);
+the success-vs-radius curves reuse :mod:`projscore.studies.search_radius` per
+method.  Precision and recall per method are the method comparison's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..appearance import Appearance, scene_appearance
+from ..config import Config
+from ..io.scene_folder import SceneFolder, scene_folders
+from ..score import wall_colour_grid, wall_grid
+from ..types import WallSet
+from .search_radius import dataset_selections, radius_scene, success_table
+
+SETTINGS: tuple[str, ...] = ("paper", "appearance", "surface-classes", "eye-height")
+"""The methods this study compares (``paper`` first: the reference of every change)."""
+MOVED_M = 0.25
+"""A best surface counts as changed when its wall differs or its image centre moved more than this, metres."""
+CORNERS = [f"c{i}{a}" for i in range(4) for a in "xyz"]
+BEST_COLUMNS = [
+    "dataset", "scene_id", "method", "score", "wall_id", "surface_class", "x", "y", "yaw_rad", *CORNERS,
+    "diagonal_m", "centre_x", "centre_y", "centre_height_m",
+]  # fmt: skip
+
+
+def _folders(run_dir: str | Path, method: str) -> list[SceneFolder]:
+    return [SceneFolder(f.run_dir, f.dataset, f.scene_id, method) for f in scene_folders(run_dir)]
+
+
+def best_surfaces(run_dir: str | Path, methods: Sequence[str] = SETTINGS) -> pd.DataFrame:
+    """The best pose of every scene under every method that was scored (:data:`BEST_COLUMNS`).
+
+    A scene where a method scores nothing has a row with score 0 and NaN geometry; a method not scored
+    for a scene has no row.
+    """
+    rows = []
+    for method in methods:
+        for folder in _folders(run_dir, method):
+            if not folder.has("surfaces", "walls"):
+                continue
+            table = folder.load_surfaces()
+            walls = folder.load_walls()
+            row = {"dataset": folder.dataset, "scene_id": folder.scene_id, "method": method}
+            if table.empty:
+                rows.append({**row, "score": 0.0, "wall_id": -1, "surface_class": ""})
+                continue
+            best = table.iloc[int(np.argmax(table["score"].to_numpy()))]
+            corners = best[CORNERS].to_numpy(np.float64).reshape(4, 3)
+            centre = corners.mean(axis=0)
+            wall_id = int(best["wall_id"])
+            rows.append(
+                {
+                    **row, **{c: float(best[c]) for c in ("score", "x", "y", "yaw_rad", "diagonal_m", *CORNERS)},
+                    "wall_id": wall_id, "surface_class": walls.walls[wall_id].surface_class,
+                    "centre_x": centre[0], "centre_y": centre[1], "centre_height_m": centre[2] - walls.floor_z,
+                }
+            )  # fmt: skip
+    return pd.DataFrame(rows, columns=BEST_COLUMNS)
+
+
+def choice_changes(best: pd.DataFrame, base: str = "paper") -> pd.DataFrame:
+    """Per dataset and method: scenes, scenes with a surface, best surfaces that changed against ``base``
+    (another wall or the image centre moved more than :data:`MOVED_M`), best surfaces that are not
+    walls, and the mean best score and image-centre height."""
+    cols = ["dataset", "method", "scenes", "scored", "changed", "not_wall", "mean_score_m2", "mean_height_m"]
+    if best.empty:
+        return pd.DataFrame(columns=cols)
+    ref = best[best["method"] == base].set_index(["dataset", "scene_id"])
+    out = []
+    for (dataset, method), group in best.groupby(["dataset", "method"], sort=True):
+        g = group.set_index(["dataset", "scene_id"])
+        r = ref.reindex(g.index)
+        moved = np.hypot(g["centre_x"] - r["centre_x"], g["centre_y"] - r["centre_y"])
+        moved = np.hypot(moved, g["centre_height_m"] - r["centre_height_m"])
+        scored = g["score"] > 0
+        changed = (g["wall_id"] != r["wall_id"]) | (scored != (r["score"] > 0)) | (moved > MOVED_M)
+        out.append(
+            {
+                "dataset": dataset, "method": method, "scenes": len(g), "scored": int(scored.sum()),
+                "changed": int(changed.sum()),
+                "not_wall": int((scored & (g["surface_class"] != "wall")).sum()),
+                "mean_score_m2": float(g["score"].mean()),
+                "mean_height_m": float(g.loc[scored, "centre_height_m"].mean()) if scored.any() else np.nan,
+            }
+        )  # fmt: skip
+    order = {m: i for i, m in enumerate(SETTINGS)}
+    frame = pd.DataFrame(out, columns=cols)
+    frame["_o"] = frame["method"].map(lambda m: order.get(m, len(order)))
+    return frame.sort_values(["dataset", "_o", "method"]).drop(columns="_o").reset_index(drop=True)
+
+
+def settings_success(
+    run_dir: str | Path, config: Config, methods: Sequence[str] = SETTINGS, metric: str = "euclidean"
+) -> pd.DataFrame:
+    """Success vs search radius (:func:`~projscore.studies.search_radius.success_table`) per method:
+    columns ``method`` + the success table's, the same starts for every method (same seed and datasets)."""
+    frames = []
+    for method in methods:
+        by_dataset: dict[str, list] = {}
+        for folder in _folders(run_dir, method):
+            if not folder.has("scores", "surfaces"):
+                continue
+            reach = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id).load_reach()
+            scene = radius_scene(folder.scene_id, folder.load_scores(), folder.load_surfaces(), reach)
+            by_dataset.setdefault(folder.dataset, []).append(scene)
+        for dataset, scenes in sorted(by_dataset.items()):
+            sel = dataset_selections(dataset, scenes, config.study, config.seed, metrics=(metric,))
+            table = success_table(sel)
+            table.insert(0, "method", method)
+            frames.append(table)
+    if not frames:
+        return pd.DataFrame(columns=["method", "dataset", "metric", "radius_m", "success_pct", "n"])
+    return pd.concat(frames, ignore_index=True)
+
+
+@dataclass(frozen=True)
+class SceneSettings:
+    """One scene under each setting, for the figure: each method's walls and best surface."""
+
+    dataset: str
+    scene_id: str
+    walls: dict[str, WallSet]
+    """Method -> its walls."""
+    best: pd.DataFrame
+    """Rows of :func:`best_surfaces` for this scene."""
+
+
+def scene_settings(
+    run_dir: str | Path, dataset: str, scene_id: str, methods: Sequence[str] = SETTINGS
+) -> SceneSettings:
+    """The walls and best surfaces of one scene under every scored method."""
+    best = best_surfaces(run_dir, methods)
+    best = best[(best["dataset"] == dataset) & (best["scene_id"] == scene_id)].reset_index(drop=True)
+    walls = {}
+    for method in best["method"]:
+        walls[method] = SceneFolder(Path(run_dir), dataset, scene_id, method).load_walls()
+    return SceneSettings(dataset, scene_id, walls, best)
+
+
+def scene_appearance_maps(folder: SceneFolder, config: Config) -> list[Appearance]:
+    """Per wall of ``folder``'s walls (with colours: the ``appearance`` method's), its appearance grids
+    under ``config.score``, in the scorer's (row up, column along p0 -> p1) layout."""
+    walls = folder.load_walls()
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    grids = [wall_grid(w, origin, walls.voxel_size) for w in walls.walls]
+    colours = [wall_colour_grid(w, g, origin, walls.voxel_size) for w, g in zip(walls.walls, grids)]
+    sc = config.score
+    return scene_appearance(colours, sc.luminance_floor, sc.texture_ceiling, sc.colour_weight)
