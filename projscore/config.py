@@ -372,6 +372,10 @@ class SynthConfig:
     """Scan profiles: cut holes, wall tops, ceiling, and flip labels at object borders."""
     label_error_fraction: float = 0.03
     """Scan profiles: at most this fraction of points/vertices get a neighbouring object's label."""
+    paint_walls: bool = _switch(False)
+    """Scan profiles: every wall face gets a finish (light or dark paint, a strong colour, wallpaper,
+    tiles; :mod:`projscore.synth.paint`) in the scan's colours, and the ground truth records where it is
+    suitable.  Drawn from a random stream of its own: the geometry is the same as without it."""
 
 
 @dataclass(frozen=True)

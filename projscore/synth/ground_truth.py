@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..io.ground_truth import SCHEMA, VERSION, read_ground_truth_document, save_ground_truth
+from .paint import Finish, suitable_mask
 from .scene import SceneDescription, WallFace
 
 GT_SCHEMA = f"{SCHEMA}/{VERSION}"
@@ -112,9 +113,17 @@ def scene_truth(scene: SceneDescription, clearance_m: float = CLEARANCE_M) -> li
 
 
 def truth_document(
-    scene: SceneDescription, truths: list[WallTruth], clearance_m: float = CLEARANCE_M
+    scene: SceneDescription,
+    truths: list[WallTruth],
+    clearance_m: float = CLEARANCE_M,
+    finishes: dict[int, Finish] | None = None,
 ) -> tuple[dict[str, Any], dict]:
-    """``ground_truth.json`` content and the mask arrays (docs/artifacts.md, ground_truth)."""
+    """``ground_truth.json`` content and the mask arrays (docs/artifacts.md, ground_truth).
+
+    With ``finishes`` (painted walls, ``synth.paint_walls``) each wall also records its finish
+    (``appearance``) and a second mask ``appearance_<mask key>``: True where the finish is suitable
+    (:func:`projscore.synth.paint.suitable_mask`); the free-wall masks are unchanged.
+    """
     walls = []
     masks: dict[str, np.ndarray] = {}
     for t in truths:
@@ -140,6 +149,10 @@ def truth_document(
                 ],
             }
         )
+        if finishes is not None:
+            finish = finishes[f.id]
+            masks[f"appearance_{key}"] = suitable_mask(f, finish, t.mask.shape, RESOLUTION_M)
+            walls[-1]["appearance"] = {**finish.summary(), "mask_key": f"appearance_{key}"}
     doc = {
         "schema": GT_SCHEMA,
         "scene_id": scene.scene_id,
@@ -159,9 +172,15 @@ def truth_document(
     return doc, masks
 
 
-def write_ground_truth(scene: SceneDescription, scene_dir: Path, clearance_m: float = CLEARANCE_M) -> None:
-    """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir``."""
-    doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m)
+def write_ground_truth(
+    scene: SceneDescription,
+    scene_dir: Path,
+    clearance_m: float = CLEARANCE_M,
+    finishes: dict[int, Finish] | None = None,
+) -> None:
+    """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir`` (``finishes``: see
+    :func:`truth_document`)."""
+    doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m, finishes)
     save_ground_truth(scene_dir, doc, masks)
 
 

@@ -42,6 +42,7 @@ from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
 from .generator import point_in_polygon
 from .ground_truth import write_ground_truth
 from .mesh import SceneMesh, build_mesh
+from .paint import Finish, paint_points, scene_finishes
 from .profiles import REALISM
 from .scene import SceneDescription
 
@@ -310,6 +311,9 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     m = _alignment(rng)
     raw = (v - m[:3, 3]) @ m[:3, :3]  # inverse of aligned = R raw + t
     rgb = class_colours(v_sem, v_ins)
+    finishes = scene_finishes(scene) if cfg.paint_walls else None
+    if finishes is not None:
+        rgb = paint_points(scene, finishes, v, v_ins, rgb)
     vert = {
         "x": raw[:, 0].astype(np.float32),
         "y": raw[:, 1].astype(np.float32),
@@ -359,7 +363,7 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     ]
     write_text_atomic(out / f"{sid}.txt", "\n".join(txt) + "\n")
     facts.update({"vertices": int(len(v)), "faces": int(len(f))})
-    _write_common(scene, out)
+    _write_common(scene, out, finishes)
     return facts
 
 
@@ -419,6 +423,9 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
         sem[flipped] = sem[src]
         facts["wrong_label_fraction"] = len(flipped) / max(1, len(xyz))
     rgb = class_colours(sem, ins)
+    finishes = scene_finishes(scene) if cfg.paint_walls else None
+    if finishes is not None:
+        rgb = paint_points(scene, finishes, xyz, ins, rgb)
     vert = {
         "x": xyz[:, 0].astype(np.float32),
         "y": xyz[:, 1].astype(np.float32),
@@ -433,7 +440,7 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     tsv = "id\tname\tnyu40\n" + "".join(f"{i}\t{name}\t{nyu}\n" for i, name, nyu in MORPHIA_LABELS)
     write_text_atomic(out / "label_map.tsv", tsv)
     facts["points"] = int(len(xyz))
-    _write_common(scene, out)
+    _write_common(scene, out, finishes)
     return facts
 
 
@@ -523,9 +530,9 @@ def write_hypersim_scene_files(scene: SceneDescription, root: Path, cfg: SynthCo
     return {"cameras": len(pos), "frames": int(sum(len(p) for p in pos)), "faces": int(len(sm.mesh.faces))}
 
 
-def _write_common(scene: SceneDescription, out: Path) -> None:
+def _write_common(scene: SceneDescription, out: Path, finishes: dict[int, Finish] | None = None) -> None:
     write_json_atomic(out / SCENE_FILE, scene.to_dict())
-    write_ground_truth(scene, out)
+    write_ground_truth(scene, out, finishes=finishes)
 
 
 WRITERS = {
