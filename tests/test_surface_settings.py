@@ -288,3 +288,65 @@ def test_settings_at_default_keep_the_config_hash():
     assert config_hash(explicit) == config_hash(base)
     _, scorer, _ = _light_dark("paper")
     assert math.isnan(scorer.rule.focus.eye_z_m) and scorer.rule.suitability.size == 0
+
+
+# ------------------------------------------------------------------ the study, the report section, the figures
+
+
+def _reach_of_light_dark():
+    return build_reach(build_voxel_map(_light_dark_room()), Config().reach)
+
+
+def test_study_counts_changed_choices_and_renders(tmp_path):
+    from projscore.io.scene_folder import SceneFolder
+    from projscore.report.surface_settings import (
+        plot_appearance_maps,
+        plot_best_surfaces,
+        surface_settings_section,
+    )
+    from projscore.studies.surface_settings import (
+        best_surfaces,
+        choice_changes,
+        scene_appearance_maps,
+        scene_settings,
+    )
+
+    reach = _reach_of_light_dark()
+    for method in ("paper", "appearance"):
+        walls, scorer, cfg = _light_dark(method)
+        cfg = _fast(cfg)
+        _, table = score_grid(PoseScorer(walls, reach, cfg.score, cfg.projector), cfg.score)
+        folder = SceneFolder(tmp_path, "hand", "room", method)
+        folder.method_dir.mkdir(parents=True, exist_ok=True)
+        folder.save_walls(walls, "h")
+        folder.save_surfaces(table)
+        if method == "paper":
+            folder.save_reach(reach, "h")
+            (folder.dir / "scores.npz").write_bytes(b"")  # scene_folders() finds scenes by their scores
+    best = best_surfaces(tmp_path, ("paper", "appearance"))
+    assert list(best["method"]) == ["paper", "appearance"]
+    on = best.iloc[1]
+    assert abs(on["centre_x"]) < 0.06 and abs(best.iloc[0]["centre_x"] - 5.0) < 0.06
+    changes = choice_changes(best)
+    assert changes.set_index("method").loc["appearance", "changed"] == 1
+    assert changes.set_index("method").loc["paper", "changed"] == 0
+    text = surface_settings_section(changes, figure="fig.png")
+    assert text.startswith("## ") and "| hand | appearance | 1 | 1 | 1 | 0 |" in text and "fig.png" in text
+    paths = plot_best_surfaces(
+        scene_settings(tmp_path, "hand", "room", ("paper", "appearance")), tmp_path / "f"
+    )
+    assert all(p.stat().st_size > 1000 for p in paths)
+    maps = scene_appearance_maps(SceneFolder(tmp_path, "hand", "room", "appearance"), Config())
+    assert len(maps) == 4 and maps[3].usable.any() and not maps[1].usable.any()
+    assert plot_appearance_maps(maps, tmp_path / "a")[0].stat().st_size > 1000
+
+
+def test_unsuitable_fraction_by_hand():
+    from projscore.studies.surface_settings import unsuitable_fraction
+
+    mask = np.ones((250, 400), bool)  # 1 cm cells: 4 m x 2.5 m face along +x from the origin
+    mask[:, 200:] = False  # right half unsuitable (e.g. dark paint)
+    faces = [(np.zeros(2), np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, mask)]
+    rect = np.array([[1.0, 0.02, 1.0], [3.0, 0.02, 1.0], [3.0, 0.02, 2.0], [1.0, 0.02, 2.0]])
+    assert unsuitable_fraction(rect, faces, 0.01) == pytest.approx(0.5)
+    assert math.isnan(unsuitable_fraction(rect + [0, 1.0, 0], faces, 0.01))  # 1 m off the face plane

@@ -158,3 +158,86 @@ def scene_appearance_maps(folder: SceneFolder, config: Config) -> list[Appearanc
     colours = [wall_colour_grid(w, g, origin, walls.voxel_size) for w, g in zip(walls.walls, grids)]
     sc = config.score
     return scene_appearance(colours, sc.luminance_floor, sc.texture_ceiling, sc.colour_weight)
+
+
+# ------------------------------------------------------------------ judged against painted ground truth
+
+APPEARANCE_COLUMNS = [
+    "dataset", "method", "scenes", "candidates", "matched", "on_unsuitable", "unsuitable_pct",
+    "best_on_unsuitable",
+]  # fmt: skip
+
+
+def _painted_faces(
+    doc: dict, masks: dict
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]]:
+    """(p0, unit direction, unit normal, z_min, suitable mask) of every ground-truth wall with a finish."""
+    out = []
+    for w in doc.get("walls", []):
+        app = w.get("appearance")
+        if not app:
+            continue
+        p0, p1 = np.asarray(w["p0"], np.float64), np.asarray(w["p1"], np.float64)
+        d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
+        out.append((p0, d, np.array([-d[1], d[0]]), float(w["z_min_m"]), masks[app["mask_key"]].astype(bool)))
+    return out
+
+
+def unsuitable_fraction(
+    corners: np.ndarray, faces: list, resolution_m: float, plane_tol_m: float = 0.15
+) -> float:
+    """Share of a rectangle ``corners (4, 3)`` on ground-truth cells whose finish is unsuitable; NaN when it
+    lies on no painted face (every corner within ``plane_tol_m`` of the face plane)."""
+    best, best_off = np.nan, np.inf
+    for p0, d, n, z0, mask in faces:
+        off = np.abs((corners[:, :2] - p0) @ n)
+        if off.max() > plane_tol_m or off.max() >= best_off:
+            continue
+        u = (corners[:, :2] - p0) @ d
+        n_v, n_u = mask.shape
+        iu0, iu1 = int(np.floor(u.min() / resolution_m)), int(np.ceil(u.max() / resolution_m))
+        iv0 = int(np.floor((corners[:, 2].min() - z0) / resolution_m))
+        iv1 = int(np.ceil((corners[:, 2].max() - z0) / resolution_m))
+        iu0, iu1, iv0, iv1 = max(iu0, 0), min(iu1, n_u), max(iv0, 0), min(iv1, n_v)
+        if iu1 <= iu0 or iv1 <= iv0:
+            continue
+        best, best_off = 1.0 - float(mask[iv0:iv1, iu0:iu1].mean()), off.max()
+    return best
+
+
+def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str] = SETTINGS) -> pd.DataFrame:
+    """Per dataset and method, on scenes whose ground truth has wall finishes (``synth.paint_walls``):
+    candidate surfaces (poses above the median non-zero score, as for precision/recall), those on a painted
+    face, those with more than ``study.pr_obstructed_fraction`` of their area on an unsuitable finish
+    (a false positive when appearance is judged), and scenes whose best surface is such a one."""
+    limit = float(config.study.pr_obstructed_fraction)
+    rows = []
+    for method in methods:
+        per: dict[str, dict[str, int]] = {}
+        for folder in _folders(run_dir, method):
+            base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
+            if not (base.has_ground_truth() and folder.has("surfaces")):
+                continue
+            doc, masks = base.load_ground_truth_document()
+            faces = _painted_faces(doc, masks)
+            if not faces:
+                continue
+            res = float(doc["resolution_m"])
+            table = folder.load_surfaces()
+            acc = per.setdefault(folder.dataset, dict.fromkeys(APPEARANCE_COLUMNS[2:], 0))
+            acc["scenes"] += 1
+            if table.empty:
+                continue
+            score = table["score"].to_numpy()
+            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
+            frac = np.array([unsuitable_fraction(c, faces, res) for c in corners])
+            acc["candidates"] += len(cand)
+            acc["matched"] += int(np.isfinite(frac).sum())
+            acc["on_unsuitable"] += int((frac > limit).sum())
+            best = table.iloc[int(np.argmax(score))][CORNERS].to_numpy(np.float64).reshape(4, 3)
+            acc["best_on_unsuitable"] += int(unsuitable_fraction(best, faces, res) > limit)
+        for dataset, acc in sorted(per.items()):
+            pct = 100.0 * acc["on_unsuitable"] / acc["matched"] if acc["matched"] else np.nan
+            rows.append({"dataset": dataset, "method": method, **acc, "unsuitable_pct": pct})
+    return pd.DataFrame(rows, columns=APPEARANCE_COLUMNS)
