@@ -376,6 +376,9 @@ class SynthConfig:
     """Scan profiles: every wall face gets a finish (light or dark paint, a strong colour, wallpaper,
     tiles; :mod:`projscore.synth.paint`) in the scan's colours, and the ground truth records where it is
     suitable.  Drawn from a random stream of its own: the geometry is the same as without it."""
+    object_surfaces: bool = _switch(False)
+    """The ground truth also lists the flat fronts of closed doors and box furniture (wardrobes,
+    cabinets, dressers, refrigerators) with their free regions (``surfaces`` in ground_truth.json)."""
 
 
 @dataclass(frozen=True)

@@ -128,3 +128,42 @@ def test_finishes_come_from_their_own_stream():
     assert scene_finishes(scene) == scene_finishes(scene)
     kinds = {f.kind for s in range(6) for f in scene_finishes(dataclasses.replace(scene, seed=s)).values()}
     assert kinds == {"plain", "dark", "colour", "wallpaper", "tiles"}
+
+
+def test_object_fronts_in_the_ground_truth_by_hand(tmp_path):
+    import math
+
+    from projscore.synth.ground_truth import object_truth, write_ground_truth
+    from projscore.synth.scene import Room, SceneDescription, SceneObject
+
+    h = 2.5
+    corners = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0)]
+    faces = tuple(
+        WallFace(i, 0, corners[i], corners[(i + 1) % 4], 0.2, 0.0, h, i + 1, True) for i in range(4)
+    )
+    room = Room(0, "bedroom", tuple(corners), 5, 6)
+    # A wardrobe 1.2 m wide, 0.6 m deep, 2 m tall against the north wall (face 2, normal -y), turned to face
+    # the room; a chair 0.3 m in front of its left part; a bookshelf (open shelves: no flat front).
+    wardrobe = SceneObject(7, 3, "wardrobe", "box", (2.0, 2.7, 1.0), (1.2, 0.6, 2.0), math.pi, 0, 2)
+    chair = SceneObject(8, 5, "chair", "chair", (1.65, 2.05, 0.45), (0.5, 0.5, 0.9), 0.0, 0, -1)
+    shelf = SceneObject(9, 10, "bookshelf", "shelves", (3.6, 1.5, 0.9), (0.8, 0.35, 1.8), math.pi / 2, 0, 1)
+    scene = SceneDescription("hand", "scannet", 0, h, (room,), faces, (), (wardrobe, chair, shelf))
+    ((obj, kind, truth),) = object_truth(scene)
+    assert obj.instance == 7 and kind == "cabinet"
+    f = truth.face
+    assert (
+        np.allclose(f.normal, [0.0, -1.0])
+        and f.p0[1] == pytest.approx(2.4)
+        and f.length_m == pytest.approx(1.2)
+    )
+    assert truth.mask.shape == (200, 120)
+    # The front's u runs from x = 2.6 down to x = 1.4; the chair (x 1.4-1.9, up to 0.9 m, 0.1-0.6 m in
+    # front) blocks x in [1.4, 1.9], that is u in [0.7, 1.2].
+    assert truth.free_area_m2 == pytest.approx(1.2 * 2.0 - 0.5 * 0.9, abs=1e-3)
+    assert not truth.mask[10, 100] and truth.mask[10, 50] and truth.mask[150, 100]
+    write_ground_truth(scene, tmp_path, object_surfaces=True)
+    doc, masks = read_ground_truth(tmp_path)
+    (entry,) = doc["surfaces"]
+    assert entry["kind"] == "cabinet" and np.array_equal(masks[entry["mask_key"]], truth.mask)
+    write_ground_truth(scene, tmp_path / "plain")
+    assert "surfaces" not in read_ground_truth(tmp_path / "plain")[0]

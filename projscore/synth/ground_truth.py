@@ -15,6 +15,8 @@ exact at cell centres.  Occlusion from a particular pose is not considered.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +25,7 @@ import numpy as np
 
 from ..io.ground_truth import SCHEMA, VERSION, read_ground_truth_document, save_ground_truth
 from .paint import Finish, suitable_mask
-from .scene import SceneDescription, WallFace
+from .scene import SceneDescription, SceneObject, WallFace
 
 GT_SCHEMA = f"{SCHEMA}/{VERSION}"
 RESOLUTION_M = 0.01
@@ -107,6 +109,63 @@ def wall_truth(scene: SceneDescription, face: WallFace, clearance_m: float = CLE
     return WallTruth(face=face, mask=mask, blocked=tuple(blocked))
 
 
+OBJECT_SURFACE_KINDS: dict[int, str] = {8: "door", 3: "cabinet", 17: "dresser", 24: "refrigerator"}
+"""NYU40 id -> surface kind (``walls.surface_classes``) of the objects whose flat fronts the ground truth
+lists with ``synth.object_surfaces``: closed door leaves and box furniture (wardrobes, cabinets,
+sideboards, dressers, refrigerators).  Open shelves and bookshelves have no flat front."""
+
+
+def object_faces(scene: SceneDescription) -> list[tuple[SceneObject, str, WallFace]]:
+    """The flat fronts of closed doors and box furniture, as faces (normal out of the object).
+
+    An object against a wall shows the side facing away from it; a door leaf and a free-standing box show
+    both sides across their depth.  Face ids count up from the walls' last id.
+    """
+    out: list[tuple[SceneObject, str, WallFace]] = []
+    next_id = max((f.id for f in scene.faces), default=-1) + 1
+    by_id = {f.id: f for f in scene.faces}
+    for obj in scene.objects:
+        kind = OBJECT_SURFACE_KINDS.get(obj.nyu40)
+        if kind is None or obj.shape not in ("box", "door_leaf") or obj.name == "door (open)":
+            continue
+        c, s = math.cos(obj.yaw_rad), math.sin(obj.yaw_rad)
+        ax, ay = np.array([c, s]), np.array([-s, c])
+        half = (0.5 * obj.size[0], 0.5 * obj.size[1])
+        wall = by_id.get(obj.wall_face) if obj.shape == "box" else None
+        if wall is not None:  # the side facing the room
+            n = wall.normal
+            if abs(float(ax @ n)) > abs(float(ay @ n)):
+                sides = [(float(np.sign(ax @ n)) * ax, half[0], half[1])]
+            else:
+                sides = [(float(np.sign(ay @ n)) * ay, half[1], half[0])]
+        else:
+            sides = [(ay, half[1], half[0]), (-ay, half[1], half[0])]
+        z0, z1 = obj.z_range
+        for m, depth, width in sides:
+            centre = np.asarray(obj.center[:2], dtype=np.float64) + depth * m
+            d = np.array([m[1], -m[0]])  # the face normal (left of p0 -> p1) is m
+            p0, p1 = centre - width * d, centre + width * d
+            face = WallFace(next_id, obj.room, (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1])),
+                            2.0 * depth, float(z0), float(z1), obj.instance)  # fmt: skip
+            out.append((obj, kind, face))
+            next_id += 1
+    return out
+
+
+def object_truth(
+    scene: SceneDescription, clearance_m: float = CLEARANCE_M
+) -> list[tuple[SceneObject, str, WallTruth]]:
+    """Free-region masks of the fronts of :func:`object_faces`, by the walls' rule (objects within
+    ``clearance_m`` in front of a front block it; the object itself does not)."""
+    out = []
+    for obj, kind, face in object_faces(scene):
+        others = dataclasses.replace(
+            scene, objects=tuple(o for o in scene.objects if o.instance != obj.instance)
+        )
+        out.append((obj, kind, wall_truth(others, face, clearance_m)))
+    return out
+
+
 def scene_truth(scene: SceneDescription, clearance_m: float = CLEARANCE_M) -> list[WallTruth]:
     """Masks of every wall face of the scene, in face order."""
     return [wall_truth(scene, f, clearance_m) for f in scene.faces]
@@ -117,12 +176,15 @@ def truth_document(
     truths: list[WallTruth],
     clearance_m: float = CLEARANCE_M,
     finishes: dict[int, Finish] | None = None,
+    objects: list[tuple[SceneObject, str, WallTruth]] | None = None,
 ) -> tuple[dict[str, Any], dict]:
     """``ground_truth.json`` content and the mask arrays (docs/artifacts.md, ground_truth).
 
     With ``finishes`` (painted walls, ``synth.paint_walls``) each wall also records its finish
     (``appearance``) and a second mask ``appearance_<mask key>``: True where the finish is suitable
-    (:func:`projscore.synth.paint.suitable_mask`); the free-wall masks are unchanged.
+    (:func:`projscore.synth.paint.suitable_mask`); the free-wall masks are unchanged.  With ``objects``
+    (``synth.object_surfaces``: :func:`object_truth`) the document also lists ``surfaces``, the fronts of
+    closed doors and box furniture with their free masks ``surface_<id>``.
     """
     walls = []
     masks: dict[str, np.ndarray] = {}
@@ -153,6 +215,22 @@ def truth_document(
             finish = finishes[f.id]
             masks[f"appearance_{key}"] = suitable_mask(f, finish, t.mask.shape, RESOLUTION_M)
             walls[-1]["appearance"] = {**finish.summary(), "mask_key": f"appearance_{key}"}
+    surfaces = []
+    for obj, kind, t in objects or ():
+        f = t.face
+        key = f"surface_{f.id:03d}"
+        masks[key] = t.mask
+        surfaces.append(
+            {
+                "id": f.id, "kind": kind, "object_instance": obj.instance, "name": obj.name, "room": f.room,
+                "p0": [float(v) for v in f.p0], "p1": [float(v) for v in f.p1],
+                "normal": [float(v) for v in f.normal], "z_min_m": float(f.z_min_m), "z_max_m": float(f.z_max_m),
+                "length_m": f.length_m, "mask_key": key, "free_area_m2": t.free_area_m2,
+                "blocked": [
+                    {"reason": r, "u0_m": u0, "u1_m": u1, "z0_m": z0, "z1_m": z1} for r, u0, u1, z0, z1 in t.blocked
+                ],
+            }
+        )  # fmt: skip
     doc = {
         "schema": GT_SCHEMA,
         "scene_id": scene.scene_id,
@@ -169,6 +247,8 @@ def truth_document(
             for x in scene.defects
         ],
     }
+    if objects is not None:
+        doc["surfaces"] = surfaces
     return doc, masks
 
 
@@ -177,10 +257,12 @@ def write_ground_truth(
     scene_dir: Path,
     clearance_m: float = CLEARANCE_M,
     finishes: dict[int, Finish] | None = None,
+    object_surfaces: bool = False,
 ) -> None:
-    """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir`` (``finishes``: see
-    :func:`truth_document`)."""
-    doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m, finishes)
+    """Write ``ground_truth.json`` and ``ground_truth_masks.npz`` into ``scene_dir`` (``finishes``,
+    ``object_surfaces``: see :func:`truth_document`)."""
+    objects = object_truth(scene, clearance_m) if object_surfaces else None
+    doc, masks = truth_document(scene, scene_truth(scene, clearance_m), clearance_m, finishes, objects)
     save_ground_truth(scene_dir, doc, masks)
 
 

@@ -363,7 +363,7 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     ]
     write_text_atomic(out / f"{sid}.txt", "\n".join(txt) + "\n")
     facts.update({"vertices": int(len(v)), "faces": int(len(f))})
-    _write_common(scene, out, finishes)
+    _write_common(scene, out, cfg, finishes)
     return facts
 
 
@@ -440,7 +440,7 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     tsv = "id\tname\tnyu40\n" + "".join(f"{i}\t{name}\t{nyu}\n" for i, name, nyu in MORPHIA_LABELS)
     write_text_atomic(out / "label_map.tsv", tsv)
     facts["points"] = int(len(xyz))
-    _write_common(scene, out, finishes)
+    _write_common(scene, out, cfg, finishes)
     return facts
 
 
@@ -526,13 +526,15 @@ def write_hypersim_scene_files(scene: SceneDescription, root: Path, cfg: SynthCo
         meters_per_asset_unit=cfg.meters_per_asset_unit,
         seed=scene.seed,
     )
-    _write_common(scene, out)
+    _write_common(scene, out, cfg)
     return {"cameras": len(pos), "frames": int(sum(len(p) for p in pos)), "faces": int(len(sm.mesh.faces))}
 
 
-def _write_common(scene: SceneDescription, out: Path, finishes: dict[int, Finish] | None = None) -> None:
+def _write_common(
+    scene: SceneDescription, out: Path, cfg: SynthConfig, finishes: dict[int, Finish] | None = None
+) -> None:
     write_json_atomic(out / SCENE_FILE, scene.to_dict())
-    write_ground_truth(scene, out, finishes=finishes)
+    write_ground_truth(scene, out, finishes=finishes, object_surfaces=cfg.object_surfaces)
 
 
 WRITERS = {
