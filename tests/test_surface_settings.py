@@ -332,6 +332,12 @@ def test_study_counts_changed_choices_and_renders(tmp_path):
     assert changes.set_index("method").loc["paper", "changed"] == 0
     text = surface_settings_section(changes, figure="fig.png")
     assert text.startswith("## ") and "| hand | appearance | 1 | 1 | 1 | 0 |" in text and "fig.png" in text
+    import pandas as pd
+
+    truth = pd.DataFrame({"method": ["paper", "appearance"], "dataset": ["hand", "hand"],
+                          "unsuitable_pct": [40.0, 0.0], "best_on_unsuitable": [1, 0]})  # fmt: skip
+    text = surface_settings_section(changes, truth=truth)
+    assert "unsuitable_pct" in text and "| 40.000 | 1 |" in text and "| 0.000 | 0 |" in text
     paths = plot_best_surfaces(
         scene_settings(tmp_path, "hand", "room", ("paper", "appearance")), tmp_path / "f"
     )

@@ -53,10 +53,12 @@ def surface_settings_section(
     success: pd.DataFrame | None = None,
     figure: str | None = None,
     radius_m: float = 2.0,
+    truth: pd.DataFrame | None = None,
 ) -> str:
     """Markdown: one paragraph on the settings, the table of best-surface changes per dataset and method
-    (with the success at ``radius_m`` when ``success`` is given) and the figure (a path relative to the
-    report) when given."""
+    (with the success at ``radius_m`` when ``success`` is given, and the share of candidate surfaces on an
+    unsuitable finish when ``truth``, :func:`~projscore.studies.surface_settings.appearance_truth` of a
+    painted suite, is given) and the figure (a path relative to the report) when given."""
     text = [
         "## Beyond the paper: surface appearance, doors and furniture, viewing height",
         "",
@@ -68,14 +70,20 @@ def surface_settings_section(
         " found by the same RANSAC and gap rules, and `eye-height` scales the score down as the image centre"
         " leaves a seated viewer's eye height (1.2 m, 0.3 m tolerance). `changed` counts the scenes whose"
         " best surface is on another wall or moved more than 0.25 m against `paper`; `not_wall` those whose"
-        " best surface is a door or furniture face. Precision and recall of each setting are in the method"
-        " comparison.",
+        " best surface is a door or furniture face. On homes with painted walls (`synth.paint_walls`),"
+        " `unsuitable_pct` is the share of candidate surfaces with more than 15 % of their area on a dark,"
+        " strongly coloured or patterned finish (false positives when appearance is judged) and"
+        " `best_on_unsuitable` the scenes whose best surface is one. Precision and recall of each setting"
+        " are in the method comparison.",
         "",
     ]
     table = changes.copy()
     at = _success_at(success, radius_m)
     if at is not None:
         table = table.merge(at, on=["method", "dataset"], how="left")
+    if truth is not None and not truth.empty:
+        cols = ["method", "dataset", "unsuitable_pct", "best_on_unsuitable"]
+        table = table.merge(truth[cols], on=["method", "dataset"], how="left")
     text.append(_table(table))
     if figure:
         text += ["", f"![best surfaces of one home under each setting]({figure})"]
