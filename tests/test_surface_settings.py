@@ -356,3 +356,30 @@ def test_unsuitable_fraction_by_hand():
     rect = np.array([[1.0, 0.02, 1.0], [3.0, 0.02, 1.0], [3.0, 0.02, 2.0], [1.0, 0.02, 2.0]])
     assert unsuitable_fraction(rect, faces, 0.01) == pytest.approx(0.5)
     assert math.isnan(unsuitable_fraction(rect + [0, 1.0, 0], faces, 0.01))  # 1 m off the face plane
+
+
+@pytest.mark.parametrize("blocked", [False, True])
+def test_wardrobe_front_against_object_truth(tmp_path, blocked):
+    from projscore.io.scene_folder import SceneFolder
+    from projscore.studies.surface_settings import object_surface_truth
+
+    walls, _, table = _wardrobe("surface-classes")
+    folder = SceneFolder(tmp_path, "hand", "room", "surface-classes")
+    folder.method_dir.mkdir(parents=True)
+    folder.save_walls(walls, "h")
+    folder.save_surfaces(table)
+    (folder.dir / "scores.npz").write_bytes(b"")  # scene_folders() finds scenes by their scores
+    mask = np.full((200, 150), not blocked)  # 1 cm cells of the 1.5 m x 2 m front
+    front = {"id": 0, "kind": "cabinet", "p0": [3.0, 1.6], "p1": [1.5, 1.6], "normal": [0.0, 1.0],
+             "z_min_m": 0.0, "z_max_m": 2.0, "mask_key": "surface_000"}  # fmt: skip
+    doc = {"schema": "ground_truth/1", "scene_id": "room", "floor_z_m": 0.0, "resolution_m": 0.01,
+           "walls": [], "surfaces": [front]}  # fmt: skip
+    SceneFolder(tmp_path, "hand", "room").save_ground_truth(doc, {"surface_000": mask})
+    (row,) = object_surface_truth(tmp_path, Config()).to_dict("records")
+    assert row["fronts"] == 1 and row["candidates_off_walls"] > 0
+    if blocked:
+        assert row["on_free_front"] == 0 and row["fronts_big_enough"] == 0 and row["precision_pct"] == 0
+    else:
+        # Candidates on the back face (y = 1.0) lie on no front: the share on the free front is below 100 %.
+        assert 0 < row["on_free_front"] <= row["candidates_off_walls"]
+        assert row["fronts_big_enough"] == 1 and row["fronts_found"] == 1 and row["recall_pct"] == 100

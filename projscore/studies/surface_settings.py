@@ -186,8 +186,9 @@ def _painted_faces(
 def unsuitable_fraction(
     corners: np.ndarray, faces: list, resolution_m: float, plane_tol_m: float = 0.15
 ) -> float:
-    """Share of a rectangle ``corners (4, 3)`` on ground-truth cells whose finish is unsuitable; NaN when it
-    lies on no painted face (every corner within ``plane_tol_m`` of the face plane)."""
+    """Share of a rectangle ``corners (4, 3)`` on the False cells of a face's mask (an unsuitable finish; for
+    a free mask, blocked) of the nearest face ``(p0, direction, normal, z_min, mask)`` whose plane holds
+    every corner within ``plane_tol_m``; NaN when there is none."""
     best, best_off = np.nan, np.inf
     for p0, d, n, z0, mask in faces:
         off = np.abs((corners[:, :2] - p0) @ n)
@@ -241,3 +242,93 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
             pct = 100.0 * acc["on_unsuitable"] / acc["matched"] if acc["matched"] else np.nan
             rows.append({"dataset": dataset, "method": method, **acc, "unsuitable_pct": pct})
     return pd.DataFrame(rows, columns=APPEARANCE_COLUMNS)
+
+
+# ------------------------------------------------------------------ doors and furniture fronts against the truth
+
+OBJECT_COLUMNS = [
+    "dataset", "method", "scenes", "fronts", "fronts_big_enough", "fronts_found", "candidates_off_walls",
+    "on_free_front", "precision_pct", "recall_pct",
+]  # fmt: skip
+
+
+def _front_faces(
+    doc: dict, masks: dict
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]]:
+    out = []
+    for s in doc.get("surfaces", []):
+        p0, p1 = np.asarray(s["p0"], np.float64), np.asarray(s["p1"], np.float64)
+        d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
+        out.append((p0, d, np.array([-d[1], d[0]]), float(s["z_min_m"]), masks[s["mask_key"]].astype(bool)))
+    return out
+
+
+def _holds_image(mask: np.ndarray, resolution_m: float, diagonal_m: float) -> bool:
+    """Whether the free mask holds an axis-aligned 16:9 image of ``diagonal_m`` (a box filter)."""
+    from scipy.ndimage import minimum_filter
+
+    w = int(np.ceil(diagonal_m * 16 / np.hypot(16, 9) / resolution_m))
+    h = int(np.ceil(diagonal_m * 9 / np.hypot(16, 9) / resolution_m))
+    if mask.shape[0] < h or mask.shape[1] < w:
+        return False
+    return bool(minimum_filter(mask.astype(np.uint8), size=(h, w), mode="constant", cval=0).any())
+
+
+def object_surface_truth(
+    run_dir: str | Path, config: Config, methods: Sequence[str] = ("surface-classes",)
+) -> pd.DataFrame:
+    """Per dataset and method, on scenes whose ground truth lists door and furniture fronts
+    (``synth.object_surfaces``): candidate surfaces (above the median non-zero score) on segments that are
+    not walls, those on a ground-truth front with at most ``study.pr_obstructed_fraction`` of their area
+    blocked (precision), and the fronts with room for a ``study.pr_min_diagonal_m`` image that some candidate
+    covers (recall)."""
+    limit = float(config.study.pr_obstructed_fraction)
+    rows = []
+    for method in methods:
+        per: dict[str, dict[str, int]] = {}
+        for folder in _folders(run_dir, method):
+            base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
+            if not (base.has_ground_truth() and folder.has("surfaces", "walls")):
+                continue
+            doc, masks = base.load_ground_truth_document()
+            if "surfaces" not in doc:
+                continue
+            fronts = _front_faces(doc, masks)
+            res = float(doc["resolution_m"])
+            acc = per.setdefault(folder.dataset, dict.fromkeys(OBJECT_COLUMNS[2:8], 0))
+            acc["scenes"] += 1
+            big = [_holds_image(f[4], res, config.study.pr_min_diagonal_m) for f in fronts]
+            acc["fronts"] += len(fronts)
+            acc["fronts_big_enough"] += int(sum(big))
+            table = folder.load_surfaces()
+            if table.empty:
+                continue
+            kinds = np.array([w.surface_class for w in folder.load_walls().walls])
+            score = table["score"].to_numpy()
+            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            cand = cand[kinds[cand["wall_id"].to_numpy(np.int64)] != "wall"]
+            found = np.zeros(len(fronts), dtype=bool)
+            for corners in cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3):
+                acc["candidates_off_walls"] += 1
+                if not fronts:
+                    continue
+                # The front whose plane is nearest (a door leaf has one on each side).
+                j = int(np.argmin([np.abs((corners[:, :2] - f[0]) @ f[2]).max() for f in fronts]))
+                blocked = unsuitable_fraction(corners, [fronts[j]], res)
+                if np.isfinite(blocked) and blocked <= limit:
+                    acc["on_free_front"] += 1
+                    found[j] = True
+            acc["fronts_found"] += int((found & np.array(big, dtype=bool)).sum())
+        for dataset, acc in sorted(per.items()):
+            prec = (
+                100.0 * acc["on_free_front"] / acc["candidates_off_walls"]
+                if acc["candidates_off_walls"]
+                else np.nan
+            )
+            rec = (
+                100.0 * acc["fronts_found"] / acc["fronts_big_enough"] if acc["fronts_big_enough"] else np.nan
+            )
+            rows.append(
+                {"dataset": dataset, "method": method, **acc, "precision_pct": prec, "recall_pct": rec}
+            )
+    return pd.DataFrame(rows, columns=OBJECT_COLUMNS)
