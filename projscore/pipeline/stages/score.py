@@ -89,6 +89,8 @@ def prepare(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> Pr
     times["setup_s"] = time.perf_counter() - t0
     if not walls.walls and not messages:
         messages.append("no walls: every score is 0")
+    if config.score.appearance and walls.walls and all(w.thin_rgb is None for w in walls.walls):
+        messages.append("no wall colours (walls.store_colours and a map with colours): appearance not judged")
     if int(reach.reachable().sum()) == 0 and not messages:
         messages.append("empty reachable area: every score is 0")
     return Prepared(walls, reach, scorer, messages, times)
