@@ -32,6 +32,13 @@ to it; the pose score is the maximum over walls (ties: lowest wall id), 0 when
 the position is unreachable or nothing fits.  Walls that cannot score are
 skipped before any ray is cast: wrong side, or every cell centre out of focus
 range.  That keeps the cost per pose bounded as maps grow.
+
+Two settings beyond the paper, off by default: with ``score.appearance``
+(:mod:`projscore.appearance`) cells too dark or too textured are no surface
+cells, and an image's score is multiplied by the mean suitability of its
+block's cells; with ``score.eye_height_m`` the factor also holds the viewing-
+height factor of the image centre (:class:`projscore.rectangle.Focus`).  Both
+only lower scores, so every bound above stays a bound.
 """
 
 from __future__ import annotations
