@@ -372,11 +372,11 @@ class SynthConfig:
     """Scan profiles: cut holes, wall tops, ceiling, and flip labels at object borders."""
     label_error_fraction: float = 0.03
     """Scan profiles: at most this fraction of points/vertices get a neighbouring object's label."""
-    paint_walls: bool = _switch(False)
+    paint_walls: bool = _switch(True)
     """Scan profiles: every wall face gets a finish (light or dark paint, a strong colour, wallpaper,
     tiles; :mod:`projscore.synth.paint`) in the scan's colours, and the ground truth records where it is
     suitable.  Drawn from a random stream of its own: the geometry is the same as without it."""
-    object_surfaces: bool = _switch(False)
+    object_surfaces: bool = _switch(True)
     """The ground truth also lists the flat fronts of closed doors and box furniture (wardrobes,
     cabinets, dressers, refrigerators) with their free regions (``surfaces`` in ground_truth.json)."""
 

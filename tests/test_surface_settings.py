@@ -337,7 +337,7 @@ def test_study_counts_changed_choices_and_renders(tmp_path):
     truth = pd.DataFrame({"method": ["paper", "appearance"], "dataset": ["hand", "hand"],
                           "unsuitable_pct": [40.0, 0.0], "best_on_unsuitable": [1, 0]})  # fmt: skip
     text = surface_settings_section(changes, truth=truth)
-    assert "unsuitable_pct" in text and "| 40.000 | 1 |" in text and "| 0.000 | 0 |" in text
+    assert "unsuitable_pct" in text and "| 40.0 | 1 |" in text and "| 0.0 | 0 |" in text
     paths = plot_best_surfaces(
         scene_settings(tmp_path, "hand", "room", ("paper", "appearance")), tmp_path / "f"
     )

@@ -26,7 +26,7 @@ from projscore.synth.paint import (
 from projscore.synth.scene import WallFace
 from projscore.synth.suite import plan
 
-SMALL = SynthConfig(morphia_points_per_m2=150.0)
+SMALL = SynthConfig(morphia_points_per_m2=150.0, paint_walls=False)
 PAINTED = dataclasses.replace(SMALL, paint_walls=True)
 
 

@@ -17,6 +17,7 @@ from ..studies.surfaces_pr import PAPER_F1_PCT, PAPER_PRECISION_PCT, PAPER_RECAL
 from ..studies.timing import PAPER_S_PER_POSE
 from .methods import methods_markdown
 from .realism import realism_markdown
+from .surface_settings import object_fronts_markdown, surface_settings_section
 from .tables import fmt, markdown_table
 
 PICKED_RADII_M = (0.2, 1.2, 2.0, 4.0, 5.0)
@@ -381,10 +382,22 @@ def _methods_section(res: StudyResults) -> list[str]:
     return methods_markdown(res.methods)
 
 
+def _surface_settings_section(res: StudyResults) -> list[str]:
+    st = res.surface_settings
+    if st is None:
+        return []
+    success = res.methods.success if res.methods is not None else None
+    figure = "surface_settings.png" if st.scene is not None else None
+    out = surface_settings_section(st.changes, success, figure, truth=st.appearance).rstrip("\n").split("\n")
+    if st.appearance_maps:
+        out += ["", "![wall appearance of the same home](appearance_maps.png)"]
+    return [*out, "", *object_fronts_markdown(st.objects)]
+
+
 def render_markdown(res: StudyResults) -> str:
     """The text of report.md."""
     sections = (
-        _header, _radius_section, _distance_section, _pr_section, _methods_section, _realism_section,
-        _timing_section, _scenes_section,
+        _header, _radius_section, _distance_section, _pr_section, _methods_section, _surface_settings_section,
+        _realism_section, _timing_section, _scenes_section,
     )  # fmt: skip
     return "\n".join(line for section in sections for line in section(res))

@@ -11,8 +11,11 @@ output folder::
     pr.png/.pdf                precision / recall / F1 per dataset and the paper's
     gallery.png/.pdf           per-scene score heat maps with the chosen surfaces
     methods_<dataset>.png/.pdf every scoring method side by side (when the run has more than one)
+    surface_settings.png/.pdf  one home's best surface under each surface setting (appearance, ...)
+    appearance_maps.png/.pdf   that home's wall luminance, texture and usable cells
     fig3a_success.csv fig3b_distance.csv pr_scenes.csv pr_datasets.csv pr_surfaces.csv
     table1.csv scenes.csv timing.csv realism.csv methods.csv methods_success.csv fp_causes.csv
+    surface_settings.csv appearance_truth.csv object_fronts.csv
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from ..studies.run_studies import StudyResults
 from . import plots
 from .markdown import render_markdown
 from .methods import plot_methods
+from .surface_settings import plot_appearance_maps, plot_best_surfaces
 from .tables import write_csv
 
 CSV_TABLES: dict[str, str] = {
@@ -52,6 +56,24 @@ def write_report(res: StudyResults, out_dir: str | Path) -> list[Path]:
         paths.append(write_csv(res.methods.success, out / "methods_success.csv"))
         paths.append(write_csv(res.methods.fp_causes, out / "fp_causes.csv"))
         paths += plot_methods(res.methods, out)
+    settings = res.surface_settings
+    if settings is not None:
+        paths.append(write_csv(settings.changes, out / "surface_settings.csv"))
+        for name, frame in (("appearance_truth", settings.appearance), ("object_fronts", settings.objects)):
+            if not frame.empty:
+                paths.append(write_csv(frame, out / f"{name}.csv"))
+        if settings.scene is not None:
+            paths += plot_best_surfaces(settings.scene, out / "surface_settings")
+        if settings.appearance_maps:
+            sc = res.run.config.score
+            title = f"{settings.scene.dataset}/{settings.scene.scene_id}: wall appearance"
+            paths += plot_appearance_maps(
+                settings.appearance_maps,
+                out / "appearance_maps",
+                title,
+                sc.luminance_floor,
+                sc.texture_ceiling,
+            )
     paths += plots.plot_success(res.success, res.profiles, out / "fig3a_success", res.reference_success)
     paths += plots.plot_distance(res.distance, res.profiles, out / "fig3b_distance")
     paths += plots.plot_pr(res.pr_datasets, out / "pr")

@@ -22,21 +22,13 @@ import pandas as pd  # noqa: E402
 
 from ..appearance import Appearance  # noqa: E402
 from .plots import save_figure  # noqa: E402
+from .tables import markdown_table  # noqa: E402
 
 SETTING_COLOURS = {
     "paper": "tab:blue", "appearance": "tab:orange", "surface-classes": "tab:green", "eye-height": "tab:red",
 }  # fmt: skip
 CLASS_COLOURS = {"wall": "black", "door": "tab:brown", "cabinet": "tab:purple", "bookshelf": "tab:olive",
                  "dresser": "tab:pink", "refrigerator": "tab:cyan", "otherfurniture": "tab:gray"}  # fmt: skip
-
-
-def _table(frame: pd.DataFrame) -> str:
-    cols = list(frame.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, row in frame.iterrows():
-        cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in row]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
 
 
 def _success_at(success: pd.DataFrame | None, radius_m: float) -> pd.DataFrame | None:
@@ -84,7 +76,7 @@ def surface_settings_section(
     if truth is not None and not truth.empty:
         cols = ["method", "dataset", "unsuitable_pct", "best_on_unsuitable"]
         table = table.merge(truth[cols], on=["method", "dataset"], how="left")
-    text.append(_table(table))
+    text.append(markdown_table(table, list(table.columns), digits={"mean_score_m2": 3, "mean_height_m": 2}))
     if figure:
         text += ["", f"![best surfaces of one home under each setting]({figure})"]
     return "\n".join(text) + "\n"
@@ -156,3 +148,18 @@ def plot_appearance_maps(
                 fig.colorbar(im, ax=ax, fraction=0.05, pad=0.02)
     fig.suptitle(f"{title} (floor {luminance_floor}, ceiling {texture_ceiling})", fontsize=10)
     return save_figure(fig, stem)
+
+
+def object_fronts_markdown(objects: pd.DataFrame) -> list[str]:
+    """The door and furniture fronts judged against the ground truth's fronts (empty frame: nothing)."""
+    if objects is None or objects.empty:
+        return []
+    return [
+        "Door and furniture fronts against the ground truth's fronts (`synth.object_surfaces`): of the"
+        " candidate surfaces on segments that are not walls, those on a front with at most 15 % of their area"
+        " blocked (precision), and of the fronts with room for the study's image, those some candidate covers"
+        " (recall):",
+        "",
+        markdown_table(objects, list(objects.columns), digits={"precision_pct": 1, "recall_pct": 1}),
+        "",
+    ]

@@ -21,6 +21,7 @@ from .loader import GroundTruth, RunData, SceneData, load_run
 from .method_comparison import MethodComparison, compare_methods
 from .realism import realism_tables
 from .search_radius import dataset_selections, radius_scene, success_table
+from .surface_settings import SurfaceSettingsStudy, surface_settings_study
 from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
 from .timing import dataset_timing, scene_table, table1
 
@@ -58,6 +59,8 @@ class StudyResults:
     ``provenance`` columns; None when not computed."""
     methods: MethodComparison | None = None
     """Every scoring method of the run side by side (None when not computed)."""
+    surface_settings: SurfaceSettingsStudy | None = None
+    """The appearance, surface-class and viewing-height settings beside paper (None when none was scored)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds of the studies, by study."""
 
@@ -209,6 +212,9 @@ def compute_studies(
         else None
     )
     secs["methods"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    settings = surface_settings_study(run.run_dir, run.config) if methods else None
+    secs["surface_settings"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
         config_label=config_label(run),
@@ -227,5 +233,6 @@ def compute_studies(
         reference_success=reference_success,
         realism=realism_table,
         methods=comparison,
+        surface_settings=settings,
         seconds=secs,
     )

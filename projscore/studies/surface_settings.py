@@ -48,7 +48,7 @@ def best_surfaces(run_dir: str | Path, methods: Sequence[str] = SETTINGS) -> pd.
     rows = []
     for method in methods:
         for folder in _folders(run_dir, method):
-            if not folder.has("surfaces", "walls"):
+            if not folder.has("surfaces", "walls", "walls_cells"):
                 continue
             table = folder.load_surfaces()
             walls = folder.load_walls()
@@ -332,3 +332,61 @@ def object_surface_truth(
                 {"dataset": dataset, "method": method, **acc, "precision_pct": prec, "recall_pct": rec}
             )
     return pd.DataFrame(rows, columns=OBJECT_COLUMNS)
+
+
+# ------------------------------------------------------------------ the section's inputs in one call
+
+
+@dataclass(frozen=True)
+class SurfaceSettingsStudy:
+    """What the report's surface-settings section shows (every frame computed from the run's artifacts)."""
+
+    changes: pd.DataFrame
+    """:func:`choice_changes` of every scored setting against ``paper``."""
+    appearance: pd.DataFrame
+    """:func:`appearance_truth` (homes with painted walls only; may be empty)."""
+    objects: pd.DataFrame
+    """:func:`object_surface_truth` (homes whose ground truth lists door and furniture fronts)."""
+    scene: SceneSettings | None
+    """The home drawn in the figure: the one where most settings move the best surface (first on ties)."""
+    appearance_maps: list[Appearance]
+    """That home's per-wall appearance grids (from the ``appearance`` method's walls), [] without them."""
+
+
+def _figure_scene(best: pd.DataFrame, base: str = "paper") -> tuple[str, str] | None:
+    """(dataset, scene_id) whose best surface moves under the most settings (ties: first in sort order)."""
+    if best.empty:
+        return None
+    moved: dict[tuple[str, str], int] = {}
+    ref = best[best["method"] == base].set_index(["dataset", "scene_id"])
+    for key, group in best[best["method"] != base].groupby(["dataset", "scene_id"], sort=True):
+        if key not in ref.index:
+            continue
+        r = ref.loc[key]
+        moved[key] = int(
+            ((group["wall_id"] != r["wall_id"]) | ((group["score"] > 0) != (r["score"] > 0))).sum()
+        )
+    if not moved:
+        return None
+    return max(sorted(moved), key=lambda k: moved[k])
+
+
+def surface_settings_study(run_dir: str | Path, config: Config) -> SurfaceSettingsStudy | None:
+    """The section's frames for a run, None when no setting beyond ``paper`` was scored."""
+    best = best_surfaces(run_dir)
+    if best.empty or set(best["method"]) <= {"paper"}:
+        return None
+    at = _figure_scene(best)
+    scene = scene_settings(run_dir, *at) if at else None
+    maps: list[Appearance] = []
+    if at is not None:
+        folder = SceneFolder(Path(run_dir), at[0], at[1], "appearance")
+        if folder.has("walls", "walls_cells"):
+            maps = scene_appearance_maps(folder, config)
+    return SurfaceSettingsStudy(
+        changes=choice_changes(best),
+        appearance=appearance_truth(run_dir, config),
+        objects=object_surface_truth(run_dir, config),
+        scene=scene,
+        appearance_maps=maps,
+    )

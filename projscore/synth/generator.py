@@ -36,8 +36,9 @@ from .profiles import REALISM
 from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
-GENERATOR_VERSION = 2
-"""Bumped when the same seed and config make different homes (2: the realism model of profiles.py),
+GENERATOR_VERSION = 3
+"""Bumped when the same seed and config make different homes (2: the realism model of profiles.py;
+3: painted wall finishes in the scan colours and object fronts in the ground truth, same geometry),
 so that scene folders made by an older generator are made again instead of skipped as complete."""
 
 _R = 4  # decimals kept for coordinates (0.1 mm)
