@@ -1,0 +1,320 @@
+"""Ray tests of many positions at once, and which (position, wall cell) rays a map change can affect.
+
+A wall cell's visibility from a position is the outcome of the segment tests of
+:func:`projscore.visibility.visible_cells` against the obstacle scenes (Open3D's Embree scenes, built
+with Embree's robust flag, so a segment's outcome is the OR of exact per-triangle tests).  A changed
+voxel (added or removed obstacle) adds or removes only triangles inside its own closed box (the faces
+it shares with neighbours are on that box too), so a segment that misses the box, dilated by
+:data:`BOX_MARGIN_M`, keeps its outcome.  :func:`rays_through_boxes` lists, from the geometry alone,
+every in-range segment of every position that meets a box; only those are cast again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..types import WallSet
+from ..visibility import (
+    END_GAP_M,
+    SLAB_MARGIN_M,
+    ObstacleScene,
+    _occluded,
+    _raycasting_scene,
+    _segment_rays,
+    _xy_corners,
+)
+
+BOX_MARGIN_M = 1e-4
+"""Dilation of a changed voxel's box for the segment test, metres (far above float rounding)."""
+
+
+# ------------------------------------------------------------------ the obstacle scenes, part by part
+
+
+def obstacle_cells(walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) int64 every obstacle cell (B_other, then each wall's thick cells) and (n,) its owner (-1: B_other)."""
+    parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
+    owner = [np.full(parts[0].shape[0], -1, dtype=np.int64)]
+    for i, w in enumerate(walls.walls):
+        t = np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3)
+        parts.append(t)
+        owner.append(np.full(t.shape[0], i, dtype=np.int64))
+    return np.concatenate(parts), np.concatenate(owner)
+
+
+def near_keep(
+    walls: WallSet, i: int, slab_m: float, ijk: np.ndarray, owner: np.ndarray, reach_m: float
+) -> np.ndarray:
+    """(n,) bool: the cells of wall ``i``'s near scene, by the rule of
+    :func:`projscore.visibility.build_obstacle_scene` (not own, reaching into the slab strip)."""
+    w = walls.walls[i]
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    corners = _xy_corners(ijk, origin, float(walls.voxel_size))
+    p0 = np.asarray(w.p0, dtype=np.float64)
+    normal = np.asarray(w.normal, dtype=np.float64)
+    tvec = np.asarray(w.p1, dtype=np.float64) - p0
+    tvec = tvec / max(np.linalg.norm(tvec), 1e-12)
+    delta = (corners - p0) @ normal
+    u = (corners - p0) @ tvec
+    s = float(slab_m)
+    return (
+        (owner != i)
+        & (delta.min(1) <= s + SLAB_MARGIN_M)
+        & (delta.max(1) >= -s - SLAB_MARGIN_M)
+        & (u.max(1) >= -reach_m)
+        & (u.min(1) <= w.length_m + reach_m)
+    )
+
+
+def updated_scene(
+    old: ObstacleScene, walls: WallSet, changed_ijk: np.ndarray, reach_m: float
+) -> tuple[ObstacleScene, np.ndarray]:
+    """The obstacle scene of ``walls`` (same walls as ``old``'s, other cells changed by ``changed_ijk``)
+    and the walls whose near scene was rebuilt.  Equal to ``build_obstacle_scene(walls, reach_m)``: the full
+    scene from every cell, each near scene whose strip holds a changed cell from its cells, the others kept."""
+    ijk, owner = obstacle_cells(walls)
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    full = _raycasting_scene(ijk, origin, vs)
+    near = list(old.near)
+    rebuilt = []
+    changed = np.asarray(changed_ijk, dtype=np.int64).reshape(-1, 3)
+    ch_owner = np.full(changed.shape[0], -1, dtype=np.int64)
+    for i in range(len(walls.walls)):
+        if not near_keep(walls, i, old.slabs.slab_m[i], changed, ch_owner, reach_m).any():
+            continue
+        keep = near_keep(walls, i, old.slabs.slab_m[i], ijk, owner, reach_m)
+        near[i] = _raycasting_scene(ijk[keep], origin, vs) if keep.any() else None
+        rebuilt.append(i)
+    scene = ObstacleScene(full, near, old.slabs, int(ijk.shape[0]), old.threads)
+    return scene, np.array(rebuilt, dtype=np.int64)
+
+
+# ------------------------------------------------------------------ many origins
+
+
+@njit(cache=True)
+def _rays_many(origins, group, targets, owner, slabs, end_gap):
+    """:func:`projscore.visibility._segment_rays` of each target from ``origins[group[j]]`` (same floats)."""
+    n = targets.shape[0]
+    rays_out = np.zeros((n, 6), dtype=np.float32)
+    rays_in = np.zeros((n, 6), dtype=np.float32)
+    need_out = np.zeros(n, dtype=np.bool_)
+    need_in = np.zeros(n, dtype=np.bool_)
+    a = 0
+    while a < n:
+        b = a
+        while b < n and group[b] == group[a]:
+            b += 1
+        ro, no, ri, ni = _segment_rays(origins[group[a]], targets[a:b], owner[a:b], slabs, end_gap)
+        rays_out[a:b] = ro
+        rays_in[a:b] = ri
+        need_out[a:b] = no
+        need_in[a:b] = ni
+        a = b
+    return rays_out, need_out, rays_in, need_in
+
+
+def visible_many(
+    origins: np.ndarray, group: np.ndarray, targets: np.ndarray, owner: np.ndarray, scene: ObstacleScene
+) -> np.ndarray:
+    """(N,) bool: :func:`projscore.visibility.visible_cells` of target ``j`` from ``origins[group[j]]``.
+
+    ``group`` must be sorted; the rays are the same floats as the single-origin call, so are the outcomes.
+    """
+    n = targets.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    rays_out, need_out, rays_in, need_in = _rays_many(
+        np.ascontiguousarray(origins, dtype=np.float64), np.asarray(group, np.int64),
+        np.ascontiguousarray(targets, dtype=np.float64), np.asarray(owner, np.int64), scene.slabs, END_GAP_M,
+    )  # fmt: skip
+    blocked = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(need_out)
+    if idx.size:
+        blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
+    need_in &= ~blocked
+    idx = np.flatnonzero(need_in)
+    if idx.size:
+        own = owner[idx]
+        order = np.argsort(own, kind="stable")
+        idx, own = idx[order], own[order]
+        walls, first = np.unique(own, return_index=True)
+        bounds = np.append(first, own.size)
+        for i, a, b in zip(walls, bounds[:-1], bounds[1:]):
+            near = scene.near[int(i)]
+            if near is not None:
+                sel = idx[a:b]
+                blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
+    return ~blocked
+
+
+# ------------------------------------------------------------------ which rays meet changed boxes
+
+
+@njit(cache=True)
+def _seg_box(ox, oy, oz, tx, ty, tz, lo, hi):
+    """The segment o -> t meets the closed box [lo, hi] (slab method)."""
+    t0 = 0.0
+    t1 = 1.0
+    d = (tx - ox, ty - oy, tz - oz)
+    o = (ox, oy, oz)
+    for a in range(3):
+        if d[a] == 0.0:
+            if o[a] < lo[a] or o[a] > hi[a]:
+                return False
+        else:
+            ta = (lo[a] - o[a]) / d[a]
+            tb = (hi[a] - o[a]) / d[a]
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+            if t0 > t1:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _seg_rect(ox, oy, tx, ty, lo, hi):
+    """The floor-plane segment o -> t meets the rectangle [lo, hi] (x, y of 3D corners)."""
+    t0 = 0.0
+    t1 = 1.0
+    for a in range(2):
+        o = ox if a == 0 else oy
+        d = (tx - ox) if a == 0 else (ty - oy)
+        if d == 0.0:
+            if o < lo[a] or o > hi[a]:
+                return False
+        else:
+            ta = (lo[a] - o) / d
+            tb = (hi[a] - o) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+            if t0 > t1:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _rays_through(
+    xy,
+    zo,
+    cells,
+    reach_m,
+    box_lo,
+    box_hi,
+    cluster_lo,
+    cluster_hi,
+    cluster_first,
+    count_only,
+    out_p,
+    out_j,
+    out_w,
+):
+    """Count (or fill) the (position, cell, wall) triples whose segment meets a box (see :func:`rays_through_boxes`)."""
+    n = 0
+    n_walls = cells.nv.shape[0]
+    n_clusters = cluster_lo.shape[0]
+    crossed = np.zeros(n_clusters, dtype=np.bool_)
+    for p in range(xy.shape[0]):
+        px = xy[p, 0]
+        py = xy[p, 1]
+        for i in range(n_walls):
+            p0x, p0y, _tx, _ty, nx, ny = cells.line[i]
+            if (px - p0x) * nx + (py - p0y) * ny <= -1e-9:  # wrong side: never a candidate wall
+                continue
+            nv = cells.nv[i]
+            nu = cells.nu[i]
+            g0 = cells.grid_off[i]
+            r2 = (reach_m[i] + 1e-6) ** 2
+            for c in range(nu):
+                cx = cells.cell_xy[g0 + c, 0]
+                cy = cells.cell_xy[g0 + c, 1]
+                rho2 = (cx - px) ** 2 + (cy - py) ** 2
+                if rho2 > r2:
+                    continue
+                any_crossed = False
+                for q in range(n_clusters):  # the floor-plane segment must meet the cluster's rectangle
+                    crossed[q] = _seg_rect(px, py, cx, cy, cluster_lo[q], cluster_hi[q])
+                    any_crossed = any_crossed or crossed[q]
+                if not any_crossed:
+                    continue
+                for r in range(nv):
+                    j = g0 + r * nu + c
+                    if not cells.thin[j]:
+                        continue
+                    tz = cells.cell_z[j]
+                    if rho2 + (tz - zo) ** 2 > r2:
+                        continue
+                    hit = False
+                    for q in range(n_clusters):
+                        if not crossed[q] or not _seg_box(
+                            px, py, zo, cx, cy, tz, cluster_lo[q], cluster_hi[q]
+                        ):
+                            continue
+                        for b in range(cluster_first[q], cluster_first[q + 1]):
+                            if _seg_box(px, py, zo, cx, cy, tz, box_lo[b], box_hi[b]):
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        if not count_only:
+                            out_p[n] = p
+                            out_j[n] = j
+                            out_w[n] = i
+                        n += 1
+    return n
+
+
+def _clusters(ijk: np.ndarray, size: int = 8) -> list[np.ndarray]:
+    """Changed cells grouped by the coarse block (``size`` cells a side) they fall in."""
+    block = np.floor_divide(ijk, size)
+    _, inverse = np.unique(block, axis=0, return_inverse=True)
+    return [ijk[inverse.ravel() == g] for g in range(int(inverse.max()) + 1)] if len(ijk) else []
+
+
+def rays_through_boxes(
+    xy: np.ndarray,
+    optical_z: float,
+    cells,
+    reach_m: np.ndarray,
+    boxes_ijk: np.ndarray,
+    origin: np.ndarray,
+    voxel_size: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position index, flat wall cell, wall) of every segment, from a position of ``xy`` (P, 2) at
+    ``optical_z`` to a thin cell of a wall it may see (lit side, within the wall's reach), that meets the box
+    of a voxel of ``boxes_ijk`` dilated by :data:`BOX_MARGIN_M`; sorted by position.  A superset of the
+    segments the scorer tests, so every ray whose outcome a change of those voxels can alter is listed."""
+    ijk = np.asarray(boxes_ijk, dtype=np.int64).reshape(-1, 3)
+    empty = np.zeros(0, np.int64)
+    if ijk.shape[0] == 0 or xy.shape[0] == 0 or cells.nv.shape[0] == 0:
+        return empty, empty, empty
+    groups = _clusters(ijk)
+    ordered = np.concatenate(groups)
+    vs = float(voxel_size)
+    box_lo = origin + ordered * vs - BOX_MARGIN_M
+    box_hi = origin + (ordered + 1) * vs + BOX_MARGIN_M
+    first = np.concatenate([[0], np.cumsum([len(g) for g in groups])]).astype(np.int64)
+    c_lo = np.array([box_lo[a:b].min(0) for a, b in zip(first[:-1], first[1:])])
+    c_hi = np.array([box_hi[a:b].max(0) for a, b in zip(first[:-1], first[1:])])
+    args = (
+        np.ascontiguousarray(xy, np.float64),
+        float(optical_z),
+        cells,
+        np.asarray(reach_m, np.float64),
+        box_lo,
+        box_hi,
+        c_lo,
+        c_hi,
+        first,
+    )
+    n = _rays_through(*args, True, empty, empty, empty)
+    out_p, out_j, out_w = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    _rays_through(*args, False, out_p, out_j, out_w)
+    return out_p, out_j, out_w

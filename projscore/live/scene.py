@@ -1,0 +1,672 @@
+"""A live scene: the paper's scores of one map, kept equal to a full recompute while the map changes.
+
+``LiveScene(vmap, config, alpha_m)`` extracts the walls, builds the reach map and the scorer and scores
+every pose of the grid once.  ``update(changes)`` (a :class:`~.changes.CellChanges`) applies the change and
+brings every artifact up to date; ``query(near, radius, user)`` answers from the live grid (or by PSO on
+the live scorer).
+
+What is equal
+-------------
+After any sequence of updates, :meth:`LiveScene.score_grid` and :meth:`LiveScene.surfaces` equal, bit for
+bit, :func:`recompute` on the final map: ``extract_walls`` (the seeded RANSAC of Algorithm 1, run on the
+whole map), ``build_reach``, a fresh :class:`~projscore.score.PoseScorer` and ``score_grid``.  Wall
+extraction is global (each RANSAC round draws from what the earlier rounds left, so a local re-extraction of
+the touched walls cannot reproduce it bit for bit); the live scene therefore never re-extracts part of the
+walls: when a change touches a cell Algorithm 1 reads (a surface-class cell, a floor cell, or the floor
+height), it runs ``extract_walls`` on the whole new map and compares the result wall by wall; only the
+walls whose result changed are rescored.  Otherwise (furniture, clutter, ceiling: most changes) the walls
+are provably unchanged (their RANSAC reads none of those cells) and only B_other is updated, by the rule of
+``extract_walls``.  The reach map is rebuilt whole (it is cheap); positions whose reachability changed
+are rescored or cleared.
+
+Which entries are rescored (derived from geometry)
+--------------------------------------------------
+Let O be the voxels whose obstacle status changed (present and not a room-boundary cell, before vs after).
+A segment's visibility outcome can change only if it meets the box of a voxel of O
+(:mod:`.raycast`), so :func:`~.raycast.rays_through_boxes` lists, for every position, the in-range
+segments to wall cells that meet those boxes; they are cast against the old and the new obstacle scenes.
+A position's result is a function of the usable cells of its candidate walls: per wall and yaw the
+rectangle search is a canonical function of that wall's usable cells (:mod:`projscore.rectangle`: largest
+size, then factor, row, column), and the pose picks the highest score (ties: lowest wall id).  So for a
+position whose walls ``C`` had a ray change, the walls outside ``C`` keep their results, and
+
+* at a yaw whose best wall is not in ``C``, the new best is the old best merged with a search of ``C``;
+* at a yaw whose best wall is in ``C``, the search of ``C`` decides if its best beats the old best score
+  (then no unchanged wall can beat it); if not, that yaw alone is scored again in full.
+
+Positions without a changed ray keep every yaw.  When walls change, the positions where a changed wall is a
+candidate (before or after) and those with a segment through a voxel of O are scored again in full; a
+change of the wall count (ids shift), of the floor height or of a scene-wide scorer constant (the image
+size table, the near-scene reach) rescores everything.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..config import Config
+from ..errors import ProjscoreError
+from ..query import QueryResult, best_pose_grid, best_pose_pso, reachable_at
+from ..reach import build_reach
+from ..score import (
+    PoseScorer,
+    YawBest,
+    _search_walls,
+    _select_cells,
+    _surfaces_frame,
+    _wall_bounds,
+    empty_yaw_best,
+    grid_spec,
+    score_grid,
+)
+from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
+from ..visibility import build_plan_occluders
+from ..walls import _sorted_ijk, extract_walls
+from .changes import CellChanges, _keys, apply_changes
+from .raycast import rays_through_boxes, updated_scene, visible_many
+
+_BEST_FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
+
+
+def recompute(vmap: VoxelMap, config: Config, alpha_m: float) -> tuple[ScoreGrid, pd.DataFrame]:
+    """The full recompute of one map: walls, reach, a fresh scorer and the whole score grid."""
+    walls = extract_walls(vmap, config.walls, alpha_m, config.seed)
+    reach = build_reach(vmap, config.reach)
+    scorer = PoseScorer(walls, reach, config.score, config.projector)
+    return score_grid(scorer, config.score)
+
+
+@dataclass
+class UpdateReport:
+    """What one :meth:`LiveScene.update` did."""
+
+    cells: int
+    """Cells written or removed by the change."""
+    obstacle_cells: int
+    """Voxels whose obstacle status changed (|O|)."""
+    walls_extracted: bool
+    """True when the change touched a cell Algorithm 1 reads, so the walls were extracted again."""
+    walls_changed: tuple[int, ...]
+    """Ids of the walls whose result changed."""
+    full_rescore: bool
+    reason: str
+    positions: int
+    """Grid positions of the new grid."""
+    rays_tested: int
+    """Segments through a changed voxel, cast before and after."""
+    positions_changed: int
+    """Positions with some changed segment, a changed wall, or changed reachability."""
+    poses_rescored: int
+    """(position, yaw) entries scored again in full."""
+    seconds: float
+    times: dict[str, float] = field(default_factory=dict)
+
+
+class LiveScene:
+    """The walls, reach map, scorer and score grid of one changing map (see the module doc)."""
+
+    def __init__(self, vmap: VoxelMap, config: Config, alpha_m: float, score: bool = True) -> None:
+        """Build everything for ``vmap``; ``score=False`` leaves the grid unscored (PSO queries only)."""
+        self.config = config
+        self.alpha_m = float(alpha_m)
+        self.vmap = vmap
+        self.walls = extract_walls(vmap, config.walls, self.alpha_m, config.seed)
+        self.reach = build_reach(vmap, config.reach)
+        self.scorer = PoseScorer(self.walls, self.reach, config.score, config.projector)
+        k = int(config.score.angles)
+        self.yaws = 2.0 * np.pi * np.arange(k) / k
+        self.scored = False
+        if score:
+            self.score_all()
+
+    # ------------------------------------------------------------ construction
+
+    @classmethod
+    def from_map_file(cls, path: str | Path, config: Config, alpha_m: float, score: bool = True) -> LiveScene:
+        """A live scene of a ``map.npz``."""
+        from ..io.maps import load_voxel_map
+
+        return cls(load_voxel_map(Path(path)), config, alpha_m, score=score)
+
+    def _spec(self, reach: ReachMap) -> tuple[np.ndarray, tuple[int, int]]:
+        return grid_spec(reach, self.config.score.step_m)
+
+    def _positions(self, origin: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W) x and y of the grid points as :func:`projscore.score.score_grid` computes them."""
+        step = self.config.score.step_m
+        h, w = shape
+        xs = np.array([float(origin[0] + ix * step) for ix in range(w)])
+        ys = np.array([float(origin[1] + iy * step) for iy in range(h)])
+        return np.meshgrid(xs, ys)
+
+    def score_all(self) -> None:
+        """Score every grid position with the current scorer (and keep each position's visibility)."""
+        self.origin, self.shape = self._spec(self.reach)
+        self.best = _empty_best(self.shape, self.yaws.size)
+        self.xs, self.ys = self._positions(self.origin, self.shape)
+        n_bytes = _n_bytes(self.scorer)
+        self.in_range = np.zeros((*self.shape, n_bytes), dtype=np.uint8)
+        self.usable = np.zeros((*self.shape, n_bytes), dtype=np.uint8)
+        for iy in range(self.shape[0]):
+            for ix in range(self.shape[1]):
+                self._score_position(iy, ix)
+        self.scored = True
+
+    def _score_position(self, iy: int, ix: int) -> None:
+        """Score one position in full: its in-range and usable cells (kept) and its best per yaw.
+
+        The usable cells are those the scorer's :meth:`~projscore.score.PoseScorer.best_per_yaw` tests, for
+        every candidate wall (in range: the tilt and reach rule; usable: also visible; a cell the floor-plan
+        test drops is hidden, as its ray would find).  Searching every candidate wall on them gives
+        best_per_yaw's result (which only skips walls that provably score less).
+        """
+        sc = self.scorer
+        x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
+        n_cells = sc.cells.thin.shape[0]
+        in_range = np.zeros(n_cells, dtype=bool)
+        usable = np.zeros(n_cells, dtype=bool)
+        best = empty_yaw_best(self.yaws.size)
+        cand = sc.candidate_walls(x, y) if sc.reachable(x, y) else np.zeros(0, np.int64)
+        if cand.size:
+            idx_all, _t, _o = _select_cells(
+                cand, sc.cells, x, y, sc.projector, sc.cell_reach_m, sc.scene.slabs, sc.plan, False
+            )
+            in_range[idx_all] = True
+            idx, targets, owner = sc._candidate_cells(x, y, cand)
+            if idx.size:
+                usable[idx] = sc._visible(x, y, targets, owner)
+                _search_walls(cand, usable, sc.cells, x, y, sc.projector, self.yaws, sc.rule, best)
+        self.in_range[iy, ix] = np.packbits(in_range)
+        self.usable[iy, ix] = np.packbits(usable)
+        self._store(iy, ix, best)
+
+    def _store(self, iy: int, ix: int, best: YawBest, sel: np.ndarray | None = None) -> None:
+        for name in _BEST_FIELDS:
+            if sel is None:
+                self.best[name][iy, ix] = getattr(best, name)
+            else:
+                self.best[name][iy, ix, sel] = getattr(best, name)
+
+    def _yaw_best(self, iy: int, ix: int) -> YawBest:
+        return YawBest(*(self.best[name][iy, ix].copy() for name in _BEST_FIELDS))
+
+    # ------------------------------------------------------------ results
+
+    def score_grid(self) -> ScoreGrid:
+        """The live :class:`ScoreGrid` (equal to ``score_grid`` of a fresh scorer on the current map)."""
+        self._need_scores()
+        score = self.best["score"].astype(np.float32)
+        wall_id = self.best["wall"].astype(np.int16)
+        none = ~(self.best["wall"] >= 0).any(axis=2)
+        score[none] = 0.0
+        wall_id[none] = -1
+        step = float(self.config.score.step_m)
+        return ScoreGrid(origin_xy=self.origin, step_m=step, yaw_rad=self.yaws, score=score, wall_id=wall_id)
+
+    def surfaces(self) -> pd.DataFrame:
+        """The live surfaces table (the columns and row order of ``score_grid``'s)."""
+        self._need_scores()
+        records = []
+        for iy, ix in zip(*np.nonzero((self.best["wall"] >= 0).any(axis=2))):
+            best = self._yaw_best(iy, ix)
+            x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
+            surf = self.scorer.surfaces(x, y, best)
+            sel = np.flatnonzero(best.wall >= 0)
+            records.append(
+                {
+                    "ix": np.full(sel.size, ix),
+                    "iy": np.full(sel.size, iy),
+                    "k": sel,
+                    "x": np.full(sel.size, x),
+                    "y": np.full(sel.size, y),
+                    "yaw_rad": self.yaws[sel],
+                    "wall_id": best.wall[sel],
+                    "corners": surf["corners"][sel].reshape(sel.size, 12),
+                    **{
+                        name: surf[name][sel]
+                        for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")
+                    },
+                    "score": best.score[sel],
+                }
+            )
+        return _surfaces_frame(records)
+
+    def _need_scores(self) -> None:
+        if not self.scored:
+            raise ProjscoreError("live scene: the score grid was not computed (built with score=False)")
+
+    def query(
+        self,
+        near_xy: tuple[float, float],
+        radius_m: float,
+        user_xy: tuple[float, float] | None = None,
+        method: str = "grid",
+        max_evaluations: int = 1000,
+    ) -> QueryResult:
+        """The best pose within ``radius_m`` of ``near_xy``: from the live grid, or by PSO on the live scorer."""
+        cfg = self.config
+        if method == "grid":
+            return best_pose_grid(
+                self.score_grid(), self.surfaces_near(near_xy, radius_m), near_xy, radius_m, self.reach, user_xy,
+                cfg.query, cfg.projector,
+            )  # fmt: skip
+        if method == "pso":
+            return best_pose_pso(
+                self.scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
+                max_evaluations=max_evaluations, reach=self.reach,
+            )  # fmt: skip
+        raise ProjscoreError(f"live query: unknown method {method!r}; known: grid, pso")
+
+    def surfaces_near(self, near_xy: tuple[float, float], radius_m: float) -> pd.DataFrame:
+        """The surfaces rows of the positions within ``radius_m`` of ``near_xy`` (what a grid query reads)."""
+        self._need_scores()
+        inside = np.hypot(self.xs - near_xy[0], self.ys - near_xy[1]) <= radius_m + 1e-9
+        records = []
+        for iy, ix in zip(*np.nonzero(inside & (self.best["wall"] >= 0).any(axis=2))):
+            best = self._yaw_best(iy, ix)
+            x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
+            surf = self.scorer.surfaces(x, y, best)
+            sel = np.flatnonzero(best.wall >= 0)
+            records.append(
+                {
+                    "ix": np.full(sel.size, ix), "iy": np.full(sel.size, iy), "k": sel,
+                    "x": np.full(sel.size, x), "y": np.full(sel.size, y), "yaw_rad": self.yaws[sel],
+                    "wall_id": best.wall[sel], "corners": surf["corners"][sel].reshape(sel.size, 12),
+                    **{name: surf[name][sel] for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")},
+                    "score": best.score[sel],
+                }
+            )  # fmt: skip
+        return _surfaces_frame(records)
+
+    # ------------------------------------------------------------ updates
+
+    def update(self, changes: CellChanges) -> UpdateReport:
+        """Apply ``changes`` to the map and bring walls, reach, scorer and scores up to date (exact)."""
+        t_start = time.perf_counter()
+        times: dict[str, float] = {}
+        cfg = self.config
+        old_vmap, old_walls, old_reach, old_scorer = self.vmap, self.walls, self.reach, self.scorer
+        t0 = time.perf_counter()
+        new_vmap = apply_changes(old_vmap, changes, cfg.ndt)
+        touched = changes.touched_ijk()
+        old_rows, new_rows = _rows_of(old_vmap, touched), _rows_of(new_vmap, touched)
+        obstacle = _obstacle_changes(old_vmap, new_vmap, touched, old_rows, new_rows)
+        times["apply_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        extract = self._walls_read(old_vmap, new_vmap, old_rows, new_rows)
+        if extract:
+            new_walls = extract_walls(new_vmap, cfg.walls, self.alpha_m, cfg.seed)
+        else:
+            new_walls = dataclasses.replace(old_walls, other_ijk=_other_cells(new_vmap, old_walls))
+        changed_walls = _changed_walls(old_walls, new_walls)
+        times["walls_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        new_reach = build_reach(new_vmap, cfg.reach)
+        times["reach_s"] = time.perf_counter() - t0
+
+        report = UpdateReport(
+            cells=changes.n_cells, obstacle_cells=int(len(obstacle)), walls_extracted=extract,
+            walls_changed=tuple(int(i) for i in changed_walls), full_rescore=False, reason="", positions=0,
+            rays_tested=0, positions_changed=0, poses_rescored=0, seconds=0.0, times=times,
+        )  # fmt: skip
+        t0 = time.perf_counter()
+        if changed_walls.size or not _same_float(old_walls.floor_z, new_walls.floor_z):
+            new_scorer = PoseScorer(new_walls, new_reach, cfg.score, cfg.projector)
+            reason = _scene_wide_change(old_scorer, new_scorer, old_walls, new_walls)
+        else:
+            new_scorer = self._updated_scorer(new_walls, new_reach, obstacle)
+            reason = ""
+        times["scorer_s"] = time.perf_counter() - t0
+        self.vmap, self.walls, self.reach, self.scorer = new_vmap, new_walls, new_reach, new_scorer
+        if not self.scored:
+            report.seconds = time.perf_counter() - t_start
+            return report
+        t0 = time.perf_counter()
+        if reason:
+            report.full_rescore, report.reason = True, reason
+            self.score_all()
+            report.positions = report.positions_changed = int(np.prod(self.shape))
+            report.poses_rescored = report.positions * self.yaws.size
+        else:
+            self._rescore(old_scorer, old_reach, obstacle, changed_walls, report)
+        times["rescore_s"] = time.perf_counter() - t0
+        report.seconds = time.perf_counter() - t_start
+        return report
+
+    def _walls_read(self, old: VoxelMap, new: VoxelMap, old_rows: np.ndarray, new_rows: np.ndarray) -> bool:
+        """Can the change alter what Algorithm 1 returns (other than B_other)?
+
+        Yes when it touches a surface candidate cell (the RANSAC reads them) or the floor height.  Floor cells
+        are read only to orient each wall's normal (which side has more floor cells near it): a change of
+        floor cells alone keeps the walls when every wall's orientation is decided the same way by the new
+        floor cells with a margin of ``_ORIENT_MARGIN_M`` on every threshold.
+        """
+        if not _same_float(old.floor_z, new.floor_z):
+            return True
+        wc = self.config.walls
+        floor_touched = False
+        for vm, rows in ((old, old_rows), (new, new_rows)):
+            sem = vm.semantic[rows[rows >= 0]]
+            if wc.semantics:
+                surface = np.isin(sem, np.asarray(wc.surface_labels))
+            else:
+                surface = ~np.isin(sem, np.array([NYU40_FLOOR, NYU40_CEILING]))
+            if surface.any():
+                return True
+            floor_touched |= bool((sem == NYU40_FLOOR).any())
+        return floor_touched and not _orientations_hold(self.walls, new)
+
+    def _updated_scorer(self, walls: WallSet, reach: ReachMap, obstacle: np.ndarray) -> PoseScorer:
+        """The current scorer with the new B_other and reach map: equal to a fresh one (same walls)."""
+        old = self.scorer
+        new = object.__new__(PoseScorer)
+        new.__dict__.update(old.__dict__)
+        new.walls, new.reach = walls, reach
+        if len(obstacle):
+            reach_m = _scene_reach(old)
+            new.scene, _ = updated_scene(old.scene, walls, obstacle, reach_m)
+            new.plan = build_plan_occluders(walls, old.optical_z)
+        return new
+
+    def _rescore(self, old_scorer, old_reach, obstacle, changed_walls, report: UpdateReport) -> None:
+        """Rescore the entries the change can affect (see the module doc)."""
+        times = report.times
+        scorer = self.scorer
+        t0 = time.perf_counter()
+        old_origin, old_shape, old_xs, old_ys = self.origin, self.shape, self.xs, self.ys
+        origin, shape = self._spec(self.reach)
+        xs, ys = self._positions(origin, shape)
+        # Map the new grid onto the old one: a position is kept only when its coordinates are the same floats.
+        step = self.config.score.step_m
+        ox = np.rint((xs - old_origin[0]) / step).astype(np.int64)
+        oy = np.rint((ys - old_origin[1]) / step).astype(np.int64)
+        inside = (ox >= 0) & (ox < old_shape[1]) & (oy >= 0) & (oy < old_shape[0])
+        same = np.zeros(shape, dtype=bool)
+        same[inside] = (old_xs[oy[inside], ox[inside]] == xs[inside]) & (
+            old_ys[oy[inside], ox[inside]] == ys[inside]
+        )
+        was = np.zeros(shape, dtype=bool)
+        was[same] = reachable_at(old_reach, xs[same], ys[same])
+        now = reachable_at(self.reach, xs, ys)
+        kept = same & was & now
+        gone = same & was & ~now
+        full = now & ~kept  # newly reachable, or new coordinates: scored in full
+        old_best, old_in_range, old_usable = self.best, self.in_range, self.usable
+        self.origin, self.shape, self.xs, self.ys = origin, shape, xs, ys
+        self.best = _empty_best(shape, self.yaws.size)
+        n_bytes = _n_bytes(scorer)
+        self.in_range = np.zeros((*shape, n_bytes), dtype=np.uint8)
+        self.usable = np.zeros((*shape, n_bytes), dtype=np.uint8)
+        for name in _BEST_FIELDS:
+            self.best[name][kept] = old_best[name][oy[kept], ox[kept]]
+        if changed_walls.size:  # walls changed: carry the unchanged walls' cells into the new cell numbering
+            remap = _cell_remap(old_scorer, scorer, changed_walls)
+            n_new = scorer.cells.thin.shape[0]
+            for bits, old_bits in ((self.in_range, old_in_range), (self.usable, old_usable)):
+                rows = np.unpackbits(
+                    old_bits[oy[kept], ox[kept]], axis=1, count=old_scorer.cells.thin.shape[0]
+                )
+                moved = np.zeros((rows.shape[0], n_new), dtype=np.uint8)
+                moved[:, remap >= 0] = rows[:, remap[remap >= 0]]
+                bits[kept] = np.packbits(moved, axis=1)
+            for iy, ix in np.argwhere(kept):  # positions where a changed wall is a candidate, before or after
+                x, y = float(xs[iy, ix]), float(ys[iy, ix])
+                cand = np.union1d(old_scorer.candidate_walls(x, y), scorer.candidate_walls(x, y))
+                if np.isin(cand, changed_walls).any():
+                    full[iy, ix] = True
+        else:
+            self.in_range[kept] = old_in_range[oy[kept], ox[kept]]
+            self.usable[kept] = old_usable[oy[kept], ox[kept]]
+        report.positions = int(np.prod(shape))
+        times["bookkeeping_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        kept_ij = np.argwhere(kept & ~full)
+        pos = np.column_stack([xs[kept_ij[:, 0], kept_ij[:, 1]], ys[kept_ij[:, 0], kept_ij[:, 1]]])
+        cells = scorer.cells
+        p, j, w = rays_through_boxes(
+            pos, scorer.optical_z, cells, scorer.cell_reach_m, obstacle, np.asarray(self.walls.origin),
+            scorer.voxel_size,
+        )  # fmt: skip
+        # Only the segments the scorer tests matter: those to in-range cells.
+        if p.size:
+            rng_bits = self.in_range[kept_ij[p, 0], kept_ij[p, 1], j >> 3]
+            sel = ((rng_bits >> (7 - (j & 7))) & 1).astype(bool)
+            p, j, w = p[sel], j[sel], w[sel]
+        times["dependency_s"] = time.perf_counter() - t0
+        report.rays_tested = int(p.size)
+        changed: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        if p.size:
+            t0 = time.perf_counter()
+            origins = np.column_stack([pos, np.full(len(pos), scorer.optical_z)])
+            targets = np.column_stack([cells.cell_xy[j], cells.cell_z[j]])
+            after = visible_many(origins, p, targets, w, scorer.scene)
+            iy_p, ix_p = kept_ij[p, 0], kept_ij[p, 1]
+            bit = (7 - (j & 7)).astype(np.uint8)
+            before = ((self.usable[iy_p, ix_p, j >> 3] >> bit) & 1).astype(bool)
+            diff = before != after
+            # Write the new outcomes into the kept visibility bits.
+            np.bitwise_xor.at(
+                self.usable, (iy_p[diff], ix_p[diff], j[diff] >> 3), (1 << bit[diff]).astype(np.uint8)
+            )
+            times["rays_s"] = time.perf_counter() - t0
+            order = np.argsort(p[diff], kind="stable")
+            pd_, wd, jd = p[diff][order], w[diff][order], j[diff][order]
+            starts = np.flatnonzero(np.r_[True, pd_[1:] != pd_[:-1]]) if pd_.size else np.zeros(0, np.int64)
+            ends = np.r_[starts[1:], pd_.size]
+            for a, b in zip(starts, ends):
+                changed[int(pd_[a])] = (wd[a:b], jd[a:b])
+        t0 = time.perf_counter()
+        rescored = 0
+        for iy, ix in np.argwhere(full):
+            self._score_position(iy, ix)
+            rescored += self.yaws.size
+        for q, (walls, flat) in changed.items():
+            iy, ix = kept_ij[q]
+            rescored += self._merge(iy, ix, walls, flat)
+        times["search_s"] = time.perf_counter() - t0
+        report.positions_changed = int(full.sum() + len(changed) + gone.sum())
+        report.poses_rescored = rescored
+
+    def _merge(self, iy: int, ix: int, ray_wall: np.ndarray, ray_cell: np.ndarray) -> int:
+        """New result at one position where the rays to cells ``ray_cell`` (of walls ``ray_wall``) changed.
+
+        Returns the yaws scored in full.  Wall ``i``'s result at yaw ``k`` reads only the usable cells in the
+        columns of its yaw window (:func:`projscore.score._wall_bounds`; taken on the crop of all its thin
+        cells, which holds the window of every crop of usable cells), so a (wall, yaw) whose window holds no
+        changed column keeps its result.
+        """
+        scorer = self.scorer
+        cells = scorer.cells
+        x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
+        cand = np.intersect1d(np.unique(ray_wall), scorer.candidate_walls(x, y))
+        if cand.size == 0:
+            return 0
+        k = self.yaws.size
+        touched = np.zeros((cand.size, k), dtype=bool)  # (wall, yaw) results that may have changed
+        win_lo, win_hi, fub = np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k)
+        for a, i in enumerate(cand):
+            col = (ray_cell[ray_wall == i] - cells.grid_off[i]) % cells.nu[i]
+            _r_lo, _r_hi, c_lo, _c_hi = _wall_bounds(
+                i,
+                cells.thin,
+                cells,
+                x,
+                y,
+                scorer.projector,
+                self.yaws,
+                scorer.rule.focus,
+                win_lo,
+                win_hi,
+                fub,
+            )
+            lo, hi = win_lo + c_lo, win_hi + c_lo
+            touched[a] = ((col[None, :] >= lo[:, None]) & (col[None, :] <= hi[:, None])).any(axis=1)
+        yaw_sel = np.flatnonzero(touched.any(axis=0))
+        if yaw_sel.size == 0:
+            return 0
+        keep = touched[:, yaw_sel].any(axis=1)
+        cand, touched = cand[keep], touched[keep][:, yaw_sel]
+        old = self._yaw_best(iy, ix)
+        old_sub = YawBest(*(getattr(old, name)[yaw_sel] for name in _BEST_FIELDS))
+        # Yaws whose best wall may have changed its result: there the changed walls must beat the old best.
+        hit = np.zeros(yaw_sel.size, dtype=bool)
+        for a, i in enumerate(cand):
+            hit |= (old_sub.wall == i) & touched[a]
+        new = YawBest(*(getattr(old_sub, name).copy() for name in _BEST_FIELDS))
+        empty = empty_yaw_best(yaw_sel.size)
+        for name in _BEST_FIELDS:
+            getattr(new, name)[hit] = getattr(empty, name)[hit]
+        usable = np.unpackbits(self.usable[iy, ix], count=cells.thin.shape[0]).astype(bool)
+        _search_walls(cand, usable, cells, x, y, scorer.projector, self.yaws[yaw_sel], scorer.rule, new)
+        wins = (new.score > old_sub.score) | (
+            (new.score == old_sub.score) & (new.wall >= 0) & (new.wall <= old_sub.wall)
+        )
+        redo = hit & ~wins
+        if redo.any():  # those yaws over every candidate wall (the other walls' cells are kept too)
+            every = scorer.candidate_walls(x, y)
+            sub = empty_yaw_best(int(redo.sum()))
+            _search_walls(
+                every, usable, cells, x, y, scorer.projector, self.yaws[yaw_sel[redo]], scorer.rule, sub
+            )
+            for name in _BEST_FIELDS:
+                getattr(new, name)[redo] = getattr(sub, name)
+        self._store(iy, ix, new, yaw_sel)
+        return int(redo.sum())
+
+
+# ---------------------------------------------------------------- helpers
+
+
+def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> np.ndarray:
+    """(C_new,) the old flat index of each new wall cell of an unchanged wall (-1: a changed wall's cell)."""
+    out = np.full(new.cells.thin.shape[0], -1, dtype=np.int64)
+    for i in range(len(new.grids)):
+        if i in set(changed_walls.tolist()):
+            continue
+        a, b = new.cells.grid_off[i], new.cells.grid_off[i + 1]
+        out[a:b] = np.arange(old.cells.grid_off[i], old.cells.grid_off[i] + (b - a))
+    return out
+
+
+_ORIENT_MARGIN_M = 1e-6
+"""Margin on the orientation thresholds of :func:`_orientations_hold`, metres (far above float rounding)."""
+
+
+def _orientations_hold(walls: WallSet, vmap: VoxelMap) -> bool:
+    """Does every wall's normal still point to the side with more floor cells of ``vmap`` (``walls._orient``,
+    evaluated on the oriented wall, where it must give +1), with every floor cell's side and band membership
+    decided beyond the margin?"""
+    floor_xy = vmap.mean[vmap.semantic == NYU40_FLOOR, :2].astype(np.float64)
+    e = _ORIENT_MARGIN_M
+    for w in walls.walls:
+        n = np.asarray(w.normal, dtype=np.float64)
+        d = np.array([n[1], -n[0]])
+        offset = float(n @ np.asarray(w.p0))
+        u_lo, u_hi = sorted((float(np.asarray(w.p0) @ d), float(np.asarray(w.p1) @ d)))
+        s = floor_xy @ n - offset
+        u = floor_xy @ d
+        maybe = (u >= u_lo - e) & (u <= u_hi + e) & (np.abs(s) <= 1.0 + e)
+        sure = (u >= u_lo + e) & (u <= u_hi - e) & (np.abs(s) <= 1.0 - e)
+        pos_min = int(np.count_nonzero(sure & (s > e)))
+        neg_max = int(np.count_nonzero(maybe & (s > -e) & (s < e))) + int(np.count_nonzero(maybe & (s <= -e)))
+        if pos_min <= neg_max:  # not surely decided towards the normal (ties fall back to the centroid)
+            return False
+    return True
+
+
+def _n_bytes(scorer: PoseScorer) -> int:
+    return (int(scorer.cells.thin.shape[0]) + 7) // 8
+
+
+def _empty_best(shape: tuple[int, int], n_yaw: int) -> dict[str, np.ndarray]:
+    """Per-position :class:`YawBest` arrays (H, W, K) where nothing scores."""
+    out = {}
+    for name in _BEST_FIELDS:
+        real = name in ("factor", "score")
+        out[name] = np.full((*shape, n_yaw), 0 if real else -1, dtype=np.float64 if real else np.int64)
+    return out
+
+
+def _same_float(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def _rows_of(vmap: VoxelMap, ijk: np.ndarray) -> np.ndarray:
+    """Row of each cell of ``ijk`` in ``vmap`` (-1: absent)."""
+    keys = _keys(vmap.ijk)
+    q = _keys(ijk)
+    pos = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
+    found = (keys[pos] == q) if len(keys) else np.zeros(len(q), dtype=bool)
+    return np.where(found, pos, -1)
+
+
+def _boundary(vmap: VoxelMap, rows: np.ndarray) -> np.ndarray:
+    """Room-boundary cells of ``extract_walls`` (ceiling; floor at floor height): never obstacles."""
+    sem = vmap.semantic[rows]
+    out = sem == NYU40_CEILING
+    if np.isfinite(vmap.floor_z):
+        out |= (sem == NYU40_FLOOR) & (np.abs(vmap.mean[rows, 2] - vmap.floor_z) <= float(vmap.voxel_size))
+    return out
+
+
+def _obstacle_changes(old: VoxelMap, new: VoxelMap, touched: np.ndarray, old_rows, new_rows) -> np.ndarray:
+    """(n, 3) the touched voxels that are an obstacle box (present, not boundary) before xor after."""
+    was = old_rows >= 0
+    was[was] = ~_boundary(old, old_rows[was])
+    now = new_rows >= 0
+    now[now] = ~_boundary(new, new_rows[now])
+    return touched[was != now]
+
+
+def _other_cells(vmap: VoxelMap, walls: WallSet) -> np.ndarray:
+    """B_other of ``vmap`` for unchanged walls, by the rule of ``extract_walls`` (not thick, not boundary)."""
+    thick = [np.asarray(w.thick_ijk).reshape(-1, 3) for w in walls.walls]
+    in_thick = np.isin(_keys(vmap.ijk), _keys(np.concatenate(thick + [np.zeros((0, 3), np.int32)])))
+    other = ~in_thick & ~_boundary(vmap, np.arange(len(vmap)))
+    return _sorted_ijk(vmap.ijk[other])
+
+
+def _changed_walls(old: WallSet, new: WallSet) -> np.ndarray:
+    """Ids of the walls that differ in anything the scorer reads (all ids when the count differs)."""
+    n = max(len(old.walls), len(new.walls))
+    if len(old.walls) != len(new.walls):
+        return np.arange(n, dtype=np.int64)
+    out = []
+    for i, (a, b) in enumerate(zip(old.walls, new.walls)):
+        same = all(
+            np.array_equal(getattr(a, f), getattr(b, f))
+            for f in ("p0", "p1", "normal", "thin_ijk", "thick_ijk")
+        )
+        same = same and (a.z_min, a.z_max, a.rms_m, a.inliers) == (b.z_min, b.z_max, b.rms_m, b.inliers)
+        if not same:
+            out.append(i)
+    return np.array(out, dtype=np.int64)
+
+
+def _scene_reach(scorer: PoseScorer) -> float:
+    """The ``reach_m`` a PoseScorer passes to ``build_obstacle_scene``."""
+    if scorer.autofocus:
+        return math.inf
+    return float(scorer.cell_reach_m.max()) if scorer.cell_reach_m.size else 0.0
+
+
+def _scene_wide_change(old: PoseScorer, new: PoseScorer, old_walls: WallSet, new_walls: WallSet) -> str:
+    """Why every pose must be scored again ('' when the per-wall rescoring holds)."""
+    if len(old_walls.walls) != len(new_walls.walls):
+        return f"wall count {len(old_walls.walls)} -> {len(new_walls.walls)} (ids shift)"
+    if old.optical_z != new.optical_z:
+        return "floor height changed"
+    if _scene_reach(old) != _scene_reach(new):
+        return "near-scene reach changed"
+    if any(not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)):
+        return "image size table changed"
+    return ""
