@@ -11,6 +11,8 @@ every in-range segment of every position that meets a box; only those are cast a
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -154,31 +156,8 @@ def visible_many(
 
 
 @njit(cache=True)
-def _seg_box(ox, oy, oz, tx, ty, tz, lo, hi):
-    """The segment o -> t meets the closed box [lo, hi] (slab method)."""
-    t0 = 0.0
-    t1 = 1.0
-    d = (tx - ox, ty - oy, tz - oz)
-    o = (ox, oy, oz)
-    for a in range(3):
-        if d[a] == 0.0:
-            if o[a] < lo[a] or o[a] > hi[a]:
-                return False
-        else:
-            ta = (lo[a] - o[a]) / d[a]
-            tb = (hi[a] - o[a]) / d[a]
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
-            if t0 > t1:
-                return False
-    return True
-
-
-@njit(cache=True)
-def _seg_rect(ox, oy, tx, ty, lo, hi):
-    """The floor-plane segment o -> t meets the rectangle [lo, hi] (x, y of 3D corners)."""
+def _clip_rect(ox, oy, tx, ty, lo, hi):
+    """Parameters ``[t0, t1]`` of the floor-plane segment o -> t inside the rectangle [lo, hi] (t0 > t1: none)."""
     t0 = 0.0
     t1 = 1.0
     for a in range(2):
@@ -186,7 +165,7 @@ def _seg_rect(ox, oy, tx, ty, lo, hi):
         d = (tx - ox) if a == 0 else (ty - oy)
         if d == 0.0:
             if o < lo[a] or o > hi[a]:
-                return False
+                return 1.0, 0.0
         else:
             ta = (lo[a] - o) / d
             tb = (hi[a] - o) / d
@@ -194,32 +173,51 @@ def _seg_rect(ox, oy, tx, ty, lo, hi):
                 ta, tb = tb, ta
             t0 = max(t0, ta)
             t1 = min(t1, tb)
-            if t0 > t1:
-                return False
-    return True
+    return t0, t1
+
+
+@njit(cache=True)
+def _target_heights(t0, t1, zo, zlo, zhi):
+    """Heights ``[z_min, z_max]`` of the targets on a vertical line whose segment from height ``zo`` meets the
+    box ``[zlo, zhi]`` while its floor-plane path is inside the box's rectangle (``t in [t0, t1]``)."""
+    if t1 <= 0.0:  # only the start point is over the footprint
+        return (-np.inf, np.inf) if zlo <= zo <= zhi else (np.inf, -np.inf)
+    if zlo < zo:
+        lo = -np.inf if t0 <= 0.0 else zo + (zlo - zo) / t0
+    else:
+        lo = zo + (zlo - zo) / t1
+    if zhi > zo:
+        hi = np.inf if t0 <= 0.0 else zo + (zhi - zo) / t0
+    else:
+        hi = zo + (zhi - zo) / t1
+    return lo, hi
 
 
 @njit(cache=True)
 def _rays_through(
-    xy,
-    zo,
-    cells,
-    reach_m,
-    box_lo,
-    box_hi,
-    cluster_lo,
-    cluster_hi,
-    cluster_first,
-    count_only,
-    out_p,
-    out_j,
-    out_w,
+    xy, zo, cells, reach_m, box_lo, box_hi, cluster_lo, cluster_hi, cluster_first, out_p, out_j, out_w
 ):
-    """Count (or fill) the (position, cell, wall) triples whose segment meets a box (see :func:`rays_through_boxes`)."""
+    """Fill (as far as they go) and count the (position, cell, wall) triples whose segment meets a box
+    (see :func:`rays_through_boxes`).
+
+    Per wall column the targets are on a vertical line; the targets whose segment meets a box are those
+    with a height in an interval (:func:`_target_heights`), so each column costs one interval per box
+    whose rectangle its floor-plane segment crosses.
+    """
     n = 0
     n_walls = cells.nv.shape[0]
     n_clusters = cluster_lo.shape[0]
-    crossed = np.zeros(n_clusters, dtype=np.bool_)
+    all_lo = cluster_lo[0].copy()
+    all_hi = cluster_hi[0].copy()
+    for q in range(n_clusters):
+        for a in range(3):
+            all_lo[a] = min(all_lo[a], cluster_lo[q, a])
+            all_hi[a] = max(all_hi[a], cluster_hi[q, a])
+    max_rows = 0
+    for i in range(n_walls):
+        max_rows = max(max_rows, cells.nv[i])
+    hit_row = np.zeros(max_rows + 1, dtype=np.bool_)
+    eps = 1e-9
     for p in range(xy.shape[0]):
         px = xy[p, 0]
         py = xy[p, 1]
@@ -230,48 +228,59 @@ def _rays_through(
             nv = cells.nv[i]
             nu = cells.nu[i]
             g0 = cells.grid_off[i]
+            r0 = cells.row_off[i]
             r2 = (reach_m[i] + 1e-6) ** 2
+            z_first = cells.row_z[r0]
+            vs = (cells.row_z[r0 + nv - 1] - z_first) / (nv - 1) if nv > 1 else 1.0
             for c in range(nu):
                 cx = cells.cell_xy[g0 + c, 0]
                 cy = cells.cell_xy[g0 + c, 1]
                 rho2 = (cx - px) ** 2 + (cy - py) ** 2
                 if rho2 > r2:
                     continue
-                any_crossed = False
-                for q in range(n_clusters):  # the floor-plane segment must meet the cluster's rectangle
-                    crossed[q] = _seg_rect(px, py, cx, cy, cluster_lo[q], cluster_hi[q])
-                    any_crossed = any_crossed or crossed[q]
-                if not any_crossed:
+                t0, t1 = _clip_rect(px, py, cx, cy, all_lo, all_hi)
+                if t0 > t1:
+                    continue
+                any_row = False
+                for r in range(nv):
+                    hit_row[r] = False
+                for q in range(n_clusters):
+                    t0, t1 = _clip_rect(px, py, cx, cy, cluster_lo[q], cluster_hi[q])
+                    if t0 > t1:
+                        continue
+                    zl, zh = _target_heights(t0, t1, zo, cluster_lo[q, 2], cluster_hi[q, 2])
+                    if zh < z_first - eps or zl > cells.row_z[r0 + nv - 1] + eps:
+                        continue
+                    for b in range(cluster_first[q], cluster_first[q + 1]):
+                        t0, t1 = _clip_rect(px, py, cx, cy, box_lo[b], box_hi[b])
+                        if t0 > t1:
+                            continue
+                        zl, zh = _target_heights(t0, t1, zo, box_lo[b, 2], box_hi[b, 2])
+                        # Rows are one voxel apart: the rows in [zl, zh], with one row of slack each side.
+                        ra = 0 if zl == -np.inf else max(0, int(math.floor((zl - z_first) / vs)))
+                        rb = nv - 1 if zh == np.inf else min(nv - 1, int(math.ceil((zh - z_first) / vs)))
+                        for r in range(ra, rb + 1):
+                            z = cells.row_z[r0 + r]
+                            if z >= zl - eps and z <= zh + eps:
+                                hit_row[r] = True
+                                any_row = True
+                if not any_row:
                     continue
                 for r in range(nv):
+                    if not hit_row[r]:
+                        continue
                     j = g0 + r * nu + c
-                    if not cells.thin[j]:
+                    if not cells.thin[j] or rho2 + (cells.cell_z[j] - zo) ** 2 > r2:
                         continue
-                    tz = cells.cell_z[j]
-                    if rho2 + (tz - zo) ** 2 > r2:
-                        continue
-                    hit = False
-                    for q in range(n_clusters):
-                        if not crossed[q] or not _seg_box(
-                            px, py, zo, cx, cy, tz, cluster_lo[q], cluster_hi[q]
-                        ):
-                            continue
-                        for b in range(cluster_first[q], cluster_first[q + 1]):
-                            if _seg_box(px, py, zo, cx, cy, tz, box_lo[b], box_hi[b]):
-                                hit = True
-                                break
-                        if hit:
-                            break
-                    if hit:
-                        if not count_only:
-                            out_p[n] = p
-                            out_j[n] = j
-                            out_w[n] = i
-                        n += 1
+                    if n < out_p.shape[0]:
+                        out_p[n] = p
+                        out_j[n] = j
+                        out_w[n] = i
+                    n += 1
     return n
 
 
-def _clusters(ijk: np.ndarray, size: int = 8) -> list[np.ndarray]:
+def _clusters(ijk: np.ndarray, size: int = 4) -> list[np.ndarray]:
     """Changed cells grouped by the coarse block (``size`` cells a side) they fall in."""
     block = np.floor_divide(ijk, size)
     _, inverse = np.unique(block, axis=0, return_inverse=True)
@@ -314,7 +323,10 @@ def rays_through_boxes(
         c_hi,
         first,
     )
-    n = _rays_through(*args, True, empty, empty, empty)
-    out_p, out_j, out_w = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
-    _rays_through(*args, False, out_p, out_j, out_w)
-    return out_p, out_j, out_w
+    cap = 1 << 18
+    while True:
+        out_p, out_j, out_w = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
+        n = _rays_through(*args, out_p, out_j, out_w)
+        if n <= cap:
+            return out_p[:n], out_j[:n], out_w[:n]
+        cap = n
