@@ -241,7 +241,9 @@ def edit_sequences(draw):
 
 
 @settings(
-    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+    max_examples=int(os.environ.get("PROJSCORE_LIVE_EXAMPLES", "6")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(edit_sequences())
 def test_random_edit_sequences_equal_recompute(edits) -> None:
