@@ -99,7 +99,7 @@ def test_box_shell_cells() -> None:
 # ---------------------------------------------------------------- the geometry of the dependency
 
 
-def test_rays_through_boxes_equals_brute_force() -> None:
+def test_rays_through_boxes_holds_every_segment_through_a_box() -> None:
     cfg = small_config()
     vmap = base_map()
     walls = extract_walls(vmap, cfg.walls, ALPHA, cfg.seed)
@@ -131,7 +131,8 @@ def test_rays_through_boxes_equals_brute_force() -> None:
             hit = (np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)).any(axis=1)
             want |= {(q, int(v)) for v in jj[hit]}
     assert len(want) > 100
-    assert got == want
+    assert want <= got  # every segment through a changed voxel is listed ...
+    assert len(got) <= 1.2 * len(want)  # ... and few others (block boxes of a box's shell are nearly full)
 
 
 def test_updated_scene_rays_equal_a_fresh_scene() -> None:
@@ -262,3 +263,25 @@ def test_query_grid_answers_from_the_live_grid() -> None:
     inside = np.hypot(xs - 2.2, ys - 1.8) <= 1.5 + 1e-9
     assert res.found and res.score == pytest.approx(float(grid.score[inside].max()))
     assert res.corners is not None and res.wall_id >= 0
+
+
+def test_plan_kept_only_when_a_fresh_build_is_the_same() -> None:
+    from projscore.live.raycast import plan_may_change
+    from projscore.visibility import build_plan_occluders
+
+    cfg = small_config()
+    vmap = base_map()
+    walls = extract_walls(vmap, cfg.walls, ALPHA, cfg.seed)
+    z = float(vmap.floor_z) + cfg.projector.height_m
+    plan = build_plan_occluders(walls, z)
+    for top, expect_change in ((0.9, False), (1.6, True)):
+        change = box_shell(vmap.origin, 0.1, (2.0, 1.2, 0.0), (2.6, 1.8, top), 3)
+        new_map = apply_changes(vmap, change)
+        new_walls = dataclasses.replace(
+            walls, other_ijk=extract_walls(new_map, cfg.walls, ALPHA, cfg.seed).other_ijk
+        )
+        fresh = build_plan_occluders(new_walls, z)
+        may = plan_may_change(plan, new_walls, change.set_ijk)
+        assert may == expect_change
+        same = np.array_equal(fresh.lo_z, plan.lo_z) and np.array_equal(fresh.hi_z, plan.hi_z)
+        assert same != may

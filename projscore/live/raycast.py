@@ -29,6 +29,8 @@ from ..visibility import (
 
 BOX_MARGIN_M = 1e-4
 """Dilation of a changed voxel's box for the segment test, metres (far above float rounding)."""
+BLOCK_CELLS = 4
+"""Changed voxels are grouped in blocks of this many cells a side for the segment test."""
 
 
 # ------------------------------------------------------------------ the obstacle scenes, part by part
@@ -194,11 +196,9 @@ def _target_heights(t0, t1, zo, zlo, zhi):
 
 
 @njit(cache=True)
-def _rays_through(
-    xy, zo, cells, reach_m, box_lo, box_hi, cluster_lo, cluster_hi, cluster_first, out_p, out_j, out_w
-):
+def _rays_through(xy, zo, cells, reach_m, cluster_lo, cluster_hi, out_p, out_j, out_w):
     """Fill (as far as they go) and count the (position, cell, wall) triples whose segment meets a box
-    (see :func:`rays_through_boxes`).
+    ``[cluster_lo[q], cluster_hi[q]]`` (see :func:`rays_through_boxes`).
 
     Per wall column the targets are on a vertical line; the targets whose segment meets a box are those
     with a height in an interval (:func:`_target_heights`), so each column costs one interval per box
@@ -251,19 +251,14 @@ def _rays_through(
                     zl, zh = _target_heights(t0, t1, zo, cluster_lo[q, 2], cluster_hi[q, 2])
                     if zh < z_first - eps or zl > cells.row_z[r0 + nv - 1] + eps:
                         continue
-                    for b in range(cluster_first[q], cluster_first[q + 1]):
-                        t0, t1 = _clip_rect(px, py, cx, cy, box_lo[b], box_hi[b])
-                        if t0 > t1:
-                            continue
-                        zl, zh = _target_heights(t0, t1, zo, box_lo[b, 2], box_hi[b, 2])
-                        # Rows are one voxel apart: the rows in [zl, zh], with one row of slack each side.
-                        ra = 0 if zl == -np.inf else max(0, int(math.floor((zl - z_first) / vs)))
-                        rb = nv - 1 if zh == np.inf else min(nv - 1, int(math.ceil((zh - z_first) / vs)))
-                        for r in range(ra, rb + 1):
-                            z = cells.row_z[r0 + r]
-                            if z >= zl - eps and z <= zh + eps:
-                                hit_row[r] = True
-                                any_row = True
+                    # Rows are one voxel apart: the rows in [zl, zh], with one row of slack each side.
+                    ra = 0 if zl == -np.inf else max(0, int(math.floor((zl - z_first) / vs)))
+                    rb = nv - 1 if zh == np.inf else min(nv - 1, int(math.ceil((zh - z_first) / vs)))
+                    for r in range(ra, rb + 1):
+                        z = cells.row_z[r0 + r]
+                        if z >= zl - eps and z <= zh + eps:
+                            hit_row[r] = True
+                            any_row = True
                 if not any_row:
                     continue
                 for r in range(nv):
@@ -280,7 +275,7 @@ def _rays_through(
     return n
 
 
-def _clusters(ijk: np.ndarray, size: int = 4) -> list[np.ndarray]:
+def _clusters(ijk: np.ndarray, size: int) -> list[np.ndarray]:
     """Changed cells grouped by the coarse block (``size`` cells a side) they fall in."""
     block = np.floor_divide(ijk, size)
     _, inverse = np.unique(block, axis=0, return_inverse=True)
@@ -296,32 +291,28 @@ def rays_through_boxes(
     origin: np.ndarray,
     voxel_size: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(position index, flat wall cell, wall) of every segment, from a position of ``xy`` (P, 2) at
-    ``optical_z`` to a thin cell of a wall it may see (lit side, within the wall's reach), that meets the box
-    of a voxel of ``boxes_ijk`` dilated by :data:`BOX_MARGIN_M`; sorted by position.  A superset of the
-    segments the scorer tests, so every ray whose outcome a change of those voxels can alter is listed."""
+    """(position index, flat wall cell, wall) of segments from a position of ``xy`` (P, 2) at ``optical_z``
+    to a thin cell of a wall it may see (lit side, within the wall's reach), sorted by position: every
+    segment that meets the box of a voxel of ``boxes_ijk`` dilated by :data:`BOX_MARGIN_M`, and maybe a few
+    more.  The voxels are grouped in blocks of ``BLOCK_CELLS`` a side and a segment is listed when it meets
+    the (dilated) bounding box of a block's changed voxels, which holds each of them: a superset, found
+    with one interval of target heights per block and wall column.  Every ray whose outcome a change of
+    those voxels can alter is listed."""
     ijk = np.asarray(boxes_ijk, dtype=np.int64).reshape(-1, 3)
     empty = np.zeros(0, np.int64)
     if ijk.shape[0] == 0 or xy.shape[0] == 0 or cells.nv.shape[0] == 0:
         return empty, empty, empty
-    groups = _clusters(ijk)
-    ordered = np.concatenate(groups)
     vs = float(voxel_size)
-    box_lo = origin + ordered * vs - BOX_MARGIN_M
-    box_hi = origin + (ordered + 1) * vs + BOX_MARGIN_M
-    first = np.concatenate([[0], np.cumsum([len(g) for g in groups])]).astype(np.int64)
-    c_lo = np.array([box_lo[a:b].min(0) for a, b in zip(first[:-1], first[1:])])
-    c_hi = np.array([box_hi[a:b].max(0) for a, b in zip(first[:-1], first[1:])])
+    groups = _clusters(ijk, BLOCK_CELLS)
+    c_lo = np.array([origin + g.min(0) * vs - BOX_MARGIN_M for g in groups])
+    c_hi = np.array([origin + (g.max(0) + 1) * vs + BOX_MARGIN_M for g in groups])
     args = (
         np.ascontiguousarray(xy, np.float64),
         float(optical_z),
         cells,
         np.asarray(reach_m, np.float64),
-        box_lo,
-        box_hi,
         c_lo,
         c_hi,
-        first,
     )
     cap = 1 << 18
     while True:
@@ -330,3 +321,28 @@ def rays_through_boxes(
         if n <= cap:
             return out_p[:n], out_j[:n], out_w[:n]
         cap = n
+
+
+def plan_may_change(plan, walls: WallSet, changed_ijk: np.ndarray) -> bool:
+    """Can ``build_plan_occluders(walls, plan.z_m)`` differ from ``plan`` (built before ``changed_ijk``
+    changed)?  Only a column holding a changed voxel can change, and only if it holds an obstacle voxel at
+    the optical centre's layer (a run through that height) before or after, or the raster's extent changes."""
+    changed = np.asarray(changed_ijk, dtype=np.int64).reshape(-1, 3)
+    if changed.shape[0] == 0:
+        return False
+    ijk, _owner = obstacle_cells(walls)
+    if ijk.shape[0] == 0 or plan.lo_z.size == 0:
+        return True
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    lo_ij = ijk[:, :2].min(0)
+    shape = tuple((ijk[:, :2].max(0) - lo_ij + 1).tolist())
+    if shape != plan.lo_z.shape or not np.array_equal(origin[:2] + lo_ij * vs, plan.origin_xy):
+        return True
+    k0 = math.floor((float(plan.z_m) - origin[2]) / vs)
+    if (changed[:, 2] == k0).any():
+        return True
+    at_k0 = ijk[ijk[:, 2] == k0, :2]
+    cols = np.unique(changed[:, :2], axis=0)
+    key = lambda a: (a[:, 0] << 21) ^ (a[:, 1] + (1 << 20))  # noqa: E731
+    return bool(np.isin(key(cols), key(at_k0)).any())

@@ -70,7 +70,8 @@ from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, W
 from ..visibility import build_plan_occluders
 from ..walls import _sorted_ijk, extract_walls
 from .changes import CellChanges, _keys, apply_changes
-from .raycast import rays_through_boxes, updated_scene, visible_many
+from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
+from .single_pose import FastPoseScorer
 
 _BEST_FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
 
@@ -259,7 +260,7 @@ class LiveScene:
             )  # fmt: skip
         if method == "pso":
             return best_pose_pso(
-                self.scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
+                FastPoseScorer(self.scorer), near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
                 max_evaluations=max_evaluations, reach=self.reach,
             )  # fmt: skip
         raise ProjscoreError(f"live query: unknown method {method!r}; known: grid, pso")
@@ -373,7 +374,8 @@ class LiveScene:
         if len(obstacle):
             reach_m = _scene_reach(old)
             new.scene, _ = updated_scene(old.scene, walls, obstacle, reach_m)
-            new.plan = build_plan_occluders(walls, old.optical_z)
+            if plan_may_change(old.plan, walls, obstacle):
+                new.plan = build_plan_occluders(walls, old.optical_z)
         return new
 
     def _rescore(self, old_scorer, old_reach, obstacle, changed_walls, report: UpdateReport) -> None:
