@@ -10,7 +10,8 @@ scored at 0.2 m and 36 yaws with the default config.  Measured in one run, side 
   ``best_pose_pso`` with 1000 evaluations in process, on the live scene's scorer;
 * update time vs change size (cubes of 0.5, 1.0 and 1.5 m) and home size (about 50, 90 and 200 m^2).
 
-    PYTHONPATH=. .venv/bin/python benchmarks/bench_live.py [--json OUT] [--quick]
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_live.py [--json OUT | --out DIR] [--quick]
+    (or ``projscore bench --only live``, one thread)
 
 ``--quick`` runs the 90 m^2 home only.
 """
@@ -147,7 +148,9 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
         change = _cube(live, spot, edge)
         rep = live.update(change)
         sizes[f"{edge:g} m"] = {"cells": rep.cells, "seconds": rep.seconds, "positions_changed": rep.positions_changed,
-                                "poses_rescored": rep.poses_rescored, "full_rescore": rep.full_rescore, "times": rep.times}  # fmt: skip
+                                "poses_rescored": rep.poses_rescored, "walls_extracted": rep.walls_extracted,
+                                "walls_changed": list(rep.walls_changed), "full_rescore": rep.full_rescore,
+                                "times": rep.times}  # fmt: skip
         if edge == 1.0 and full_report:
             out["add_obstacle_exact"] = _exact(live, cfg, alpha)
             out["add_obstacle"] = sizes[f"{edge:g} m"]
@@ -216,6 +219,7 @@ def format_result(result: dict) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=None, help="Folder for bench_live.json.")
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     cfg = Config()
@@ -224,6 +228,9 @@ def main() -> None:
     result["homes"].sort(key=lambda h: h["reachable_m2"])
     text = format_result(result)
     print(text)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        args.json = args.out / "bench_live.json"
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2, default=float))
 

@@ -172,6 +172,9 @@ def test_add_move_remove_a_box_equals_recompute() -> None:
     box = box_shell(vmap.origin, 0.1, (1.9, 1.2, 0.0), (2.9, 2.2, 1.0), 3, 50)
     report = live.update(box)
     assert not report.full_rescore and report.rays_tested > 0 and report.obstacle_cells == len(box.set_ijk)
+    assert (
+        not report.walls_extracted
+    )  # its bottom cells replace floor cells, but no wall's orientation can flip
     assert 0 < report.positions_changed < report.positions
     assert_same_as_recompute(live)
     live.update(moved(box, (-6, 3, 0)))

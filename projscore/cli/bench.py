@@ -25,6 +25,7 @@ BENCHMARKS: dict[str, tuple[str, bool]] = {
     "query": ("bench_query.py", False),
     "batch": ("bench_batch.py", False),
     "throughput": ("bench_suite_throughput.py", True),
+    "live": ("bench_live.py", True),
 }
 """name -> (script, whether it takes ``--out DIR``)."""
 

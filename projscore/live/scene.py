@@ -363,7 +363,7 @@ class LiveScene:
             if surface.any():
                 return True
             floor_touched |= bool((sem == NYU40_FLOOR).any())
-        return floor_touched and not _orientations_hold(self.walls, new)
+        return floor_touched and not _orientations_hold(self.walls, old, new, old_rows, new_rows)
 
     def _updated_scorer(self, walls: WallSet, reach: ReachMap, obstacle: np.ndarray) -> PoseScorer:
         """The current scorer with the new B_other and reach map: equal to a fresh one (same walls)."""
@@ -548,6 +548,15 @@ class LiveScene:
 # ---------------------------------------------------------------- helpers
 
 
+def _band(xy: np.ndarray, n: np.ndarray, offset: float, d: np.ndarray, u_lo: float, u_hi: float):
+    """(maybe, sure, s): floor cells perhaps / surely in a wall's orientation band, and their signed distance."""
+    e = _ORIENT_MARGIN_M
+    s, u = xy @ n - offset, xy @ d
+    maybe = (u >= u_lo - e) & (u <= u_hi + e) & (np.abs(s) <= _BAND_M + e)
+    sure = (u >= u_lo + e) & (u <= u_hi - e) & (np.abs(s) <= _BAND_M - e)
+    return maybe, sure, s
+
+
 def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> np.ndarray:
     """(C_new,) the old flat index of each new wall cell of an unchanged wall (-1: a changed wall's cell)."""
     out = np.full(new.cells.thin.shape[0], -1, dtype=np.int64)
@@ -561,28 +570,76 @@ def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> 
 
 _ORIENT_MARGIN_M = 1e-6
 """Margin on the orientation thresholds of :func:`_orientations_hold`, metres (far above float rounding)."""
+_BAND_M = 1.0
+"""``walls._NORMAL_BAND_M``: floor cells up to this far from a wall decide which side is the room."""
 
 
-def _orientations_hold(walls: WallSet, vmap: VoxelMap) -> bool:
-    """Does every wall's normal still point to the side with more floor cells of ``vmap`` (``walls._orient``,
-    evaluated on the oriented wall, where it must give +1), with every floor cell's side and band membership
-    decided beyond the margin?"""
-    floor_xy = vmap.mean[vmap.semantic == NYU40_FLOOR, :2].astype(np.float64)
+def _orientations_hold(
+    walls: WallSet, old: VoxelMap, new: VoxelMap, old_rows: np.ndarray, new_rows: np.ndarray
+) -> bool:
+    """After a change of floor cells (rows ``old_rows`` of ``old``, ``new_rows`` of ``new``; -1: absent), does
+    ``extract_walls`` still orient every wall's normal the same way?
+
+    ``walls._orient`` counts the floor cells in a band by the wall on each side (on the oriented wall it must
+    give +1), and only on a tie looks at the floor centroid.  A wall holds when no touched floor cell is near
+    its band and its counts are not a tie (or the centroid stays on its side), or when the new floor cells
+    decide it towards its normal outright; every comparison with a margin of ``_ORIENT_MARGIN_M``.
+    """
     e = _ORIENT_MARGIN_M
+    floor_new = new.mean[new.semantic == NYU40_FLOOR, :2].astype(np.float64)
+    floor_old = old.mean[old.semantic == NYU40_FLOOR, :2].astype(np.float64)
+    if floor_new.shape[0] == 0 or floor_old.shape[0] == 0:
+        return False
+    moved = [
+        vm.mean[rows[(rows >= 0)][vm.semantic[rows[rows >= 0]] == NYU40_FLOOR], :2].astype(np.float64)
+        for vm, rows in ((old, old_rows), (new, new_rows))
+    ]
+    moved_xy = np.concatenate(moved)
+    centroids = (floor_old.mean(axis=0), floor_new.mean(axis=0))
     for w in walls.walls:
         n = np.asarray(w.normal, dtype=np.float64)
         d = np.array([n[1], -n[0]])
-        offset = float(n @ np.asarray(w.p0))
-        u_lo, u_hi = sorted((float(np.asarray(w.p0) @ d), float(np.asarray(w.p1) @ d)))
-        s = floor_xy @ n - offset
-        u = floor_xy @ d
-        maybe = (u >= u_lo - e) & (u <= u_hi + e) & (np.abs(s) <= 1.0 + e)
-        sure = (u >= u_lo + e) & (u <= u_hi - e) & (np.abs(s) <= 1.0 - e)
-        pos_min = int(np.count_nonzero(sure & (s > e)))
-        neg_max = int(np.count_nonzero(maybe & (s > -e) & (s < e))) + int(np.count_nonzero(maybe & (s <= -e)))
-        if pos_min <= neg_max:  # not surely decided towards the normal (ties fall back to the centroid)
+        line = (
+            n,
+            float(n @ np.asarray(w.p0)),
+            d,
+            *sorted((float(np.asarray(w.p0) @ d), float(np.asarray(w.p1) @ d))),
+        )
+        maybe, sure, s_new = _band(floor_new, *line)
+        if np.count_nonzero(sure & (s_new > e)) > np.count_nonzero(maybe & (s_new < e)):
+            continue  # the new floor decides it towards the normal
+        if moved_xy.shape[0] and _band(moved_xy, *line)[0].any():
+            return False
+        # Same counts as before; a tie (or a near tie) is decided by the centroid: it must stay on the normal's side.
+        if not all(float(c @ n - line[1]) >= e for c in centroids):
             return False
     return True
+
+
+def _band(xy: np.ndarray, n: np.ndarray, offset: float, d: np.ndarray, u_lo: float, u_hi: float):
+    """(maybe, sure, s): floor cells perhaps / surely in a wall's orientation band, and their signed distance."""
+    e = _ORIENT_MARGIN_M
+    s, u = xy @ n - offset, xy @ d
+    maybe = (u >= u_lo - e) & (u <= u_hi + e) & (np.abs(s) <= _BAND_M + e)
+    sure = (u >= u_lo + e) & (u <= u_hi - e) & (np.abs(s) <= _BAND_M - e)
+    return maybe, sure, s
+
+
+def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> np.ndarray:
+    """(C_new,) the old flat index of each new wall cell of an unchanged wall (-1: a changed wall's cell)."""
+    out = np.full(new.cells.thin.shape[0], -1, dtype=np.int64)
+    for i in range(len(new.grids)):
+        if i in set(changed_walls.tolist()):
+            continue
+        a, b = new.cells.grid_off[i], new.cells.grid_off[i + 1]
+        out[a:b] = np.arange(old.cells.grid_off[i], old.cells.grid_off[i] + (b - a))
+    return out
+
+
+_ORIENT_MARGIN_M = 1e-6
+"""Margin on the orientation thresholds of :func:`_orientations_hold`, metres (far above float rounding)."""
+_BAND_M = 1.0
+"""``walls._NORMAL_BAND_M``: floor cells up to this far from a wall decide which side is the room."""
 
 
 def _n_bytes(scorer: PoseScorer) -> int:
