@@ -12,11 +12,12 @@ bit, :func:`recompute` on the final map: ``extract_walls`` (the seeded RANSAC of
 whole map), ``build_reach``, a fresh :class:`~projscore.score.PoseScorer` and ``score_grid``.  Wall
 extraction is global (each RANSAC round draws from what the earlier rounds left, so a local re-extraction of
 the touched walls cannot reproduce it bit for bit); the live scene therefore never re-extracts part of the
-walls: when a change touches a cell Algorithm 1 reads (a surface-class cell, a floor cell, or the floor
-height), it runs ``extract_walls`` on the whole new map and compares the result wall by wall; only the
-walls whose result changed are rescored.  Otherwise (furniture, clutter, ceiling: most changes) the walls
-are provably unchanged (their RANSAC reads none of those cells) and only B_other is updated, by the rule of
-``extract_walls``.  The reach map is rebuilt whole (it is cheap); positions whose reachability changed
+walls: when a change touches a cell the RANSAC reads (a surface-class cell) or the floor height, or floor
+cells that could flip a wall's orientation (:func:`_orientations_hold`), it runs ``extract_walls`` on the
+whole new map and compares the result wall by wall; only the walls whose result changed are rescored.
+Otherwise (furniture, clutter, ceiling, floor cells under a new object: most changes) the walls are
+provably unchanged (Algorithm 1 reads none of those cells, or reads floor cells only to orient the normals)
+and only B_other is updated, by the rule of ``extract_walls``.  The reach map is rebuilt whole (it is cheap); positions whose reachability changed
 are rescored or cleared.
 
 Which entries are rescored (derived from geometry)
@@ -34,7 +35,11 @@ position whose walls ``C`` had a ray change, the walls outside ``C`` keep their 
 * at a yaw whose best wall is in ``C``, the search of ``C`` decides if its best beats the old best score
   (then no unchanged wall can beat it); if not, that yaw alone is scored again in full.
 
-Positions without a changed ray keep every yaw.  When walls change, the positions where a changed wall is a
+Positions without a changed ray keep every yaw.  Two properties of the scorer are relied on: a segment's
+outcome is the OR of exact per-triangle tests (Open3D builds its Embree scenes in robust mode), so a
+segment far from every changed triangle keeps its outcome; and the floor-plan pre-check drops only cells
+whose ray would be blocked anyway (``PoseScorer(plan_check=False)`` gives the same scores), so a cell's
+usability is its ray's outcome, whatever the pre-check decided.  When walls change, the positions where a changed wall is a
 candidate (before or after) and those with a segment through a voxel of O are scored again in full; a
 change of the wall count (ids shift), of the floor height or of a scene-wide scorer constant (the image
 size table, the near-scene reach) rescores everything.
