@@ -35,6 +35,7 @@ from projscore.config import Config  # noqa: E402
 from projscore.live.changes import CellChanges, box_shell  # noqa: E402
 from projscore.live.scene import LiveScene, recompute  # noqa: E402
 from projscore.ndt import build_voxel_map  # noqa: E402
+from projscore.query import best_pose_pso  # noqa: E402
 from projscore.reach import build_reach  # noqa: E402
 from projscore.score import PoseScorer, score_grid  # noqa: E402
 from projscore.walls import extract_walls  # noqa: E402
@@ -108,9 +109,14 @@ def _k(ijk: np.ndarray) -> np.ndarray:
     return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
 
 
-def _pso(live: LiveScene, cfg: Config, near: tuple[float, float]) -> dict:
+def _pso(live: LiveScene, cfg: Config, near: tuple[float, float], plain: bool = False) -> dict:
     t0 = time.perf_counter()
-    res = live.query(near, 2.0, method="pso", max_evaluations=1000)
+    if plain:  # the plain PoseScorer, as projscore query --method pso runs it
+        res = best_pose_pso(
+            live.scorer, near, 2.0, cfg.query, cfg.projector, seed=cfg.seed, max_evaluations=1000
+        )
+    else:
+        res = live.query(near, 2.0, method="pso", max_evaluations=1000)
     seconds = time.perf_counter() - t0
     return {
         "seconds": seconds,
@@ -167,6 +173,7 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
                                  "times": rep.times, "exact": _exact(live, cfg, alpha)}  # fmt: skip
         out["pso_after_updates"] = _pso(live, cfg, spot)
         out["pso_again"] = _pso(live, cfg, spot)
+        out["pso_plain_scorer"] = _pso(live, cfg, spot, plain=True)
     full = out["full_rescore"]["total_s"]
     for entry in [*sizes.values(), out.get("move_chair", {})]:
         if entry:
@@ -194,7 +201,7 @@ def format_result(result: dict) -> str:
     lines.append(
         f"  cold start: scorer from walls + reach {c['scorer_s']:.3f} s; from the map (walls, reach, scorer) {c['from_map_s']:.3f} s"
     )
-    for key in ("pso_after_updates", "pso_again"):
+    for key in ("pso_after_updates", "pso_again", "pso_plain_scorer"):
         p = main[key]
         lines.append(
             f"  PSO ({key}): {p['evaluations']} evaluations in {p['seconds']:.3f} s ({p['ms_per_evaluation']:.3f} ms each)"
