@@ -288,3 +288,17 @@ def test_plan_kept_only_when_a_fresh_build_is_the_same() -> None:
         assert may == expect_change
         same = np.array_equal(fresh.lo_z, plan.lo_z) and np.array_equal(fresh.hi_z, plan.hi_z)
         assert same != may
+
+
+def test_a_barrier_shrinks_the_grid_then_grows_it_back() -> None:
+    """A low barrier across the room cuts off its end: the reachable box and the grid shrink, then grow back."""
+    vmap = base_map()
+    live = LiveScene(vmap, small_config(), ALPHA)
+    before = live.shape
+    barrier = box_shell(vmap.origin, 0.1, (1.0, 0.0, 0.0), (1.2, ROOM[1], 1.0), 39, 90)
+    report = live.update(barrier)
+    assert live.shape != before and report.positions == live.shape[0] * live.shape[1]
+    assert_same_as_recompute(live)
+    live.update(CellChanges.removal(barrier.set_ijk))
+    assert live.shape == before
+    assert_same_as_recompute(live)
