@@ -26,6 +26,7 @@ BENCHMARKS: dict[str, tuple[str, bool]] = {
     "batch": ("bench_batch.py", False),
     "throughput": ("bench_suite_throughput.py", True),
     "methods": ("bench_methods.py", True),
+    "live": ("bench_live.py", True),
 }
 """name -> (script, whether it takes ``--out DIR``)."""
 

@@ -1,0 +1,348 @@
+"""Ray tests of many positions at once, and which (position, wall cell) rays a map change can affect.
+
+A wall cell's visibility from a position is the outcome of the segment tests of
+:func:`projscore.visibility.visible_cells` against the obstacle scenes (Open3D's Embree scenes, built
+with Embree's robust flag, so a segment's outcome is the OR of exact per-triangle tests).  A changed
+voxel (added or removed obstacle) adds or removes only triangles inside its own closed box (the faces
+it shares with neighbours are on that box too), so a segment that misses the box, dilated by
+:data:`BOX_MARGIN_M`, keeps its outcome.  :func:`rays_through_boxes` lists, from the geometry alone,
+every in-range segment of every position that meets a box; only those are cast again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..types import WallSet
+from ..visibility import (
+    END_GAP_M,
+    SLAB_MARGIN_M,
+    ObstacleScene,
+    _occluded,
+    _raycasting_scene,
+    _segment_rays,
+    _xy_corners,
+)
+
+BOX_MARGIN_M = 1e-4
+"""Dilation of a changed voxel's box for the segment test, metres (far above float rounding)."""
+BLOCK_CELLS = 4
+"""Changed voxels are grouped in blocks of this many cells a side for the segment test."""
+
+
+# ------------------------------------------------------------------ the obstacle scenes, part by part
+
+
+def obstacle_cells(walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) int64 every obstacle cell (B_other, then each wall's thick cells) and (n,) its owner (-1: B_other)."""
+    parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
+    owner = [np.full(parts[0].shape[0], -1, dtype=np.int64)]
+    for i, w in enumerate(walls.walls):
+        t = np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3)
+        parts.append(t)
+        owner.append(np.full(t.shape[0], i, dtype=np.int64))
+    return np.concatenate(parts), np.concatenate(owner)
+
+
+def near_keep(
+    walls: WallSet, i: int, slab_m: float, ijk: np.ndarray, owner: np.ndarray, reach_m: float
+) -> np.ndarray:
+    """(n,) bool: the cells of wall ``i``'s near scene, by the rule of
+    :func:`projscore.visibility.build_obstacle_scene` (not own, reaching into the slab strip)."""
+    w = walls.walls[i]
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    corners = _xy_corners(ijk, origin, float(walls.voxel_size))
+    p0 = np.asarray(w.p0, dtype=np.float64)
+    normal = np.asarray(w.normal, dtype=np.float64)
+    tvec = np.asarray(w.p1, dtype=np.float64) - p0
+    tvec = tvec / max(np.linalg.norm(tvec), 1e-12)
+    delta = (corners - p0) @ normal
+    u = (corners - p0) @ tvec
+    s = float(slab_m)
+    return (
+        (owner != i)
+        & (delta.min(1) <= s + SLAB_MARGIN_M)
+        & (delta.max(1) >= -s - SLAB_MARGIN_M)
+        & (u.max(1) >= -reach_m)
+        & (u.min(1) <= w.length_m + reach_m)
+    )
+
+
+def updated_scene(
+    old: ObstacleScene, walls: WallSet, changed_ijk: np.ndarray, reach_m: float
+) -> tuple[ObstacleScene, np.ndarray]:
+    """The obstacle scene of ``walls`` (same walls as ``old``'s, other cells changed by ``changed_ijk``)
+    and the walls whose near scene was rebuilt.  Equal to ``build_obstacle_scene(walls, reach_m)``: the full
+    scene from every cell, each near scene whose strip holds a changed cell from its cells, the others kept."""
+    ijk, owner = obstacle_cells(walls)
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    full = _raycasting_scene(ijk, origin, vs)
+    near = list(old.near)
+    rebuilt = []
+    changed = np.asarray(changed_ijk, dtype=np.int64).reshape(-1, 3)
+    ch_owner = np.full(changed.shape[0], -1, dtype=np.int64)
+    for i in range(len(walls.walls)):
+        if not near_keep(walls, i, old.slabs.slab_m[i], changed, ch_owner, reach_m).any():
+            continue
+        keep = near_keep(walls, i, old.slabs.slab_m[i], ijk, owner, reach_m)
+        near[i] = _raycasting_scene(ijk[keep], origin, vs) if keep.any() else None
+        rebuilt.append(i)
+    scene = ObstacleScene(full, near, old.slabs, int(ijk.shape[0]), old.threads)
+    return scene, np.array(rebuilt, dtype=np.int64)
+
+
+# ------------------------------------------------------------------ many origins
+
+
+@njit(cache=True)
+def _rays_many(origins, group, targets, owner, slabs, end_gap):
+    """:func:`projscore.visibility._segment_rays` of each target from ``origins[group[j]]`` (same floats)."""
+    n = targets.shape[0]
+    rays_out = np.zeros((n, 6), dtype=np.float32)
+    rays_in = np.zeros((n, 6), dtype=np.float32)
+    need_out = np.zeros(n, dtype=np.bool_)
+    need_in = np.zeros(n, dtype=np.bool_)
+    a = 0
+    while a < n:
+        b = a
+        while b < n and group[b] == group[a]:
+            b += 1
+        ro, no, ri, ni = _segment_rays(origins[group[a]], targets[a:b], owner[a:b], slabs, end_gap)
+        rays_out[a:b] = ro
+        rays_in[a:b] = ri
+        need_out[a:b] = no
+        need_in[a:b] = ni
+        a = b
+    return rays_out, need_out, rays_in, need_in
+
+
+def visible_many(
+    origins: np.ndarray, group: np.ndarray, targets: np.ndarray, owner: np.ndarray, scene: ObstacleScene
+) -> np.ndarray:
+    """(N,) bool: :func:`projscore.visibility.visible_cells` of target ``j`` from ``origins[group[j]]``.
+
+    ``group`` must be sorted; the rays are the same floats as the single-origin call, so are the outcomes.
+    """
+    n = targets.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    rays_out, need_out, rays_in, need_in = _rays_many(
+        np.ascontiguousarray(origins, dtype=np.float64), np.asarray(group, np.int64),
+        np.ascontiguousarray(targets, dtype=np.float64), np.asarray(owner, np.int64), scene.slabs, END_GAP_M,
+    )  # fmt: skip
+    blocked = np.zeros(n, dtype=bool)
+    idx = np.flatnonzero(need_out)
+    if idx.size:
+        blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
+    need_in &= ~blocked
+    idx = np.flatnonzero(need_in)
+    if idx.size:
+        own = owner[idx]
+        order = np.argsort(own, kind="stable")
+        idx, own = idx[order], own[order]
+        walls, first = np.unique(own, return_index=True)
+        bounds = np.append(first, own.size)
+        for i, a, b in zip(walls, bounds[:-1], bounds[1:]):
+            near = scene.near[int(i)]
+            if near is not None:
+                sel = idx[a:b]
+                blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
+    return ~blocked
+
+
+# ------------------------------------------------------------------ which rays meet changed boxes
+
+
+@njit(cache=True)
+def _clip_rect(ox, oy, tx, ty, lo, hi):
+    """Parameters ``[t0, t1]`` of the floor-plane segment o -> t inside the rectangle [lo, hi] (t0 > t1: none)."""
+    t0 = 0.0
+    t1 = 1.0
+    for a in range(2):
+        o = ox if a == 0 else oy
+        d = (tx - ox) if a == 0 else (ty - oy)
+        if d == 0.0:
+            if o < lo[a] or o > hi[a]:
+                return 1.0, 0.0
+        else:
+            ta = (lo[a] - o) / d
+            tb = (hi[a] - o) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            t0 = max(t0, ta)
+            t1 = min(t1, tb)
+    return t0, t1
+
+
+@njit(cache=True)
+def _target_heights(t0, t1, zo, zlo, zhi):
+    """Heights ``[z_min, z_max]`` of the targets on a vertical line whose segment from height ``zo`` meets the
+    box ``[zlo, zhi]`` while its floor-plane path is inside the box's rectangle (``t in [t0, t1]``)."""
+    if t1 <= 0.0:  # only the start point is over the footprint
+        return (-np.inf, np.inf) if zlo <= zo <= zhi else (np.inf, -np.inf)
+    if zlo < zo:
+        lo = -np.inf if t0 <= 0.0 else zo + (zlo - zo) / t0
+    else:
+        lo = zo + (zlo - zo) / t1
+    if zhi > zo:
+        hi = np.inf if t0 <= 0.0 else zo + (zhi - zo) / t0
+    else:
+        hi = zo + (zhi - zo) / t1
+    return lo, hi
+
+
+@njit(cache=True)
+def _rays_through(xy, zo, cells, reach_m, cluster_lo, cluster_hi, out_p, out_j, out_w):
+    """Fill (as far as they go) and count the (position, cell, wall) triples whose segment meets a box
+    ``[cluster_lo[q], cluster_hi[q]]`` (see :func:`rays_through_boxes`).
+
+    Per wall column the targets are on a vertical line; the targets whose segment meets a box are those
+    with a height in an interval (:func:`_target_heights`), so each column costs one interval per box
+    whose rectangle its floor-plane segment crosses.
+    """
+    n = 0
+    n_walls = cells.nv.shape[0]
+    n_clusters = cluster_lo.shape[0]
+    all_lo = cluster_lo[0].copy()
+    all_hi = cluster_hi[0].copy()
+    for q in range(n_clusters):
+        for a in range(3):
+            all_lo[a] = min(all_lo[a], cluster_lo[q, a])
+            all_hi[a] = max(all_hi[a], cluster_hi[q, a])
+    max_rows = 0
+    for i in range(n_walls):
+        max_rows = max(max_rows, cells.nv[i])
+    hit_row = np.zeros(max_rows + 1, dtype=np.bool_)
+    eps = 1e-9
+    for p in range(xy.shape[0]):
+        px = xy[p, 0]
+        py = xy[p, 1]
+        for i in range(n_walls):
+            p0x, p0y, _tx, _ty, nx, ny = cells.line[i]
+            if (px - p0x) * nx + (py - p0y) * ny <= -1e-9:  # wrong side: never a candidate wall
+                continue
+            nv = cells.nv[i]
+            nu = cells.nu[i]
+            g0 = cells.grid_off[i]
+            r0 = cells.row_off[i]
+            r2 = (reach_m[i] + 1e-6) ** 2
+            z_first = cells.row_z[r0]
+            vs = (cells.row_z[r0 + nv - 1] - z_first) / (nv - 1) if nv > 1 else 1.0
+            for c in range(nu):
+                cx = cells.cell_xy[g0 + c, 0]
+                cy = cells.cell_xy[g0 + c, 1]
+                rho2 = (cx - px) ** 2 + (cy - py) ** 2
+                if rho2 > r2:
+                    continue
+                t0, t1 = _clip_rect(px, py, cx, cy, all_lo, all_hi)
+                if t0 > t1:
+                    continue
+                any_row = False
+                for r in range(nv):
+                    hit_row[r] = False
+                for q in range(n_clusters):
+                    t0, t1 = _clip_rect(px, py, cx, cy, cluster_lo[q], cluster_hi[q])
+                    if t0 > t1:
+                        continue
+                    zl, zh = _target_heights(t0, t1, zo, cluster_lo[q, 2], cluster_hi[q, 2])
+                    if zh < z_first - eps or zl > cells.row_z[r0 + nv - 1] + eps:
+                        continue
+                    # Rows are one voxel apart: the rows in [zl, zh], with one row of slack each side.
+                    ra = 0 if zl == -np.inf else max(0, int(math.floor((zl - z_first) / vs)))
+                    rb = nv - 1 if zh == np.inf else min(nv - 1, int(math.ceil((zh - z_first) / vs)))
+                    for r in range(ra, rb + 1):
+                        z = cells.row_z[r0 + r]
+                        if z >= zl - eps and z <= zh + eps:
+                            hit_row[r] = True
+                            any_row = True
+                if not any_row:
+                    continue
+                for r in range(nv):
+                    if not hit_row[r]:
+                        continue
+                    j = g0 + r * nu + c
+                    if not cells.thin[j] or rho2 + (cells.cell_z[j] - zo) ** 2 > r2:
+                        continue
+                    if n < out_p.shape[0]:
+                        out_p[n] = p
+                        out_j[n] = j
+                        out_w[n] = i
+                    n += 1
+    return n
+
+
+def _clusters(ijk: np.ndarray, size: int) -> list[np.ndarray]:
+    """Changed cells grouped by the coarse block (``size`` cells a side) they fall in."""
+    block = np.floor_divide(ijk, size)
+    _, inverse = np.unique(block, axis=0, return_inverse=True)
+    return [ijk[inverse.ravel() == g] for g in range(int(inverse.max()) + 1)] if len(ijk) else []
+
+
+def rays_through_boxes(
+    xy: np.ndarray,
+    optical_z: float,
+    cells,
+    reach_m: np.ndarray,
+    boxes_ijk: np.ndarray,
+    origin: np.ndarray,
+    voxel_size: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position index, flat wall cell, wall) of segments from a position of ``xy`` (P, 2) at ``optical_z``
+    to a thin cell of a wall it may see (lit side, within the wall's reach), sorted by position: every
+    segment that meets the box of a voxel of ``boxes_ijk`` dilated by :data:`BOX_MARGIN_M`, and maybe a few
+    more.  The voxels are grouped in blocks of ``BLOCK_CELLS`` a side and a segment is listed when it meets
+    the (dilated) bounding box of a block's changed voxels, which holds each of them: a superset, found
+    with one interval of target heights per block and wall column.  Every ray whose outcome a change of
+    those voxels can alter is listed."""
+    ijk = np.asarray(boxes_ijk, dtype=np.int64).reshape(-1, 3)
+    empty = np.zeros(0, np.int64)
+    if ijk.shape[0] == 0 or xy.shape[0] == 0 or cells.nv.shape[0] == 0:
+        return empty, empty, empty
+    vs = float(voxel_size)
+    groups = _clusters(ijk, BLOCK_CELLS)
+    c_lo = np.array([origin + g.min(0) * vs - BOX_MARGIN_M for g in groups])
+    c_hi = np.array([origin + (g.max(0) + 1) * vs + BOX_MARGIN_M for g in groups])
+    args = (
+        np.ascontiguousarray(xy, np.float64),
+        float(optical_z),
+        cells,
+        np.asarray(reach_m, np.float64),
+        c_lo,
+        c_hi,
+    )
+    cap = 1 << 18
+    while True:
+        out_p, out_j, out_w = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
+        n = _rays_through(*args, out_p, out_j, out_w)
+        if n <= cap:
+            return out_p[:n], out_j[:n], out_w[:n]
+        cap = n
+
+
+def plan_may_change(plan, walls: WallSet, changed_ijk: np.ndarray) -> bool:
+    """Can ``build_plan_occluders(walls, plan.z_m)`` differ from ``plan`` (built before ``changed_ijk``
+    changed)?  Only a column holding a changed voxel can change, and only if it holds an obstacle voxel at
+    the optical centre's layer (a run through that height) before or after, or the raster's extent changes."""
+    changed = np.asarray(changed_ijk, dtype=np.int64).reshape(-1, 3)
+    if changed.shape[0] == 0:
+        return False
+    ijk, _owner = obstacle_cells(walls)
+    if ijk.shape[0] == 0 or plan.lo_z.size == 0:
+        return True
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    lo_ij = ijk[:, :2].min(0)
+    shape = tuple((ijk[:, :2].max(0) - lo_ij + 1).tolist())
+    if shape != plan.lo_z.shape or not np.array_equal(origin[:2] + lo_ij * vs, plan.origin_xy):
+        return True
+    k0 = math.floor((float(plan.z_m) - origin[2]) / vs)
+    if (changed[:, 2] == k0).any():
+        return True
+    at_k0 = ijk[ijk[:, 2] == k0, :2]
+    cols = np.unique(changed[:, :2], axis=0)
+    key = lambda a: (a[:, 0] << 21) ^ (a[:, 1] + (1 << 20))  # noqa: E731
+    return bool(np.isin(key(cols), key(at_k0)).any())
