@@ -19,7 +19,10 @@ from ..studies.surface_causes import FP_CAUSES
 from .plots import plt, save_figure
 from .tables import fmt, markdown_table
 
-METHOD_COLOURS = ("black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown")
+METHOD_COLOURS = (
+    "black", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+    "tab:cyan", "tab:gray",
+)  # fmt: skip
 CAUSE_ORDER = FP_CAUSES
 
 _COLUMNS = {

@@ -353,8 +353,17 @@ class SurfaceSettingsStudy:
     """That home's per-wall appearance grids (from the ``appearance`` method's walls), [] without them."""
 
 
-def _figure_scene(best: pd.DataFrame, base: str = "paper") -> tuple[str, str] | None:
-    """(dataset, scene_id) whose best surface moves under the most settings (ties: first in sort order)."""
+def _has_colours(run_dir: str | Path, key: tuple[str, str]) -> bool:
+    """Whether the scene's ``appearance`` walls carry colours (so that its appearance is judged)."""
+    folder = SceneFolder(Path(run_dir), key[0], key[1], "appearance")
+    if not folder.has("walls", "walls_cells"):
+        return False
+    return any(w.thin_rgb is not None for w in folder.load_walls().walls)
+
+
+def _figure_scene(run_dir: str | Path, best: pd.DataFrame, base: str = "paper") -> tuple[str, str] | None:
+    """(dataset, scene_id) whose best surface moves under the most settings, among the scenes whose
+    appearance is judged when there are any (ties: first in sort order)."""
     if best.empty:
         return None
     moved: dict[tuple[str, str], int] = {}
@@ -368,7 +377,8 @@ def _figure_scene(best: pd.DataFrame, base: str = "paper") -> tuple[str, str] | 
         )
     if not moved:
         return None
-    return max(sorted(moved), key=lambda k: moved[k])
+    coloured = [k for k in sorted(moved) if _has_colours(run_dir, k)]
+    return max(coloured or sorted(moved), key=lambda k: moved[k])
 
 
 def surface_settings_study(run_dir: str | Path, config: Config) -> SurfaceSettingsStudy | None:
@@ -376,7 +386,7 @@ def surface_settings_study(run_dir: str | Path, config: Config) -> SurfaceSettin
     best = best_surfaces(run_dir)
     if best.empty or set(best["method"]) <= {"paper"}:
         return None
-    at = _figure_scene(best)
+    at = _figure_scene(run_dir, best)
     scene = scene_settings(run_dir, *at) if at else None
     maps: list[Appearance] = []
     if at is not None:
