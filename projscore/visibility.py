@@ -256,11 +256,24 @@ def visible_cells(
     if n == 0:
         return np.zeros(0, dtype=bool)
     rays_out, need_out, rays_in, need_in = _segment_rays(origin, targets, owner, scene.slabs, END_GAP_M)
-    blocked = np.zeros(n, dtype=bool)
+    return ~occluded_rays(scene, rays_out, need_out, rays_in, need_in, owner)
+
+
+def occluded_rays(
+    scene: ObstacleScene,
+    rays_out: np.ndarray,
+    need_out: np.ndarray,
+    rays_in: np.ndarray,
+    need_in: np.ndarray,
+    owner: np.ndarray,
+) -> np.ndarray:
+    """(N,) bool: the segments whose outer ray part (``need_out``) hits the whole scene or whose inner
+    part (``need_in``, inside the target wall's slab) hits that wall's near scene, grouped by wall."""
+    blocked = np.zeros(need_out.shape[0], dtype=bool)
     idx = np.flatnonzero(need_out)
     if idx.size:
         blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
-    need_in &= ~blocked
+    need_in = need_in & ~blocked
     if need_in.any():
         idx = np.flatnonzero(need_in)
         own = owner[idx]
@@ -274,7 +287,7 @@ def visible_cells(
             if near is not None:
                 sel = idx[a:b]
                 blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
-    return ~blocked
+    return blocked
 
 
 # ------------------------------------------------------------ floor-plan pre-check

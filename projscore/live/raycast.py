@@ -21,10 +21,10 @@ from ..visibility import (
     END_GAP_M,
     SLAB_MARGIN_M,
     ObstacleScene,
-    _occluded,
     _raycasting_scene,
     _segment_rays,
     _xy_corners,
+    occluded_rays,
 )
 
 BOX_MARGIN_M = 1e-4
@@ -134,24 +134,7 @@ def visible_many(
         np.ascontiguousarray(origins, dtype=np.float64), np.asarray(group, np.int64),
         np.ascontiguousarray(targets, dtype=np.float64), np.asarray(owner, np.int64), scene.slabs, END_GAP_M,
     )  # fmt: skip
-    blocked = np.zeros(n, dtype=bool)
-    idx = np.flatnonzero(need_out)
-    if idx.size:
-        blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
-    need_in &= ~blocked
-    idx = np.flatnonzero(need_in)
-    if idx.size:
-        own = owner[idx]
-        order = np.argsort(own, kind="stable")
-        idx, own = idx[order], own[order]
-        walls, first = np.unique(own, return_index=True)
-        bounds = np.append(first, own.size)
-        for i, a, b in zip(walls, bounds[:-1], bounds[1:]):
-            near = scene.near[int(i)]
-            if near is not None:
-                sel = idx[a:b]
-                blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
-    return ~blocked
+    return ~occluded_rays(scene, rays_out, need_out, rays_in, need_in, np.asarray(owner, np.int64))
 
 
 # ------------------------------------------------------------------ which rays meet changed boxes

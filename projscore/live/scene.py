@@ -621,32 +621,6 @@ def _orientations_hold(
     return True
 
 
-def _band(xy: np.ndarray, n: np.ndarray, offset: float, d: np.ndarray, u_lo: float, u_hi: float):
-    """(maybe, sure, s): floor cells perhaps / surely in a wall's orientation band, and their signed distance."""
-    e = _ORIENT_MARGIN_M
-    s, u = xy @ n - offset, xy @ d
-    maybe = (u >= u_lo - e) & (u <= u_hi + e) & (np.abs(s) <= _BAND_M + e)
-    sure = (u >= u_lo + e) & (u <= u_hi - e) & (np.abs(s) <= _BAND_M - e)
-    return maybe, sure, s
-
-
-def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> np.ndarray:
-    """(C_new,) the old flat index of each new wall cell of an unchanged wall (-1: a changed wall's cell)."""
-    out = np.full(new.cells.thin.shape[0], -1, dtype=np.int64)
-    for i in range(len(new.grids)):
-        if i in set(changed_walls.tolist()):
-            continue
-        a, b = new.cells.grid_off[i], new.cells.grid_off[i + 1]
-        out[a:b] = np.arange(old.cells.grid_off[i], old.cells.grid_off[i] + (b - a))
-    return out
-
-
-_ORIENT_MARGIN_M = 1e-6
-"""Margin on the orientation thresholds of :func:`_orientations_hold`, metres (far above float rounding)."""
-_BAND_M = 1.0
-"""``walls._NORMAL_BAND_M``: floor cells up to this far from a wall decide which side is the room."""
-
-
 def _n_bytes(scorer: PoseScorer) -> int:
     return (int(scorer.cells.thin.shape[0]) + 7) // 8
 
