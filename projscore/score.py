@@ -900,29 +900,31 @@ def score_grid(
                 continue
             score[iy, ix] = best.score
             wall_id[iy, ix] = best.wall
-            surf = scorer.surfaces(x, y, best)
-            sel = np.flatnonzero(best.wall >= 0)
-            records.append(
-                {
-                    "ix": np.full(sel.size, ix),
-                    "iy": np.full(sel.size, iy),
-                    "k": sel,
-                    "x": np.full(sel.size, x),
-                    "y": np.full(sel.size, y),
-                    "yaw_rad": yaws[sel],
-                    "wall_id": best.wall[sel],
-                    "corners": surf["corners"][sel].reshape(sel.size, 12),
-                    "area_m2": surf["area_m2"][sel],
-                    "diagonal_m": surf["diagonal_m"][sel],
-                    "distance_m": surf["distance_m"][sel],
-                    "incidence_rad": surf["incidence_rad"][sel],
-                    "score": best.score[sel],
-                }
-            )
+            records.append(surface_record(scorer, ix, iy, x, y, yaws, best))
         if progress is not None:
             progress(w)
     grid = ScoreGrid(origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score, wall_id=wall_id)
     return grid, _surfaces_frame(records)
+
+
+def surface_record(
+    scorer: PoseScorer, ix: int, iy: int, x: float, y: float, yaws: np.ndarray, best: YawBest
+) -> dict[str, np.ndarray]:
+    """The surfaces-table columns of grid position (ix, iy) at (x, y): one entry per yaw with a wall."""
+    surf = scorer.surfaces(x, y, best)
+    sel = np.flatnonzero(best.wall >= 0)
+    return {
+        "ix": np.full(sel.size, ix),
+        "iy": np.full(sel.size, iy),
+        "k": sel,
+        "x": np.full(sel.size, x),
+        "y": np.full(sel.size, y),
+        "yaw_rad": yaws[sel],
+        "wall_id": best.wall[sel],
+        "corners": surf["corners"][sel].reshape(sel.size, 12),
+        **{name: surf[name][sel] for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")},
+        "score": best.score[sel],
+    }
 
 
 def _surfaces_frame(records: list[dict[str, np.ndarray]]) -> pd.DataFrame:

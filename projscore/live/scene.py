@@ -70,6 +70,7 @@ from ..score import (
     empty_yaw_best,
     grid_spec,
     score_grid,
+    surface_record,
 )
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
@@ -223,25 +224,7 @@ class LiveScene:
         for iy, ix in zip(*np.nonzero((self.best["wall"] >= 0).any(axis=2))):
             best = self._yaw_best(iy, ix)
             x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
-            surf = self.scorer.surfaces(x, y, best)
-            sel = np.flatnonzero(best.wall >= 0)
-            records.append(
-                {
-                    "ix": np.full(sel.size, ix),
-                    "iy": np.full(sel.size, iy),
-                    "k": sel,
-                    "x": np.full(sel.size, x),
-                    "y": np.full(sel.size, y),
-                    "yaw_rad": self.yaws[sel],
-                    "wall_id": best.wall[sel],
-                    "corners": surf["corners"][sel].reshape(sel.size, 12),
-                    **{
-                        name: surf[name][sel]
-                        for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")
-                    },
-                    "score": best.score[sel],
-                }
-            )
+            records.append(surface_record(self.scorer, ix, iy, x, y, self.yaws, best))
         return _surfaces_frame(records)
 
     def _need_scores(self) -> None:
