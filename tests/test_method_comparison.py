@@ -72,3 +72,22 @@ def test_report_shows_the_methods_section_only_with_two_methods(tiny_run: Path, 
     assert "the false positives it adds over paper's cover mostly door (+3)" in text
     for name in ("methods.csv", "methods_success.csv", "fp_causes.csv", "methods_synth-morphia.png"):
         assert (out / name).is_file(), name
+
+
+def test_a_surface_on_an_unsuitable_finish_is_a_false_positive_when_the_finish_counts(tiny_run: Path):
+    from projscore.io import read_json, write_json_atomic, write_npz_atomic
+
+    for scene in sorted(tiny_run.glob("synth-morphia/*")):
+        doc = read_json(scene / "ground_truth.json")
+        masks = dict(np.load(scene / "ground_truth_masks.npz"))
+        dark = np.ones_like(masks["wall_0"])
+        dark[:, :140] = False  # u 0-1.4 m: a dark finish under paper's images (u 0.5-1.37 m)
+        masks["appearance_wall_0"] = dark
+        doc["walls"][0]["appearance"] = {"kind": "dark", "mask_key": "appearance_wall_0"}
+        write_npz_atomic(scene / "ground_truth_masks.npz", masks)
+        write_json_atomic(scene / "ground_truth.json", doc)
+    t = compute_studies(load_run(tiny_run), realism=False).methods.table.set_index(["dataset", "method"])
+    paper = t.loc[("synth-morphia", "paper")]
+    assert paper["precision_pct"] == 100.0 and paper["finish_precision_pct"] == 0.0
+    # no painted ground truth: not judged
+    assert np.isnan(t.loc[("synth-scannet", "paper")]["finish_f1_pct"])

@@ -61,6 +61,9 @@ class GroundTruthWall:
     """Why cells are not free (synthetic ground truth); empty when unknown."""
     obstruction: np.ndarray | None = None
     """(n_v, n_u) uint16 NYU40 class of the points obstructing each cell, 0 = none (real scans); or None."""
+    suitable: np.ndarray | None = None
+    """(n_v, n_u) bool: True where the wall's finish suits a projected image (painted synthetic walls,
+    the ``appearance`` mask); None when the finish is unknown."""
 
     @property
     def length_m(self) -> float:
@@ -175,6 +178,19 @@ def read_ground_truth_document(folder: str | Path) -> tuple[dict[str, Any], dict
     return doc, masks
 
 
+def _suitable(json_path: Path, i: int, w: dict, masks: dict[str, np.ndarray]) -> np.ndarray | None:
+    """Wall ``i``'s finish suitability mask (``appearance.mask_key``), None without one."""
+    app = w.get("appearance")
+    if app is None:
+        return None
+    key = app.get("mask_key") if isinstance(app, dict) else None
+    if key not in masks or masks[key].shape != masks[w["mask_key"]].shape:
+        raise InputError(
+            f"{json_path}: wall {i}: appearance mask {key!r} missing or not the shape of its free mask"
+        )
+    return masks[key].astype(bool)
+
+
 def load_ground_truth(folder: str | Path) -> GroundTruth:
     """The ground truth of a scene folder as a :class:`GroundTruth`."""
     doc, masks = read_ground_truth_document(folder)
@@ -191,6 +207,7 @@ def load_ground_truth(folder: str | Path) -> GroundTruth:
             resolution_m=res,
             mask=masks[w["mask_key"]].astype(bool),
             blocked=_blocked(json_path, i, w),
+            suitable=_suitable(json_path, i, w, masks),
         )
         for i, w in enumerate(doc["walls"])
     )

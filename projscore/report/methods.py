@@ -30,6 +30,7 @@ _COLUMNS = {
     "precision_pct": "precision %",
     "recall_pct": "recall %",
     "f1_pct": "F1 %",
+    "finish_f1_pct": "F1 % with finish",
     **{f"success_pct_{r:g}m": f"success {r:g} m %" for r in COMPARISON_RADII_M},
     **{f"true_success_pct_{r:g}m": f"true success {r:g} m %" for r in COMPARISON_RADII_M},
     "driven_m": f"driven m ({DRIVEN_RADIUS_M:g} m)",
@@ -164,7 +165,9 @@ def methods_markdown(cmp: MethodComparison) -> list[str]:
         "walls), with the same random starts. *Success* is the paper's: the pose chosen within the radius shows "
         "an image of the required diagonal on what the method believes is free wall; *true success* also asks the "
         "ground truth that the chosen rectangle is free (the rule of a true positive). Driven distance is the "
-        f"mean geodesic distance to the chosen pose within {DRIVEN_RADIUS_M:g} m. Time per reachable pose is each "
+        f"mean geodesic distance to the chosen pose within {DRIVEN_RADIUS_M:g} m. *F1 with finish* judges the "
+        "same surfaces when the painted walls' finish counts too (a surface on a dark, strongly coloured or "
+        "patterned finish is a false positive; homes with painted walls only). Time per reachable pose is each "
         "method's score stage as it ran (timing.json), under whatever load the machine had then; "
         "`benchmarks/bench_methods.py` measures the ratios to paper in alternating rounds.",
         "",

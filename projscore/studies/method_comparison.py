@@ -19,6 +19,10 @@ in registry order) and each dataset, one row of :attr:`MethodComparison.table`:
   true positive).  Success alone counts what a method claims: a method that
   thinks every wall is free succeeds everywhere; this column counts what the
   wall really offers.  NaN for a dataset without ground truth;
+- ``finish_precision_pct``, ``finish_recall_pct``, ``finish_f1_pct``: the
+  same judgement when the wall's finish counts too (homes with painted walls
+  only: a cell is free only where it is also suitable, so a surface on a dark
+  or patterned finish is a false positive); NaN without painted ground truth;
 - ``driven_m``: the mean driven (geodesic) distance to the selected pose
   within :data:`DRIVEN_RADIUS_M`, over the starts that found one;
 - ``ms_per_reachable_pose``: the score stage's time per reachable pose
@@ -31,6 +35,7 @@ overlap in the ground truth.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -42,7 +47,7 @@ from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
 from .search_radius import success_table
-from .surfaces_pr import ScenePR, fp_causes, free_fraction, match_gt_wall, pr_tables
+from .surfaces_pr import ScenePR, evaluate_surfaces, fp_causes, free_fraction, match_gt_wall, pr_tables
 
 COMPARISON_RADII_M = (0.2, 1.2, 5.0)
 """Search radii whose success the comparison table shows, metres."""
@@ -129,6 +134,27 @@ def true_success(
     return out
 
 
+def finish_truth(gt: GroundTruth) -> GroundTruth | None:
+    """``gt`` with every wall's free mask limited to where its finish suits an image; None if no wall
+    has a known finish."""
+    if all(w.suitable is None for w in gt.walls):
+        return None
+    walls = tuple(
+        w if w.suitable is None else dataclasses.replace(w, mask=w.mask & w.suitable) for w in gt.walls
+    )
+    return dataclasses.replace(gt, walls=walls)
+
+
+def finish_pr(run: RunData, finish: dict[str, GroundTruth]) -> pd.DataFrame:
+    """Per-dataset precision/recall of a method's run against the finish-judged ground truth."""
+    pr = [
+        (s.dataset, evaluate_surfaces(s.surfaces, finish[s.key], run.config.study, scene_id=s.scene_id))
+        for s in run.scenes
+        if s.key in finish
+    ]
+    return pr_tables(pr)[1]
+
+
 def method_rows(
     method: str,
     run: RunData,
@@ -151,6 +177,12 @@ def method_rows(
     prf = pr_ds.set_index("dataset") if len(pr_ds) else pd.DataFrame()
     for col in ("precision_pct", "recall_pct", "f1_pct", "tp", "fp", "fn", "found"):
         table[col] = [float(prf.at[ds, col]) if ds in prf.index else np.nan for ds in run.datasets]
+    finish = finish_pr(run, {k: f for k, gt in truth.items() if (f := finish_truth(gt)) is not None})
+    fin = finish.set_index("dataset") if len(finish) else pd.DataFrame()
+    for col in ("precision_pct", "recall_pct", "f1_pct"):
+        table[f"finish_{col}"] = [
+            float(fin.at[ds, col]) if ds in fin.index else np.nan for ds in run.datasets
+        ]
     judged = {ds for ds in run.datasets if any(f"{ds}/{s.scene_id}" in truth for s in run.scenes_of(ds))}
     for r in COMPARISON_RADII_M:
         table[_radius_column(r)] = table["dataset"].map(_at_radius(success, "success_pct", r))
