@@ -33,18 +33,9 @@ from projscore.config import Config, ScoreConfig
 from projscore.methods import DEFAULT_METHOD, METHODS, get_method
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
-from projscore.score import PoseScorer, grid_spec, score_grid
+from projscore.score import PoseScorer, grid_spec, reachable_positions, score_grid
 
 PROFILES = ("scannet", "hypersim", "morphia")
-
-
-def _reachable_positions(scores, reach) -> int:
-    xs, ys = scores.positions()
-    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
-    inside = reach.grid.contains(row, col)
-    ok = np.zeros(xs.shape, dtype=bool)
-    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
-    return int(ok.sum())
 
 
 def time_method(method: str, vmap, reach, cfg: Config, profile: str) -> dict:
@@ -61,7 +52,7 @@ def time_method(method: str, vmap, reach, cfg: Config, profile: str) -> dict:
     t0 = time.perf_counter()
     grid, _ = score_grid(scorer, mcfg.score)
     grid_s = time.perf_counter() - t0
-    reachable = _reachable_positions(grid, reach) * grid.score.shape[2]
+    reachable = int(reachable_positions(grid, reach).sum()) * grid.score.shape[2]
     return {
         "walls": len(walls.walls),
         "walls_s": walls_s,

@@ -849,6 +849,16 @@ SURFACE_COLUMNS = (
 )
 
 
+def reachable_positions(grid: ScoreGrid, reach: ReachMap) -> np.ndarray:
+    """(H, W) bool: the grid positions that lie in a reachable reach cell (the poses that cost scoring work)."""
+    xs, ys = grid.positions()
+    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
+    inside = reach.grid.contains(row, col)
+    ok = np.zeros(xs.shape, dtype=bool)
+    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
+    return ok
+
+
 def grid_spec(reach: ReachMap, step_m: float) -> tuple[np.ndarray, tuple[int, int]]:
     """Origin (2,) and shape (H, W) of the position grid: multiples of ``step_m`` over the reachable box.
 

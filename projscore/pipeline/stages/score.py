@@ -96,16 +96,6 @@ def prepare(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> Pr
     return Prepared(walls, reach, scorer, messages, times)
 
 
-def _reachable_positions(grid, reach: ReachMap) -> int:
-    """Grid points that lie in a reachable reach cell (the poses that cost real scoring work)."""
-    xs, ys = grid.positions()
-    row, col = reach.grid.to_cell(np.stack([xs, ys], axis=-1))
-    inside = reach.grid.contains(row, col)
-    ok = np.zeros(xs.shape, dtype=bool)
-    ok[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
-    return int(ok.sum())
-
-
 def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
     from ...score import grid_spec, score_grid
 
@@ -123,6 +113,7 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     """Write the scene's artifacts and timing.json; return the stage's facts."""
     from ...io.scores import save_score_grid, save_surfaces
     from ...report.heatmap import write_heatmap
+    from ...score import reachable_positions
 
     scene_dir = method_dir(task.scene_dir, config.method)
     if grid.score.max(initial=0.0) <= 0 and not messages:
@@ -139,7 +130,7 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     h, w = grid.score.shape[:2]
     n_pos = int(h * w)
     poses = n_pos * grid.yaw_rad.size
-    n_reach_pos = _reachable_positions(grid, reach)
+    n_reach_pos = int(reachable_positions(grid, reach).sum())
     reach_poses = n_reach_pos * grid.yaw_rad.size
     timing = {
         "scene": task.key,
