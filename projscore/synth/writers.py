@@ -42,7 +42,7 @@ from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_NAMES, NYU40_WALL
 from .generator import point_in_polygon
 from .ground_truth import write_ground_truth
 from .mesh import SceneMesh, build_mesh
-from .paint import Finish, paint_points, scene_finishes
+from .paint import paint_points, scene_finishes
 from .profiles import REALISM
 from .scene import SceneDescription
 
@@ -57,6 +57,16 @@ _PALETTE = {
     25: (30, 30, 30), 29: (180, 150, 110), 30: (245, 245, 245), 32: (150, 110, 80), 35: (240, 220, 150),
     37: (90, 60, 90), 40: (60, 140, 60),
 }  # fmt: skip
+
+
+def _scan_colours(
+    scene: SceneDescription, cfg: SynthConfig, xyz: np.ndarray, sem: np.ndarray, ins: np.ndarray
+) -> np.ndarray:
+    """(n, 3) uint8 scan colours: the class colours, with the wall finishes painted on (``synth.paint_walls``)."""
+    rgb = class_colours(sem, ins)
+    if cfg.paint_walls:
+        rgb = paint_points(scene, scene_finishes(scene), xyz, ins, rgb)
+    return rgb
 
 
 def class_colours(semantic: np.ndarray, instance: np.ndarray) -> np.ndarray:
@@ -310,10 +320,7 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
         facts["wrong_label_fraction"] = len(flip) / max(1, len(v))
     m = _alignment(rng)
     raw = (v - m[:3, 3]) @ m[:3, :3]  # inverse of aligned = R raw + t
-    rgb = class_colours(v_sem, v_ins)
-    finishes = scene_finishes(scene) if cfg.paint_walls else None
-    if finishes is not None:
-        rgb = paint_points(scene, finishes, v, v_ins, rgb)
+    rgb = _scan_colours(scene, cfg, v, v_sem, v_ins)
     vert = {
         "x": raw[:, 0].astype(np.float32),
         "y": raw[:, 1].astype(np.float32),
@@ -363,7 +370,7 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     ]
     write_text_atomic(out / f"{sid}.txt", "\n".join(txt) + "\n")
     facts.update({"vertices": int(len(v)), "faces": int(len(f))})
-    _write_common(scene, out, cfg, finishes)
+    _write_common(scene, out, cfg, painted=True)
     return facts
 
 
@@ -422,10 +429,7 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
         ins[flipped] = ins[src]
         sem[flipped] = sem[src]
         facts["wrong_label_fraction"] = len(flipped) / max(1, len(xyz))
-    rgb = class_colours(sem, ins)
-    finishes = scene_finishes(scene) if cfg.paint_walls else None
-    if finishes is not None:
-        rgb = paint_points(scene, finishes, xyz, ins, rgb)
+    rgb = _scan_colours(scene, cfg, xyz, sem, ins)
     vert = {
         "x": xyz[:, 0].astype(np.float32),
         "y": xyz[:, 1].astype(np.float32),
@@ -440,7 +444,7 @@ def write_morphia_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     tsv = "id\tname\tnyu40\n" + "".join(f"{i}\t{name}\t{nyu}\n" for i, name, nyu in MORPHIA_LABELS)
     write_text_atomic(out / "label_map.tsv", tsv)
     facts["points"] = int(len(xyz))
-    _write_common(scene, out, cfg, finishes)
+    _write_common(scene, out, cfg, painted=True)
     return facts
 
 
@@ -530,9 +534,9 @@ def write_hypersim_scene_files(scene: SceneDescription, root: Path, cfg: SynthCo
     return {"cameras": len(pos), "frames": int(sum(len(p) for p in pos)), "faces": int(len(sm.mesh.faces))}
 
 
-def _write_common(
-    scene: SceneDescription, out: Path, cfg: SynthConfig, finishes: dict[int, Finish] | None = None
-) -> None:
+def _write_common(scene: SceneDescription, out: Path, cfg: SynthConfig, painted: bool = False) -> None:
+    """synthetic_scene.json and the ground truth (with the wall finishes when the scan was ``painted``)."""
+    finishes = scene_finishes(scene) if painted and cfg.paint_walls else None
     write_json_atomic(out / SCENE_FILE, scene.to_dict())
     write_ground_truth(scene, out, finishes=finishes, object_surfaces=cfg.object_surfaces)
 
