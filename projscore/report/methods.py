@@ -168,7 +168,8 @@ def methods_markdown(cmp: MethodComparison) -> list[str]:
         f"mean geodesic distance to the chosen pose within {DRIVEN_RADIUS_M:g} m. *F1 with finish* judges the "
         "same surfaces when the painted walls' finish counts too (a surface on a dark, strongly coloured or "
         "patterned finish is a false positive; homes with painted walls only). Time per reachable pose is each "
-        "method's score stage as it ran (timing.json), under whatever load the machine had then; "
+        "method's score stage as it ran (timing.json), under whatever load the machine had then and, for the "
+        "first scene a worker scores, with the compilation of its kernels; "
         "`benchmarks/bench_methods.py` measures the ratios to paper in alternating rounds.",
         "",
     ]
