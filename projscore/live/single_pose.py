@@ -23,7 +23,6 @@ from ..score import (
     PoseScorer,
     YawBest,
     _score_bounds,
-    _search_walls,
     empty_yaw_best,
     new_wall_bounds,
 )
@@ -84,33 +83,7 @@ class FastPoseScorer:
         if cand.size == 0:
             return out
         # From here on: PoseScorer.best_per_yaw's two rounds, on these walls.
-        idx, targets, owner = sc._candidate_cells(x, y, cand)
-        if idx.size == 0:
-            return out
-        maybe = np.zeros(cells.thin.shape[0], dtype=bool)
-        maybe[idx] = True
-        m = cand.size
-        bounds = new_wall_bounds(m, k)
-        _score_bounds(cand, maybe, cells, float(x), float(y), sc.projector, yaws, sc.rule, bounds)
-        ub = bounds.score_ub
-        usable = np.zeros(cells.thin.shape[0], dtype=bool)
-        done = np.zeros(m, dtype=bool)
-        first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
-        for round_ in range(2):
-            js = (
-                first
-                if round_ == 0
-                else np.flatnonzero(((ub > 0) & (ub >= out.score[None, :])).any(axis=1) & ~done)
-            )
-            if js.size == 0:
-                continue
-            done[js] = True
-            walls = cand[js]
-            sel = np.isin(owner, walls)
-            if sel.any():
-                usable[idx[sel]] = sc._visible(x, y, targets[sel], owner[sel])
-            _search_walls(walls, usable, cells, float(x), float(y), sc.projector, yaws, sc.rule, out)
-        return out
+        return sc.best_on_walls(x, y, yaws, cand, out)
 
     def score_position(self, x: float, y: float, yaw_rad: np.ndarray) -> list[LazyPoseScore]:
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
