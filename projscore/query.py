@@ -426,7 +426,7 @@ class _Evaluator:
     def admissible(self, x: float, y: float, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(ok, robot heading) per yaw: reachable position and (with a user) the user rule."""
         yaws = np.atleast_1d(np.asarray(yaws, dtype=np.float64))
-        if self.reach is not None and not bool(reachable_at(self.reach, np.array(x), np.array(y))):
+        if self.reach is not None and not self.reach.reachable_point(x, y):
             return np.zeros(yaws.shape, bool), yaws
         if self.user is None:
             return np.ones(yaws.shape, bool), yaws
@@ -441,14 +441,25 @@ class _Evaluator:
             self.score, self.pose, self.result, self.heading = s, (x, y, yaw), res, heading
         return s
 
-    def pose_score(self, pose: np.ndarray) -> float:
-        """Score of one pose, or 0 without a call where it is inadmissible or over budget."""
+    def pose_score(self, pose: np.ndarray, floor: float = 0.0) -> float:
+        """Score of one pose, or 0 without a call where it is inadmissible or over budget.
+
+        The caller only asks whether the pose beats ``floor`` (a score already recorded, so never above
+        the best so far): a scorer with ``score_pose_above(x, y, yaw, floor)`` may answer any score at or
+        below ``floor`` for a pose that does not beat it, and prune its search with it.
+        """
         x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
         ok, heading = self.admissible(x, y, np.array([yaw]))
         if not ok[0] or self.evals >= self.max_evaluations:
             return 0.0
         self.evals += 1
-        return self._record(x, y, yaw, self.scorer.score_pose(x, y, yaw), float(heading[0]))
+        above = getattr(self.scorer, "score_pose_above", None)
+        res = (
+            above(x, y, yaw, floor)
+            if above is not None and floor > 0.0
+            else self.scorer.score_pose(x, y, yaw)
+        )
+        return self._record(x, y, yaw, res, float(heading[0]))
 
     def yaw_scores(self, x: float, y: float, yaws: np.ndarray) -> np.ndarray:
         """Scores of several yaws at one position (one visibility pass when the scorer allows)."""
@@ -516,7 +527,7 @@ def _swarm(ev: _Evaluator, rng, seed_pose, seed_fit, centre, radius_m: float, re
         for i in range(n):
             if ev.evals >= swarm_end:
                 break
-            f = ev.pose_score(pos[i])
+            f = ev.pose_score(pos[i], floor=pbest_fit[i])
             if f > pbest_fit[i]:
                 pbest[i], pbest_fit[i] = pos[i].copy(), f
         stall = stall + 1 if ev.evals == before else 0
@@ -557,7 +568,7 @@ def _pattern_search(ev: _Evaluator, pbest, pbest_fit, centre, radius_m: float) -
                     cand = cur.copy()
                     cand[axis] += sign * step[axis]
                     cand[:2] = _into_disc(cand[None, :2], centre, radius_m)[0]
-                    f = ev.pose_score(cand)
+                    f = ev.pose_score(cand, floor=cur_fit)
                     if f > cur_fit:
                         cur, cur_fit, improved = cand, f, True
                         break
@@ -597,7 +608,10 @@ def best_pose_pso(
     reachable set, or breaking the user rule, score 0 without a call.  The
     reach map defaults to ``scorer.reach`` when the scorer has one.  A scorer
     with ``score_position(x, y, yaws)`` (all yaws of one position at once)
-    is used for the seeding; each yaw still counts as one evaluation.
+    is used for the seeding; each yaw still counts as one evaluation.  A
+    :class:`~projscore.score.PoseScorer` is wrapped in a
+    :class:`~projscore.single_pose.SinglePoseScorer` (a new one per query, so
+    its visibility memo never outlives a change of the scorer's scenes).
     """
     query_cfg = query_cfg or QueryConfig()
     projector_cfg = projector_cfg or ProjectorConfig()
@@ -605,6 +619,12 @@ def best_pose_pso(
     nx, ny = _check_query(near_xy, radius_m)
     if max_evaluations < 1:
         raise ProjscoreError(f"max_evaluations must be >= 1, got {max_evaluations}")
+    from .score import PoseScorer  # numba kernels: loaded only for live scoring
+    from .single_pose import SinglePoseScorer
+
+    if isinstance(scorer, PoseScorer):
+        # Same scores bit for bit, a fraction of the work per evaluation (:mod:`projscore.single_pose`).
+        scorer = SinglePoseScorer(scorer)
     reach = reach if reach is not None else getattr(scorer, "reach", None)
     rng = np.random.default_rng(seed)
     centre = (nx, ny)

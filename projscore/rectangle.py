@@ -148,6 +148,8 @@ class Placement(NamedTuple):
     r0: np.ndarray
     c0: np.ndarray
     factor: np.ndarray
+    factor_max: np.ndarray
+    """The best factor among the winning size's blocks (``factor`` is within FACTOR_TIE_REL of it)."""
 
 
 def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int, cell_m: float) -> ImageSizes:
@@ -361,17 +363,23 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
         half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
         half_h = half_w * fit.aspect_hw
         # Prefix counts of the c0 with some fully usable block (yaw-independent): a yaw whose window
-        # holds none needs no fit test at this size.
+        # holds none needs no fit test at this size.  Only the windows' columns are read.
+        c_from = nu
+        c_to = -1
+        for k in range(n_yaw):
+            if out.size[k] < 0 and win_hi[k] >= win_lo[k]:
+                c_from = min(c_from, win_lo[k])
+                c_to = max(c_to, win_hi[k])
+        c_to = min(c_to, nu - w)
         feas[0] = 0
-        for c0 in range(nu - w + 1):
+        for c0 in range(nu):
             ok = 0
-            for r0 in range(nv - h + 1):
-                if sat[r0 + h, c0 + w] - sat[r0, c0 + w] - sat[r0 + h, c0] + sat[r0, c0] == h * w:
-                    ok = 1
-                    break
+            if c_from <= c0 <= c_to:
+                for r0 in range(nv - h + 1):
+                    if sat[r0 + h, c0 + w] - sat[r0, c0 + w] - sat[r0 + h, c0] + sat[r0, c0] == h * w:
+                        ok = 1
+                        break
             feas[c0 + 1] = feas[c0] + ok
-        for c0 in range(nu - w + 1, nu):
-            feas[c0 + 1] = feas[c0]
         max_width = 0
         for k in range(n_yaw):
             if out.size[k] >= 0:
@@ -427,6 +435,7 @@ def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, fo
                 and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
             ):
                 best = f
+    out.factor_max[k] = best
     thresh = best * (1.0 - FACTOR_TIE_REL)
     for r0 in range(nv - h + 1):
         for c0 in range(lo, last + 1):
@@ -463,6 +472,7 @@ def search_wall_bounded(
         out.r0[k] = -1
         out.c0[k] = -1
         out.factor[k] = 0.0
+        out.factor_max[k] = 0.0
     if nv == 0 or nu == 0:
         return
     sat = _summed_area(patch.usable)

@@ -293,12 +293,16 @@ def _wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_h
     ``(r_lo, r_hi, c_lo, c_hi)``; ``r_hi < 0``: no usable cell.  Windows are found on the whole wall,
     then cut to the crop (every block lies inside the crop box).
     """
-    n_yaw = yaws.shape[0]
+    r_lo, r_hi, c_lo, c_hi = _usable_crop(i, usable_flat, cells)
+    return _crop_bounds(i, r_lo, r_hi, c_lo, c_hi, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub)
+
+
+@njit(cache=True)
+def _usable_crop(i, usable_flat, cells):
+    """``(r_lo, r_hi, c_lo, c_hi)``: the box of wall ``i``'s usable cells (``r_hi < 0``: none)."""
     nv = cells.nv[i]
     nu = cells.nu[i]
     g0 = cells.grid_off[i]
-    zo = proj.optical_z_m
-    fit = proj.fit
     r_lo, r_hi, c_lo, c_hi = nv, -1, nu, -1
     for r in range(nv):
         for c in range(nu):
@@ -307,6 +311,17 @@ def _wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_h
                 r_hi = max(r_hi, r)
                 c_lo = min(c_lo, c)
                 c_hi = max(c_hi, c)
+    return r_lo, r_hi, c_lo, c_hi
+
+
+@njit(cache=True)
+def _crop_bounds(i, r_lo, r_hi, c_lo, c_hi, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub):
+    """:func:`_wall_bounds` of the usable cells' box ``(r_lo, r_hi, c_lo, c_hi)`` (given)."""
+    n_yaw = yaws.shape[0]
+    nv = cells.nv[i]
+    nu = cells.nu[i]
+    zo = proj.optical_z_m
+    fit = proj.fit
     for k in range(n_yaw):
         win_lo[k] = 0
         win_hi[k] = -1
@@ -392,12 +407,22 @@ def _score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds):
     fit): the largest 16:9 image the window's part of the crop box can hold, times the factor bound.
     Fewer usable cells never raise it, so a bound from a superset of the usable cells holds too.
     """
+    crops = np.empty((cand.shape[0], 4), dtype=np.int64)
+    for j in range(cand.shape[0]):
+        crops[j, 0], crops[j, 1], crops[j, 2], crops[j, 3] = _usable_crop(cand[j], usable_flat, cells)
+    _crops_bounds(cand, crops, cells, px, py, proj, yaws, rule, bounds)
+
+
+@njit(cache=True)
+def _crops_bounds(cand, crops, cells, px, py, proj, yaws, rule, bounds):
+    """:func:`_score_bounds` with each wall's box of usable cells given (``crops (m, 4)``)."""
     n_yaw = yaws.shape[0]
     win_lo, win_hi, fub, ub = bounds.win_lo, bounds.win_hi, bounds.factor_ub, bounds.score_ub
     for j in range(cand.shape[0]):
-        r_lo, r_hi, c_lo, c_hi = _wall_bounds(
-            cand[j], usable_flat, cells, px, py, proj, yaws, rule.focus, win_lo[j], win_hi[j], fub[j]
-        )
+        r_lo, r_hi, c_lo, c_hi = _crop_bounds(
+            cand[j], crops[j, 0], crops[j, 1], crops[j, 2], crops[j, 3], cells, px, py, proj, yaws, rule.focus,
+            win_lo[j], win_hi[j], fub[j],
+        )  # fmt: skip
         bounds.crop[j, 0] = r_lo
         bounds.crop[j, 1] = r_hi
         bounds.crop[j, 2] = c_lo
@@ -412,6 +437,31 @@ def _score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds):
 
 
 @njit(cache=True)
+def _wall_order(ub):
+    """Walls (rows of ``ub (m, K)``) by their largest score bound, highest first (ties: row order); walls
+    whose bound is 0 at every yaw are left out."""
+    m, n_yaw = ub.shape
+    top = np.zeros(m)
+    for j in range(m):
+        for k in range(n_yaw):
+            top[j] = max(top[j], ub[j, k])
+    order = np.argsort(-top, kind="mergesort")
+    n = 0
+    while n < m and top[order[n]] > 0.0:
+        n += 1
+    return order[:n].copy()
+
+
+@njit(cache=True)
+def new_placement(n_yaw):
+    """An uninitialised :class:`~projscore.rectangle.Placement` of ``n_yaw`` yaws."""
+    return Placement(
+        np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64),
+        np.empty(n_yaw), np.empty(n_yaw),
+    )  # fmt: skip
+
+
+@njit(cache=True)
 def _search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
     """Best wall and image per yaw over the walls ``cand`` and the ``best`` (:class:`YawBest`) found before
     (ties: lowest id); ``best`` (wall -1 and score 0 at the start) is updated.
@@ -422,73 +472,73 @@ def _search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
     searching every wall for every yaw.
     """
     n_yaw = yaws.shape[0]
-    m = cand.shape[0]
-    bounds = new_wall_bounds(m, n_yaw)
+    bounds = new_wall_bounds(cand.shape[0], n_yaw)
     _score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds)
+    found = new_placement(n_yaw)
+    score = np.empty(n_yaw)
+    for j in _wall_order(bounds.score_ub):
+        if _wall_images(
+            j, cand, bounds, usable_flat, cells, px, py, proj, yaws, rule, best.score, found, score
+        ):
+            _merge_images(cand[j], found, score, best)
+
+
+@njit(cache=True)
+def _wall_images(j, cand, bounds, usable_flat, cells, px, py, proj, yaws, rule, floor, found, score):
+    """The image per yaw (``found``, block row and column in the wall's grid; ``score``) of wall ``cand[j]``
+    at the yaws where its bound (``bounds`` of :func:`_score_bounds`) reaches ``floor``; it gives a yaw up
+    (size -1, score 0) once its images get too small to reach ``floor``.  False: no yaw was searched."""
+    n_yaw = yaws.shape[0]
     ub = bounds.score_ub
-    top = np.zeros(m)
-    for j in range(m):
-        for k in range(n_yaw):
-            top[j] = max(top[j], ub[j, k])
-    order = np.argsort(-top, kind="mergesort")
-    found = Placement(
-        np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64), np.empty(n_yaw, dtype=np.int64),
-        np.empty(n_yaw),
-    )  # fmt: skip
     lo_k = np.empty(n_yaw, dtype=np.int64)
     hi_k = np.empty(n_yaw, dtype=np.int64)
-    for jj in range(m):
-        j = order[jj]
-        if top[j] <= 0.0:
-            break
-        need = False
-        for k in range(n_yaw):
-            if ub[j, k] > 0.0 and ub[j, k] >= best.score[k]:
-                lo_k[k] = bounds.win_lo[j, k]
-                hi_k[k] = bounds.win_hi[j, k]
-                need = True
-            else:
-                lo_k[k] = 0
-                hi_k[k] = -1
-        if not need:
+    need = False
+    for k in range(n_yaw):
+        score[k] = 0.0
+        if ub[j, k] > 0.0 and ub[j, k] >= floor[k]:
+            lo_k[k] = bounds.win_lo[j, k]
+            hi_k[k] = bounds.win_hi[j, k]
+            need = True
+        else:
+            lo_k[k] = 0
+            hi_k[k] = -1
+    if not need:
+        return False
+    i = cand[j]
+    r_lo, r_hi, c_lo, c_hi = bounds.crop[j, 0], bounds.crop[j, 1], bounds.crop[j, 2], bounds.crop[j, 3]
+    patch = _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi)
+    p0x, p0y, tx, ty, nx, ny = cells.line[i]
+    view = WallView(px, py, proj.optical_z_m, p0x, p0y, tx, ty, nx, ny)
+    search_wall_bounded(
+        patch, lo_k, hi_k, yaws, rule.sizes, view, proj.fit, rule.focus, bounds.factor_ub[j], floor, found
+    )
+    for k in range(n_yaw):
+        if found.size[k] < 0:
             continue
-        i = cand[j]
-        r_lo, r_hi, c_lo, c_hi = bounds.crop[j, 0], bounds.crop[j, 1], bounds.crop[j, 2], bounds.crop[j, 3]
-        patch = _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi)
-        p0x, p0y, tx, ty, nx, ny = cells.line[i]
-        view = WallView(px, py, proj.optical_z_m, p0x, p0y, tx, ty, nx, ny)
-        search_wall_bounded(
-            patch,
-            lo_k,
-            hi_k,
-            yaws,
-            rule.sizes,
-            view,
-            proj.fit,
-            rule.focus,
-            bounds.factor_ub[j],
-            best.score,
-            found,
-        )
-        for k in range(n_yaw):
-            if found.size[k] < 0:
-                continue
-            score = rule.sizes.area_m2[found.size[k]] * found.factor[k]
-            if rule.suitability.shape[0] > 0:
-                s = found.size[k]
-                score *= _block_mean(
-                    rule.suitability, cells, i, found.r0[k] + r_lo, found.c0[k] + c_lo, rule.sizes.rows[s],
-                    rule.sizes.cols[s],
-                )  # fmt: skip
-            if score <= 0.0:
-                continue
-            if score > best.score[k] or (score == best.score[k] and i < best.wall[k]):
-                best.wall[k] = i
-                best.size[k] = found.size[k]
-                best.r0[k] = found.r0[k] + r_lo
-                best.c0[k] = found.c0[k] + c_lo
-                best.factor[k] = found.factor[k]
-                best.score[k] = score
+        found.r0[k] += r_lo
+        found.c0[k] += c_lo
+        s = found.size[k]
+        score[k] = rule.sizes.area_m2[s] * found.factor[k]
+        if rule.suitability.shape[0] > 0:
+            score[k] *= _block_mean(
+                rule.suitability, cells, i, found.r0[k], found.c0[k], rule.sizes.rows[s], rule.sizes.cols[s]
+            )
+    return True
+
+
+@njit(cache=True)
+def _merge_images(i, found, score, best):
+    """Wall ``i``'s images (:func:`_wall_images`) into ``best`` where they score more (ties: lowest id)."""
+    for k in range(score.shape[0]):
+        if found.size[k] < 0 or score[k] <= 0.0:
+            continue
+        if score[k] > best.score[k] or (score[k] == best.score[k] and i < best.wall[k]):
+            best.wall[k] = i
+            best.size[k] = found.size[k]
+            best.r0[k] = found.r0[k]
+            best.c0[k] = found.c0[k]
+            best.factor[k] = found.factor[k]
+            best.score[k] = score[k]
 
 
 @njit(cache=True)
@@ -526,15 +576,24 @@ def _select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
     Kept: inside the tilt range and reach, and (with ``use_plan``) not surely hidden behind a solid plan
     column (:func:`projscore.visibility.plan_blocked_heights`).  Only the kept cells need ray casts.
     """
+    col_lo = np.zeros(cand.shape[0], dtype=np.int64)
+    col_hi = cells.nu[cand] - 1
+    return _select_cells_in(cand, col_lo, col_hi, cells, px, py, proj, reach_m, slabs, plan, use_plan)
+
+
+@njit(cache=True)
+def _select_cells_in(cand, col_lo, col_hi, cells, px, py, proj, reach_m, slabs, plan, use_plan):
+    """:func:`_select_cells` on the columns ``col_lo[j]..col_hi[j]`` of each wall ``cand[j]`` only."""
     grid_off, cell_xy, cell_z, thin_flat = cells.grid_off, cells.cell_xy, cells.cell_z, cells.thin
     zo, el_min, el_max = proj.optical_z_m, proj.elevation_min_rad, proj.elevation_max_rad
     total = 0
-    for i in cand:
-        total += grid_off[i + 1] - grid_off[i]
+    for j in range(cand.shape[0]):
+        total += max(0, col_hi[j] - col_lo[j] + 1) * cells.nv[cand[j]]
     idx = np.empty(total, dtype=np.int64)
     own = np.empty(total, dtype=np.int64)
     n = 0
-    for i in cand:
+    for j in range(cand.shape[0]):
+        i = cand[j]
         nv = cells.nv[i]
         nu = cells.nu[i]
         g0 = grid_off[i]
@@ -542,7 +601,7 @@ def _select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
         # Row range of the previous column: the start of the walks below (neighbours differ little).
         ra = 0
         rb = nv
-        for c in range(nu):
+        for c in range(max(0, col_lo[j]), min(nu, col_hi[j] + 1)):
             dx = cell_xy[g0 + c, 0] - px
             dy = cell_xy[g0 + c, 1] - py
             rho = math.sqrt(dx * dx + dy * dy)
@@ -594,6 +653,34 @@ def _select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
         targets[q, 1] = cell_xy[j, 1]
         targets[q, 2] = cell_z[j]
     return idx, targets, owner
+
+
+@njit(cache=True)
+def _candidate_walls(line, nv, u_lo, u_hi, z_lo, z_hi, zo, d_opt, d_tol, autofocus, x, y):
+    """Walls that can score from (x, y) (:meth:`PoseScorer.candidate_walls`): on the lit side, with cells,
+    and (without auto-focus) some cell centre closer than ``d_opt + d_tol`` and one farther than
+    ``d_opt - d_tol`` (bounds from the box of the wall's cell centres)."""
+    out = np.empty(line.shape[0], dtype=np.int64)
+    n = 0
+    for i in range(line.shape[0]):
+        rx = x - line[i, 0]
+        ry = y - line[i, 1]
+        side = rx * line[i, 4] + ry * line[i, 5]
+        if not (side > 0.0 and nv[i] > 0):
+            continue
+        if not autofocus:
+            u = rx * line[i, 2] + ry * line[i, 3]
+            du = max(0.0, max(u_lo[i] - u, u - u_hi[i]))
+            dz = max(0.0, max(z_lo[i] - zo, zo - z_hi[i]))
+            d_min = math.sqrt(side**2 + du**2 + dz**2)
+            far_u = max(abs(u_lo[i] - u), abs(u_hi[i] - u))
+            far_z = max(abs(z_lo[i] - zo), abs(zo - z_hi[i]))
+            d_max = math.sqrt(side**2 + far_u**2 + far_z**2)
+            if not (d_min < d_opt + d_tol and d_max > d_opt - d_tol):
+                continue
+        out[n] = i
+        n += 1
+    return out[:n].copy()
 
 
 class PoseScorer:
@@ -676,31 +763,14 @@ class PoseScorer:
     # ------------------------------------------------------------ internals
 
     def reachable(self, x: float, y: float) -> bool:
-        grid = self.reach.grid
-        row, col = grid.to_cell(np.array([x, y]))
-        if not bool(grid.contains(row, col)):
-            return False
-        return bool(np.isfinite(self.reach.cost_m[int(row), int(col)]))
+        return self.reach.reachable_point(x, y)
 
     def candidate_walls(self, x: float, y: float) -> np.ndarray:
         """Indices of walls that can score from (x, y): lit side and some cell centre in focus range."""
-        n = len(self.grids)
-        if n == 0:
-            return np.zeros(0, dtype=np.int64)
-        line = self.cells.line
-        rel = np.array([x, y]) - line[:, 0:2]
-        side = np.einsum("ij,ij->i", rel, line[:, 4:6])
-        u = np.einsum("ij,ij->i", rel, line[:, 2:4])
-        du = np.maximum(0.0, np.maximum(self.u_lo - u, u - self.u_hi))
-        dz = np.maximum(0.0, np.maximum(self.z_lo - self.optical_z, self.optical_z - self.z_hi))
-        ok = (side > 0) & (self.cells.nv > 0)
-        if not self.autofocus:
-            d_min = np.sqrt(side**2 + du**2 + dz**2)
-            far_u = np.maximum(np.abs(self.u_lo - u), np.abs(self.u_hi - u))
-            far_z = np.maximum(np.abs(self.z_lo - self.optical_z), np.abs(self.z_hi - self.optical_z))
-            d_max = np.sqrt(side**2 + far_u**2 + far_z**2)
-            ok &= (d_min < self.d_opt + self.d_tol) & (d_max > self.d_opt - self.d_tol)
-        return np.flatnonzero(ok).astype(np.int64)
+        return _candidate_walls(
+            self.cells.line, self.cells.nv, self.u_lo, self.u_hi, self.z_lo, self.z_hi, self.optical_z, self.d_opt,
+            self.d_tol, self.autofocus, float(x), float(y),
+        )  # fmt: skip
 
     def _candidate_cells(self, x: float, y: float, cand: np.ndarray):
         """(flat indices, targets, owners) of the cells of ``cand`` that may be usable (no rays cast yet)."""

@@ -17,6 +17,7 @@ Grid conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -298,6 +299,14 @@ class ReachMap:
     def reachable(self) -> np.ndarray:
         """(H, W) bool: cells with finite geodesic cost."""
         return np.isfinite(self.cost_m)
+
+    def reachable_point(self, x: float, y: float) -> bool:
+        """Whether the point's cell has a finite geodesic cost (one point; :meth:`Grid2D.to_cell`'s rule)."""
+        g = self.grid
+        col = math.floor((float(x) - g.origin_xy[0]) / g.resolution)
+        row = math.floor((float(y) - g.origin_xy[1]) / g.resolution)
+        h, w = g.shape
+        return 0 <= row < h and 0 <= col < w and math.isfinite(self.cost_m[row, col])
 
 
 @dataclass(frozen=True)

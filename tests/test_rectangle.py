@@ -98,7 +98,9 @@ def test_search_wall_matches_brute_force(seed):
     hi = np.array([w[1] for w in windows], np.int64)
     sizes = image_sizes(nv, nu, 16, 9, 0.1)
     sizes_r, sizes_c, width = sizes.rows, sizes.cols, sizes.width_cells
-    out = Placement(np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k))
+    out = Placement(
+        np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k), np.zeros(k)
+    )
     view = WallView(px, py, zo, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)
     fit = fit_params(pc, 0.1, 16, 9)
     search_wall(WallPatch(usable, row_z, col_u), lo, hi, yaws, sizes, view, fit, Focus(1.0, 1.5, False), out)

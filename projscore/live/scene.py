@@ -77,7 +77,6 @@ from ..visibility import build_plan_occluders
 from ..walls import _sorted_ijk, extract_walls
 from .changes import CellChanges, _keys, apply_changes
 from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
-from .single_pose import FastPoseScorer
 
 _BEST_FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
 
@@ -248,7 +247,7 @@ class LiveScene:
             )  # fmt: skip
         if method == "pso":
             return best_pose_pso(
-                FastPoseScorer(self.scorer), near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
+                self.scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
                 max_evaluations=max_evaluations, reach=self.reach,
             )  # fmt: skip
         raise ProjscoreError(f"live query: unknown method {method!r}; known: grid, pso")

@@ -1,0 +1,498 @@
+"""Single poses scored for PSO and live queries: the grid scorer's result, with less work per evaluation.
+
+:class:`SinglePoseScorer` wraps a :class:`~projscore.score.PoseScorer` (its obstacle scenes and wall grids;
+a live scene's are updated with the map, never rebuilt) and returns, for any pose, the score, wall and
+image of ``PoseScorer.score_pose``, bit for bit.  A swarm asks for one yaw at a time, at positions that
+repeat (the seeding scores several yaws of one position; the pattern search turns in place), so the work
+the grid shares between the 36 yaws of a position is cut to what the asked yaws need:
+
+* walls whose score bound for the asked yaws is 0 with *every* thin cell usable (outside the field of
+  view, or no image fits) are dropped before any cell is selected (fewer usable cells never raise a
+  bound);
+* only the cells in the columns of the asked yaws' windows are selected (a wall's result at a yaw reads
+  only the columns of its window, which holds every column of every image that fits; the window found
+  with every thin cell holds the one found with fewer);
+* rays are cast only to the cells of the images found, not to every cell (:meth:`SinglePoseScorer.
+  best_per_yaw`), and a cell's visibility is kept while the evaluations stay at one position, so turning
+  in place casts no ray twice;
+* the whole evaluation runs in compiled code, leaving it only to cast rays (Open3D), since each call
+  from Python into the kernels costs microseconds of argument conversion;
+* the image corners, sizes and distance are computed only when asked (the swarm reads the score of every
+  evaluation but the surface of the best one only).
+
+The visibility memo belongs to one scorer object: make a new one after the obstacle scenes change.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from .score import (
+    PoseScore,
+    PoseScorer,
+    YawBest,
+    _candidate_walls,
+    _crops_bounds,
+    _merge_images,
+    _score_bounds,
+    _select_cells_in,
+    _usable_crop,
+    _wall_images,
+    _wall_order,
+    empty_yaw_best,
+    new_placement,
+    new_wall_bounds,
+)
+from .visibility import END_GAP_M, _segment_rays, occluded_rays, plan_blocked_heights
+
+
+class LazyPoseScore:
+    """Score and wall of one pose; the rest of :class:`~projscore.score.PoseScore` is computed on first use."""
+
+    __slots__ = ("score", "wall_id", "_scorer", "_pose", "_best", "_j", "_full")
+
+    def __init__(self, scorer: PoseScorer, pose: tuple[float, float, float], best: YawBest, j: int) -> None:
+        """``best`` (not changed afterwards) holds the pose's result at index ``j``."""
+        self.score = float(best.score[j])
+        self.wall_id = int(best.wall[j])
+        self._scorer, self._pose, self._best, self._j = scorer, pose, best, j
+        self._full: PoseScore | None = None
+
+    def full(self) -> PoseScore:
+        """The complete :class:`PoseScore` (the one ``PoseScorer.score_pose`` gives)."""
+        if self._full is None:
+            x, y, _yaw = self._pose
+            if self.wall_id < 0:
+                self._full = PoseScore(0.0, -1, np.full((4, 3), np.nan), 0.0, 0.0, math.nan, math.nan)
+            else:
+                j = self._j
+                s = self._scorer.surfaces(x, y, YawBest(*(a[j : j + 1] for a in self._best)))
+                self._full = PoseScore(
+                    self.score, self.wall_id, s["corners"][0].copy(), float(s["area_m2"][0]),
+                    float(s["diagonal_m"][0]), float(s["distance_m"][0]), float(s["incidence_rad"][0]),
+                )  # fmt: skip
+        return self._full
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.full(), name)
+
+
+@njit(cache=True)
+def _window_columns(bounds, keep):
+    """Per kept wall: the first and last column (of the whole wall) of the union of its yaw windows."""
+    m = keep.shape[0]
+    lo = np.empty(m, dtype=np.int64)
+    hi = np.empty(m, dtype=np.int64)
+    n_yaw = bounds.win_lo.shape[1]
+    for q in range(m):
+        j = keep[q]
+        a = 1 << 62
+        b = -1
+        for k in range(n_yaw):
+            if bounds.score_ub[j, k] > 0.0 and bounds.win_hi[j, k] >= bounds.win_lo[j, k]:
+                a = min(a, bounds.win_lo[j, k])
+                b = max(b, bounds.win_hi[j, k])
+        lo[q] = bounds.crop[j, 2] + a
+        hi[q] = bounds.crop[j, 2] + b
+    return lo, hi
+
+
+@njit(cache=True)
+def _block_cells(i, best, ks, cells, sizes, px, py, proj, slabs, plan, use_plan):
+    """Flat indices, targets and owners of the cells of wall ``i``'s images ``best`` (a Placement) at the
+    yaws ``ks``, and whether the floor-plan test finds a cell surely hidden (its ray would be blocked)."""
+    total = 0
+    for k in ks:
+        total += sizes.rows[best.size[k]] * sizes.cols[best.size[k]]
+    idx = np.empty(total, dtype=np.int64)
+    owner = np.empty(total, dtype=np.int64)
+    hidden = np.zeros(total, dtype=np.bool_)
+    n = 0
+    zo = proj.optical_z_m
+    nu = cells.nu[i]
+    g0 = cells.grid_off[i]
+    for k in ks:
+        h = sizes.rows[best.size[k]]
+        w = sizes.cols[best.size[k]]
+        r0 = best.r0[k]
+        for c in range(best.c0[k], best.c0[k] + w):
+            first = n
+            for r in range(r0, r0 + h):
+                idx[n] = g0 + r * nu + c
+                owner[n] = i
+                n += 1
+            if use_plan:
+                j = g0 + r0 * nu + c
+                z_lo = cells.cell_z[j]
+                z_hi = cells.cell_z[g0 + (r0 + h - 1) * nu + c]
+                b_lo, b_hi = plan_blocked_heights(
+                    plan, slabs, i, px, py, zo, cells.cell_xy[j, 0], cells.cell_xy[j, 1], z_lo, z_hi
+                )
+                for q in range(first, n):
+                    z = cells.cell_z[idx[q]]
+                    hidden[q] = b_lo <= z <= b_hi
+    targets = np.empty((n, 3))
+    for q in range(n):
+        targets[q, 0] = cells.cell_xy[idx[q], 0]
+        targets[q, 1] = cells.cell_xy[idx[q], 1]
+        targets[q, 2] = cells.cell_z[idx[q]]
+    return idx, targets, owner, hidden
+
+
+@njit(cache=True)
+def _plan_hidden(idx, i, cells, px, py, proj, slabs, plan):
+    """Per cell ``idx`` of wall ``i``: the floor-plan test finds it surely hidden (one walk per column run)."""
+    n = idx.shape[0]
+    hidden = np.zeros(n, dtype=np.bool_)
+    nu = cells.nu[i]
+    g0 = cells.grid_off[i]
+    a = 0
+    while a < n:
+        col = (idx[a] - g0) % nu
+        b = a
+        z_lo = math.inf
+        z_hi = -math.inf
+        while b < n and (idx[b] - g0) % nu == col:
+            z_lo = min(z_lo, cells.cell_z[idx[b]])
+            z_hi = max(z_hi, cells.cell_z[idx[b]])
+            b += 1
+        j = idx[a]
+        b_lo, b_hi = plan_blocked_heights(
+            plan, slabs, i, px, py, proj.optical_z_m, cells.cell_xy[j, 0], cells.cell_xy[j, 1], z_lo, z_hi
+        )
+        for q in range(a, b):
+            z = cells.cell_z[idx[q]]
+            hidden[q] = b_lo <= z <= b_hi
+        a = b
+    return hidden
+
+
+VERIFY_ROUNDS = 2
+"""Images of a wall found hidden in part before all of that wall's cells are cast."""
+
+# _run state: what the current wall waits for, how often its image was found hidden, and whether its
+# usable cells are known exactly.
+_PENDING, _ATTEMPT, _EXACT = 0, 1, 2
+_NOTHING, _BLOCKS, _WHOLE_WALL = 0, 1, 2
+
+
+@njit(cache=True)
+def _thin_crops(cells):
+    """(n_walls, 4) the box of each wall's thin cells (:func:`~projscore.score._usable_crop`)."""
+    n = cells.nv.shape[0]
+    out = np.empty((n, 4), dtype=np.int64)
+    for i in range(n):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _usable_crop(i, cells.thin, cells)
+    return out
+
+
+@njit(cache=True)
+def _prepare(x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, slabs, plan, use_plan, usable, known,
+             visible):  # fmt: skip
+    """Candidate walls, their cells in the yaw windows and tilt range, and the walls in search order.
+
+    Returns ``(cand, off, idx, owner, ub, order)``: wall ``cand[j]``'s selected cells are
+    ``idx[off[j]:off[j+1]]`` (``usable`` is set on them: every one not known to be hidden; with
+    ``use_plan``, those the floor-plan test finds hidden are left out), ``ub`` the score bounds from them
+    and ``order`` the rows of ``cand`` by bound (:func:`~projscore.score._wall_order`).
+    """
+    k = yaws.shape[0]
+    u_lo, u_hi, z_lo, z_hi, d_opt, d_tol, autofocus = line_box
+    cand = _candidate_walls(cells.line, cells.nv, u_lo, u_hi, z_lo, z_hi, proj.optical_z_m, d_opt, d_tol,
+                            autofocus, x, y)  # fmt: skip
+    bounds = new_wall_bounds(cand.shape[0], k)
+    _crops_bounds(cand, thin_crops[cand], cells, x, y, proj, yaws, rule, bounds)
+    keep = np.zeros(cand.shape[0], dtype=np.bool_)
+    for j in range(cand.shape[0]):
+        for q in range(k):
+            keep[j] = keep[j] or bounds.score_ub[j, q] > 0.0
+    keep_j = np.flatnonzero(keep)
+    col_lo, col_hi = _window_columns(bounds, keep_j)
+    cand = cand[keep_j]
+    idx, _targets, owner = _select_cells_in(cand, col_lo, col_hi, cells, x, y, proj, cell_reach_m, slabs, plan,
+                                            use_plan)  # fmt: skip
+    off = np.zeros(cand.shape[0] + 1, dtype=np.int64)
+    q = 0
+    for j in range(cand.shape[0]):
+        while q < owner.shape[0] and owner[q] == cand[j]:
+            q += 1
+        off[j + 1] = q
+    # The box of each wall's usable cells, from the selected ones (no scan of the whole wall).
+    crops = np.empty((cand.shape[0], 4), dtype=np.int64)
+    for j in range(cand.shape[0]):
+        i = cand[j]
+        nu = cells.nu[i]
+        g0 = cells.grid_off[i]
+        r_lo, r_hi, c_lo, c_hi = cells.nv[i], -1, nu, -1
+        for q in range(off[j], off[j + 1]):
+            c = idx[q]
+            usable[c] = not (known[c] and not visible[c])
+            if usable[c]:
+                r = (c - g0) // nu
+                col = (c - g0) - r * nu
+                r_lo = min(r_lo, r)
+                r_hi = max(r_hi, r)
+                c_lo = min(c_lo, col)
+                c_hi = max(c_hi, col)
+        crops[j, 0], crops[j, 1], crops[j, 2], crops[j, 3] = r_lo, r_hi, c_lo, c_hi
+    bounds = new_wall_bounds(cand.shape[0], k)
+    _crops_bounds(cand, crops, cells, x, y, proj, yaws, rule, bounds)
+    return cand, off, idx, owner, bounds.score_ub, _wall_order(bounds.score_ub)
+
+
+@njit(cache=True)
+def _rays_to(cells_idx, owner, cells, x, y, proj, slabs, end_gap):
+    """The segment parts (:func:`~projscore.visibility._segment_rays`) from the optical centre to cells."""
+    n = cells_idx.shape[0]
+    targets = np.empty((n, 3))
+    for q in range(n):
+        targets[q, 0] = cells.cell_xy[cells_idx[q], 0]
+        targets[q, 1] = cells.cell_xy[cells_idx[q], 1]
+        targets[q, 2] = cells.cell_z[cells_idx[q]]
+    origin = np.array([x, y, proj.optical_z_m])
+    rays_out, need_out, rays_in, need_in = _segment_rays(origin, targets, owner, slabs, end_gap)
+    return cells_idx, owner, rays_out, need_out, rays_in, need_in
+
+
+@njit(cache=True)
+def _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap):
+    """What :func:`_run` returns when it needs the rays to the cells ``ask`` of wall ``wall``."""
+    owner = np.full(ask.shape[0], wall, dtype=np.int64)
+    c, owner, rays_out, need_out, rays_in, need_in = _rays_to(ask, owner, cells, x, y, proj, slabs, end_gap)
+    return pos, c, owner, rays_out, need_out, rays_in, need_in
+
+
+@njit(cache=True)
+def _ask_whole_wall(
+    j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable, known, visible
+):
+    """The usable cells of wall ``cand[j]`` whose visibility is unknown (the floor-plan test marks the
+    surely hidden ones known first)."""
+    cells_j = idx[off[j] : off[j + 1]]
+    ask = cells_j[usable[cells_j] & ~known[cells_j]]
+    if use_plan and ask.shape[0]:
+        hidden = _plan_hidden(ask, wall, cells, x, y, proj, slabs, plan)
+        for q in range(ask.shape[0]):
+            if hidden[q]:
+                known[ask[q]] = True
+                visible[ask[q]] = False
+        ask = ask[~hidden]
+    return ask
+
+
+@njit(cache=True)
+def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sizes, slabs, plan, use_plan,
+         usable, known, visible, out, found, score, verify_rounds, exact_all, end_gap, stats):  # fmt: skip
+    """Search the walls ``cand[order[pos:]]`` into ``out`` until one needs rays (see the class doc);
+    ``exact_all``: ``usable`` holds the usable cells themselves (nothing to check).  ``stats`` counts the
+    images found on a hidden cell (``stats[0]``) and the walls whose every cell was cast (``stats[1]``).
+
+    Returns ``(pos, cells, owner, rays_out, need_out, rays_in, need_in)``: ``pos == order.size`` when the
+    evaluation is done; otherwise the caller casts the rays, writes the cells' visibility into
+    ``known``/``visible`` and calls again with the same ``pos``, ``state``, ``found`` and ``score``.
+    """
+    k = yaws.shape[0]
+    empty = np.zeros(0, dtype=np.int64)
+    while pos < order.shape[0]:
+        j = order[pos]
+        wall = cand[j]
+        walls = cand[j : j + 1]
+        if state[_PENDING] == _WHOLE_WALL:
+            # Every usable cell of the wall is known now: the next search is on the usable cells themselves.
+            for c in idx[off[j] : off[j + 1]]:
+                usable[c] = usable[c] and visible[c]
+            state[_PENDING] = _NOTHING
+            state[_EXACT] = 1
+        if exact_all:
+            state[_EXACT] = 1
+        if state[_PENDING] == _NOTHING:
+            reach = False
+            for q in range(k):
+                reach = reach or (ub[j, q] > 0.0 and ub[j, q] >= out.score[q])
+            if not reach:
+                state[:] = 0
+                pos += 1
+                continue
+            bounds = new_wall_bounds(1, k)
+            _score_bounds(walls, usable, cells, x, y, proj, yaws, rule, bounds)
+            if not _wall_images(
+                0, walls, bounds, usable, cells, x, y, proj, yaws, rule, out.score, found, score
+            ):
+                state[:] = 0
+                pos += 1
+                continue
+            ks = np.flatnonzero(found.size >= 0)
+            if ks.shape[0] == 0 or state[_EXACT] == 1:
+                _merge_images(wall, found, score, out)
+                state[:] = 0
+                pos += 1
+                continue
+            tie = False
+            for q in ks:
+                tie = tie or found.factor[q] < found.factor_max[q]
+            if tie:
+                # The size's best block may lie on a hidden cell, and the tie resolve otherwise without it.
+                stats[1] += 1
+                ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
+                                      known, visible)  # fmt: skip
+                state[_PENDING] = _WHOLE_WALL
+                if ask.shape[0]:
+                    return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
+                continue
+            b_idx, _t, _o, hidden = _block_cells(
+                wall, found, ks, cells, sizes, x, y, proj, slabs, plan, use_plan
+            )
+            for q in range(b_idx.shape[0]):
+                if hidden[q] and not known[b_idx[q]]:
+                    known[b_idx[q]] = True
+                    visible[b_idx[q]] = False
+            ask = b_idx[~known[b_idx]]
+            state[_PENDING] = _BLOCKS
+            if ask.shape[0]:
+                return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
+        # state[_PENDING] == _BLOCKS: every cell of the images found is known.
+        ks = np.flatnonzero(found.size >= 0)
+        b_idx, _t, _o, _h = _block_cells(wall, found, ks, cells, sizes, x, y, proj, slabs, plan, False)
+        bad = b_idx[~visible[b_idx]]
+        state[_PENDING] = _NOTHING
+        if bad.shape[0] == 0:
+            _merge_images(wall, found, score, out)
+            state[:] = 0
+            pos += 1
+            continue
+        for c in bad:
+            usable[c] = False
+        stats[0] += 1
+        state[_ATTEMPT] += 1
+        if state[_ATTEMPT] >= verify_rounds:
+            stats[1] += 1
+            ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
+                                  known, visible)  # fmt: skip
+            state[_PENDING] = _WHOLE_WALL
+            if ask.shape[0]:
+                return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
+    z6 = np.zeros((0, 6), dtype=np.float32)
+    z0 = np.zeros(0, dtype=np.bool_)
+    return pos, empty, empty, z6, z0, z6, z0
+
+
+class SinglePoseScorer:
+    """``score_pose`` / ``score_position`` of a :class:`PoseScorer` for live queries (see the module doc)."""
+
+    def __init__(self, scorer: PoseScorer) -> None:
+        self.scorer = scorer
+        self.reach = scorer.reach
+        sc = scorer
+        n = sc.cells.thin.shape[0]
+        self._usable = np.zeros(n, dtype=bool)
+        self._known = np.zeros(n, dtype=bool)
+        self._visible = np.zeros(n, dtype=bool)
+        self._known_idx: list[np.ndarray] = []
+        self._at: tuple[float, float] | None = None
+        self._box = (sc.u_lo, sc.u_hi, sc.z_lo, sc.z_hi, sc.d_opt, sc.d_tol, sc.autofocus)
+        self._thin_crops = _thin_crops(sc.cells)
+        self.rays_cast = 0
+        """Cells whose segment was cast so far (for benchmarks)."""
+        self.stats = np.zeros(2, dtype=np.int64)
+        """Images found on a hidden cell (searched again), walls whose every cell was cast (so far)."""
+
+    def _move_to(self, x: float, y: float) -> None:
+        """Forget the visibility memo unless the position is the one it was made at."""
+        if self._at == (x, y):
+            return
+        for idx in self._known_idx:
+            self._known[idx] = False
+        self._known_idx.clear()
+        self._at = (x, y)
+
+    def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray, floor: float = 0.0) -> YawBest:
+        """``PoseScorer.best_per_yaw``, bit for bit, at the yaws that score more than ``floor`` (the others:
+        wall -1, score 0; a search that only asks whether a pose beats a score needs no more).
+
+        Walls are taken in order of their score bound.  Each is searched as if every selected cell not yet
+        known to be hidden were usable; the cells of the images found are then checked (floor-plan test,
+        then rays).  The search's result is not monotone in the usable cells (a larger image may have a
+        smaller factor), so every image found is checked, whether or not it beats the best so far.  An
+        image whose cells are all visible is the wall's result: it comes first among the images of a
+        superset of the usable cells, so nothing usable comes before it.  If a cell is hidden, the search
+        is repeated without it; after ``VERIFY_ROUNDS`` such repeats, or when the winning block's factor is
+        within FACTOR_TIE_REL of a better one (the tie could resolve otherwise without a hidden cell),
+        every cell of the wall is cast and the next search is exact.
+        """
+        sc = self.scorer
+        x, y = float(x), float(y)
+        yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
+        k = yaws.size
+        out = empty_yaw_best(k)
+        if k == 0 or not sc.reachable(x, y):
+            return out
+        # Nothing at or below the floor is merged (ties go to the lower wall id, and no id is below -1).
+        out.score[:] = max(0.0, float(floor))
+        self._move_to(x, y)
+        usable, known, visible = self._usable, self._known, self._visible
+        cells, proj, rule, slabs = sc.cells, sc.projector, sc.rule, sc.scene.slabs
+        # Several yaws (the swarm's seeding): cast every selected cell at once, as the grid does; one yaw:
+        # only the cells of the images found.
+        exact = k > 1
+        cand, off, idx, owner, ub, order = _prepare(
+            x, y, yaws, cells, proj, rule, self._box, self._thin_crops, sc.cell_reach_m, slabs, sc.plan,
+            exact and sc.plan_check,
+            usable, known, visible,
+        )  # fmt: skip
+        try:
+            if exact and idx.size:
+                ask = ~known[idx]
+                self._learn(idx[ask], owner[ask], x, y)
+                usable[idx] = visible[idx]
+            found, score = new_placement(k), np.empty(k)
+            state = np.zeros(3, dtype=np.int64)
+            pos = 0
+            while True:
+                pos, ask, ask_owner, rays_out, need_out, rays_in, need_in = _run(
+                    pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sc.sizes, slabs, sc.plan,
+                    sc.plan_check, usable, known, visible, out, found, score, VERIFY_ROUNDS, exact, END_GAP_M,
+                    self.stats,
+                )  # fmt: skip
+                if pos >= order.size:
+                    out.score[out.wall < 0] = 0.0
+                    return out
+                self._write(ask, ask_owner, rays_out, need_out, rays_in, need_in)
+        finally:
+            usable[idx] = False
+            # Every cell the memo learns (by rays or by the floor-plan test) is one of these.
+            self._known_idx.append(idx)
+
+    def _learn(self, cells_idx: np.ndarray, owner: np.ndarray, x: float, y: float) -> None:
+        """Cast the rays to the cells ``cells_idx`` (owners ``owner``) into the memo."""
+        sc = self.scorer
+        if cells_idx.size == 0:
+            return
+        rays = _rays_to(cells_idx, owner, sc.cells, x, y, sc.projector, sc.scene.slabs, END_GAP_M)
+        self._write(*rays)
+
+    def _write(self, cells_idx, owner, rays_out, need_out, rays_in, need_in) -> None:
+        """The outcome of the segments (:func:`_rays_to`) to the cells ``cells_idx`` into the memo."""
+        sc = self.scorer
+        if sc.occlusion:
+            self._visible[cells_idx] = ~occluded_rays(sc.scene, rays_out, need_out, rays_in, need_in, owner)
+            self.rays_cast += cells_idx.size
+        else:
+            self._visible[cells_idx] = True
+        self._known[cells_idx] = True
+
+    def score_position(self, x: float, y: float, yaw_rad: np.ndarray) -> list[LazyPoseScore]:
+        yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
+        best = self.best_per_yaw(x, y, yaws)
+        return [LazyPoseScore(self.scorer, (x, y, float(yaws[j])), best, j) for j in range(yaws.size)]
+
+    def score_pose(self, x: float, y: float, yaw_rad: float) -> LazyPoseScore:
+        return self.score_position(x, y, np.array([yaw_rad], dtype=np.float64))[0]
+
+    def score_pose_above(self, x: float, y: float, yaw_rad: float, floor: float) -> LazyPoseScore:
+        """:meth:`score_pose` if the pose scores more than ``floor``, else a score of 0 (wall -1)."""
+        best = self.best_per_yaw(x, y, np.array([yaw_rad], dtype=np.float64), floor)
+        return LazyPoseScore(self.scorer, (x, y, float(yaw_rad)), best, 0)

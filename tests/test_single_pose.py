@@ -1,0 +1,154 @@
+"""The single-pose scorer (PSO, live queries) gives the grid scorer's result bit for bit, and PSO on it
+takes the same path to the same pose."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rooms import Box, box_room
+
+from projscore.config import Config, ScoreConfig
+from projscore.ndt import build_voxel_map
+from projscore.query import best_pose_pso
+from projscore.reach import build_reach
+from projscore.score import PoseScorer
+from projscore.single_pose import SinglePoseScorer
+from projscore.walls import extract_walls
+
+FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
+
+
+def _check_module():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "check_reference.py"
+    spec = importlib.util.spec_from_file_location("check_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in FIELDS)
+
+
+def _positions(reach, rng, n):
+    lo = reach.grid.origin_xy
+    hi = lo + np.array(reach.cost_m.shape[::-1]) * reach.grid.resolution
+    out = []
+    while len(out) < n:
+        x, y = rng.uniform(lo, hi)
+        if reach.reachable_point(x, y):
+            out.append((float(x), float(y)))
+    return out
+
+
+def _assert_equal_on_random_poses(scorer: PoseScorer, n_positions: int, seed: int) -> SinglePoseScorer:
+    """One yaw at a time (twice at each position: the second reuses the memo), eight at once, and with a
+    floor; every result against ``scorer.best_per_yaw``."""
+    rng = np.random.default_rng(seed)
+    fast = SinglePoseScorer(scorer)
+    scored = 0
+    for x, y in _positions(scorer.reach, rng, n_positions):
+        for yaw in rng.uniform(-math.pi, math.pi, 2):
+            want = scorer.best_per_yaw(x, y, np.array([yaw]))
+            got = fast.best_per_yaw(x, y, np.array([yaw]))
+            assert _same(want, got), (x, y, yaw, want, got)
+            scored += int(want.wall[0] >= 0)
+            # With a floor: the same result above it, nothing at or below it.
+            for floor in (0.5 * want.score[0], want.score[0]):
+                above = fast.best_per_yaw(x, y, np.array([yaw]), floor=floor)
+                if want.score[0] > floor:
+                    assert _same(want, above)
+                else:
+                    assert above.wall[0] == -1 and above.score[0] == 0.0
+        yaws = rng.uniform(-math.pi, math.pi, 8)
+        assert _same(scorer.best_per_yaw(x, y, yaws), fast.best_per_yaw(x, y, yaws))
+    assert scored > n_positions // 4
+    return fast
+
+
+def test_equal_to_the_grid_scorer_on_a_furnished_synthetic_home() -> None:
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.synthetic_points("morphia", 0, 11), cfg, "morphia")
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    fast = _assert_equal_on_random_poses(scorer, 120, 3)
+    # The furniture hides cells of the images first found: the search ran again without them.
+    assert fast.stats[0] > 0 and fast.rays_cast > 0
+
+
+def test_equal_to_the_grid_scorer_on_a_real_scan(realdata_scannet) -> None:
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.real_points(realdata_scannet, "scene0000_00"), cfg, "scannet")
+    _assert_equal_on_random_poses(PoseScorer(walls, reach, cfg.score, cfg.projector), 60, 4)
+
+
+def test_a_cabinet_in_front_of_the_wall_moves_the_image_as_the_grid_scorer_does() -> None:
+    """A 1.6 m tall cabinet 0.5 m in front of the far wall, seen head-on: the largest image on the bare wall
+    would cover its shadow, so the first image found has hidden cells and the search runs again."""
+    size = (5.0, 4.0, 2.6)
+    cabinet = Box((2.0, 3.1, 0.0, 3.0, 3.5, 1.6), 3, 10)
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    vmap = build_voxel_map(box_room(size=size, spacing=0.03, objects=[cabinet]), cfg.ndt)
+    walls = extract_walls(vmap, cfg.walls, 0.3, cfg.seed)
+    reach = build_reach(vmap, cfg.reach)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    fast = SinglePoseScorer(scorer)
+    x, y, yaw = 2.5, 0.9, math.pi / 2  # facing +y, the cabinet between the robot and the wall
+    want = scorer.best_per_yaw(x, y, np.array([yaw]))
+    got = fast.best_per_yaw(x, y, np.array([yaw]))
+    assert want.wall[0] >= 0 and _same(want, got)
+    assert fast.stats[0] > 0
+    # The image lies beside or above the shadow: no cell of it is hidden.
+    corners = fast.score_pose(x, y, yaw).corners
+    assert corners[:, 2].min() > 1.6 or corners[:, 0].max() < 2.5 or corners[:, 0].min() > 2.5
+
+
+def test_pso_takes_the_same_path_on_either_scorer() -> None:
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.synthetic_points("scannet", 1, 11), cfg, "scannet")
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    x, y = _positions(reach, np.random.default_rng(8), 1)[0]
+
+    class Plain:
+        """The grid scorer's own score_pose / score_position (best_pose_pso wraps a PoseScorer itself)."""
+
+        reach = scorer.reach
+        score_pose = scorer.score_pose
+        score_position = scorer.score_position
+
+    runs = [
+        best_pose_pso(s, (x, y), 1.5, cfg.query, cfg.projector, seed=2, max_evaluations=400)
+        for s in (Plain(), scorer)
+    ]
+    a, b = runs
+    assert a.found and b.found
+    assert (a.x, a.y, a.yaw_rad, a.score, a.wall_id, a.evaluations) == (
+        b.x,
+        b.y,
+        b.yaw_rad,
+        b.score,
+        b.wall_id,
+        b.evaluations,
+    )
+    assert np.array_equal(a.corners, b.corners) and a.distance_m == b.distance_m
+
+
+@pytest.mark.parametrize("occlusion", [False, True])
+def test_a_floor_above_every_score_leaves_nothing(occlusion: bool) -> None:
+    cfg = Config(score=ScoreConfig(raycast_threads=1, occlusion=occlusion))
+    vmap = build_voxel_map(box_room(size=(4.0, 3.5, 2.5), spacing=0.03), cfg.ndt)
+    walls = extract_walls(vmap, cfg.walls, 0.3, cfg.seed)
+    reach = build_reach(vmap, cfg.reach)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    fast = SinglePoseScorer(scorer)
+    want = scorer.best_per_yaw(2.0, 1.0, np.array([math.pi / 2]))
+    assert want.score[0] > 0
+    assert _same(want, fast.best_per_yaw(2.0, 1.0, np.array([math.pi / 2])))
+    high = fast.score_pose_above(2.0, 1.0, math.pi / 2, floor=float(want.score[0]) * 1.01)
+    assert high.score == 0.0 and high.wall_id == -1
