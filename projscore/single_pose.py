@@ -171,6 +171,9 @@ def _plan_hidden(idx, i, cells, px, py, proj, slabs, plan):
     return hidden
 
 
+EXACT_FROM_YAWS = 1
+"""Calls with more yaws than this cast every selected cell first (measured: for the swarm's eight seeding
+yaws that is faster than checking the images found, which then fail often)."""
 VERIFY_ROUNDS = 2
 """Images of a wall found hidden in part before all of that wall's cells are cast."""
 
@@ -197,8 +200,8 @@ def _prepare(x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, 
 
     Returns ``(cand, off, idx, owner, ub, order)``: wall ``cand[j]``'s selected cells are
     ``idx[off[j]:off[j+1]]`` (``usable`` is set on them: every one not known to be hidden; with
-    ``use_plan``, those the floor-plan test finds hidden are left out), ``ub`` the score bounds from them
-    and ``order`` the rows of ``cand`` by bound (:func:`~projscore.score._wall_order`).
+    ``use_plan``, those the floor-plan test finds hidden are left out), ``ub`` the score bounds and
+    ``order`` the rows of ``cand`` by bound (:func:`~projscore.score._wall_order`).
     """
     k = yaws.shape[0]
     u_lo, u_hi, z_lo, z_hi, d_opt, d_tol, autofocus = line_box
@@ -221,27 +224,11 @@ def _prepare(x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, 
         while q < owner.shape[0] and owner[q] == cand[j]:
             q += 1
         off[j + 1] = q
-    # The box of each wall's usable cells, from the selected ones (no scan of the whole wall).
-    crops = np.empty((cand.shape[0], 4), dtype=np.int64)
-    for j in range(cand.shape[0]):
-        i = cand[j]
-        nu = cells.nu[i]
-        g0 = cells.grid_off[i]
-        r_lo, r_hi, c_lo, c_hi = cells.nv[i], -1, nu, -1
-        for q in range(off[j], off[j + 1]):
-            c = idx[q]
-            usable[c] = not (known[c] and not visible[c])
-            if usable[c]:
-                r = (c - g0) // nu
-                col = (c - g0) - r * nu
-                r_lo = min(r_lo, r)
-                r_hi = max(r_hi, r)
-                c_lo = min(c_lo, col)
-                c_hi = max(c_hi, col)
-        crops[j, 0], crops[j, 1], crops[j, 2], crops[j, 3] = r_lo, r_hi, c_lo, c_hi
-    bounds = new_wall_bounds(cand.shape[0], k)
-    _crops_bounds(cand, crops, cells, x, y, proj, yaws, rule, bounds)
-    return cand, off, idx, owner, bounds.score_ub, _wall_order(bounds.score_ub)
+    for c in idx:
+        usable[c] = not (known[c] and not visible[c])
+    # The bounds found with every thin cell usable hold for these cells too (fewer never raise them).
+    ub = np.ascontiguousarray(bounds.score_ub[keep_j])
+    return cand, off, idx, owner, ub, _wall_order(ub)
 
 
 @njit(cache=True)
@@ -435,13 +422,12 @@ class SinglePoseScorer:
         self._move_to(x, y)
         usable, known, visible = self._usable, self._known, self._visible
         cells, proj, rule, slabs = sc.cells, sc.projector, sc.rule, sc.scene.slabs
-        # Several yaws (the swarm's seeding): cast every selected cell at once, as the grid does; one yaw:
-        # only the cells of the images found.
-        exact = k > 1
+        # Several yaws (the swarm's seeding): cast every selected cell at once, as the grid does (the images
+        # of one yaw seldom tell what the others need); one yaw: only the cells of the images found.
+        exact = k > EXACT_FROM_YAWS
         cand, off, idx, owner, ub, order = _prepare(
             x, y, yaws, cells, proj, rule, self._box, self._thin_crops, sc.cell_reach_m, slabs, sc.plan,
-            exact and sc.plan_check,
-            usable, known, visible,
+            exact and sc.plan_check, usable, known, visible,
         )  # fmt: skip
         try:
             if exact and idx.size:
