@@ -7,7 +7,9 @@ scored at 0.2 m and 36 yaws with the default config.  Measured in one run, side 
 * update: ``LiveScene.update`` for adding a 1 x 1 x 1 m obstacle in the most open spot, and for moving a
   chair by 0.3 m (its cells above the floor layer), each checked against a full recompute (bit for bit);
 * PSO: a cold start (walls and reach given: the scorer; and from the map: walls, reach and scorer), then
-  ``best_pose_pso`` with 1000 evaluations in process, on the live scene's scorer;
+  ``best_pose_pso`` with 1000 evaluations in process on the live scene's scorer (the single-pose scorer,
+  twice, then the grid scorer's own path for the same query), in every home, against the grid's
+  amortised cost per pose (grid time / positions / yaws);
 * update time vs change size (cubes of 0.5, 1.0 and 1.5 m) and home size (about 50, 90 and 200 m^2).
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_live.py [--json OUT | --out DIR] [--quick]
@@ -38,6 +40,7 @@ from projscore.ndt import build_voxel_map  # noqa: E402
 from projscore.query import best_pose_pso  # noqa: E402
 from projscore.reach import build_reach  # noqa: E402
 from projscore.score import PoseScorer, score_grid  # noqa: E402
+from projscore.single_pose import SinglePoseScorer  # noqa: E402
 from projscore.walls import extract_walls  # noqa: E402
 
 HOMES = {"50 m2": ("morphia", 0), "90 m2": ("hypersim", 7), "200 m2": ("hypersim", 3)}
@@ -109,21 +112,33 @@ def _k(ijk: np.ndarray) -> np.ndarray:
     return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
 
 
+class _GridScorerPath:
+    """The grid scorer's own ``score_pose`` / ``score_position`` (what PSO evaluated before the single-pose
+    scorer; ``best_pose_pso`` wraps a bare ``PoseScorer`` in a ``SinglePoseScorer``)."""
+
+    def __init__(self, scorer: PoseScorer) -> None:
+        self.reach = scorer.reach
+        self.score_pose = scorer.score_pose
+        self.score_position = scorer.score_position
+
+
 def _pso(live: LiveScene, cfg: Config, near: tuple[float, float], plain: bool = False) -> dict:
+    """A PSO query of 1000 evaluations near ``near`` (radius 2 m) on the live scene's scorer."""
+    scorer = _GridScorerPath(live.scorer) if plain else SinglePoseScorer(live.scorer)
     t0 = time.perf_counter()
-    if plain:  # the plain PoseScorer, as projscore query --method pso runs it
-        res = best_pose_pso(
-            live.scorer, near, 2.0, cfg.query, cfg.projector, seed=cfg.seed, max_evaluations=1000
-        )
-    else:
-        res = live.query(near, 2.0, method="pso", max_evaluations=1000)
+    res = best_pose_pso(scorer, near, 2.0, cfg.query, cfg.projector, seed=cfg.seed, max_evaluations=1000)
     seconds = time.perf_counter() - t0
-    return {
+    out = {
         "seconds": seconds,
         "evaluations": res.evaluations,
         "ms_per_evaluation": 1000 * seconds / max(1, res.evaluations),
         "score": res.score,
+        "pose": [res.x, res.y, res.yaw_rad],
     }
+    if not plain:
+        out["rays_cast"] = int(scorer.rays_cast)
+        out["images_found_hidden"], out["walls_cast_whole"] = (int(v) for v in scorer.stats)
+    return out
 
 
 def home(name: str, cfg: Config, full_report: bool) -> dict:
@@ -139,7 +154,7 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
         scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
         t2 = time.perf_counter()
         out["cold_start"] = {"walls_and_reach_s": t1 - t0, "scorer_s": t2 - t1, "from_map_s": t2 - t0}
-        del scorer
+        del scorer, walls, reach
     t0 = time.perf_counter()
     live = LiveScene(vmap, cfg, alpha)
     out["live_build_s"] = time.perf_counter() - t0
@@ -171,9 +186,13 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
                                  "positions_changed": rep.positions_changed, "poses_rescored": rep.poses_rescored,
                                  "walls_extracted": rep.walls_extracted, "full_rescore": rep.full_rescore,
                                  "times": rep.times, "exact": _exact(live, cfg, alpha)}  # fmt: skip
-        out["pso_after_updates"] = _pso(live, cfg, spot)
-        out["pso_again"] = _pso(live, cfg, spot)
-        out["pso_plain_scorer"] = _pso(live, cfg, spot, plain=True)
+    # PSO in every home (its cost against the home's size), after the updates; twice, then the grid
+    # scorer's path for the same query (the same poses and result, more work per evaluation).
+    out["pso_after_updates"] = _pso(live, cfg, spot)
+    out["pso_again"] = _pso(live, cfg, spot)
+    out["pso_plain_scorer"] = _pso(live, cfg, spot, plain=True)
+    grid = out["full_rescore"]["grid_s"]
+    out["grid_ms_per_pose"] = 1000 * grid / (out["positions"] * live.yaws.size)
     full = out["full_rescore"]["total_s"]
     for entry in [*sizes.values(), out.get("move_chair", {})]:
         if entry:
@@ -203,8 +222,25 @@ def format_result(result: dict) -> str:
     )
     for key in ("pso_after_updates", "pso_again", "pso_plain_scorer"):
         p = main[key]
+        extra = f"; {p['rays_cast']} rays" if "rays_cast" in p else ""
         lines.append(
-            f"  PSO ({key}): {p['evaluations']} evaluations in {p['seconds']:.3f} s ({p['ms_per_evaluation']:.3f} ms each)"
+            f"  PSO ({key}): {p['evaluations']} evaluations in {p['seconds']:.3f} s ({p['ms_per_evaluation']:.3f} ms each"
+            f" = {p['ms_per_evaluation'] / main['grid_ms_per_pose']:.1f} x the grid's {main['grid_ms_per_pose']:.3f} ms per pose{extra})"
+        )
+    lines.append("")
+    lines.append(
+        "PSO, 1000 evaluations within 2 m of the most open spot (s; single-pose scorer, twice | grid scorer's path)"
+    )
+    lines.append(
+        "| home | grid ms/pose | PSO s | ms/evaluation | x grid | grid scorer's path s | same pose |"
+    )
+    lines.append("|---|---|---|---|---|---|---|")
+    for h in result["homes"]:
+        a, b, p = h["pso_after_updates"], h["pso_again"], h["pso_plain_scorer"]
+        ms = min(a["ms_per_evaluation"], b["ms_per_evaluation"])
+        lines.append(
+            f"| {h['home']} | {h['grid_ms_per_pose']:.3f} | {a['seconds']:.3f} / {b['seconds']:.3f} | {ms:.3f} | "
+            f"{ms / h['grid_ms_per_pose']:.1f} | {p['seconds']:.3f} | {a['pose'] == p['pose'] and a['score'] == p['score']} |"
         )
     lines.append("")
     lines.append("update time (s) [fraction of that home's full rescore] adding a cube at the most open spot")

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .rectangle import Placement
 from .score import (
     PoseScore,
     PoseScorer,
@@ -44,7 +45,6 @@ from .score import (
     _wall_images,
     _wall_order,
     empty_yaw_best,
-    new_placement,
     new_wall_bounds,
 )
 from .visibility import END_GAP_M, _segment_rays, occluded_rays, plan_blocked_heights
@@ -434,7 +434,10 @@ class SinglePoseScorer:
                 ask = ~known[idx]
                 self._learn(idx[ask], owner[ask], x, y)
                 usable[idx] = visible[idx]
-            found, score = new_placement(k), np.empty(k)
+            found = Placement(
+                np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k), np.empty(k)
+            )
+            score = np.empty(k)
             state = np.zeros(3, dtype=np.int64)
             pos = 0
             while True:

@@ -277,6 +277,11 @@ def occluded_rays(
     if need_in.any():
         idx = np.flatnonzero(need_in)
         own = owner[idx]
+        if own[0] == own[-1] and (own == own[0]).all():  # one wall (a single pose's images): one call
+            near = scene.near[int(own[0])]
+            if near is not None:
+                blocked[idx] = _occluded(near, rays_in[idx], scene.threads)
+            return blocked
         if own.size > 1 and np.any(own[1:] < own[:-1]):
             order = np.argsort(own, kind="stable")
             idx, own = idx[order], own[order]
