@@ -122,13 +122,21 @@ class _GridScorerPath:
         self.score_position = scorer.score_position
 
 
-def _pso(live: LiveScene, cfg: Config, near: tuple[float, float], plain: bool = False) -> dict:
-    """A PSO query of 1000 evaluations near ``near`` (radius 2 m) on the live scene's scorer."""
-    scorer = _GridScorerPath(live.scorer) if plain else SinglePoseScorer(live.scorer)
-    t0 = time.perf_counter()
-    res = best_pose_pso(scorer, near, 2.0, cfg.query, cfg.projector, seed=cfg.seed, max_evaluations=1000)
-    seconds = time.perf_counter() - t0
+def _pso(
+    live: LiveScene, cfg: Config, near: tuple[float, float], plain: bool = False, repeat: int = 1
+) -> dict:
+    """A PSO query of 1000 evaluations near ``near`` (radius 2 m) on the live scene's scorer, ``repeat``
+    times (the same query: the median and the fastest are reported; these machines are shared)."""
+    times = []
+    for _ in range(repeat):
+        scorer = _GridScorerPath(live.scorer) if plain else SinglePoseScorer(live.scorer)
+        t0 = time.perf_counter()
+        res = best_pose_pso(scorer, near, 2.0, cfg.query, cfg.projector, seed=cfg.seed, max_evaluations=1000)
+        times.append(time.perf_counter() - t0)
+    seconds = float(np.median(times))
     out = {
+        "runs_s": times,
+        "min_s": min(times),
         "seconds": seconds,
         "evaluations": res.evaluations,
         "ms_per_evaluation": 1000 * seconds / max(1, res.evaluations),
@@ -189,7 +197,7 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
     # PSO in every home (its cost against the home's size), after the updates; twice, then the grid
     # scorer's path for the same query (the same poses and result, more work per evaluation).
     out["pso_after_updates"] = _pso(live, cfg, spot)
-    out["pso_again"] = _pso(live, cfg, spot)
+    out["pso_again"] = _pso(live, cfg, spot, repeat=5)
     out["pso_plain_scorer"] = _pso(live, cfg, spot, plain=True)
     grid = out["full_rescore"]["grid_s"]
     out["grid_ms_per_pose"] = 1000 * grid / (out["positions"] * live.yaws.size)
@@ -229,18 +237,19 @@ def format_result(result: dict) -> str:
         )
     lines.append("")
     lines.append(
-        "PSO, 1000 evaluations within 2 m of the most open spot (s; single-pose scorer, twice | grid scorer's path)"
+        "PSO, 1000 evaluations within 2 m of the most open spot (s): the first query, then 5 more (median, fastest);"
+        " the grid scorer's path for the same query"
     )
     lines.append(
-        "| home | grid ms/pose | PSO s | ms/evaluation | x grid | grid scorer's path s | same pose |"
+        "| home | grid ms/pose | first s | median s | fastest s | x grid (median) | grid scorer's path s | same pose |"
     )
-    lines.append("|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|")
     for h in result["homes"]:
         a, b, p = h["pso_after_updates"], h["pso_again"], h["pso_plain_scorer"]
-        ms = min(a["ms_per_evaluation"], b["ms_per_evaluation"])
         lines.append(
-            f"| {h['home']} | {h['grid_ms_per_pose']:.3f} | {a['seconds']:.3f} / {b['seconds']:.3f} | {ms:.3f} | "
-            f"{ms / h['grid_ms_per_pose']:.1f} | {p['seconds']:.3f} | {a['pose'] == p['pose'] and a['score'] == p['score']} |"
+            f"| {h['home']} | {h['grid_ms_per_pose']:.3f} | {a['seconds']:.3f} | {b['seconds']:.3f} | {b['min_s']:.3f} | "
+            f"{b['ms_per_evaluation'] / h['grid_ms_per_pose']:.1f} | {p['seconds']:.3f} | "
+            f"{a['pose'] == p['pose'] and a['score'] == p['score']} |"
         )
     lines.append("")
     lines.append("update time (s) [fraction of that home's full rescore] adding a cube at the most open spot")
