@@ -461,19 +461,24 @@ class _Evaluator:
         )
         return self._record(x, y, yaw, res, float(heading[0]))
 
-    def yaw_scores(self, x: float, y: float, yaws: np.ndarray) -> np.ndarray:
-        """Scores of several yaws at one position (one visibility pass when the scorer allows)."""
+    def yaw_scores(self, x: float, y: float, yaws: np.ndarray, keep: int = 0) -> np.ndarray:
+        """Scores of several yaws at one position (one visibility pass when the scorer allows).
+
+        ``keep > 0``: the caller reads only the ``keep`` highest scores (ties: lowest index); a
+        ``score_position(x, y, yaws, keep=...)`` that takes it may score the other yaws lower than exact.
+        """
         ok, heading = self.admissible(x, y, yaws)
         out = np.zeros(len(yaws))
         idx = np.flatnonzero(ok)[: max(0, self.max_evaluations - self.evals)]
         if idx.size == 0:
             return out
         batch = getattr(self.scorer, "score_position", None)
-        results = (
-            batch(x, y, yaws[idx])
-            if batch is not None
-            else [self.scorer.score_pose(x, y, yaws[i]) for i in idx]
-        )
+        if batch is None:
+            results = [self.scorer.score_pose(x, y, yaws[i]) for i in idx]
+        elif keep > 0 and getattr(self.scorer, "scores_top_yaws", False):
+            results = batch(x, y, yaws[idx], keep=keep)
+        else:
+            results = batch(x, y, yaws[idx])
         self.evals += idx.size
         for i, res in zip(idx, results):
             out[i] = self._record(x, y, float(yaws[i]), res, float(heading[i]))
@@ -490,7 +495,7 @@ def _seed_poses(ev: _Evaluator, rng, centre, radius_m: float, reach) -> tuple[np
     seed_yaws = _wrap(yaw_offset + 2 * math.pi * np.arange(SEED_YAWS) / SEED_YAWS)
     seed_pose, seed_fit = [], []
     for sx, sy in seeds_xy:
-        fits = ev.yaw_scores(float(sx), float(sy), seed_yaws)
+        fits = ev.yaw_scores(float(sx), float(sy), seed_yaws, keep=2)
         for j in np.argsort(-fits, kind="stable")[:2]:  # the two best directions of each position
             seed_pose.append((sx, sy, seed_yaws[j]))
             seed_fit.append(fits[j])

@@ -273,10 +273,13 @@ def _ask_whole_wall(
 
 @njit(cache=True)
 def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sizes, slabs, plan, use_plan,
-         usable, known, visible, out, found, score, verify_rounds, exact_all, end_gap, stats):  # fmt: skip
+         usable, known, visible, out, found, score, verify_rounds, exact_all, keep, end_gap, stats):  # fmt: skip
     """Search the walls ``cand[order[pos:]]`` into ``out`` until one needs rays (see the class doc);
-    ``exact_all``: ``usable`` holds the usable cells themselves (nothing to check).  ``stats`` counts the
-    images found on a hidden cell (``stats[0]``) and the walls whose every cell was cast (``stats[1]``).
+    ``exact_all``: every cell of a wall is cast before it is searched (nothing to check afterwards).
+    ``keep > 0``: only the ``keep`` best yaws need their exact result; a wall is skipped for a yaw when its
+    bound is below the ``keep``-th best score found (that yaw's result may then be lower than exact, but it
+    is below ``keep`` others either way).  ``stats`` counts the images found on a hidden cell
+    (``stats[0]``) and the walls whose every cell was cast (``stats[1]``).
 
     Returns ``(pos, cells, owner, rays_out, need_out, rays_in, need_in)``: ``pos == order.size`` when the
     evaluation is done; otherwise the caller casts the rays, writes the cells' visibility into
@@ -294,21 +297,27 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
                 usable[c] = usable[c] and visible[c]
             state[_PENDING] = _NOTHING
             state[_EXACT] = 1
-        if exact_all:
-            state[_EXACT] = 1
         if state[_PENDING] == _NOTHING:
+            floor = out.score.copy()
+            if 0 < keep < k:
+                floor = np.maximum(floor, np.sort(out.score)[k - keep])
             reach = False
             for q in range(k):
-                reach = reach or (ub[j, q] > 0.0 and ub[j, q] >= out.score[q])
+                reach = reach or (ub[j, q] > 0.0 and ub[j, q] >= floor[q])
             if not reach:
                 state[:] = 0
                 pos += 1
                 continue
+            if exact_all and state[_EXACT] == 0:
+                ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
+                                      known, visible)  # fmt: skip
+                state[_PENDING] = _WHOLE_WALL
+                if ask.shape[0]:
+                    return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
+                continue
             bounds = new_wall_bounds(1, k)
             _score_bounds(walls, usable, cells, x, y, proj, yaws, rule, bounds)
-            if not _wall_images(
-                0, walls, bounds, usable, cells, x, y, proj, yaws, rule, out.score, found, score
-            ):
+            if not _wall_images(0, walls, bounds, usable, cells, x, y, proj, yaws, rule, floor, found, score):
                 state[:] = 0
                 pos += 1
                 continue
@@ -370,6 +379,9 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
 class SinglePoseScorer:
     """``score_pose`` / ``score_position`` of a :class:`PoseScorer` for live queries (see the module doc)."""
 
+    scores_top_yaws = True
+    """``score_position`` takes ``keep`` (:meth:`best_per_yaw`)."""
+
     def __init__(self, scorer: PoseScorer) -> None:
         self.scorer = scorer
         self.reach = scorer.reach
@@ -396,9 +408,13 @@ class SinglePoseScorer:
         self._known_idx.clear()
         self._at = (x, y)
 
-    def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray, floor: float = 0.0) -> YawBest:
+    def best_per_yaw(
+        self, x: float, y: float, yaw_rad: np.ndarray, floor: float = 0.0, keep: int = 0
+    ) -> YawBest:
         """``PoseScorer.best_per_yaw``, bit for bit, at the yaws that score more than ``floor`` (the others:
-        wall -1, score 0; a search that only asks whether a pose beats a score needs no more).
+        wall -1, score 0; a search that only asks whether a pose beats a score needs no more).  ``keep > 0``:
+        only the ``keep`` best yaws (ties: lowest index) are exact; the others may score less than exact
+        (never more), and stay below those ``keep``.
 
         Walls are taken in order of their score bound.  Each is searched as if every selected cell not yet
         known to be hidden were usable; the cells of the images found are then checked (floor-plan test,
@@ -422,18 +438,15 @@ class SinglePoseScorer:
         self._move_to(x, y)
         usable, known, visible = self._usable, self._known, self._visible
         cells, proj, rule, slabs = sc.cells, sc.projector, sc.rule, sc.scene.slabs
-        # Several yaws (the swarm's seeding): cast every selected cell at once, as the grid does (the images
-        # of one yaw seldom tell what the others need); one yaw: only the cells of the images found.
+        # Several yaws (the swarm's seeding): every cell of a wall is cast before it is searched, as the grid
+        # does (the images of one yaw seldom tell what the others need); one yaw: only the cells of the
+        # images found.
         exact = k > EXACT_FROM_YAWS
         cand, off, idx, owner, ub, order = _prepare(
-            x, y, yaws, cells, proj, rule, self._box, self._thin_crops, sc.cell_reach_m, slabs, sc.plan,
-            exact and sc.plan_check, usable, known, visible,
+            x, y, yaws, cells, proj, rule, self._box, self._thin_crops, sc.cell_reach_m, slabs, sc.plan, False,
+            usable, known, visible,
         )  # fmt: skip
         try:
-            if exact and idx.size:
-                ask = ~known[idx]
-                self._learn(idx[ask], owner[ask], x, y)
-                usable[idx] = visible[idx]
             found = Placement(
                 np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k), np.empty(k)
             )
@@ -443,7 +456,7 @@ class SinglePoseScorer:
             while True:
                 pos, ask, ask_owner, rays_out, need_out, rays_in, need_in = _run(
                     pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sc.sizes, slabs, sc.plan,
-                    sc.plan_check, usable, known, visible, out, found, score, VERIFY_ROUNDS, exact, END_GAP_M,
+                    sc.plan_check, usable, known, visible, out, found, score, VERIFY_ROUNDS, exact, keep, END_GAP_M,
                     self.stats,
                 )  # fmt: skip
                 if pos >= order.size:
@@ -455,14 +468,6 @@ class SinglePoseScorer:
             # Every cell the memo learns (by rays or by the floor-plan test) is one of these.
             self._known_idx.append(idx)
 
-    def _learn(self, cells_idx: np.ndarray, owner: np.ndarray, x: float, y: float) -> None:
-        """Cast the rays to the cells ``cells_idx`` (owners ``owner``) into the memo."""
-        sc = self.scorer
-        if cells_idx.size == 0:
-            return
-        rays = _rays_to(cells_idx, owner, sc.cells, x, y, sc.projector, sc.scene.slabs, END_GAP_M)
-        self._write(*rays)
-
     def _write(self, cells_idx, owner, rays_out, need_out, rays_in, need_in) -> None:
         """The outcome of the segments (:func:`_rays_to`) to the cells ``cells_idx`` into the memo."""
         sc = self.scorer
@@ -473,9 +478,11 @@ class SinglePoseScorer:
             self._visible[cells_idx] = True
         self._known[cells_idx] = True
 
-    def score_position(self, x: float, y: float, yaw_rad: np.ndarray) -> list[LazyPoseScore]:
+    def score_position(self, x: float, y: float, yaw_rad: np.ndarray, keep: int = 0) -> list[LazyPoseScore]:
+        """The scores of several yaws at one position; ``keep > 0``: only the ``keep`` best are exact
+        (:meth:`best_per_yaw`)."""
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
-        best = self.best_per_yaw(x, y, yaws)
+        best = self.best_per_yaw(x, y, yaws, keep=keep)
         return [LazyPoseScore(self.scorer, (x, y, float(yaws[j])), best, j) for j in range(yaws.size)]
 
     def score_pose(self, x: float, y: float, yaw_rad: float) -> LazyPoseScore:

@@ -80,6 +80,30 @@ def test_equal_to_the_grid_scorer_on_a_furnished_synthetic_home() -> None:
     assert fast.stats[0] > 0 and fast.rays_cast > 0
 
 
+def test_keep_scores_the_best_yaws_exactly_and_the_others_below_them() -> None:
+    """``keep=2`` (the swarm's seeding reads the two best of eight yaws): those two, with their indices
+    under ties, are the exact ones; every other yaw scores at most its exact score and less than both."""
+    mod = _check_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.synthetic_points("morphia", 0, 11), cfg, "morphia")
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    fast = SinglePoseScorer(scorer)
+    rng = np.random.default_rng(9)
+    pruned = 0
+    for x, y in _positions(reach, rng, 40):
+        yaws = rng.uniform(0, 2 * math.pi / 8) + 2 * math.pi * np.arange(8) / 8
+        exact = scorer.best_per_yaw(x, y, yaws).score
+        got = fast.best_per_yaw(x, y, yaws, keep=2).score
+        top = np.argsort(-exact, kind="stable")[:2]
+        assert np.array_equal(np.argsort(-got, kind="stable")[:2], top)
+        assert np.array_equal(got[top], exact[top])
+        assert (got <= exact).all()
+        rest = np.setdiff1d(np.arange(8), top)
+        assert (got[rest] <= exact[top].min()).all()
+        pruned += int((got < exact).sum())
+    assert pruned > 0  # the floor did skip work that the two best did not need
+
+
 def test_equal_to_the_grid_scorer_on_a_real_scan(realdata_scannet) -> None:
     mod = _check_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
