@@ -449,9 +449,16 @@ class _Evaluator:
         below ``floor`` for a pose that does not beat it, and prune its search with it.
         """
         x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
-        ok, heading = self.admissible(x, y, np.array([yaw]))
-        if not ok[0] or self.evals >= self.max_evaluations:
+        if self.evals >= self.max_evaluations:
             return 0.0
+        if self.user is None:  # admissible() without the arrays: reachable, heading = yaw
+            if self.reach is not None and not self.reach.reachable_point(x, y):
+                return 0.0
+            heading = (yaw,)
+        else:
+            ok, heading = self.admissible(x, y, np.array([yaw]))
+            if not ok[0]:
+                return 0.0
         self.evals += 1
         above = getattr(self.scorer, "score_pose_above", None)
         res = (

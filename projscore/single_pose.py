@@ -29,7 +29,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 
 from .rectangle import Placement
 from .score import (
@@ -376,6 +377,121 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
     return pos, empty, empty, z6, z0, z6, z0
 
 
+# ---------------------------------------------------------------- the kernels' workspace
+
+
+@structref.register
+class _WorkspaceType(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class _Workspace(structref.StructRefProxy):
+    """What the kernels read and write for one :class:`SinglePoseScorer`: the scorer's arrays, the
+    visibility memo and the evaluation in progress.  One object crosses into compiled code as one pointer;
+    its ~45 arrays passed one by one cost about 15 us of argument conversion per call."""
+
+
+_WORKSPACE_FIELDS = [
+    # the scorer (fixed)
+    "cells", "proj", "rule", "slabs", "plan", "use_plan", "line_box", "thin_crops", "cell_reach_m",
+    "verify_rounds", "end_gap", "stats",
+    # per cell: usable in this evaluation; the memo (known, visible) of the position at_x, at_y
+    "usable", "known", "visible", "at_x", "at_y", "memo", "n_memo",
+    # the evaluation in progress
+    "x", "y", "yaws", "cand", "off", "idx", "owner", "ub", "order", "out", "found", "score", "state",
+    "exact_all", "keep", "pos",
+]  # fmt: skip
+structref.define_proxy(_Workspace, _WorkspaceType, _WORKSPACE_FIELDS)
+
+
+def _workspace(sc: PoseScorer, stats: np.ndarray, known: np.ndarray, visible: np.ndarray) -> _Workspace:
+    """The workspace of ``sc``; ``known`` and ``visible`` (the memo, one bool per cell) are shared with the
+    caller, which writes the ray results into them."""
+    n = sc.cells.thin.shape[0]
+    i0, f0, f2 = np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 1))
+    return _Workspace(
+        sc.cells, sc.projector, sc.rule, sc.scene.slabs, sc.plan, bool(sc.plan_check),
+        (sc.u_lo, sc.u_hi, sc.z_lo, sc.z_hi, float(sc.d_opt), float(sc.d_tol), bool(sc.autofocus)),
+        _thin_crops(sc.cells), np.asarray(sc.cell_reach_m, dtype=np.float64), VERIFY_ROUNDS, END_GAP_M, stats,
+        np.zeros(n, bool), known, visible, math.nan, math.nan, np.zeros(1024, np.int64), 0,
+        math.nan, math.nan, f0, i0, i0, i0, i0, f2, i0, empty_yaw_best(0),
+        Placement(i0, i0, i0, f0, f0), f0, np.zeros(3, np.int64), False, 0, 0,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def _ws_begin(ws, x, y, yaws, floor, exact_all, keep):
+    """Start an evaluation (:meth:`SinglePoseScorer.best_per_yaw`); returns the number of walls to search."""
+    if x != ws.at_x or y != ws.at_y:
+        for q in range(ws.n_memo):
+            ws.known[ws.memo[q]] = False
+        ws.n_memo = 0
+        ws.at_x = x
+        ws.at_y = y
+    k = yaws.shape[0]
+    out = YawBest(
+        np.full(k, -1, np.int64), np.full(k, -1, np.int64), np.full(k, -1, np.int64), np.full(k, -1, np.int64),
+        np.zeros(k), np.zeros(k),
+    )  # fmt: skip
+    # Nothing at or below the floor is merged (ties go to the lower wall id, and no id is below -1).
+    out.score[:] = max(0.0, floor)
+    cand, off, idx, owner, ub, order = _prepare(
+        x, y, yaws, ws.cells, ws.proj, ws.rule, ws.line_box, ws.thin_crops, ws.cell_reach_m, ws.slabs, ws.plan,
+        False, ws.usable, ws.known, ws.visible,
+    )  # fmt: skip
+    # Every cell the memo learns (by rays or by the floor-plan test) is one of these.
+    if ws.n_memo + idx.shape[0] > ws.memo.shape[0]:
+        grown = np.empty(2 * (ws.n_memo + idx.shape[0]), dtype=np.int64)
+        grown[: ws.n_memo] = ws.memo[: ws.n_memo]
+        ws.memo = grown
+    ws.memo[ws.n_memo : ws.n_memo + idx.shape[0]] = idx
+    ws.n_memo += idx.shape[0]
+    ws.x = x
+    ws.y = y
+    ws.yaws = yaws
+    ws.cand = cand
+    ws.off = off
+    ws.idx = idx
+    ws.owner = owner
+    ws.ub = ub
+    ws.order = order
+    ws.out = out
+    ws.found = Placement(
+        np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k), np.empty(k)
+    )
+    ws.score = np.empty(k)
+    ws.state = np.zeros(3, np.int64)
+    ws.exact_all = exact_all
+    ws.keep = keep
+    ws.pos = 0
+    return order.shape[0]
+
+
+@njit(cache=True)
+def _ws_step(ws):
+    """:func:`_run` on the evaluation in progress."""
+    r = _run(
+        ws.pos, ws.state, ws.cand, ws.off, ws.idx, ws.order, ws.ub, ws.x, ws.y, ws.yaws, ws.cells, ws.proj,
+        ws.rule, ws.rule.sizes, ws.slabs, ws.plan, ws.use_plan, ws.usable, ws.known, ws.visible, ws.out, ws.found,
+        ws.score, ws.verify_rounds, ws.exact_all, ws.keep, ws.end_gap, ws.stats,
+    )  # fmt: skip
+    ws.pos = r[0]
+    return r
+
+
+@njit(cache=True)
+def _ws_end(ws):
+    """The result of the evaluation (yaws without an image above the floor: score 0); clears ``usable``."""
+    for c in ws.idx:
+        ws.usable[c] = False
+    out = ws.out
+    for q in range(out.wall.shape[0]):
+        if out.wall[q] < 0:
+            out.score[q] = 0.0
+    return out
+
+
 class SinglePoseScorer:
     """``score_pose`` / ``score_position`` of a :class:`PoseScorer` for live queries (see the module doc)."""
 
@@ -385,28 +501,15 @@ class SinglePoseScorer:
     def __init__(self, scorer: PoseScorer) -> None:
         self.scorer = scorer
         self.reach = scorer.reach
-        sc = scorer
-        n = sc.cells.thin.shape[0]
-        self._usable = np.zeros(n, dtype=bool)
-        self._known = np.zeros(n, dtype=bool)
-        self._visible = np.zeros(n, dtype=bool)
-        self._known_idx: list[np.ndarray] = []
-        self._at: tuple[float, float] | None = None
-        self._box = (sc.u_lo, sc.u_hi, sc.z_lo, sc.z_hi, sc.d_opt, sc.d_tol, sc.autofocus)
-        self._thin_crops = _thin_crops(sc.cells)
         self.rays_cast = 0
         """Cells whose segment was cast so far (for benchmarks)."""
         self.stats = np.zeros(2, dtype=np.int64)
         """Images found on a hidden cell (searched again), walls whose every cell was cast (so far)."""
-
-    def _move_to(self, x: float, y: float) -> None:
-        """Forget the visibility memo unless the position is the one it was made at."""
-        if self._at == (x, y):
-            return
-        for idx in self._known_idx:
-            self._known[idx] = False
-        self._known_idx.clear()
-        self._at = (x, y)
+        n = scorer.cells.thin.shape[0]
+        # The visibility memo of the current position (the kernels read it; ray results are written here).
+        self._known = np.zeros(n, dtype=bool)
+        self._visible = np.zeros(n, dtype=bool)
+        self._ws = _workspace(scorer, self.stats, self._known, self._visible)
 
     def best_per_yaw(
         self, x: float, y: float, yaw_rad: np.ndarray, floor: float = 0.0, keep: int = 0
@@ -424,49 +527,26 @@ class SinglePoseScorer:
         superset of the usable cells, so nothing usable comes before it.  If a cell is hidden, the search
         is repeated without it; after ``VERIFY_ROUNDS`` such repeats, or when the winning block's factor is
         within FACTOR_TIE_REL of a better one (the tie could resolve otherwise without a hidden cell),
-        every cell of the wall is cast and the next search is exact.
+        every cell of the wall is cast and the next search is exact.  Several yaws (the swarm's seeding):
+        every cell of a wall is cast before it is searched, as the grid does (the images of one yaw seldom
+        tell what the others need).
         """
-        sc = self.scorer
         x, y = float(x), float(y)
-        yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
+        yaws = np.ascontiguousarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
-        out = empty_yaw_best(k)
-        if k == 0 or not sc.reachable(x, y):
-            return out
-        # Nothing at or below the floor is merged (ties go to the lower wall id, and no id is below -1).
-        out.score[:] = max(0.0, float(floor))
-        self._move_to(x, y)
-        usable, known, visible = self._usable, self._known, self._visible
-        cells, proj, rule, slabs = sc.cells, sc.projector, sc.rule, sc.scene.slabs
-        # Several yaws (the swarm's seeding): every cell of a wall is cast before it is searched, as the grid
-        # does (the images of one yaw seldom tell what the others need); one yaw: only the cells of the
-        # images found.
-        exact = k > EXACT_FROM_YAWS
-        cand, off, idx, owner, ub, order = _prepare(
-            x, y, yaws, cells, proj, rule, self._box, self._thin_crops, sc.cell_reach_m, slabs, sc.plan, False,
-            usable, known, visible,
-        )  # fmt: skip
+        if k == 0 or not self.scorer.reachable(x, y):
+            return empty_yaw_best(k)
+        ws = self._ws
+        n_walls = _ws_begin(ws, x, y, yaws, float(floor), k > EXACT_FROM_YAWS, int(keep))
         try:
-            found = Placement(
-                np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k), np.empty(k)
-            )
-            score = np.empty(k)
-            state = np.zeros(3, dtype=np.int64)
-            pos = 0
             while True:
-                pos, ask, ask_owner, rays_out, need_out, rays_in, need_in = _run(
-                    pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sc.sizes, slabs, sc.plan,
-                    sc.plan_check, usable, known, visible, out, found, score, VERIFY_ROUNDS, exact, keep, END_GAP_M,
-                    self.stats,
-                )  # fmt: skip
-                if pos >= order.size:
-                    out.score[out.wall < 0] = 0.0
-                    return out
-                self._write(ask, ask_owner, rays_out, need_out, rays_in, need_in)
+                pos, ask, owner, rays_out, need_out, rays_in, need_in = _ws_step(ws)
+                if pos >= n_walls:
+                    break
+                self._write(ask, owner, rays_out, need_out, rays_in, need_in)
         finally:
-            usable[idx] = False
-            # Every cell the memo learns (by rays or by the floor-plan test) is one of these.
-            self._known_idx.append(idx)
+            out = _ws_end(ws)
+        return out
 
     def _write(self, cells_idx, owner, rays_out, need_out, rays_in, need_in) -> None:
         """The outcome of the segments (:func:`_rays_to`) to the cells ``cells_idx`` into the memo."""
