@@ -255,11 +255,11 @@ def _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap):
 
 
 @njit(cache=True)
-def _ask_whole_wall(
-    j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable, known, visible
-):
+def _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable, known, visible,
+                    state):  # fmt: skip
     """The usable cells of wall ``cand[j]`` whose visibility is unknown (the floor-plan test marks the
-    surely hidden ones known first)."""
+    surely hidden ones known first); the wall then waits for them (``state``)."""
+    state[_PENDING] = _WHOLE_WALL
     cells_j = idx[off[j] : off[j + 1]]
     ask = cells_j[usable[cells_j] & ~known[cells_j]]
     if use_plan and ask.shape[0]:
@@ -311,8 +311,7 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
                 continue
             if exact_all and state[_EXACT] == 0:
                 ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
-                                      known, visible)  # fmt: skip
-                state[_PENDING] = _WHOLE_WALL
+                                      known, visible, state)  # fmt: skip
                 if ask.shape[0]:
                     return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
                 continue
@@ -335,8 +334,7 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
                 # The size's best block may lie on a hidden cell, and the tie resolve otherwise without it.
                 stats[1] += 1
                 ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
-                                      known, visible)  # fmt: skip
-                state[_PENDING] = _WHOLE_WALL
+                                      known, visible, state)  # fmt: skip
                 if ask.shape[0]:
                     return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
                 continue
@@ -368,8 +366,7 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
         if state[_ATTEMPT] >= verify_rounds:
             stats[1] += 1
             ask = _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable,
-                                  known, visible)  # fmt: skip
-            state[_PENDING] = _WHOLE_WALL
+                                  known, visible, state)  # fmt: skip
             if ask.shape[0]:
                 return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
     z6 = np.zeros((0, 6), dtype=np.float32)

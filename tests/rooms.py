@@ -97,3 +97,15 @@ def box_room(
         for inst, colour in colours.items():
             rgb[ins == inst] = colour
     return LabelledPoints(xyz.astype(np.float32), sem, ins, scene_id=scene_id, source="test", rgb=rgb)
+
+
+def check_reference_module():
+    """``benchmarks/check_reference.py`` as a module (its synthetic homes and real scans, prepared)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "check_reference.py"
+    spec = importlib.util.spec_from_file_location("check_reference", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from rooms import Box, box_room
+from rooms import Box, box_room, check_reference_module
 
 from projscore.config import Config, ProjectorConfig, ScoreConfig
 from projscore.ndt import build_voxel_map
@@ -345,17 +345,6 @@ def test_scene_without_walls_scores_zero_with_a_message(tmp_path):
     assert (d / "scores.npz").is_file() and (d / "heatmap.png").is_file()
 
 
-def _check_module():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "check_reference.py"
-    spec = importlib.util.spec_from_file_location("check_reference", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _assert_agree(res):
     assert res["poses"] > 0
     assert res["mismatches"] == [] and res["agree"] == res["poses"]
@@ -365,7 +354,7 @@ def _assert_agree(res):
 def test_fast_equals_reference_on_synthetic_homes(profile):
     # A seeded synthetic home of each profile through the real pipeline; one position x 24 random yaws
     # (benchmarks/check_reference.py runs 540+ poses).
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.synthetic_points(profile, 0, 11), cfg, profile)
     res = mod.compare_scene(walls, reach, cfg, 1, 24, np.random.default_rng(5))
@@ -374,7 +363,7 @@ def test_fast_equals_reference_on_synthetic_homes(profile):
 
 
 def test_fast_equals_reference_on_a_real_scan(realdata_scannet):
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.real_points(realdata_scannet, "scene0000_00"), cfg, "scannet")
     res = mod.compare_scene(walls, reach, cfg, 2, 24, np.random.default_rng(6))

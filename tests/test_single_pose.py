@@ -3,13 +3,11 @@ takes the same path to the same pose."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-from rooms import Box, box_room
+from rooms import Box, box_room, check_reference_module
 
 from projscore.config import Config, ScoreConfig
 from projscore.ndt import build_voxel_map
@@ -20,14 +18,6 @@ from projscore.single_pose import SinglePoseScorer
 from projscore.walls import extract_walls
 
 FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
-
-
-def _check_module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "check_reference.py"
-    spec = importlib.util.spec_from_file_location("check_reference", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _same(a, b) -> bool:
@@ -71,7 +61,7 @@ def _assert_equal_on_random_poses(scorer: PoseScorer, n_positions: int, seed: in
 
 
 def test_equal_to_the_grid_scorer_on_a_furnished_synthetic_home() -> None:
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.synthetic_points("morphia", 0, 11), cfg, "morphia")
     scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
@@ -83,7 +73,7 @@ def test_equal_to_the_grid_scorer_on_a_furnished_synthetic_home() -> None:
 def test_keep_scores_the_best_yaws_exactly_and_the_others_below_them() -> None:
     """``keep=2`` (the swarm's seeding reads the two best of eight yaws): those two, with their indices
     under ties, are the exact ones; every other yaw scores at most its exact score and less than both."""
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.synthetic_points("morphia", 0, 11), cfg, "morphia")
     scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
@@ -105,7 +95,7 @@ def test_keep_scores_the_best_yaws_exactly_and_the_others_below_them() -> None:
 
 
 def test_equal_to_the_grid_scorer_on_a_real_scan(realdata_scannet) -> None:
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.real_points(realdata_scannet, "scene0000_00"), cfg, "scannet")
     _assert_equal_on_random_poses(PoseScorer(walls, reach, cfg.score, cfg.projector), 60, 4)
@@ -133,7 +123,7 @@ def test_a_cabinet_in_front_of_the_wall_moves_the_image_as_the_grid_scorer_does(
 
 
 def test_pso_takes_the_same_path_on_either_scorer() -> None:
-    mod = _check_module()
+    mod = check_reference_module()
     cfg = Config(score=ScoreConfig(raycast_threads=1))
     walls, reach = mod.prepare(mod.synthetic_points("scannet", 1, 11), cfg, "scannet")
     scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)

@@ -41,8 +41,10 @@ segment far from every changed triangle keeps its outcome; and the floor-plan pr
 whose ray would be blocked anyway (``PoseScorer(plan_check=False)`` gives the same scores), so a cell's
 usability is its ray's outcome, whatever the pre-check decided.  When walls change, the positions where a changed wall is a
 candidate (before or after) and those with a segment through a voxel of O are scored again in full; a
-change of the wall count (ids shift), of the floor height or of a scene-wide scorer constant (the image
-size table, the near-scene reach) rescores everything.
+change of the wall count (ids shift), of the floor height or of the image size table (the stored results
+index it) rescores everything.  A change of the near-scene reach does not: it only bounds which boxes a
+wall's near scene holds, and every segment the scorer casts (to a cell within that wall's reach) has its
+inner part within it, so no outcome depends on it.
 """
 
 from __future__ import annotations
@@ -685,8 +687,6 @@ def _scene_wide_change(old: PoseScorer, new: PoseScorer, old_walls: WallSet, new
         return f"wall count {len(old_walls.walls)} -> {len(new_walls.walls)} (ids shift)"
     if old.optical_z != new.optical_z:
         return "floor height changed"
-    if _scene_reach(old) != _scene_reach(new):
-        return "near-scene reach changed"
     if any(not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)):
         return "image size table changed"
     return ""
