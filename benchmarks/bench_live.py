@@ -161,8 +161,15 @@ def home(name: str, cfg: Config, full_report: bool) -> dict:
         t1 = time.perf_counter()
         scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
         t2 = time.perf_counter()
-        out["cold_start"] = {"walls_and_reach_s": t1 - t0, "scorer_s": t2 - t1, "from_map_s": t2 - t0}
         del scorer, walls, reach
+        # Ready for PSO queries: LiveScene without the grid (walls, reach, scorer, query kernels loaded).
+        t3 = time.perf_counter()
+        ready = LiveScene(vmap, cfg, alpha, score=False)
+        t4 = time.perf_counter()
+        cold = _pso(ready, cfg, _open_spot(ready))
+        out["cold_start"] = {"walls_and_reach_s": t1 - t0, "scorer_s": t2 - t1, "from_map_s": t2 - t0,
+                             "live_scene_for_pso_s": t4 - t3, "first_pso": cold}  # fmt: skip
+        del ready
     t0 = time.perf_counter()
     live = LiveScene(vmap, cfg, alpha)
     out["live_build_s"] = time.perf_counter() - t0
@@ -227,6 +234,10 @@ def format_result(result: dict) -> str:
     c = main["cold_start"]
     lines.append(
         f"  cold start: scorer from walls + reach {c['scorer_s']:.3f} s; from the map (walls, reach, scorer) {c['from_map_s']:.3f} s"
+    )
+    lines.append(
+        f"  cold start of a LiveScene for PSO (score=False) {c['live_scene_for_pso_s']:.3f} s, then its first PSO query"
+        f" {c['first_pso']['seconds']:.3f} s ({c['first_pso']['evaluations']} evaluations)"
     )
     for key in ("pso_after_updates", "pso_again", "pso_plain_scorer"):
         p = main[key]

@@ -74,6 +74,7 @@ from ..score import (
     score_grid,
     surface_record,
 )
+from ..single_pose import SinglePoseScorer
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
 from ..walls import _sorted_ijk, extract_walls
@@ -131,8 +132,18 @@ class LiveScene:
         k = int(config.score.angles)
         self.yaws = 2.0 * np.pi * np.arange(k) / k
         self.scored = False
+        self._load_query_kernels()
         if score:
             self.score_all()
+
+    def _load_query_kernels(self) -> None:
+        """Score one pose with the single-pose scorer, so that the first PSO query does not wait for its
+        compiled kernels to load (about 50 ms from numba's cache; a robot asks right after start-up)."""
+        free = np.argwhere(np.isfinite(self.reach.cost_m))
+        if len(free):
+            row, col = free[len(free) // 2]
+            x, y = self.reach.grid.origin_xy + (np.array([col, row]) + 0.5) * self.reach.grid.resolution
+            SinglePoseScorer(self.scorer).best_per_yaw(float(x), float(y), self.yaws[:1])
 
     # ------------------------------------------------------------ construction
 
