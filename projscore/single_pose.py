@@ -402,12 +402,25 @@ _WORKSPACE_FIELDS = [
 structref.define_proxy(_Workspace, _WorkspaceType, _WORKSPACE_FIELDS)
 
 
+@njit(cache=True)
+def _new_workspace(cells, proj, rule, slabs, plan, use_plan, line_box, thin_crops, cell_reach_m, verify_rounds,
+                   end_gap, stats, usable, known, visible, at_x, at_y, memo, n_memo, x, y, yaws, cand, off, idx,
+                   owner, ub, order, out, found, score, state, exact_all, keep, pos):  # fmt: skip
+    """The workspace, made in compiled code (so that it is cached; the proxy's own constructor is compiled
+    again in every process, about a second)."""
+    return _Workspace(
+        cells, proj, rule, slabs, plan, use_plan, line_box, thin_crops, cell_reach_m, verify_rounds, end_gap,
+        stats, usable, known, visible, at_x, at_y, memo, n_memo, x, y, yaws, cand, off, idx, owner, ub, order,
+        out, found, score, state, exact_all, keep, pos,
+    )  # fmt: skip
+
+
 def _workspace(sc: PoseScorer, stats: np.ndarray, known: np.ndarray, visible: np.ndarray) -> _Workspace:
     """The workspace of ``sc``; ``known`` and ``visible`` (the memo, one bool per cell) are shared with the
     caller, which writes the ray results into them."""
     n = sc.cells.thin.shape[0]
     i0, f0, f2 = np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 1))
-    return _Workspace(
+    return _new_workspace(
         sc.cells, sc.projector, sc.rule, sc.scene.slabs, sc.plan, bool(sc.plan_check),
         (sc.u_lo, sc.u_hi, sc.z_lo, sc.z_hi, float(sc.d_opt), float(sc.d_tol), bool(sc.autofocus)),
         _thin_crops(sc.cells), np.asarray(sc.cell_reach_m, dtype=np.float64), VERIFY_ROUNDS, END_GAP_M, stats,
