@@ -15,12 +15,17 @@ the grid shares between the 36 yaws of a position is cut to what the asked yaws 
 * rays are cast only to the cells of the images found, not to every cell (:meth:`SinglePoseScorer.
   best_per_yaw`), and a cell's visibility is kept while the evaluations stay at one position, so turning
   in place casts no ray twice;
-* the whole evaluation runs in compiled code, leaving it only to cast rays (Open3D), since each call
-  from Python into the kernels costs microseconds of argument conversion;
+* a caller that only asks whether a pose beats a score passes it as a floor (``score_pose_above``: the
+  swarm passes the particle's best), and one that reads only the best few of several yaws says so
+  (``keep``: the seeding reads the two best of eight); nothing below is searched;
+* the whole evaluation runs in compiled code, leaving it only to cast rays (Open3D); the kernels' state is
+  one numba StructRef (:class:`_Workspace`), since passing its ~45 arrays one by one costs about 15 us of
+  argument conversion per call;
 * the image corners, sizes and distance are computed only when asked (the swarm reads the score of every
   evaluation but the surface of the best one only).
 
-The visibility memo belongs to one scorer object: make a new one after the obstacle scenes change.
+:func:`projscore.query.best_pose_pso` wraps a bare ``PoseScorer`` in a new one per query.  The visibility
+memo belongs to one scorer object: make a new one after the obstacle scenes change.
 """
 
 from __future__ import annotations
@@ -173,8 +178,8 @@ def _plan_hidden(idx, i, cells, px, py, proj, slabs, plan):
 
 
 EXACT_FROM_YAWS = 1
-"""Calls with more yaws than this cast every selected cell first (measured: for the swarm's eight seeding
-yaws that is faster than checking the images found, which then fail often)."""
+"""Calls with more yaws than this cast every cell of a wall before searching it (measured: for the swarm's
+eight seeding yaws that is faster than checking the images found, which then fail often)."""
 VERIFY_ROUNDS = 2
 """Images of a wall found hidden in part before all of that wall's cells are cast."""
 
@@ -195,14 +200,15 @@ def _thin_crops(cells):
 
 
 @njit(cache=True)
-def _prepare(x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, slabs, plan, use_plan, usable, known,
-             visible):  # fmt: skip
+def _prepare(
+    x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, slabs, plan, usable, known, visible
+):
     """Candidate walls, their cells in the yaw windows and tilt range, and the walls in search order.
 
     Returns ``(cand, off, idx, owner, ub, order)``: wall ``cand[j]``'s selected cells are
-    ``idx[off[j]:off[j+1]]`` (``usable`` is set on them: every one not known to be hidden; with
-    ``use_plan``, those the floor-plan test finds hidden are left out), ``ub`` the score bounds and
-    ``order`` the rows of ``cand`` by bound (:func:`~projscore.score._wall_order`).
+    ``idx[off[j]:off[j+1]]`` (``usable`` is set on them: every one not known to be hidden; the floor-plan
+    test is left to the cells checked), ``ub`` the score bounds and ``order`` the rows of ``cand`` by bound
+    (:func:`~projscore.score._wall_order`).
     """
     k = yaws.shape[0]
     u_lo, u_hi, z_lo, z_hi, d_opt, d_tol, autofocus = line_box
@@ -218,7 +224,7 @@ def _prepare(x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, 
     col_lo, col_hi = _window_columns(bounds, keep_j)
     cand = cand[keep_j]
     idx, _targets, owner = _select_cells_in(cand, col_lo, col_hi, cells, x, y, proj, cell_reach_m, slabs, plan,
-                                            use_plan)  # fmt: skip
+                                            False)  # fmt: skip
     off = np.zeros(cand.shape[0] + 1, dtype=np.int64)
     q = 0
     for j in range(cand.shape[0]):
@@ -448,7 +454,7 @@ def _ws_begin(ws, x, y, yaws, floor, exact_all, keep):
     out.score[:] = max(0.0, floor)
     cand, off, idx, owner, ub, order = _prepare(
         x, y, yaws, ws.cells, ws.proj, ws.rule, ws.line_box, ws.thin_crops, ws.cell_reach_m, ws.slabs, ws.plan,
-        False, ws.usable, ws.known, ws.visible,
+        ws.usable, ws.known, ws.visible,
     )  # fmt: skip
     # Every cell the memo learns (by rays or by the floor-plan test) is one of these.
     if ws.n_memo + idx.shape[0] > ws.memo.shape[0]:
