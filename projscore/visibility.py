@@ -130,18 +130,22 @@ class ObstacleScene:
     """Open3D threads per call (0 = all cores)."""
 
 
-def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int = 0) -> ObstacleScene:
-    """Build the scenes of ``walls``; ``reach_m`` bounds how far along a wall the near scenes need boxes."""
-    vs = float(walls.voxel_size)
-    origin = np.asarray(walls.origin, dtype=np.float64)
+def obstacle_cells(walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) int64 every obstacle cell (B_other, then each wall's thick cells) and (n,) its owner (-1: B_other)."""
     parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
     owner = [np.full(parts[0].shape[0], -1, dtype=np.int64)]
     for i, w in enumerate(walls.walls):
         t = np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3)
         parts.append(t)
         owner.append(np.full(t.shape[0], i, dtype=np.int64))
-    all_ijk = np.concatenate(parts)
-    all_owner = np.concatenate(owner)
+    return np.concatenate(parts), np.concatenate(owner)
+
+
+def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int = 0) -> ObstacleScene:
+    """Build the scenes of ``walls``; ``reach_m`` bounds how far along a wall the near scenes need boxes."""
+    vs = float(walls.voxel_size)
+    origin = np.asarray(walls.origin, dtype=np.float64)
+    all_ijk, all_owner = obstacle_cells(walls)
     full = _raycasting_scene(all_ijk, origin, vs)
     corners = _xy_corners(all_ijk, origin, vs)
     n_walls = len(walls.walls)

@@ -24,6 +24,7 @@ from ..visibility import (
     _raycasting_scene,
     _segment_rays,
     _xy_corners,
+    obstacle_cells,
     occluded_rays,
 )
 
@@ -34,17 +35,6 @@ BLOCK_CELLS = 4
 
 
 # ------------------------------------------------------------------ the obstacle scenes, part by part
-
-
-def obstacle_cells(walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) int64 every obstacle cell (B_other, then each wall's thick cells) and (n,) its owner (-1: B_other)."""
-    parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
-    owner = [np.full(parts[0].shape[0], -1, dtype=np.int64)]
-    for i, w in enumerate(walls.walls):
-        t = np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3)
-        parts.append(t)
-        owner.append(np.full(t.shape[0], i, dtype=np.int64))
-    return np.concatenate(parts), np.concatenate(owner)
 
 
 def near_keep(

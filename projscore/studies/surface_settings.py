@@ -177,10 +177,15 @@ def _painted_faces(
         app = w.get("appearance")
         if not app:
             continue
-        p0, p1 = np.asarray(w["p0"], np.float64), np.asarray(w["p1"], np.float64)
-        d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
-        out.append((p0, d, np.array([-d[1], d[0]]), float(w["z_min_m"]), masks[app["mask_key"]].astype(bool)))
+        out.append(_face(w, masks[app["mask_key"]]))
     return out
+
+
+def _face(rec: dict, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+    """(p0, unit direction, unit normal, z_min, mask) of a ground-truth wall or surface record."""
+    p0, p1 = np.asarray(rec["p0"], np.float64), np.asarray(rec["p1"], np.float64)
+    d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
+    return p0, d, np.array([-d[1], d[0]]), float(rec["z_min_m"]), mask.astype(bool)
 
 
 def unsuitable_fraction(
@@ -255,12 +260,7 @@ OBJECT_COLUMNS = [
 def _front_faces(
     doc: dict, masks: dict
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]]:
-    out = []
-    for s in doc.get("surfaces", []):
-        p0, p1 = np.asarray(s["p0"], np.float64), np.asarray(s["p1"], np.float64)
-        d = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
-        out.append((p0, d, np.array([-d[1], d[0]]), float(s["z_min_m"]), masks[s["mask_key"]].astype(bool)))
-    return out
+    return [_face(s, masks[s["mask_key"]]) for s in doc.get("surfaces", [])]
 
 
 def _holds_image(mask: np.ndarray, resolution_m: float, diagonal_m: float) -> bool:
