@@ -211,6 +211,15 @@ def unsuitable_fraction(
     return best
 
 
+def _truth_scenes(run_dir: str | Path, method: str, *artifacts: str):
+    """(folder, ground-truth document, masks) of each of ``method``'s scenes with ground truth and ``artifacts``."""
+    for folder in _folders(run_dir, method):
+        base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
+        if base.has_ground_truth() and folder.has(*artifacts):
+            doc, masks = base.load_ground_truth_document()
+            yield folder, doc, masks
+
+
 def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str] = SETTINGS) -> pd.DataFrame:
     """Per dataset and method, on scenes whose ground truth has wall finishes (``synth.paint_walls``):
     candidate surfaces (poses above the median non-zero score, as for precision/recall), those on a painted
@@ -220,11 +229,7 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
     rows = []
     for method in methods:
         per: dict[str, dict[str, int]] = {}
-        for folder in _folders(run_dir, method):
-            base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
-            if not (base.has_ground_truth() and folder.has("surfaces")):
-                continue
-            doc, masks = base.load_ground_truth_document()
+        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces"):
             faces = _painted_faces(doc, masks)
             if not faces:
                 continue
@@ -286,11 +291,7 @@ def object_surface_truth(
     rows = []
     for method in methods:
         per: dict[str, dict[str, int]] = {}
-        for folder in _folders(run_dir, method):
-            base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
-            if not (base.has_ground_truth() and folder.has("surfaces", "walls")):
-                continue
-            doc, masks = base.load_ground_truth_document()
+        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces", "walls"):
             if "surfaces" not in doc:
                 continue
             fronts = _front_faces(doc, masks)
