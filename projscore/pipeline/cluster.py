@@ -136,6 +136,7 @@ def dask_client(n_workers: int, address: str | None, stage_module: str | None = 
             silence_logs=logging.CRITICAL,  # a killed worker is reported per scene, not as log noise
         )
         interrupted = False
+        quiet: dict[str, int] = {}
         try:
             client = Client(cluster, set_as_default=False)
             try:
@@ -150,12 +151,17 @@ def dask_client(n_workers: int, address: str | None, stage_module: str | None = 
                 yield client
             except KeyboardInterrupt:
                 interrupted = True
+                # The scheduler (in this process) logs each closed worker stream with its traceback at
+                # INFO, from its own thread, until it is closed: after Ctrl-C the interrupt is the news.
+                quiet = _quiet_dask_logs()
                 _stop_local_workers(cluster)
                 raise
             finally:
                 _close(client, interrupted)
         finally:
             _close(cluster, interrupted)
+            for name, level in quiet.items():
+                logging.getLogger(name).setLevel(level)
 
 
 class DaskSession:
@@ -189,6 +195,15 @@ class DaskSession:
 
     def __exit__(self, *exc: Any) -> bool | None:
         return self._stack.__exit__(*exc)
+
+
+def _quiet_dask_logs() -> dict[str, int]:
+    """Raise every ``distributed`` logger to CRITICAL; returns the levels to restore."""
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    return levels
 
 
 def _close(closing: Any, interrupted: bool) -> None:
