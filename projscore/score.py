@@ -810,11 +810,6 @@ class PoseScorer:
         cand = self.candidate_walls(x, y)
         if cand.size == 0:
             return out
-        return self.best_on_walls(x, y, yaws, cand, out)
-
-    def best_on_walls(self, x: float, y: float, yaws: np.ndarray, cand: np.ndarray, out: YawBest) -> YawBest:
-        """:meth:`best_per_yaw` over the candidate walls ``cand`` only (the two ray-casting rounds), into ``out``."""
-        k = yaws.size
         idx, targets, owner = self._candidate_cells(x, y, cand)
         if idx.size == 0:
             return out
