@@ -77,7 +77,7 @@ from ..score import (
 from ..single_pose import SinglePoseScorer
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
-from ..walls import _sorted_ijk, extract_walls
+from ..walls import extract_walls, sorted_ijk
 from .changes import CellChanges, _keys, apply_changes
 from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
 
@@ -665,7 +665,7 @@ def _other_cells(vmap: VoxelMap, walls: WallSet) -> np.ndarray:
     thick = [np.asarray(w.thick_ijk).reshape(-1, 3) for w in walls.walls]
     in_thick = np.isin(_keys(vmap.ijk), _keys(np.concatenate(thick + [np.zeros((0, 3), np.int32)])))
     other = ~in_thick & ~_boundary(vmap, np.arange(len(vmap)))
-    return _sorted_ijk(vmap.ijk[other])
+    return sorted_ijk(vmap.ijk[other])
 
 
 def _changed_walls(old: WallSet, new: WallSet) -> np.ndarray:

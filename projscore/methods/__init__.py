@@ -20,6 +20,7 @@ from .base import Method
 from .map2d import MAP2D
 from .paper import PAPER
 from .surface import APPEARANCE, EYE_HEIGHT, SURFACE_CLASS_METHOD
+from .whole_walls import WHOLE_WALLS
 
 METHODS: dict[str, Method] = {
     m.name: m
@@ -34,6 +35,7 @@ METHODS: dict[str, Method] = {
         APPEARANCE,
         SURFACE_CLASS_METHOD,
         EYE_HEIGHT,
+        WHOLE_WALLS,
     )
 }
 """Every scoring method by name."""

@@ -16,6 +16,8 @@ from pathlib import Path
 
 from ..config import Config
 from ..datasets import get_adapter
+from ..errors import InputError
+from ..io.scene_folder import SceneFolder
 from ..synth.generator import generate_scene
 from ..synth.suite import SceneJob
 from ..types import LabelledPoints
@@ -33,6 +35,20 @@ def scene_points(sc: SceneData, roots: Mapping[str, str | Path], config: Config)
     """A scene's full-resolution labelled points, read by its adapter (``summary.json`` ``dataset``)."""
     adapter = get_adapter(str(sc.summary.get("dataset", sc.dataset)))
     return adapter.load(Path(roots[sc.dataset]), sc.scene_id, config)
+
+
+def folder_points(
+    folder: SceneFolder, config: Config, roots: Mapping[str, str | Path] | None = None
+) -> LabelledPoints:
+    """A scene folder's full-resolution labelled points, read by the adapter and from the root its
+    ``summary.json`` names (``roots``: dataset folder name -> root, to read them from elsewhere)."""
+    summary = folder.load_summary() if folder.has("summary") else {}
+    root = (roots or {}).get(folder.dataset) or summary.get("source_path")
+    if not root:
+        raise InputError(
+            f"{folder.path('summary')}: no 'source_path' to read the scan's labelled points from"
+        )
+    return get_adapter(str(summary.get("dataset", folder.dataset))).load(Path(root), folder.scene_id, config)
 
 
 def real_scan_truths(

@@ -188,7 +188,7 @@ def gt_free_wall_share(scene: SceneData, band_m: tuple[float, float] = PROJECTIO
     return free / total if total else float("nan")
 
 
-def _segment_distance(xy: np.ndarray, walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
+def segment_distance(xy: np.ndarray, walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
     """(n, S) floor-plane distance of points (n, 2) to each segment and (n, S) position along it (0..1)."""
     p0 = np.array([w.p0 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
     p1 = np.array([w.p1 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
@@ -212,7 +212,7 @@ def wall_detection(
     if not walls.walls:
         return 0.0, 0.0
     pts = vmap.mean[idx].astype(np.float64)
-    dist, _ = _segment_distance(pts[:, :2], walls)
+    dist, _ = segment_distance(pts[:, :2], walls)
     zlo = np.array([w.z_min for w in walls.walls]) - vmap.voxel_size
     zhi = np.array([w.z_max for w in walls.walls]) + vmap.voxel_size
     z_ok = (pts[:, 2:3] >= zlo[None]) & (pts[:, 2:3] <= zhi[None])

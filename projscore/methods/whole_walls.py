@@ -1,0 +1,24 @@
+"""``whole-walls``: one segment per physical wall (:mod:`projscore.wall_model`), scored like ``paper``.
+
+The walls come from the map's wall instances, fitted as planes and merged
+across explained gaps; the score is the paper's, so the comparison isolates
+what whole walls add.
+"""
+
+from __future__ import annotations
+
+from ..config import Config
+from ..types import VoxelMap, WallSet
+from ..wall_model import whole_walls
+from .base import Method
+
+
+def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
+    return whole_walls(vmap, alpha_m, config.seed, tuple(config.walls.surface_labels)).walls
+
+
+WHOLE_WALLS = Method(
+    "whole-walls",
+    "one wall per physical wall: instance planes merged across explained gaps (furniture, door, unscanned)",
+    walls=_walls,
+)

@@ -1,0 +1,253 @@
+"""How well a method's walls find the real walls: four measures per scene, for any :class:`WallSet`.
+
+The truth is a set of wall points, each with a wall instance: a real scan's
+own points labelled wall (NYU40 1), in instances of at least
+:data:`MIN_INSTANCE_POINTS` points spanning at least
+:data:`MIN_INSTANCE_LENGTH_M` in the floor plane
+(:func:`labelled_wall_points`), or a synthetic home's exact walls sampled every
+:data:`SAMPLE_SPACING_M` on their faces, openings left out, one instance per
+wall (:func:`ground_truth_wall_points`).  Only points in the projection band
+:data:`BAND_M` above the floor count.  A point is *covered* by a segment when
+its distance to the segment's vertical rectangle (``p0 -> p1`` by ``z_min ..
+z_max``) is at most :data:`TOLERANCE_M`.
+
+* **union coverage**: covered points (by any segment) over all points.
+* **instances covered**: share of the instances with at least
+  :data:`COVERED_SHARE` of their points covered by some segment.
+* **one-segment recall**: share of the instances with at least
+  :data:`COVERED_SHARE` of their points covered by one single segment.
+* **segments per wall instance**: per instance with a covered point, the
+  number of segments that are the nearest covering segment of at least
+  :data:`SEGMENT_SHARE` of its covered points; averaged over those instances.
+
+Per dataset the counts are pooled over scenes (points, instances), so each
+point and each instance weighs the same.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, scene_folders
+from ..types import NYU40_WALL, LabelledPoints, WallSet
+from .loader import GroundTruth
+from .realism import segment_distance
+
+BAND_M = (0.3, 2.5)
+"""Heights above the floor whose wall points count, metres."""
+TOLERANCE_M = 0.1
+"""A point this close to a segment's rectangle is covered by it, metres."""
+COVERED_SHARE = 0.7
+"""Share of an instance's points that must be covered for it to count as covered / found by one segment."""
+MIN_INSTANCE_POINTS = 300
+"""Fewest labelled points of a real wall instance."""
+MIN_INSTANCE_LENGTH_M = 1.0
+"""Shortest wall instance counted (its points' extent along their main direction), metres."""
+SEGMENT_SHARE = 0.2
+"""A segment counts for an instance when it is the nearest cover of this share of its covered points."""
+SAMPLE_SPACING_M = 0.05
+"""Spacing of the points sampled on a synthetic home's exact walls, metres."""
+OPENINGS = ("door", "doorway", "window")
+"""Blocked reasons of a synthetic wall that are holes in it, not wall."""
+
+SCENE_COLUMNS: tuple[str, ...] = (
+    "dataset",
+    "scene_id",
+    "method",
+    "segments",
+    "points",
+    "covered_points",
+    "instances",
+    "instances_covered",
+    "instances_one_segment",
+    "instances_found",
+    "segments_on_found",
+    "union_coverage",
+    "instances_covered_share",
+    "one_segment_recall",
+    "segments_per_instance",
+)
+"""Columns of :func:`wall_finding` rows (with ``dataset``, ``scene_id``, ``method``)."""
+
+
+@dataclass(frozen=True)
+class WallPoints:
+    """Truth wall points of one scene."""
+
+    xyz: np.ndarray
+    """(n, 3) float64 metres."""
+    instance: np.ndarray
+    """(n,) int64 wall instance of each point."""
+
+
+def _main_extent(xy: np.ndarray) -> float:
+    centred = xy - xy.mean(axis=0)
+    _, vecs = np.linalg.eigh(np.cov(centred.T, bias=True))
+    u = centred @ vecs[:, -1]
+    return float(u.max() - u.min())
+
+
+def labelled_wall_points(points: LabelledPoints) -> WallPoints:
+    """A real scan's wall-labelled points in the instances that count (module doc)."""
+    wall = (points.semantic == NYU40_WALL) & (points.instance != 0)
+    xyz = points.xyz[wall].astype(np.float64)
+    inst = points.instance[wall].astype(np.int64)
+    keep = np.zeros(inst.size, dtype=bool)
+    for i in np.unique(inst):
+        mine = inst == i
+        if mine.sum() >= MIN_INSTANCE_POINTS and _main_extent(xyz[mine, :2]) >= MIN_INSTANCE_LENGTH_M:
+            keep |= mine
+    return WallPoints(xyz[keep], inst[keep])
+
+
+def ground_truth_wall_points(gt: GroundTruth, spacing_m: float = SAMPLE_SPACING_M) -> WallPoints:
+    """Points on a synthetic home's exact wall faces, every ``spacing_m``, openings left out (module doc)."""
+    xyz, inst = [], []
+    for k, w in enumerate(gt.walls):
+        if w.length_m < MIN_INSTANCE_LENGTH_M:
+            continue
+        u = np.arange(0.5 * spacing_m, w.length_m, spacing_m)
+        z = np.arange(w.z_min_m + 0.5 * spacing_m, w.z_max_m, spacing_m)
+        uu, zz = np.meshgrid(u, z)
+        uu, zz = uu.ravel(), zz.ravel()
+        hole = np.zeros(uu.size, dtype=bool)
+        for b in w.blocked:
+            if b.reason in OPENINGS:
+                hole |= (uu >= b.u0_m) & (uu <= b.u1_m) & (zz >= b.z0_m) & (zz <= b.z1_m)
+        uu, zz = uu[~hole], zz[~hole]
+        xy = w.p0[None] + uu[:, None] * w.direction[None]
+        xyz.append(np.column_stack([xy, zz]))
+        inst.append(np.full(uu.size, k, dtype=np.int64))
+    if not xyz:
+        return WallPoints(np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
+    return WallPoints(np.concatenate(xyz), np.concatenate(inst))
+
+
+def _rectangle_distance(xyz: np.ndarray, walls: WallSet, chunk: int = 4096) -> np.ndarray:
+    """(n, S) distance of each point to each segment's vertical rectangle, metres."""
+    zlo = np.array([w.z_min for w in walls.walls], dtype=np.float64)
+    zhi = np.array([w.z_max for w in walls.walls], dtype=np.float64)
+    out = np.empty((xyz.shape[0], len(walls.walls)), dtype=np.float64)
+    for s in range(0, xyz.shape[0], chunk):
+        p = xyz[s : s + chunk]
+        dxy, _ = segment_distance(p[:, :2], walls)
+        dz = np.maximum(zlo[None] - p[:, 2:3], 0.0) + np.maximum(p[:, 2:3] - zhi[None], 0.0)
+        out[s : s + chunk] = np.hypot(dxy, dz)
+    return out
+
+
+def wall_finding(truth: WallPoints, walls: WallSet, floor_z: float) -> dict[str, float]:
+    """The four measures of the module doc for one scene, with the counts behind them."""
+    z = truth.xyz[:, 2] - floor_z
+    band = (z >= BAND_M[0]) & (z <= BAND_M[1])
+    xyz, inst = truth.xyz[band], truth.instance[band]
+    n_seg = len(walls.walls)
+    if n_seg and xyz.shape[0]:
+        dist = _rectangle_distance(xyz, walls)
+        near = dist <= TOLERANCE_M
+    else:
+        dist = np.full((xyz.shape[0], max(n_seg, 1)), np.inf)
+        near = np.zeros_like(dist, dtype=bool)
+    covered = near.any(axis=1)
+    nearest = np.argmin(dist, axis=1)
+    instances = np.unique(inst)
+    n_cov = n_one = n_found = seg_sum = 0
+    for i in instances:
+        mine = inst == i
+        if covered[mine].mean() >= COVERED_SHARE:
+            n_cov += 1
+        if near[mine].mean(axis=0).max() >= COVERED_SHARE:
+            n_one += 1
+        hits = nearest[mine & covered]
+        if hits.size:
+            n_found += 1
+            seg_sum += int((np.bincount(hits) >= SEGMENT_SHARE * hits.size).sum())
+    n_inst = int(instances.size)
+    row: dict[str, float] = {
+        "segments": float(n_seg),
+        "points": float(xyz.shape[0]),
+        "covered_points": float(covered.sum()),
+        "instances": float(n_inst),
+        "instances_covered": float(n_cov),
+        "instances_one_segment": float(n_one),
+        "instances_found": float(n_found),
+        "segments_on_found": float(seg_sum),
+    }
+    return row | _shares(row)
+
+
+def _shares(counts: dict[str, float] | pd.Series) -> dict[str, float]:
+    def ratio(a: float, b: float) -> float:
+        return float(a) / float(b) if b else float("nan")
+
+    return {
+        "union_coverage": ratio(counts["covered_points"], counts["points"]),
+        "instances_covered_share": ratio(counts["instances_covered"], counts["instances"]),
+        "one_segment_recall": ratio(counts["instances_one_segment"], counts["instances"]),
+        "segments_per_instance": ratio(counts["segments_on_found"], counts["instances_found"]),
+    }
+
+
+PointsReader = Callable[[SceneFolder], LabelledPoints]
+"""Reads a real scan's full-resolution labelled points for its scene folder."""
+
+
+def scene_truth(folder: SceneFolder, read_points: PointsReader | None) -> WallPoints | None:
+    """The truth wall points of a scene: its synthetic ground truth, else its labelled points (or None)."""
+    if folder.has_ground_truth():
+        return ground_truth_wall_points(folder.load_ground_truth())
+    if read_points is None:
+        return None
+    return labelled_wall_points(read_points(folder))
+
+
+def wall_finding_tables(
+    run_dir: str | Path,
+    methods: Sequence[str] = (DEFAULT_METHOD,),
+    read_points: PointsReader | None = None,
+    datasets: Sequence[str] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-dataset table, per-scene table) of the four measures for every method's walls in a run.
+
+    Scenes of a method without ``walls.json`` are left out; real scans need ``read_points``
+    (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once.
+    """
+    rows = []
+    truths: dict[str, WallPoints | None] = {}
+    for method in methods:
+        for folder in scene_folders(run_dir, having="walls", method=method):
+            if datasets is not None and folder.dataset not in datasets:
+                continue
+            if folder.key not in truths:
+                truths[folder.key] = scene_truth(folder, read_points)
+            truth = truths[folder.key]
+            if truth is None:
+                continue
+            walls = folder.load_walls()
+            rows.append(
+                {"dataset": folder.dataset, "scene_id": folder.scene_id, "method": method}
+                | wall_finding(truth, walls, walls.floor_z)
+            )
+    per_scene = pd.DataFrame(rows, columns=list(SCENE_COLUMNS))
+    return dataset_table(per_scene), per_scene
+
+
+def dataset_table(per_scene: pd.DataFrame) -> pd.DataFrame:
+    """Per dataset and method: scenes, pooled counts and the four measures of the pooled counts."""
+    counts = [
+        c for c in SCENE_COLUMNS[3:] if c not in ("union_coverage",) and not c.endswith(("share", "recall"))
+    ]
+    counts = [c for c in counts if c != "segments_per_instance"]
+    out = []
+    for (dataset, method), df in per_scene.groupby(["dataset", "method"], sort=True):
+        sums = df[counts].sum()
+        out.append(
+            {"dataset": dataset, "method": method, "scenes": float(len(df))} | sums.to_dict() | _shares(sums)
+        )
+    columns = ["dataset", "method", "scenes", *counts, *_shares(dict.fromkeys(counts, 1.0))]
+    return pd.DataFrame(out, columns=columns)

@@ -1,0 +1,407 @@
+"""Whole walls: one segment per physical wall, from the map's wall instances, merged across explained gaps.
+
+Algorithm 1 (:mod:`projscore.walls`) cuts a real wall into pieces.  This model
+builds each wall from what the panoptic map holds:
+
+1. **Groups**: the wall-labelled cells are grouped by their panoptic instance
+   id (``VoxelMap.instance``); cells without one (id 0) by 26-connected
+   components.
+2. **Planes**: inside each group, vertical planes (lines in the floor plane)
+   are taken one after another by a small RANSAC seeded by the seed and the
+   group's own key, each refit by total least squares; each plane's cells
+   split into pieces where consecutive cells along it are more than
+   ``split_gap_m`` apart.  Pieces down to ``min_piece_cells`` cells and
+   ``min_length_m`` stay (short walls, returns, pillar faces).
+3. **Merging**: pieces facing the same way on one line (angle within
+   ``merge_angle_deg``, each one's middle within ``merge_offset_m`` of the
+   other's line) join into one wall, across a gap up to ``max_bridge_m``
+   unless observed floor passes through the gap to the far side (an open
+   passage).  Each bridged gap is named by what explains it: ``door/window``
+   (such cells in the gap), ``furniture`` (other cells in front of it) or
+   ``unscanned``; each kept gap by ``passage`` or ``too long``.
+4. **A wall**: its line refit to all its cells, its extent (ends, bottom,
+   top) from its cells, its normal towards the room (:func:`walls.orient` on
+   its whole extent, so all its pieces agree); thin cells within
+   ``thin_distance_m`` of the line, thick cells its cells plus the unclaimed
+   wall cells within alpha of it (each to its nearest wall).
+
+What a reader must know: every step is local.  A wall depends only on its own
+groups' cells and the floor cells beside it, and walls are ordered by their
+smallest cell, so a change of the map elsewhere changes no wall and no wall id.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from .errors import SceneError
+from .types import NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
+from .walls import fit_line_lsq, orient, other_cells, ransac_line, sorted_ijk
+
+_OPENING_LABELS = (8, 9)
+"""NYU40 door and window: such cells in a gap of a wall explain it."""
+
+
+@dataclass(frozen=True)
+class WholeWallsOptions:
+    """The choices of :func:`whole_walls` (module doc)."""
+
+    plane_distance_m: float = 0.12
+    """RANSAC inlier distance inside a group, metres (capped at alpha)."""
+    ransac_iterations: int = 200
+    """Hypotheses per plane inside a group."""
+    split_gap_m: float = 0.35
+    """A plane's cells split into pieces where consecutive cells along it are further apart, metres."""
+    min_piece_cells: int = 6
+    """Fewest cells of a piece and of a wall."""
+    min_length_m: float = 0.25
+    """Shortest piece and wall kept, metres."""
+    merge_angle_deg: float = 8.0
+    """Pieces this close in direction may be one wall, degrees."""
+    merge_offset_m: float = 0.12
+    """Each piece's middle must lie this close to the other's line, metres."""
+    max_bridge_m: float = 3.0
+    """Longest gap bridged between two pieces of one wall, metres."""
+    passage_depth_m: float = 0.4
+    """Floor this far beyond the wall line inside a gap makes it a passage, metres."""
+    front_depth_m: float = 0.6
+    """Cells this far in front of a gap make it hidden by furniture, metres."""
+    thin_distance_m: float = 0.1
+    """Cells whose mean lies this close to the wall's line are its surface (thin) cells, metres."""
+
+
+@dataclass(frozen=True)
+class WallGap:
+    """A gap along one wall between two of its pieces, bridged or kept (for ``walls.png``)."""
+
+    wall: int
+    """Index of the wall in the :class:`WallSet`."""
+    a: tuple[float, float]
+    """Floor-plane end of the piece before the gap, metres."""
+    b: tuple[float, float]
+    """Floor-plane start of the piece after it, metres."""
+    bridged: bool
+    reason: str
+    """``door/window``, ``furniture`` or ``unscanned`` (bridged); ``passage`` or ``too long`` (kept)."""
+
+
+@dataclass(frozen=True)
+class WholeWalls:
+    """The walls and how they were put together."""
+
+    walls: WallSet
+    pieces: tuple[tuple[tuple[float, float, float, float], ...], ...]
+    """Per wall, its pieces as floor-plane segments (x0, y0, x1, y1), metres, in order along it."""
+    gaps: tuple[WallGap, ...]
+
+
+@dataclass
+class _Piece:
+    cells: np.ndarray  # indices into the map
+    normal: np.ndarray  # unit, oriented into the room
+    offset: float
+    u_lo: float
+    u_hi: float
+    key: int  # smallest packed cell of the piece
+
+    @property
+    def direction(self) -> np.ndarray:
+        return np.array([self.normal[1], -self.normal[0]])
+
+
+def _packed(ijk: np.ndarray) -> np.ndarray:
+    shifted = np.asarray(ijk, dtype=np.int64).reshape(-1, 3) + (1 << 20)
+    return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
+
+
+def _groups(vmap: VoxelMap, cand: np.ndarray) -> list[np.ndarray]:
+    """The candidate cells by instance id; id 0 by 26-connected components (each sorted by index)."""
+    inst = vmap.instance[cand]
+    out = [cand[inst == i] for i in np.unique(inst[inst != 0])]
+    loose = cand[inst == 0]
+    if loose.size:
+        pairs = cKDTree(vmap.ijk[loose].astype(np.float64)).query_pairs(1.75, output_type="ndarray")
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(loose.size,) * 2)
+        _, label = connected_components(graph, directed=False)
+        out += [loose[label == c] for c in np.unique(label)]
+    return out
+
+
+def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsOptions, seed: int):
+    """(normal, offset, cell indices) of the vertical planes of one group, largest first."""
+    xy_all = vmap.mean[:, :2].astype(np.float64)
+    key = int(_packed(vmap.ijk[cells]).min())
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, key & 0xFFFFFFFF, key >> 32])
+    remaining = cells
+    out = []
+    while remaining.size >= opts.min_piece_cells:
+        xy = xy_all[remaining]
+        model = ransac_line(xy, thresh_m, opts.ransac_iterations, 2.0 * float(vmap.voxel_size), rng)
+        if model is None:
+            break
+        normal, offset = model
+        inl = np.abs(xy @ normal - offset) < thresh_m
+        for _ in range(2):
+            if np.count_nonzero(inl) < 2:
+                break
+            normal, offset = fit_line_lsq(xy[inl])
+            inl = np.abs(xy @ normal - offset) < thresh_m
+        if np.count_nonzero(inl) < opts.min_piece_cells:
+            break
+        out.append((normal, offset, remaining[inl]))
+        remaining = remaining[~inl]
+    return out
+
+
+def _split(u: np.ndarray, gap_m: float) -> list[np.ndarray]:
+    order = np.argsort(u, kind="stable")
+    cuts = np.flatnonzero(np.diff(u[order]) > gap_m) + 1
+    return np.split(order, cuts)
+
+
+def _extent(vmap: VoxelMap, cells: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+    half = 0.5 * float(vmap.voxel_size) * (abs(direction[0]) + abs(direction[1]))
+    u = vmap.centers(vmap.ijk[cells])[:, :2] @ direction
+    return float(u.min()) - half, float(u.max()) + half
+
+
+def _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy) -> tuple[np.ndarray, float]:
+    direction = np.array([normal[1], -normal[0]])
+    u_lo, u_hi = _extent(vmap, cells, direction)
+    if orient(normal, offset, u_lo, u_hi, floor_xy, fallback_xy) < 0:
+        return -normal, -offset
+    return normal, offset
+
+
+def _pieces(vmap, cand, alpha_m, opts, seed, floor_xy, fallback_xy) -> list[_Piece]:
+    voxel = float(vmap.voxel_size)
+    thresh = max(0.5 * voxel, min(opts.plane_distance_m, alpha_m))
+    centers = vmap.centers()[:, :2]
+    out = []
+    for group in _groups(vmap, cand):
+        for normal, offset, cells in _planes(vmap, group, thresh, opts, seed):
+            direction = np.array([normal[1], -normal[0]])
+            for run in _split(centers[cells] @ direction, opts.split_gap_m):
+                part = cells[run]
+                if part.size < opts.min_piece_cells:
+                    continue
+                n, c = _oriented(vmap, normal, offset, part, floor_xy, fallback_xy)
+                d = np.array([n[1], -n[0]])
+                lo, hi = _extent(vmap, part, d)
+                if hi - lo < opts.min_length_m:
+                    continue
+                out.append(_Piece(np.sort(part), n, c, lo, hi, int(_packed(vmap.ijk[part]).min())))
+    out.sort(key=lambda p: p.key)
+    return out
+
+
+def _compatible(a: _Piece, b: _Piece, opts: WholeWallsOptions) -> bool:
+    if float(a.normal @ b.normal) < np.cos(np.radians(opts.merge_angle_deg)):
+        return False
+    mid_a = a.offset * a.normal + 0.5 * (a.u_lo + a.u_hi) * a.direction
+    mid_b = b.offset * b.normal + 0.5 * (b.u_lo + b.u_hi) * b.direction
+    return abs(mid_a @ b.normal - b.offset) <= opts.merge_offset_m and (
+        abs(mid_b @ a.normal - a.offset) <= opts.merge_offset_m
+    )
+
+
+def _lines(pieces: list[_Piece], opts: WholeWallsOptions) -> list[list[int]]:
+    """Pieces on one line facing one way (connected components of :func:`_compatible`), by smallest key."""
+    n = len(pieces)
+    rows, cols = [], []
+    for i in range(n):
+        for j in range(i + 1, n):
+            if _compatible(pieces[i], pieces[j], opts):
+                rows.append(i)
+                cols.append(j)
+    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    return [list(np.flatnonzero(label == c)) for c in np.unique(label)]
+
+
+@dataclass
+class _Context:
+    vmap: VoxelMap
+    opts: WholeWallsOptions
+    floor_xy: np.ndarray
+    opening_xy: np.ndarray
+    other_xy: np.ndarray
+
+
+def _gap_reason(ctx: _Context, normal, offset, direction, u0: float, u1: float) -> tuple[bool, str]:
+    """Whether a gap from u0 to u1 along the line is bridged, and why (module doc)."""
+    if u1 - u0 > ctx.opts.max_bridge_m:
+        return False, "too long"
+
+    def inside(xy: np.ndarray, s_lo: float, s_hi: float) -> bool:
+        if not xy.shape[0]:
+            return False
+        s = xy @ normal - offset
+        u = xy @ direction
+        return bool(np.any((u > u0) & (u < u1) & (s >= s_lo) & (s <= s_hi)))
+
+    voxel = float(ctx.vmap.voxel_size)
+    if inside(ctx.floor_xy, -ctx.opts.passage_depth_m - voxel, -ctx.opts.passage_depth_m + voxel):
+        return False, "passage"
+    if inside(ctx.opening_xy, -voxel, voxel):
+        return True, "door/window"
+    if inside(ctx.other_xy, voxel, ctx.opts.front_depth_m):
+        return True, "furniture"
+    return True, "unscanned"
+
+
+def _assemble(ctx: _Context, pieces: list[_Piece], floor_xy: np.ndarray, fallback_xy: np.ndarray):
+    """Runs of one line's pieces (bridged gaps joined), each as (cells, piece segments, gaps (a, b, bridged,
+    reason)); the line is the pieces' joint fit."""
+    vmap = ctx.vmap
+    xy_all = vmap.mean[:, :2].astype(np.float64)
+    cells = np.concatenate([p.cells for p in pieces])
+    if len(pieces) == 1:
+        normal, offset = pieces[0].normal, pieces[0].offset
+    else:
+        normal, offset = fit_line_lsq(xy_all[cells])
+        if float(normal @ pieces[0].normal) < 0:
+            normal, offset = -normal, -offset
+    direction = np.array([normal[1], -normal[0]])
+    foot = offset * normal
+    spans = sorted(((*_extent(vmap, p.cells, direction), k) for k, p in enumerate(pieces)), key=lambda t: t)
+    runs: list[tuple[list[int], list[tuple[float, float]], list]] = []
+    hi = -np.inf
+    for lo, p_hi, k in spans:
+        if runs and lo <= hi + ctx.opts.split_gap_m:
+            runs[-1][0].append(k)
+            runs[-1][1].append((lo, p_hi))
+        else:
+            bridged, reason = (False, "") if not runs else _gap_reason(ctx, normal, offset, direction, hi, lo)
+            if runs:
+                gap = (tuple(foot + hi * direction), tuple(foot + lo * direction), bridged, reason)
+                if bridged:
+                    runs[-1][0].append(k)
+                    runs[-1][1].append((lo, p_hi))
+                    runs[-1][2].append(gap)
+                else:
+                    runs[-1][2].append(gap)  # kept: recorded on the run before it
+                    runs.append(([k], [(lo, p_hi)], []))
+            else:
+                runs.append(([k], [(lo, p_hi)], []))
+        hi = max(hi, p_hi)
+    out = []
+    for members, segs, gaps in runs:
+        run_cells = np.sort(np.concatenate([pieces[k].cells for k in members]))
+        seg_xy = tuple(
+            (*(float(v) for v in foot + lo * direction), *(float(v) for v in foot + h * direction))
+            for lo, h in segs
+        )
+        out.append((run_cells, seg_xy, gaps))
+    return out
+
+
+def _wall(vmap: VoxelMap, cells: np.ndarray, thick: np.ndarray, opts, floor_xy, fallback_xy) -> Wall | None:
+    voxel = float(vmap.voxel_size)
+    xy_all = vmap.mean[:, :2].astype(np.float64)
+    normal, offset = fit_line_lsq(xy_all[cells])
+    normal, offset = _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy)
+    dist = xy_all[cells] @ normal - offset
+    thin = cells[np.abs(dist) <= opts.thin_distance_m]
+    if thin.size < opts.min_piece_cells:
+        return None
+    direction = np.array([normal[1], -normal[0]])
+    u_lo, u_hi = _extent(vmap, thin, direction)
+    if u_hi - u_lo < opts.min_length_m:
+        return None
+    foot = offset * normal
+    k = vmap.ijk[thin, 2].astype(np.float64)
+    z0 = float(vmap.origin[2])
+    d_thin = dist[np.abs(dist) <= opts.thin_distance_m]
+    return Wall(
+        p0=foot + u_lo * direction,
+        p1=foot + u_hi * direction,
+        normal=normal.copy(),
+        z_min=z0 + float(k.min()) * voxel,
+        z_max=z0 + (float(k.max()) + 1.0) * voxel,
+        thin_ijk=sorted_ijk(vmap.ijk[thin]),
+        thick_ijk=sorted_ijk(vmap.ijk[thick]),
+        rms_m=float(np.sqrt(np.mean(d_thin * d_thin))),
+        inliers=int(thin.size),
+    )
+
+
+def whole_walls(
+    vmap: VoxelMap,
+    alpha_m: float,
+    seed: int,
+    surface_labels: tuple[int, ...] = (NYU40_WALL,),
+    options: WholeWallsOptions | None = None,
+) -> WholeWalls:
+    """The whole walls of ``vmap`` (module doc), B_other as Algorithm 1's, and how they were merged.
+
+    ``alpha_m`` bounds the plane fit and the thick sets; ``seed`` seeds each group's own RANSAC.
+    Raises :class:`SceneError` if the map has no cell of ``surface_labels``.
+    """
+    opts = options or WholeWallsOptions()
+    if alpha_m <= 0:
+        raise SceneError(f"scene {vmap.scene_id}: wall thick-set threshold alpha must be > 0, got {alpha_m}")
+    cand = np.flatnonzero(np.isin(vmap.semantic, np.asarray(surface_labels)))
+    if cand.size == 0:
+        names = ", ".join(str(v) for v in surface_labels)
+        raise SceneError(f"scene {vmap.scene_id}: no cells labelled as a wall surface (NYU40 ids {names})")
+    xy_all = vmap.mean[:, :2].astype(np.float64)
+    floor_sel = vmap.semantic == NYU40_FLOOR
+    floor_xy = xy_all[floor_sel]
+    fallback_xy = floor_xy.mean(axis=0) if floor_xy.shape[0] else xy_all.mean(axis=0)
+    opening = np.isin(vmap.semantic, np.asarray(_OPENING_LABELS))
+    z_above = vmap.mean[:, 2] - (vmap.floor_z if np.isfinite(vmap.floor_z) else 0.0)
+    other = ~floor_sel & ~opening & ~np.isin(vmap.semantic, np.asarray(surface_labels)) & (z_above > 0.1)
+    ctx = _Context(vmap, opts, floor_xy, xy_all[opening], xy_all[other])
+
+    pieces = _pieces(vmap, cand, alpha_m, opts, seed, floor_xy, fallback_xy)
+    built = []
+    for line in _lines(pieces, opts):
+        built += _assemble(ctx, [pieces[k] for k in line], floor_xy, fallback_xy)
+    claimed = np.zeros(len(vmap), dtype=bool)
+    for cells, _, _ in built:
+        claimed[cells] = True
+    # Unclaimed wall cells join the thick set of the nearest wall line within alpha (inside its extent).
+    loose = cand[~claimed[cand]]
+    lines = []
+    for cells, _, _ in built:
+        n, c = fit_line_lsq(xy_all[cells])
+        d = np.array([n[1], -n[0]])
+        lo, hi = _extent(vmap, cells, d)
+        lines.append((n, c, d, lo, hi))
+    best = np.full(loose.size, -1)
+    best_d = np.full(loose.size, np.inf)
+    lxy = vmap.centers()[loose, :2]
+    for w, (n, c, d, lo, hi) in enumerate(lines):
+        dist = np.abs(xy_all[loose] @ n - c)
+        u = lxy @ d
+        ok = (dist < alpha_m) & (u >= lo) & (u <= hi) & (dist < best_d)
+        best[ok], best_d[ok] = w, dist[ok]
+
+    made = []
+    in_thick = np.zeros(len(vmap), dtype=bool)
+    for w, (cells, segs, gaps) in enumerate(built):
+        thick = np.union1d(cells, loose[best == w])
+        wall = _wall(vmap, cells, thick, opts, floor_xy, fallback_xy)
+        if wall is not None:
+            made.append((int(_packed(wall.thin_ijk).min()), wall, segs, gaps))
+            in_thick[thick] = True
+    made.sort(key=lambda t: t[0])
+    wallset = WallSet(
+        walls=tuple(t[1] for t in made),
+        other_ijk=other_cells(vmap, in_thick),
+        voxel_size=float(vmap.voxel_size),
+        origin=np.asarray(vmap.origin, dtype=np.float64).copy(),
+        floor_z=float(vmap.floor_z),
+    )
+    gap_records = tuple(
+        WallGap(i, tuple(map(float, a)), tuple(map(float, b)), bridged, reason)
+        for i, (_, _, _, gaps) in enumerate(made)
+        for a, b, bridged, reason in gaps
+    )
+    return WholeWalls(wallset, tuple(t[2] for t in made), gap_records)
