@@ -7,8 +7,9 @@ builds each wall from what the panoptic map holds:
    id (``VoxelMap.instance``); cells without one (id 0) by 26-connected
    components.
 2. **Planes**: inside each group, vertical planes (lines in the floor plane)
-   are taken one after another by a small RANSAC seeded by the seed and the
-   group's own key, each refit by total least squares; each plane's cells
+   are taken one after another, the one with most inliers among the planes
+   of the group's own cells (each cell's NDT mean and normal: no random
+   draw), each refit by total least squares; each plane's cells
    split into pieces where consecutive cells along it are more than
    ``split_gap_m`` apart.  Pieces down to ``min_piece_cells`` cells and
    ``min_length_m`` stay (short walls, returns, pillar faces).
@@ -40,8 +41,9 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import SceneError
-from .types import NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
-from .walls import fit_line_lsq, orient, other_cells, ransac_line, sorted_ijk
+from .types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
+from .ndt import covariance_matrix
+from .walls import fit_line_lsq, orient, other_cells, sorted_ijk
 
 _OPENING_LABELS = (8, 9)
 """NYU40 door and window: such cells in a gap of a wall explain it."""
@@ -51,10 +53,12 @@ _OPENING_LABELS = (8, 9)
 class WholeWallsOptions:
     """The choices of :func:`whole_walls` (module doc)."""
 
-    plane_distance_m: float = 0.12
+    plane_distance_m: float = 0.1
     """RANSAC inlier distance inside a group, metres (capped at alpha)."""
-    ransac_iterations: int = 200
-    """Hypotheses per plane inside a group."""
+    max_hypotheses: int = 256
+    """At most this many cells' planes are tried per plane of a group."""
+    normal_angle_deg: float = 30.0
+    """A cell whose NDT normal is further from the plane's is no inlier of it, degrees."""
     split_gap_m: float = 0.35
     """A plane's cells split into pieces where consecutive cells along it are further apart, metres."""
     min_piece_cells: int = 6
@@ -71,8 +75,12 @@ class WholeWallsOptions:
     """Floor this far beyond the wall line inside a gap makes it a passage, metres."""
     front_depth_m: float = 0.6
     """Cells this far in front of a gap make it hidden by furniture, metres."""
-    thin_distance_m: float = 0.1
+    thin_distance_m: float = 0.05
     """Cells whose mean lies this close to the wall's line are its surface (thin) cells, metres."""
+    hidden_depth_m: float = 0.3
+    """Wall cells with an obstacle this close in front are not surface (furniture against the wall), metres."""
+    min_top_m: float = 0.0
+    """A wall's top reaches at least this high above the floor (lower ones are parapets or furniture), metres."""
 
 
 @dataclass(frozen=True)
@@ -132,28 +140,57 @@ def _groups(vmap: VoxelMap, cand: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsOptions, seed: int):
-    """(normal, offset, cell indices) of the vertical planes of one group, largest first."""
+def _cell_normals(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
+    """(n, 2) unit floor-plane normals of the cells' NDT planes (smallest covariance axis); zero where a
+    cell has fewer than 3 points or its plane is not near-vertical."""
+    out = np.zeros((cells.size, 2))
+    ok = vmap.count[cells] >= 3
+    if not ok.any():
+        return out
+    _, vecs = np.linalg.eigh(covariance_matrix(vmap.cov[cells[ok]].astype(np.float64)))
+    n = vecs[:, :, 0]
+    horizontal = np.hypot(n[:, 0], n[:, 1])
+    vertical = horizontal >= np.cos(np.radians(45.0))
+    rows = np.flatnonzero(ok)[vertical]
+    out[rows] = n[vertical, :2] / horizontal[vertical, None]
+    return out
+
+
+def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsOptions):
+    """(normal, offset, cell indices) of the vertical planes of one group, largest first.
+
+    Each hypothesis is the plane of one cell's NDT mean and normal (at most ``max_hypotheses`` cells, every
+    k-th by cell key), so there is no random draw; a cell is an inlier when its mean lies within ``thresh_m``
+    of the plane and its own normal (where it has one) is within ``normal_angle_deg`` of the plane's.
+    """
     xy_all = vmap.mean[:, :2].astype(np.float64)
-    key = int(_packed(vmap.ijk[cells]).min())
-    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, key & 0xFFFFFFFF, key >> 32])
-    remaining = cells
+    cells = cells[np.argsort(_packed(vmap.ijk[cells]), kind="stable")]
+    normals = _cell_normals(vmap, cells)
+    has = np.hypot(normals[:, 0], normals[:, 1]) > 0
+    cos_max = np.cos(np.radians(opts.normal_angle_deg))
+    remaining = np.arange(cells.size)
     out = []
     while remaining.size >= opts.min_piece_cells:
-        xy = xy_all[remaining]
-        model = ransac_line(xy, thresh_m, opts.ransac_iterations, 2.0 * float(vmap.voxel_size), rng)
-        if model is None:
+        xy, nrm, hs = xy_all[cells[remaining]], normals[remaining], has[remaining]
+        cand = np.flatnonzero(hs)
+        if cand.size == 0:
             break
-        normal, offset = model
-        inl = np.abs(xy @ normal - offset) < thresh_m
+        cand = cand[:: max(1, cand.size // opts.max_hypotheses)]
+        offsets = np.einsum("ij,ij->i", nrm[cand], xy[cand])
+        dist = np.abs(xy @ nrm[cand].T - offsets)  # (n, h)
+        agree = ~hs[:, None] | (np.abs(nrm @ nrm[cand].T) >= cos_max)
+        score = np.count_nonzero((dist < thresh_m) & agree, axis=0)
+        best = int(np.argmax(score))
+        normal, offset = nrm[cand[best]], float(offsets[best])
+        inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
         for _ in range(2):
             if np.count_nonzero(inl) < 2:
                 break
             normal, offset = fit_line_lsq(xy[inl])
-            inl = np.abs(xy @ normal - offset) < thresh_m
+            inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
         if np.count_nonzero(inl) < opts.min_piece_cells:
             break
-        out.append((normal, offset, remaining[inl]))
+        out.append((normal, offset, cells[remaining[inl]]))
         remaining = remaining[~inl]
     return out
 
@@ -178,13 +215,13 @@ def _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy) -> tuple[np.nd
     return normal, offset
 
 
-def _pieces(vmap, cand, alpha_m, opts, seed, floor_xy, fallback_xy) -> list[_Piece]:
+def _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy) -> list[_Piece]:
     voxel = float(vmap.voxel_size)
     thresh = max(0.5 * voxel, min(opts.plane_distance_m, alpha_m))
     centers = vmap.centers()[:, :2]
     out = []
     for group in _groups(vmap, cand):
-        for normal, offset, cells in _planes(vmap, group, thresh, opts, seed):
+        for normal, offset, cells in _planes(vmap, group, thresh, opts):
             direction = np.array([normal[1], -normal[0]])
             for run in _split(centers[cells] @ direction, opts.split_gap_m):
                 part = cells[run]
@@ -301,46 +338,73 @@ def _assemble(ctx: _Context, pieces: list[_Piece], floor_xy: np.ndarray, fallbac
     return out
 
 
-def _wall(vmap: VoxelMap, cells: np.ndarray, thick: np.ndarray, opts, floor_xy, fallback_xy) -> Wall | None:
+def _hidden(
+    vmap: VoxelMap, cells: np.ndarray, normal, offset, obstacle: np.ndarray, depth_m: float
+) -> np.ndarray:
+    """(n,) bool: the wall cells ``cells`` with an obstacle cell's mean in front of them (up to ``depth_m``
+    from the line, in the same column along the wall and the same layer)."""
+    voxel = float(vmap.voxel_size)
+    direction = np.array([normal[1], -normal[0]])
+    s = vmap.mean[obstacle, :2].astype(np.float64) @ normal - offset
+    near = obstacle[(s >= -0.5 * voxel) & (s <= depth_m)]
+    if near.size == 0:
+        return np.zeros(cells.size, dtype=bool)
+    u_cell = np.floor(vmap.centers(vmap.ijk[cells])[:, :2] @ direction / voxel).astype(np.int64)
+    u_obst = np.floor(vmap.mean[near, :2].astype(np.float64) @ direction / voxel).astype(np.int64)
+    k_obst = np.floor((vmap.mean[near, 2] - vmap.origin[2]) / voxel).astype(np.int64)
+    key_cell = u_cell * 4096 + vmap.ijk[cells, 2].astype(np.int64)
+    return np.isin(key_cell, u_obst * 4096 + k_obst)
+
+
+def _wall(
+    vmap: VoxelMap, cells: np.ndarray, thick: np.ndarray, opts, floor_xy, fallback_xy, obstacle: np.ndarray
+) -> Wall | None:
     voxel = float(vmap.voxel_size)
     xy_all = vmap.mean[:, :2].astype(np.float64)
     normal, offset = fit_line_lsq(xy_all[cells])
     normal, offset = _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy)
     dist = xy_all[cells] @ normal - offset
-    thin = cells[np.abs(dist) <= opts.thin_distance_m]
-    if thin.size < opts.min_piece_cells:
+    on_line = np.abs(dist) <= opts.thin_distance_m
+    if np.count_nonzero(on_line) < opts.min_piece_cells:
         return None
     direction = np.array([normal[1], -normal[0]])
-    u_lo, u_hi = _extent(vmap, thin, direction)
+    # The wall's extent is that of all its cells on the line; its surface leaves out the cells behind
+    # furniture standing against it (within hidden_depth_m), which no image can use.
+    u_lo, u_hi = _extent(vmap, cells[on_line], direction)
     if u_hi - u_lo < opts.min_length_m:
         return None
-    foot = offset * normal
-    k = vmap.ijk[thin, 2].astype(np.float64)
+    k = vmap.ijk[cells[on_line], 2].astype(np.float64)
     z0 = float(vmap.origin[2])
-    d_thin = dist[np.abs(dist) <= opts.thin_distance_m]
+    if np.isfinite(vmap.floor_z) and z0 + (float(k.max()) + 1.0) * voxel - vmap.floor_z < opts.min_top_m:
+        return None
+    surface = on_line.copy()
+    surface[on_line] = ~_hidden(vmap, cells[on_line], normal, offset, obstacle, opts.hidden_depth_m)
+    if not surface.any():
+        return None
+    foot = offset * normal
+    d_thin = dist[surface]
     return Wall(
         p0=foot + u_lo * direction,
         p1=foot + u_hi * direction,
         normal=normal.copy(),
         z_min=z0 + float(k.min()) * voxel,
         z_max=z0 + (float(k.max()) + 1.0) * voxel,
-        thin_ijk=sorted_ijk(vmap.ijk[thin]),
+        thin_ijk=sorted_ijk(vmap.ijk[cells[surface]]),
         thick_ijk=sorted_ijk(vmap.ijk[thick]),
         rms_m=float(np.sqrt(np.mean(d_thin * d_thin))),
-        inliers=int(thin.size),
+        inliers=int(np.count_nonzero(surface)),
     )
 
 
 def whole_walls(
     vmap: VoxelMap,
     alpha_m: float,
-    seed: int,
     surface_labels: tuple[int, ...] = (NYU40_WALL,),
     options: WholeWallsOptions | None = None,
 ) -> WholeWalls:
     """The whole walls of ``vmap`` (module doc), B_other as Algorithm 1's, and how they were merged.
 
-    ``alpha_m`` bounds the plane fit and the thick sets; ``seed`` seeds each group's own RANSAC.
+    ``alpha_m`` bounds the plane fit and the thick sets; there is no random choice.
     Raises :class:`SceneError` if the map has no cell of ``surface_labels``.
     """
     opts = options or WholeWallsOptions()
@@ -355,11 +419,12 @@ def whole_walls(
     floor_xy = xy_all[floor_sel]
     fallback_xy = floor_xy.mean(axis=0) if floor_xy.shape[0] else xy_all.mean(axis=0)
     opening = np.isin(vmap.semantic, np.asarray(_OPENING_LABELS))
-    z_above = vmap.mean[:, 2] - (vmap.floor_z if np.isfinite(vmap.floor_z) else 0.0)
-    other = ~floor_sel & ~opening & ~np.isin(vmap.semantic, np.asarray(surface_labels)) & (z_above > 0.1)
-    ctx = _Context(vmap, opts, floor_xy, xy_all[opening], xy_all[other])
+    obstacle = np.flatnonzero(
+        ~np.isin(vmap.semantic, np.array([*surface_labels, NYU40_FLOOR, NYU40_CEILING, 0]))
+    )
+    ctx = _Context(vmap, opts, floor_xy, xy_all[opening], xy_all[obstacle[~opening[obstacle]]])
 
-    pieces = _pieces(vmap, cand, alpha_m, opts, seed, floor_xy, fallback_xy)
+    pieces = _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy)
     built = []
     for line in _lines(pieces, opts):
         built += _assemble(ctx, [pieces[k] for k in line], floor_xy, fallback_xy)
@@ -387,7 +452,7 @@ def whole_walls(
     in_thick = np.zeros(len(vmap), dtype=bool)
     for w, (cells, segs, gaps) in enumerate(built):
         thick = np.union1d(cells, loose[best == w])
-        wall = _wall(vmap, cells, thick, opts, floor_xy, fallback_xy)
+        wall = _wall(vmap, cells, thick, opts, floor_xy, fallback_xy, obstacle)
         if wall is not None:
             made.append((int(_packed(wall.thin_ijk).min()), wall, segs, gaps))
             in_thick[thick] = True

@@ -14,7 +14,7 @@ from .base import Method
 
 
 def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
-    return whole_walls(vmap, alpha_m, config.seed, tuple(config.walls.surface_labels)).walls
+    return whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels)).walls
 
 
 WHOLE_WALLS = Method(
