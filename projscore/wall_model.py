@@ -41,8 +41,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import SceneError
-from .types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
 from .ndt import covariance_matrix
+from .types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
 from .walls import fit_line_lsq, orient, other_cells, sorted_ijk
 
 _OPENING_LABELS = (8, 9)
