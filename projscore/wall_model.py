@@ -79,8 +79,8 @@ class WholeWallsOptions:
     """Cells whose mean lies this close to the wall's line are its surface (thin) cells, metres."""
     hidden_depth_m: float = 0.3
     """Wall cells with an obstacle this close in front are not surface (furniture against the wall), metres."""
-    min_top_m: float = 0.0
-    """A wall's top reaches at least this high above the floor (lower ones are parapets or furniture), metres."""
+    max_tilt_deg: float = 10.0
+    """A wall's 3D plane (of its cells' means) leans at most this far from vertical, degrees."""
 
 
 @dataclass(frozen=True)
@@ -338,6 +338,12 @@ def _assemble(ctx: _Context, pieces: list[_Piece], floor_xy: np.ndarray, fallbac
     return out
 
 
+def _tilt_deg(xyz: np.ndarray) -> float:
+    """How far the 3D plane of ``xyz`` (its smallest principal axis as normal) leans from vertical, degrees."""
+    _, vecs = np.linalg.eigh(np.cov((xyz - xyz.mean(axis=0)).T, bias=True))
+    return float(np.degrees(np.arcsin(min(1.0, abs(vecs[2, 0])))))
+
+
 def _hidden(
     vmap: VoxelMap, cells: np.ndarray, normal, offset, obstacle: np.ndarray, depth_m: float
 ) -> np.ndarray:
@@ -375,7 +381,7 @@ def _wall(
         return None
     k = vmap.ijk[cells[on_line], 2].astype(np.float64)
     z0 = float(vmap.origin[2])
-    if np.isfinite(vmap.floor_z) and z0 + (float(k.max()) + 1.0) * voxel - vmap.floor_z < opts.min_top_m:
+    if _tilt_deg(vmap.mean[cells[on_line]].astype(np.float64)) > opts.max_tilt_deg:
         return None
     surface = on_line.copy()
     surface[on_line] = ~_hidden(vmap, cells[on_line], normal, offset, obstacle, opts.hidden_depth_m)
