@@ -476,3 +476,18 @@ def whole_walls(
         for a, b, bridged, reason in gaps
     )
     return WholeWalls(wallset, tuple(t[2] for t in made), gap_records)
+
+
+def merge_record(result: WholeWalls) -> list[dict]:
+    """Per wall of ``result``: its ``pieces`` ([x0, y0, x1, y1], metres, rounded to the millimetre) and its
+    ``gaps`` (``a``, ``b``, ``bridged``, ``reason``): the plain data of ``wall_merges.json``."""
+
+    def mm(values) -> list[float]:
+        return [round(float(v), 3) for v in values]
+
+    out: list[dict] = [
+        {"id": i, "pieces": [mm(p) for p in pieces], "gaps": []} for i, pieces in enumerate(result.pieces)
+    ]
+    for g in result.gaps:
+        out[g.wall]["gaps"].append({"a": mm(g.a), "b": mm(g.b), "bridged": g.bridged, "reason": g.reason})
+    return out

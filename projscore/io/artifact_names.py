@@ -14,6 +14,7 @@ ARTIFACTS: dict[str, str] = {
     "walls": "walls.json",
     "walls_cells": "walls.npz",
     "walls_figure": "walls.png",
+    "wall_merges": "wall_merges.json",
     "reach": "reach.npz",
     "occupancy_image": "occupancy.pgm",
     "occupancy_yaml": "occupancy.yaml",
@@ -26,7 +27,15 @@ ARTIFACTS: dict[str, str] = {
 }
 """Artifact name -> file name inside the scene folder."""
 
-METHOD_ARTIFACTS: tuple[str, ...] = ("walls", "walls_cells", "scores", "surfaces", "heatmap", "timing")
+METHOD_ARTIFACTS: tuple[str, ...] = (
+    "walls",
+    "walls_cells",
+    "wall_merges",
+    "scores",
+    "surfaces",
+    "heatmap",
+    "timing",
+)
 """Artifacts each scoring method writes for itself: those of a method other than ``paper`` live in the
 scene's method sub-folder ``RUN/<dataset>/<scene>/<method>/``; ``paper``'s in the scene folder itself."""
 

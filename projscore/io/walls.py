@@ -160,3 +160,30 @@ def load_walls(folder: str | Path) -> WallSet:
         origin=data["origin"].astype(np.float64),
         floor_z=float("nan") if floor is None else float(floor),
     )
+
+
+MERGES_SCHEMA = "wall_merges"
+MERGES_VERSION = 1
+
+
+def save_wall_merges(folder: str | Path, walls: list[dict]) -> None:
+    """Write ``folder/wall_merges.json``: per wall its ``pieces`` ([x0, y0, x1, y1] each, metres) and its
+    ``gaps`` (``a``, ``b`` floor-plane ends, ``bridged``, ``reason``), for a method that merges pieces."""
+    doc = {"schema": f"{MERGES_SCHEMA}/{MERGES_VERSION}", "walls": walls}
+    write_json_atomic(Path(folder) / ARTIFACTS["wall_merges"], doc)
+
+
+def load_wall_merges(folder: str | Path) -> list[dict] | None:
+    """The ``walls`` list of ``folder/wall_merges.json``, or None where the method writes none."""
+    path = Path(folder) / ARTIFACTS["wall_merges"]
+    if not path.is_file():
+        return None
+    doc = read_json(path)
+    check_schema(path, doc.get("schema") if isinstance(doc, dict) else None, MERGES_SCHEMA, MERGES_VERSION)
+    walls = doc.get("walls")
+    if not isinstance(walls, list) or not all(
+        isinstance(w, dict) and isinstance(w.get("pieces"), list) and isinstance(w.get("gaps"), list)
+        for w in walls
+    ):
+        raise InputError(f"{path}: 'walls' must be a list of objects with 'pieces' and 'gaps' lists")
+    return walls

@@ -31,6 +31,8 @@ class Method:
     """Walls of a scene from its voxel map, the config (after :meth:`configure`) and alpha in metres."""
     config_sections: tuple[str, ...] = ()
     """Config sections of its own that its walls depend on (besides ``walls`` and ``seed``)."""
+    diagnosed: Callable[[VoxelMap, Config, float], tuple[WallSet, list[dict]]] | None = None
+    """Optional: the same walls and, per wall, how it was put together (``wall_merges.json``)."""
 
     def configure(self, config: Config) -> Config:
         """``config`` with this method's switches set and ``method`` naming it."""
@@ -42,3 +44,11 @@ class Method:
     def extract(self, vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
         """The walls this method scores on (``config`` as given by :meth:`configure`)."""
         return self.walls(vmap, config, alpha_m)
+
+    def extract_diagnosed(
+        self, vmap: VoxelMap, config: Config, alpha_m: float
+    ) -> tuple[WallSet, list[dict] | None]:
+        """:meth:`extract` and, for a method that merges pieces, its per-wall merge record (else None)."""
+        if self.diagnosed is None:
+            return self.extract(vmap, config, alpha_m), None
+        return self.diagnosed(vmap, config, alpha_m)

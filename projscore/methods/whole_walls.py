@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ..config import Config
 from ..types import VoxelMap, WallSet
-from ..wall_model import whole_walls
+from ..wall_model import merge_record, whole_walls
 from .base import Method
 
 
@@ -17,8 +17,14 @@ def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
     return whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels)).walls
 
 
+def _diagnosed(vmap: VoxelMap, config: Config, alpha_m: float) -> tuple[WallSet, list[dict]]:
+    result = whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels))
+    return result.walls, merge_record(result)
+
+
 WHOLE_WALLS = Method(
     "whole-walls",
     "one wall per physical wall: instance planes merged across explained gaps (furniture, door, unscanned)",
     walls=_walls,
+    diagnosed=_diagnosed,
 )

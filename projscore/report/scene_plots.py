@@ -5,7 +5,9 @@ person can check the walls and reachability stages at a glance: the
 occupancy grid (white free, black occupied, grey unknown), the reachable area
 shaded by geodesic metres from the start (star), every wall segment as a line
 numbered by its id over its thin cells (dots in the wall's colour) with a tick
-along its inward normal, and the B_other cells as small grey points.
+along its inward normal, and the B_other cells as small grey points.  For a
+method that merges pieces (``wall_merges.json``) the piece ends and the gaps,
+bridged or kept, with the reason.
 """
 
 from __future__ import annotations
@@ -87,15 +89,45 @@ def _draw_walls(ax, walls: WallSet) -> None:
         )
 
 
+def _draw_merges(ax, walls: WallSet, merges: list[dict]) -> None:
+    """How each wall was put together (``wall_merges.json``): a bar across the wall at each end of its
+    pieces; each bridged gap dotted in the wall's colour, each kept gap dashed red, with its reason."""
+    colours = plt.get_cmap("tab10")
+    for i, rec in enumerate(merges):
+        col = colours(i % 10)
+        normal = np.asarray(walls.walls[i].normal) if i < len(walls.walls) else np.zeros(2)
+        for x0, y0, x1, y1 in rec["pieces"]:
+            for end in (np.array([x0, y0]), np.array([x1, y1])):
+                a, b = end - 0.12 * normal, end + 0.12 * normal
+                ax.plot([a[0], b[0]], [a[1], b[1]], color=col, linewidth=1.0, zorder=6)
+        for gap in rec["gaps"]:
+            a, b = np.asarray(gap["a"]), np.asarray(gap["b"])
+            style = (
+                {"color": col, "linestyle": ":"} if gap["bridged"] else {"color": "red", "linestyle": "--"}
+            )
+            ax.plot([a[0], b[0]], [a[1], b[1]], linewidth=2.4, zorder=6, **style)
+            at = 0.5 * (a + b) - 0.35 * normal
+            word = gap["reason"] if gap["bridged"] else f"kept: {gap['reason']}"
+            ax.text(at[0], at[1], word, color=style["color"], fontsize=7, ha="center", va="center", zorder=7)
+
+
 def plot_scene_topview(
-    path: str | Path, walls: WallSet | None, reach: ReachMap | None, title: str = "", dpi: int = 110
+    path: str | Path,
+    walls: WallSet | None,
+    reach: ReachMap | None,
+    title: str = "",
+    dpi: int = 110,
+    merges: list[dict] | None = None,
 ) -> None:
-    """Write the top-view PNG to ``path`` (atomically, without a timestamp in the metadata)."""
+    """Write the top-view PNG to ``path`` (atomically, without a timestamp in the metadata); with
+    ``merges`` (``wall_merges.json``) also the pieces and gaps of each wall."""
     fig, ax = plt.subplots(figsize=(8, 7))
     if reach is not None:
         _draw_reach(fig, ax, reach)
     if walls is not None:
         _draw_walls(ax, walls)
+        if merges:
+            _draw_merges(ax, walls, merges)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -11,8 +11,9 @@ from pathlib import Path
 from ...config import Config, config_hash, to_dict
 from ...io import read_json
 from ...io.maps import load_voxel_map
+from ...io.reach import load_reach
 from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
-from ...io.walls import load_walls, save_walls
+from ...io.walls import load_walls, save_wall_merges, save_walls
 from ...methods import get_method
 from ...types import VoxelMap, WallSet
 from ..stage import SceneTask, Stage
@@ -44,9 +45,20 @@ def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str)
     They go to the method's folder (:func:`~projscore.io.scene_folder.method_dir`).
     """
     alpha = config.walls.alpha_for(scene_profile(scene_dir, dataset))
-    walls = get_method(config.method).extract(vmap, config, alpha)
+    walls, merges = get_method(config.method).extract_diagnosed(vmap, config, alpha)
     out = method_dir(scene_dir, config.method)
     save_walls(out, walls, walls_hash(config, alpha), extra={"alpha_m": alpha, "scene_id": vmap.scene_id})
+    if merges is not None:  # a method that merges pieces: its record and its own walls.png that draws it
+        from ...report.scene_plots import plot_scene_topview  # matplotlib only when a figure is made
+
+        save_wall_merges(out, merges)
+        reach = (
+            load_reach(Path(scene_dir) / ARTIFACTS["reach"])
+            if (Path(scene_dir) / ARTIFACTS["reach"]).is_file()
+            else None
+        )
+        title = f"{dataset}/{vmap.scene_id} {config.method}"
+        plot_scene_topview(out / ARTIFACTS["walls_figure"], load_walls(out), reach, title, merges=merges)
     # The walls as saved (walls.json rounds its numbers) are what every later stage reads.
     return load_walls(out), alpha
 
