@@ -120,6 +120,8 @@ def test_every_artifact_round_trips_under_its_documented_name(tmp_path: Path) ->
     folder.save_map(vmap)
     folder.save_summary({"profile": "morphia", "points": 10})
     folder.save_walls(walls, config_hash="abc")
+    merges = [{"id": 0, "pieces": [[0.0, 0.0, 1.0, 0.0]], "gaps": []}]
+    folder.save_wall_merges(merges)
     folder.save_reach(reach, config_hash="def")
     folder.save_occupancy(reach)
     folder.save_scores(grid, config_hash="ghi")
@@ -130,6 +132,7 @@ def test_every_artifact_round_trips_under_its_documented_name(tmp_path: Path) ->
     expected = {k for k in ARTIFACTS if k not in ("walls_figure", "heatmap")}
     assert written == sorted(ARTIFACTS[k] for k in expected)
     assert folder.has(*expected) and not folder.has("heatmap")
+    assert folder.load_wall_merges() == merges
 
     back = folder.load_map()
     for name in ("ijk", "mean", "cov", "count", "semantic", "instance", "origin"):

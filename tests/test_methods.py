@@ -75,7 +75,7 @@ def _overlapping(table, axis: str, value: float, box: Box) -> int:
 def test_registry_names_and_unknown_method():
     assert list(METHODS) == [
         "paper", "2d-map", "no-semantics", "no-occlusion", "no-thin-set", "no-angle", "no-distance",
-        "appearance", "surface-classes", "eye-height",
+        "appearance", "surface-classes", "eye-height", "whole-walls",
     ]  # fmt: skip
     with pytest.raises(ConfigError, match="unknown scoring method 'nope'"):
         get_method("nope")

@@ -51,7 +51,15 @@ def test_method_stages_have_their_own_names_outputs_and_needs():
     with pytest.raises(ConfigError, match="does not run per scoring method"):
         get_stage("reach/2d-map")
     assert method_file("scores", "paper") == "scores.npz" and method_file("reach", "2d-map") == "reach.npz"
-    assert set(METHOD_ARTIFACTS) == {"walls", "walls_cells", "scores", "surfaces", "heatmap", "timing"}
+    assert set(METHOD_ARTIFACTS) == {
+        "walls",
+        "walls_cells",
+        "wall_merges",
+        "scores",
+        "surfaces",
+        "heatmap",
+        "timing",
+    }
 
 
 def test_methods_write_side_by_side_and_leave_paper_untouched(scored: Path):

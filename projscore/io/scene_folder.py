@@ -123,6 +123,13 @@ class SceneFolder:
     def walls_config_hash(self) -> str | None:
         return walls.walls_config_hash(self.method_dir)
 
+    def load_wall_merges(self) -> list[dict] | None:
+        """Each wall's pieces and gaps (``wall_merges.json``), or None for a method that writes none."""
+        return walls.load_wall_merges(self.method_dir)
+
+    def save_wall_merges(self, merges: list[dict]) -> None:
+        walls.save_wall_merges(self.method_dir, merges)
+
     # -- reach.npz (reach/1) and the map_server pair
     def load_reach(self) -> ReachMap:
         return reach.load_reach(self.path("reach"))
