@@ -54,7 +54,7 @@ class WholeWallsOptions:
     """The choices of :func:`whole_walls` (module doc)."""
 
     plane_distance_m: float = 0.1
-    """RANSAC inlier distance inside a group, metres (capped at alpha)."""
+    """Plane inlier distance inside a group, metres (capped at alpha)."""
     max_hypotheses: int = 256
     """At most this many cells' planes are tried per plane of a group."""
     normal_angle_deg: float = 30.0
