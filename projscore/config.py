@@ -120,6 +120,9 @@ class WallsConfig:
     def __post_init__(self) -> None:
         from .types import SURFACE_CLASS_LABELS, UNSUITABLE_CLASSES
 
+        # Settings that can only give no wall, and so zero scores everywhere, are refused.
+        _positive("walls", self, "ransac_iterations", "max_walls", "min_wall_size_cells")
+
         for name in self.surface_classes:
             if name in UNSUITABLE_CLASSES:
                 raise ConfigError(
@@ -436,6 +439,14 @@ class Config:
     """The scoring methods ``make reproduce`` scores and compares side by side (``paper`` always);
     empty: every method of :data:`projscore.methods.METHODS`."""
     map2d: Map2dConfig = _switch(Map2dConfig)
+
+    def __post_init__(self) -> None:
+        _require(
+            isinstance(self.seed, int) and 0 <= self.seed < 2**63,
+            "seed",
+            "an integer in [0, 2^63)",
+            self.seed,
+        )
 
 
 # ---------------------------------------------------------------- conversion

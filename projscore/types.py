@@ -99,6 +99,22 @@ def _shape_msg(name: str, arr: np.ndarray, want: str) -> str:
     return f"{name} must be {want}, got shape {arr.shape} dtype {arr.dtype}"
 
 
+UNIT_TOLERANCE = 1e-3
+"""How far from 1 the length of a stored unit vector (a wall normal) may be."""
+
+
+def _check_vector(name: str, value: np.ndarray, n: int) -> None:
+    arr = np.asarray(value)
+    _check(
+        arr.shape == (n,) and np.issubdtype(arr.dtype, np.number) and bool(np.isfinite(arr).all()),
+        f"{name} must be {n} finite numbers, got {arr.tolist() if arr.size <= 6 else arr.shape}",
+    )
+
+
+def _check_positive(name: str, value: float) -> None:
+    _check(math.isfinite(value) and value > 0, f"{name} must be finite and > 0, got {value}")
+
+
 @dataclass(frozen=True)
 class LabelledPoints:
     """A labelled point scan of one scene, in metres, +z up."""
@@ -175,6 +191,9 @@ class VoxelMap:
         if self.rgb_mean is not None:
             _check(self.rgb_mean.shape == (m, 3), _shape_msg("rgb_mean", self.rgb_mean, f"({m}, 3)"))
         _check(self.voxel_size > 0, f"voxel_size must be > 0, got {self.voxel_size}")
+        _check_vector("origin", self.origin, 3)
+        for name in ("mean", "cov"):
+            _check(bool(np.isfinite(getattr(self, name)).all()), f"{name} holds NaN or infinite values")
 
     def __len__(self) -> int:
         return int(self.ijk.shape[0])
@@ -214,6 +233,22 @@ class Wall:
     (``walls.store_colours``); the appearance factor of the score reads it."""
 
     def __post_init__(self) -> None:
+        for name in ("p0", "p1", "normal"):
+            _check_vector(name, getattr(self, name), 2)
+        _check(
+            abs(float(np.hypot(*self.normal)) - 1.0) <= UNIT_TOLERANCE,
+            f"normal must be a unit vector, got {np.asarray(self.normal).tolist()}",
+        )
+        _check(
+            math.isfinite(self.z_min) and math.isfinite(self.z_max) and self.z_min <= self.z_max,
+            f"z_min_m <= z_max_m must be finite and ordered, got {self.z_min} and {self.z_max}",
+        )
+        for name in ("thin_ijk", "thick_ijk"):
+            arr = np.asarray(getattr(self, name))
+            _check(arr.ndim == 2 and arr.shape[1] == 3, _shape_msg(name, arr, "(n, 3)"))
+        _check(
+            math.isfinite(self.rms_m) and self.rms_m >= 0, f"rms_m must be finite and >= 0, got {self.rms_m}"
+        )
         if self.thin_rgb is not None:
             n = int(np.asarray(self.thin_ijk).reshape(-1, 3).shape[0])
             rgb = np.ascontiguousarray(self.thin_rgb, dtype=np.float32)
@@ -242,6 +277,15 @@ class WallSet:
     origin: np.ndarray
     """(3,) float64, the VoxelMap origin."""
     floor_z: float
+    """Floor height, metres (NaN if the map has no floor cells, as in :attr:`VoxelMap.floor_z`)."""
+
+    def __post_init__(self) -> None:
+        other = np.asarray(self.other_ijk)
+        _check(other.ndim == 2 and other.shape[1] == 3, _shape_msg("other_ijk", other, "(k, 3)"))
+        _check_positive("voxel_size", self.voxel_size)
+        _check_vector("origin", self.origin, 3)
+        # NaN as in VoxelMap.floor_z: the map has no floor cell (the reach stage refuses such a map).
+        _check(not math.isinf(self.floor_z), f"floor_z must be finite or NaN, got {self.floor_z}")
 
 
 @dataclass(frozen=True)
@@ -254,6 +298,14 @@ class Grid2D:
     """Cell edge, metres."""
     shape: tuple[int, int]
     """(H, W): rows along +y, columns along +x."""
+
+    def __post_init__(self) -> None:
+        _check_vector("origin_xy", self.origin_xy, 2)
+        _check_positive("resolution", self.resolution)
+        _check(
+            len(self.shape) == 2 and all(int(n) >= 0 for n in self.shape),
+            f"shape must be two sizes >= 0, got {self.shape}",
+        )
 
     def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
         """(H, W) float64 x and y of every cell centre."""
@@ -296,6 +348,20 @@ class ReachMap:
     floor_z: float
     robot_radius_m: float
 
+    def __post_init__(self) -> None:
+        shape = tuple(self.grid.shape)
+        for name in ("occupancy", "traversable", "cost_m"):
+            arr = np.asarray(getattr(self, name))
+            _check(arr.shape == shape, _shape_msg(name, arr, str(shape)))
+        cost = np.asarray(self.cost_m)
+        _check(not np.isnan(cost).any() and not (cost < 0).any(), "cost_m must be >= 0 or inf, never NaN")
+        _check_vector("start_xy", self.start_xy, 2)
+        _check(math.isfinite(self.floor_z), f"floor_z must be finite, got {self.floor_z}")
+        _check(
+            math.isfinite(self.robot_radius_m) and self.robot_radius_m >= 0,
+            f"robot_radius_m must be finite and >= 0, got {self.robot_radius_m}",
+        )
+
     def reachable(self) -> np.ndarray:
         """(H, W) bool: cells with finite geodesic cost."""
         return np.isfinite(self.cost_m)
@@ -326,6 +392,23 @@ class ScoreGrid:
     """(H, W, K) float32 score, m^2 (0 where unreachable or nothing scores)."""
     wall_id: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0), np.int16))
     """(H, W, K) int16 index of the best wall, -1 where the score is 0."""
+
+    def __post_init__(self) -> None:
+        _check_vector("origin_xy", self.origin_xy, 2)
+        _check_positive("step_m", self.step_m)
+        yaw = np.asarray(self.yaw_rad)
+        _check(yaw.ndim == 1 and np.isfinite(yaw).all(), "yaw_rad must be (K,) finite radians")
+        score = np.asarray(self.score)
+        _check(score.ndim == 3 and score.shape[2] == yaw.shape[0], _shape_msg("score", score, "(H, W, K)"))
+        _check(
+            bool(np.isfinite(score).all()) and not (score < 0).any(),
+            "score must be finite and >= 0 m^2",
+        )
+        wall_id = np.asarray(self.wall_id)
+        _check(
+            wall_id.size == 0 or wall_id.shape == score.shape,
+            _shape_msg("wall_id", wall_id, str(score.shape)),
+        )
 
     def positions(self) -> tuple[np.ndarray, np.ndarray]:
         """(H, W) float64 x and y of every grid point."""

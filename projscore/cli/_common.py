@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import os
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -11,7 +14,69 @@ import click
 from ..config import Config, load_config
 from ..pipeline.run_config import write_run_config
 
-__all__ = ["config_option", "parse_scenes", "parse_xy", "resolve_config", "run_config", "write_run_config"]
+__all__ = [
+    "FiniteFloat",
+    "check_writable",
+    "config_option",
+    "parse_scenes",
+    "parse_xy",
+    "resolve_config",
+    "run_config",
+    "write_run_config",
+]
+
+MAX_RADIUS_M = 1000.0
+"""Largest search radius a command takes, metres (a home fits in far less)."""
+
+
+class FiniteFloat(click.ParamType):
+    """A finite number (NaN and infinities refused), optionally > ``above`` and <= ``at_most``."""
+
+    name = "number"
+
+    def __init__(self, above: float | None = None, at_most: float | None = None) -> None:
+        self.above, self.at_most = above, at_most
+
+    def convert(self, value, param, ctx) -> float:
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"expected a number, got {value!r}", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"must be a finite number, got {value!r}", param, ctx)
+        if self.above is not None and not number > self.above:
+            self.fail(f"must be > {self.above:g}, got {number:g}", param, ctx)
+        if self.at_most is not None and number > self.at_most:
+            self.fail(f"must be at most {self.at_most:g}, got {number:g}", param, ctx)
+        return number
+
+
+RADIUS_M = FiniteFloat(above=0.0, at_most=MAX_RADIUS_M)
+"""The ``--radius`` option's type: metres, > 0 and at most :data:`MAX_RADIUS_M`."""
+
+
+def check_writable(path: Path, option: str, is_dir: bool) -> None:
+    """Refuse, before any work, an output path that cannot be written.
+
+    ``path`` (a folder when ``is_dir``, else a file) may not exist yet: its nearest
+    existing ancestor must be a folder in which a file can be created.
+    """
+    path = Path(path)
+    if path.exists() and path.is_dir() != is_dir:
+        kind = "a file" if is_dir else "a folder"
+        raise click.BadParameter(f"{path} is {kind}", param_hint=option)
+    parent = path if is_dir else path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise click.BadParameter(f"{path}: {parent} is a file, not a folder", param_hint=option)
+    try:
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".projscore-probe-"):
+            pass
+    except OSError as err:
+        raise click.BadParameter(
+            f"{path}: cannot write in {parent} ({os.strerror(err.errno or 0)})", param_hint=option
+        ) from None
 
 
 def config_option(fn: Callable) -> Callable:
@@ -39,9 +104,9 @@ def run_scenes_options(fn: Callable) -> Callable:
 
 
 def seed_option(fn: Callable) -> Callable:
-    return click.option("--seed", type=int, default=None, help="Seed of every random choice [config: seed].")(
-        fn
-    )
+    return click.option(
+        "--seed", type=click.IntRange(min=0), default=None, help="Seed of every random choice [config: seed]."
+    )(fn)
 
 
 def resolve_config(config_path: Path | None, overrides: dict[str, Any]) -> Config:
@@ -60,9 +125,19 @@ def parse_scenes(scenes: str | None) -> list[str] | None:
     return [s.strip() for s in scenes.split(",") if s.strip()] if scenes else None
 
 
-def parse_xy(text: str, name: str) -> tuple[float, float]:
+def parse_numbers(text: str, name: str, count: int, what: str) -> tuple[float, ...]:
+    """``count`` comma-separated finite numbers; :class:`click.BadParameter` naming ``what`` otherwise."""
     try:
-        x, y = (float(v) for v in text.split(","))
+        values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise click.BadParameter(f"expected X,Y in metres, got {text!r}", param_hint=name) from None
+        values = ()
+    if len(values) != count:
+        raise click.BadParameter(f"expected {what}, got {text!r}", param_hint=name)
+    if not all(math.isfinite(v) for v in values):
+        raise click.BadParameter(f"expected {what} as finite numbers, got {text!r}", param_hint=name)
+    return values
+
+
+def parse_xy(text: str, name: str) -> tuple[float, float]:
+    x, y = parse_numbers(text, name, 2, "X,Y in metres")
     return x, y

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from ._common import config_option, parse_xy, run_config, seed_option
+from ._common import RADIUS_M, check_writable, config_option, parse_xy, run_config, seed_option
 
 
 @click.command("export-scene")
@@ -16,7 +16,7 @@ from ._common import config_option, parse_xy, run_config, seed_option
     "--near", default=None, help="Also draw the best pose near X,Y (metres): robot, frustum, rectangle."
 )
 @click.option(
-    "--radius", type=float, default=None, help="With --near: search radius, m [config: query.radius_m]."
+    "--radius", type=RADIUS_M, default=None, help="With --near: search radius, m [config: query.radius_m]."
 )
 @click.option(
     "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
@@ -36,12 +36,13 @@ from ._common import config_option, parse_xy, run_config, seed_option
 @seed_option
 def command(run_dir, scene, near, radius, method, image_path, ceiling, out_path, config_path, seed) -> None:
     """Write map cells, walls, floor layers, heat map and (with --near) a pose to a .glb file."""
+    from ..io.images import read_rgb
     from ..viewer.content import load_scene_content, scene_folder_of
     from ..viewer.export import export_glb
-    from ..viewer.images import read_rgb
     from ..viewer.pose import find_pose, pose_view
 
     near_xy = parse_xy(near, "--near") if near else None
+    check_writable(out_path, "--out", is_dir=False)
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
     content = load_scene_content(scene_folder_of(run_dir, scene), cfg)
     pose = None

@@ -12,7 +12,7 @@ from ..io.maps import load_voxel_map
 from ..live.changes import diff_maps
 from ..live.scene import LiveScene, recompute
 from ..synth.generator import PROFILES
-from ._common import config_option, parse_xy, resolve_config, seed_option
+from ._common import RADIUS_M, check_writable, config_option, parse_xy, resolve_config, seed_option
 
 
 def _snapshots(folder: Path) -> list[Path]:
@@ -59,7 +59,7 @@ def _snapshots(folder: Path) -> list[Path]:
     help="Profile that selects alpha [default: --synthetic or scannet].",
 )
 @click.option("--near", required=True, help="Query point X,Y in metres.")
-@click.option("--radius", type=float, default=None, help="Query radius, metres [config: query.radius_m].")
+@click.option("--radius", type=RADIUS_M, default=None, help="Query radius, metres [config: query.radius_m].")
 @click.option(
     "--check/--no-check", default=True, show_default=True, help="Compare every step with a full recompute."
 )
@@ -73,6 +73,8 @@ def command(
     near_xy = parse_xy(near, "--near")
     if (snapshots is None) == (synthetic is None):
         raise ConfigError("give either --snapshots FOLDER or --synthetic PROFILE")
+    if write is not None:
+        check_writable(write, "--write", is_dir=True)
     alpha = cfg.walls.alpha_for(profile or synthetic or "scannet")
     if snapshots is not None:
         maps = (load_voxel_map(p) for p in _snapshots(snapshots))

@@ -15,8 +15,11 @@ from ..pipeline.freshness import check_current
 from ..plan.best_pose import best_pose_near
 from ..plan.scene import scene_folder
 from ..query import QueryResult
-from ._common import config_option, parse_xy, run_config, seed_option
+from ._common import RADIUS_M, config_option, parse_xy, run_config, seed_option
 from ._scene import scene_option
+
+MAX_PSO_EVALUATIONS = 100_000
+"""Largest PSO budget ``--max-evals`` takes (about 20 s of scoring on a 90 m^2 home)."""
 
 
 def describe(res: QueryResult, scene: str) -> str:
@@ -49,7 +52,7 @@ def describe(res: QueryResult, scene: str) -> str:
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
 @scene_option("DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
 @click.option("--near", required=True, help="Query point X,Y in metres (map frame).")
-@click.option("--radius", type=float, default=None, help="Search radius, metres [config: query.radius_m].")
+@click.option("--radius", type=RADIUS_M, default=None, help="Search radius, metres [config: query.radius_m].")
 @click.option(
     "--method",
     type=click.Choice(["grid", "pso"]),
@@ -59,7 +62,13 @@ def describe(res: QueryResult, scene: str) -> str:
 @click.option(
     "--user", default=None, help="User position X,Y in metres: keep the user in the robot camera's view."
 )
-@click.option("--max-evals", type=click.IntRange(min=1), default=1000, show_default=True, help="PSO budget.")
+@click.option(
+    "--max-evals",
+    type=click.IntRange(min=1, max=MAX_PSO_EVALUATIONS),
+    default=1000,
+    show_default=True,
+    help="PSO budget (score evaluations).",
+)
 @click.option("--json", "as_json", is_flag=True, default=False, help="Print the result as JSON.")
 @config_option
 @seed_option

@@ -9,6 +9,7 @@ import click
 from ..io import write_text_atomic
 from ..report.realism import realism_markdown
 from ..studies.realism import realism_tables
+from ._common import check_writable
 
 
 @click.command("realism")
@@ -28,6 +29,8 @@ from ..studies.realism import realism_tables
 @click.option("--dataset", "datasets", multiple=True, help="Only these datasets of the run (repeatable).")
 def command(run_dir: Path, out_csv: Path | None, datasets: tuple[str, ...]) -> None:
     """Print the realism table: floor, reachability, walls, free wall, scores, success, wall detection."""
+    if out_csv is not None:
+        check_writable(out_csv, "--out", is_dir=False)
     table, per_scene = realism_tables(run_dir, list(datasets) or None)
     if out_csv is not None:
         write_text_atomic(out_csv, table.to_csv(index=False, float_format="%.6g"))

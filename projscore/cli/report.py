@@ -18,6 +18,7 @@ from ..report.render import write_report
 from ..studies.dataset_points import real_scan_truths
 from ..studies.loader import load_run
 from ..studies.run_studies import compute_studies
+from ._common import check_writable
 
 
 def _roots(values: tuple[str, ...]) -> dict[str, Path]:
@@ -54,6 +55,7 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     """Write Figure 3a/3b, precision/recall, the realism table, a score gallery, tables and report.md
     (never recomputes scores)."""
     t0 = time.perf_counter()
+    check_writable(out_dir, "--out", is_dir=True)
     roots = _roots(points)
     run = load_run(run_dir)
     truths = real_scan_truths(run, roots) if roots else None

@@ -12,14 +12,21 @@ from ..pipeline.lock import run_lock
 from ..pipeline.stage import stage_name
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
-from ._common import config_option, parse_scenes, run_config, run_scenes_options, write_run_config
+from ._common import (
+    FiniteFloat,
+    config_option,
+    parse_scenes,
+    run_config,
+    run_scenes_options,
+    write_run_config,
+)
 
 
 @click.command("score")
 @run_scenes_options
 @click.option(
     "--step",
-    type=float,
+    type=FiniteFloat(above=0.0),
     default=None,
     help="Grid step between positions, metres [config: score.step_m, 0.2].",
 )
@@ -42,7 +49,9 @@ def command(run_dir, step, angles, method, scenes, config_path, workers, schedul
     """
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
     cfg = run_config(run_dir, config_path, overrides)
-    chosen = get_method(method or cfg.method)  # the stage runs under chosen.configure(cfg)
+    chosen = get_method(
+        cfg.method if method is None else method
+    )  # the stage runs under chosen.configure(cfg)
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
     show = sys.stderr.isatty()
     tasks = [dataclasses.replace(t, params=(*t.params, ("_progress", show))) for t in tasks]

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 import pandas as pd
 
+from ..errors import ConfigError
 from ..pipeline.manifest import RunManifest
 
 COLUMNS = ("scene", "stage", "status", "seconds", "peak_rss_mb", "config_hash", "input_fingerprint", "error")
@@ -14,7 +15,13 @@ COLUMNS = ("scene", "stage", "status", "seconds", "peak_rss_mb", "config_hash", 
 
 def status_table(run_dir: Path, stage: str | None = None, failed_only: bool = False) -> pd.DataFrame:
     """One row per (scene, stage) of ``RUN/manifest.json``, sorted by scene and stage."""
-    rows = list(RunManifest.load(run_dir, must_exist=True).rows(stage))
+    manifest = RunManifest.load(run_dir, must_exist=True)
+    rows = list(manifest.rows(stage))
+    if stage is not None and not rows:
+        known = sorted({row["stage"] for row in manifest.rows(None)})
+        raise ConfigError(
+            f"{run_dir}: no stage {stage!r} in the run manifest (stages: {', '.join(known) or 'none'})"
+        )
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     if failed_only:
         table = table[table["status"] == "failed"]

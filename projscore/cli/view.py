@@ -28,9 +28,9 @@ from ._common import config_option, run_config
 @config_option
 def command(run_dir, scene, host, port, image_path, config_path) -> None:
     """Serve an interactive 3D view of a scored scene; click the floor for the best pose near it."""
+    from ..io.images import read_rgb
     from ..viewer.app import SceneViewer, start_server
     from ..viewer.content import load_scene_content, scene_folder_of
-    from ..viewer.images import read_rgb
 
     t0 = time.perf_counter()
     folder = scene_folder_of(run_dir, scene)

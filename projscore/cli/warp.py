@@ -22,11 +22,21 @@ from pathlib import Path
 
 import click
 
+from ..io.images import read_image
 from ..pipeline.freshness import check_current
-from ..plan.outputs import WARP_FILES, read_content_image, write_warp_outputs
+from ..plan.outputs import WARP_FILES, write_warp_outputs
 from ..plan.scene import scene_folder
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
-from ._common import config_option, parse_xy, run_config, seed_option
+from ._common import (
+    RADIUS_M,
+    FiniteFloat,
+    check_writable,
+    config_option,
+    parse_numbers,
+    parse_xy,
+    run_config,
+    seed_option,
+)
 from ._scene import scene_option
 
 NEAR_ONLY = ("radius", "method", "user")
@@ -34,10 +44,7 @@ NEAR_ONLY = ("radius", "method", "user")
 
 
 def parse_pose(text: str) -> tuple[float, float, float]:
-    try:
-        x, y, yaw_deg = (float(v) for v in text.split(","))
-    except ValueError:
-        raise click.BadParameter(f"expected X,Y,YAW (m, m, deg), got {text!r}", param_hint="--pose") from None
+    x, y, yaw_deg = parse_numbers(text, "--pose", 3, "X,Y,YAW (m, m, deg)")
     return x, y, math.radians(yaw_deg)
 
 
@@ -73,7 +80,7 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 @click.option("--pose", default=None, help="Base pose X,Y,YAW: metres, metres, projector heading in degrees.")
 @click.option("--near", default=None, help="Instead of --pose: take the best pose near X,Y (metres).")
 @click.option(
-    "--radius", type=float, default=None, help="With --near: search radius, m [config: query.radius_m]."
+    "--radius", type=RADIUS_M, default=None, help="With --near: search radius, m [config: query.radius_m]."
 )
 @click.option(
     "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
@@ -81,7 +88,7 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 @click.option("--user", default=None, help="With --near: keep the user at X,Y in the robot camera's view.")
 @click.option(
     "--robot-heading",
-    type=float,
+    type=FiniteFloat(),
     default=None,
     help="Robot body heading in degrees (default: the pose's yaw, or the user rule's heading).",
 )
@@ -108,6 +115,7 @@ def command(
 ) -> None:  # fmt: skip
     """Plan pan/tilt and warp content onto the wall rectangle of a pose."""
     check_pose_or_near(pose, near, {"radius": radius, "method": method, "user": user})
+    check_writable(out_dir, "--out", is_dir=True)
     base_pose = parse_pose(pose) if pose is not None else None
     near_xy = parse_xy(near, "--near") if near is not None else None
     user_xy = parse_xy(user, "--user") if user else None
@@ -115,7 +123,7 @@ def command(
     folder = scene_folder(run_dir, scene)
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
-        "content": read_content_image(image_path) if image_path else None,
+        "content": read_image(image_path) if image_path else None,
         "content_name": str(image_path) if image_path else None,
         "min_scale": min_scale,
     }

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, input_error
+from ..errors import InputError, ProjscoreError, input_error
 
 TMP_MARK = ".tmp-"
 """Temporary artifacts are named ``.<name>.tmp-<random><suffix>``."""
@@ -136,6 +136,17 @@ def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.n
     if missing:
         raise input_error(path, f"missing array(s) {', '.join(missing)}")
     return out
+
+
+@contextlib.contextmanager
+def validated(path: str | Path) -> Iterator[None]:
+    """Name ``path`` in the validation errors of the types built inside (their ``__post_init__`` checks)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except ProjscoreError as err:
+        raise InputError(f"{path}: {err}") from None
 
 
 def check_schema(path: Path, found: Any, kind: str, version: int) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 
 import h5py
@@ -99,9 +100,32 @@ def read_number_table(path: str | Path, kind: str = "file", expected: str = "lin
     return table.to_numpy()
 
 
+def check_npy_size(path: Path) -> None:
+    """Refuse a ``.npy`` whose header declares more data than the file holds, before allocating it."""
+    try:
+        with open(path, "rb") as fh:
+            version = np.lib.format.read_magic(fh)
+            read_header = (
+                np.lib.format.read_array_header_1_0
+                if version == (1, 0)
+                else np.lib.format.read_array_header_2_0
+            )
+            shape, _, dtype = read_header(fh)
+            body = path.stat().st_size - fh.tell()
+    except (ValueError, OSError, EOFError):
+        return  # np.load names the problem
+    need = math.prod(shape) * dtype.itemsize
+    if not dtype.hasobject and need > body:
+        raise input_error(
+            path,
+            f"truncated .npy file (the header declares shape {shape} of {dtype}, {need} bytes; the file holds {body})",
+        )
+
+
 def load_npy(path: Path, what: str) -> np.ndarray:
     """A ``.npy`` array (no pickles) or an InputError."""
     require_file(path, what)
+    check_npy_size(path)
     try:
         arr = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError) as err:

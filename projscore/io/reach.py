@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..types import FREE, OCCUPIED, UNKNOWN, Grid2D, ReachMap
-from . import atomic_path, check_schema, read_npz, write_npz_atomic, write_text_atomic
+from . import atomic_path, check_schema, read_npz, validated, write_npz_atomic, write_text_atomic
 
 SCHEMA = "reach"
 VERSION = 1
@@ -75,20 +75,22 @@ def load_reach(path: str | Path) -> ReachMap:
         raise InputError(f"{path}: origin_xy and start_xy must be (2,) arrays")
     if data["resolution_m"].shape != () or not float(data["resolution_m"]) > 0:
         raise InputError(f"{path}: resolution_m must be a positive scalar")
-    grid = Grid2D(
-        origin_xy=data["origin_xy"].astype(np.float64),
-        resolution=float(data["resolution_m"]),
-        shape=(int(occ.shape[0]), int(occ.shape[1])),
-    )
-    return ReachMap(
-        grid=grid,
-        occupancy=occ.astype(np.int8),
-        traversable=data["traversable"].astype(bool),
-        cost_m=data["cost_m"].astype(np.float32),
-        start_xy=data["start_xy"].astype(np.float64),
-        floor_z=float(data["floor_z_m"]),
-        robot_radius_m=float(data["robot_radius_m"]),
-    )
+    with validated(path):
+        grid = Grid2D(
+            origin_xy=data["origin_xy"].astype(np.float64),
+            resolution=float(data["resolution_m"]),
+            shape=(int(occ.shape[0]), int(occ.shape[1])),
+        )
+    with validated(path):
+        return ReachMap(
+            grid=grid,
+            occupancy=occ.astype(np.int8),
+            traversable=data["traversable"].astype(bool),
+            cost_m=data["cost_m"].astype(np.float32),
+            start_xy=data["start_xy"].astype(np.float64),
+            floor_z=float(data["floor_z_m"]),
+            robot_radius_m=float(data["robot_radius_m"]),
+        )
 
 
 def map_server_image(occupancy: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 from ..errors import InputError
 from ..score import SURFACE_COLUMNS as _SCORE_SURFACE_COLUMNS
 from ..types import ScoreGrid
-from . import atomic_path, check_schema, read_npz, write_npz_atomic
+from . import atomic_path, check_schema, read_npz, validated, write_npz_atomic
 
 SCHEMA = "scores"
 VERSION = 1
@@ -56,13 +56,14 @@ def load_score_grid(path: str | Path) -> ScoreGrid:
         )
     if data["origin_xy"].shape != (2,) or data["step_m"].shape != ():
         raise InputError(f"{path}: origin_xy must be (2,) and step_m a scalar")
-    return ScoreGrid(
-        origin_xy=data["origin_xy"].astype(np.float64),
-        step_m=float(data["step_m"]),
-        yaw_rad=yaw.astype(np.float64),
-        score=score.astype(np.float32),
-        wall_id=wall_id.astype(np.int16),
-    )
+    with validated(path):
+        return ScoreGrid(
+            origin_xy=data["origin_xy"].astype(np.float64),
+            step_m=float(data["step_m"]),
+            yaw_rad=yaw.astype(np.float64),
+            score=score.astype(np.float32),
+            wall_id=wall_id.astype(np.int16),
+        )
 
 
 def score_config_hash(path: str | Path) -> str | None:

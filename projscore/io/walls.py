@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..types import Wall, WallSet
-from . import check_schema, read_json, read_npz, write_json_atomic, write_npz_atomic
+from . import check_schema, read_json, read_npz, validated, write_json_atomic, write_npz_atomic
 from .artifact_names import ARTIFACTS
 
 SCHEMA = "walls"
@@ -129,14 +129,18 @@ def load_walls(folder: str | Path) -> WallSet:
     walls = []
     try:
         for i, entry in enumerate(doc["walls"]):
+            if entry.get("id", i) != i or isinstance(entry.get("id", i), bool):
+                raise InputError(
+                    f"{jpath}: wall {i} has id {entry.get('id')!r}; ids must be 0, 1, 2 ... in order"
+                )
             thin, thick = data.get(f"thin_{i}"), data.get(f"thick_{i}")
             if thin is None or thick is None:
                 raise InputError(f"{npath}: missing cell arrays of wall {i}")
             rgb = data.get(f"thin_rgb_{i}")
             if rgb is not None and rgb.shape != (thin.reshape(-1, 3).shape[0], 3):
                 raise InputError(f"{npath}: thin_rgb_{i} has shape {rgb.shape}, not one colour per thin cell")
-            walls.append(
-                Wall(
+            with validated(jpath):
+                wall = Wall(
                     p0=np.asarray(entry["p0"], dtype=np.float64),
                     p1=np.asarray(entry["p1"], dtype=np.float64),
                     normal=np.asarray(entry["normal"], dtype=np.float64),
@@ -149,14 +153,15 @@ def load_walls(folder: str | Path) -> WallSet:
                     surface_class=str(entry.get("surface_class", "wall")),
                     thin_rgb=None if rgb is None else rgb.astype(np.float32),
                 )
-            )
+            walls.append(wall)
     except (KeyError, TypeError, ValueError) as err:
         raise InputError(f"{jpath}: malformed wall entry ({err!r})") from None
     floor = doc.get("floor_z_m")
-    return WallSet(
-        walls=tuple(walls),
-        other_ijk=data["other"].astype(np.int32).reshape(-1, 3),
-        voxel_size=float(data["voxel_size"]),
-        origin=data["origin"].astype(np.float64),
-        floor_z=float("nan") if floor is None else float(floor),
-    )
+    with validated(npath):
+        return WallSet(
+            walls=tuple(walls),
+            other_ijk=data["other"].astype(np.int32).reshape(-1, 3),
+            voxel_size=float(data["voxel_size"]),
+            origin=data["origin"].astype(np.float64),
+            floor_z=float("nan") if floor is None else float(floor),
+        )
