@@ -166,7 +166,9 @@ def _png_header_only(path: Path, width: int, height: int) -> None:
 
 def test_huge_images_are_refused_from_their_header(tmp_path) -> None:
     _png_header_only(tmp_path / "huge.png", 20000, 20000)
-    with pytest.raises(InputError, match=r"huge\.png: image of 20000 x 20000 pixels is larger than the 40 MP"):
+    with pytest.raises(
+        InputError, match=r"huge\.png: image of 20000 x 20000 pixels is larger than the 40 MP"
+    ):
         read_image(tmp_path / "huge.png")
     small = np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3)
     import cv2
@@ -238,3 +240,40 @@ def test_status_of_an_unknown_stage_and_an_empty_method_fail(room) -> None:
     assert result.exit_code == 1 and "no stage 'bogus' in the run manifest (stages: " in result.output
     result = CliRunner().invoke(cli, ["score", "--run", str(room.run_dir), "--method", ""])
     assert result.exit_code == 1 and "unknown scoring method ''" in result.output
+
+
+@pytest.mark.parametrize("with_faces", [False, True])
+def test_a_ply_header_that_declares_fewer_vertices_than_the_file_holds_is_refused(
+    tmp_path, with_faces
+) -> None:
+    from projscore.io.ply import ply_bytes, read_ply
+
+    xyz = np.arange(3000 * 3, dtype=np.float32).reshape(3000, 3)
+    faces = np.arange(30, dtype=np.int32).reshape(10, 3) if with_faces else None
+    data = ply_bytes({"vertex": {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}}, faces=faces)
+    (tmp_path / "ok.ply").write_bytes(data)
+    assert len(read_ply(tmp_path / "ok.ply")["vertex"]["x"]) == 3000
+    (tmp_path / "short.ply").write_bytes(data.replace(b"element vertex 3000", b"element vertex 2000", 1))
+    with pytest.raises(InputError, match=r"short\.ply: corrupt PLY file"):
+        read_ply(tmp_path / "short.ply")
+
+
+def test_live_refuses_a_text_snapshot_and_a_snapshot_of_another_scene(tmp_path) -> None:
+    from rooms import box_room
+
+    from projscore.io.maps import save_voxel_map
+    from projscore.ndt import build_voxel_map
+
+    snaps = tmp_path / "snaps"
+    snaps.mkdir()
+    (snaps / "000.npz").write_text("not a map")
+    result = CliRunner().invoke(cli, ["live", "--snapshots", str(snaps), "--near", "1,1"])
+    assert (
+        result.exit_code == 1
+        and "000.npz: not a readable .npz archive (no zip archive inside)" in result.output
+    )
+    save_voxel_map(snaps / "000.npz", build_voxel_map(box_room(spacing=0.05)))
+    save_voxel_map(snaps / "001.npz", build_voxel_map(box_room(spacing=0.05, scene_id="other")))
+    result = CliRunner().invoke(cli, ["live", "--snapshots", str(snaps), "--near", "1,1"])
+    assert result.exit_code == 1, result.output
+    assert "001.npz: scene 'other', but the replay is of 'room'" in result.output

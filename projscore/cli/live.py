@@ -6,12 +6,14 @@ import time
 from pathlib import Path
 
 import click
+import numpy as np
 
 from ..errors import ConfigError, InputError
 from ..io.maps import load_voxel_map
 from ..live.changes import diff_maps
 from ..live.scene import LiveScene, recompute
 from ..synth.generator import PROFILES
+from ..types import VoxelMap
 from ._common import RADIUS_M, check_writable, config_option, parse_xy, resolve_config, seed_option
 
 
@@ -25,6 +27,14 @@ def _snapshots(folder: Path) -> list[Path]:
     if not files:
         raise InputError(f"{folder}: no map snapshots (*.npz files or */map.npz)")
     return files
+
+
+def check_same_scene(before: VoxelMap, after: VoxelMap, name: object) -> None:
+    """Refuse a snapshot of another scene or grid: a replay follows one map as it changes."""
+    if after.scene_id != before.scene_id:
+        raise InputError(f"{name}: scene {after.scene_id!r}, but the replay is of {before.scene_id!r}")
+    if after.voxel_size != before.voxel_size or not np.array_equal(after.origin, before.origin):
+        raise InputError(f"{name}: voxel size or origin differs from the first snapshot's")
 
 
 @click.command("live")
@@ -77,20 +87,23 @@ def command(
         check_writable(write, "--write", is_dir=True)
     alpha = cfg.walls.alpha_for(profile or synthetic or "scannet")
     if snapshots is not None:
-        maps = (load_voxel_map(p) for p in _snapshots(snapshots))
+        maps = ((p, load_voxel_map(p)) for p in _snapshots(snapshots))
     else:
         from ..synth.snapshots import furnishing_stages, write_furnishing_stages
 
         if write is not None:
             paths = write_furnishing_stages(write, synthetic, index, cfg.seed, stages)
             click.echo(f"live: wrote {len(paths)} steps -> {write}")
-            maps = (load_voxel_map(p) for p in paths)
+            maps = ((p, load_voxel_map(p)) for p in paths)
         else:
-            maps = furnishing_stages(synthetic, index, cfg.seed, stages, ndt_cfg=cfg.ndt)
+            stages_of = furnishing_stages(synthetic, index, cfg.seed, stages, ndt_cfg=cfg.ndt)
+            maps = ((f"{synthetic} step {i}", vmap) for i, vmap in enumerate(stages_of))
     live = None
     mismatches = 0
-    for step, vmap in enumerate(maps):
+    for step, (name, vmap) in enumerate(maps):
         t0 = time.perf_counter()
+        if live is not None:
+            check_same_scene(live.vmap, vmap, name)
         if live is None:
             live = LiveScene(vmap, cfg, alpha)
             what = f"built ({len(live.walls.walls)} walls, {live.shape[0] * live.shape[1]} positions)"

@@ -125,6 +125,8 @@ def write_npz_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
 def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
     """Load every array of an ``.npz`` (no pickles); check that ``required`` keys exist."""
     path = Path(path)
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise input_error(path, "not a readable .npz archive (no zip archive inside)")
     try:
         with np.load(path, allow_pickle=False) as data:
             out = {k: data[k] for k in data.files}

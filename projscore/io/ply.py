@@ -125,6 +125,12 @@ def _known_list_lengths(path: Path, header: plyfile.PlyData, fh: BinaryIO, start
                 f"truncated PLY file (element '{element.name}' needs {need} bytes, {size - offset} left)",
             )
         offset += need
+    if offset < size:
+        raise input_error(
+            path,
+            f"corrupt PLY file (the body holds {size - offset} bytes more than the header's element "
+            "counts declare: a wrong vertex or face count?)",
+        )
     return known
 
 
