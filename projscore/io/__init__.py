@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, input_error
+from ..errors import InputError, ProjscoreError, input_error
 
 TMP_MARK = ".tmp-"
 """Temporary artifacts are named ``.<name>.tmp-<random><suffix>``."""
@@ -125,6 +125,8 @@ def write_npz_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
 def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
     """Load every array of an ``.npz`` (no pickles); check that ``required`` keys exist."""
     path = Path(path)
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise input_error(path, "not a readable .npz archive (no zip archive inside)")
     try:
         with np.load(path, allow_pickle=False) as data:
             out = {k: data[k] for k in data.files}
@@ -136,6 +138,17 @@ def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.n
     if missing:
         raise input_error(path, f"missing array(s) {', '.join(missing)}")
     return out
+
+
+@contextlib.contextmanager
+def validated(path: str | Path) -> Iterator[None]:
+    """Name ``path`` in the validation errors of the types built inside (their ``__post_init__`` checks)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except ProjscoreError as err:
+        raise InputError(f"{path}: {err}") from None
 
 
 def check_schema(path: Path, found: Any, kind: str, version: int) -> None:
