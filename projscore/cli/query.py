@@ -46,7 +46,9 @@ def describe(res: QueryResult, scene: str) -> str:
 
 
 @click.command("query")
-@click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
+@click.option(
+    "--run", "run_dir", default=None, type=click.Path(path_type=Path), help="Run folder (or --server)."
+)
 @scene_option("DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
 @click.option("--near", required=True, help="Query point X,Y in metres (map frame).")
 @click.option("--radius", type=float, default=None, help="Search radius, metres [config: query.radius_m].")
@@ -61,12 +63,31 @@ def describe(res: QueryResult, scene: str) -> str:
 )
 @click.option("--max-evals", type=click.IntRange(min=1), default=1000, show_default=True, help="PSO budget.")
 @click.option("--json", "as_json", is_flag=True, default=False, help="Print the result as JSON.")
+@click.option(
+    "--server",
+    default=None,
+    metavar="URL",
+    help="Ask a running `projscore serve` (its run, config and live map) instead of reading --run.",
+)
+@click.option(
+    "--token-file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Bearer token for --server.",
+)
 @config_option
 @seed_option
-def command(run_dir, scene, near, radius, method, user, max_evals, as_json, config_path, seed) -> None:
+def command(
+    run_dir, scene, near, radius, method, user, max_evals, as_json, server, token_file, config_path, seed
+) -> None:
     """Print the best pose near a point: pose, score, surface corners, size and distance."""
     near_xy = parse_xy(near, "--near")
     user_xy = parse_xy(user, "--user") if user else None
+    if server is not None:
+        ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_evals, as_json)
+        return
+    if run_dir is None:
+        raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
     folder = scene_folder(run_dir, scene)
     if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
@@ -80,3 +101,26 @@ def command(run_dir, scene, near, radius, method, user, max_evals, as_json, conf
     if not res.found:
         raise SceneError(f"{scene}: {res.message}")
     click.echo(describe(res, scene))
+
+
+def ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_evals, as_json) -> None:
+    """``projscore query --server URL``: the query asked of a running service, printed as in process."""
+    from ..client import ServeClient, query_result
+    from .serve import read_token
+
+    token = read_token(token_file) if token_file is not None else None
+    with ServeClient(server, token) as client:
+        answer = client.best_pose(
+            scene, near_xy, radius, user_xy=user_xy, search=method, max_evaluations=max_evals
+        )
+    res = query_result(answer)
+    if as_json:
+        click.echo(
+            dumps_json({"scene": scene, "map_version": answer.map_version, **res.to_dict()}).rstrip("\n")
+        )
+        if not res.found:
+            sys.exit(1)
+        return
+    if not res.found:
+        raise SceneError(f"{scene}: {res.message}")
+    click.echo(describe(res, scene) + f"\n  map version {answer.map_version} of {server}")

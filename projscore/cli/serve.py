@@ -28,13 +28,20 @@ def read_token(path: Path) -> str:
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(f"{path}: cannot read the token file ({err})") from None
     if not token or len(token[0].strip()) < 16:
-        raise InputError(f"{path}: the token file must hold a token of at least 16 characters on its first line")
+        raise InputError(
+            f"{path}: the token file must hold a token of at least 16 characters on its first line"
+        )
     return token[0].strip()
 
 
 @click.command("serve")
 @click.option("--run", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder.")
-@click.option("--host", default="127.0.0.1", show_default=True, help="Address to bind (non-loopback needs --token-file).")
+@click.option(
+    "--host",
+    default="127.0.0.1",
+    show_default=True,
+    help="Address to bind (non-loopback needs --token-file).",
+)
 @click.option("--port", type=click.IntRange(0, 65535), default=8700, show_default=True, help="TCP port.")
 @click.option(
     "--token-file",
@@ -42,11 +49,23 @@ def read_token(path: Path) -> str:
     default=None,
     help="File holding the bearer token every request must carry (required off loopback).",
 )
-@click.option("--max-body-mb", type=click.FloatRange(min=0.001), default=8.0, show_default=True, help="Request body limit, MB.")
 @click.option(
-    "--pso-time-limit", type=click.FloatRange(min=0.01), default=2.0, show_default=True, help="PSO time limit, seconds."
+    "--max-body-mb",
+    type=click.FloatRange(min=0.001),
+    default=8.0,
+    show_default=True,
+    help="Request body limit, MB.",
 )
-@click.option("--preload/--no-preload", default=False, show_default=True, help="Load every scene before serving.")
+@click.option(
+    "--pso-time-limit",
+    type=click.FloatRange(min=0.01),
+    default=2.0,
+    show_default=True,
+    help="PSO time limit, seconds.",
+)
+@click.option(
+    "--preload/--no-preload", default=False, show_default=True, help="Load every scene before serving."
+)
 @config_option
 @seed_option
 def command(run_dir, host, port, token_file, max_body_mb, pso_time_limit, preload, config_path, seed) -> None:
@@ -65,5 +84,7 @@ def command(run_dir, host, port, token_file, max_body_mb, pso_time_limit, preloa
         for scene in store.scenes.values():
             scene.ensure_loaded()
     app = create_app(store, token=token, max_body_bytes=int(max_body_mb * (1 << 20)))
-    click.echo(f"serve: {len(store.scenes)} scenes of {run_dir} on http://{host}:{port} (docs at /docs)", err=True)
+    click.echo(
+        f"serve: {len(store.scenes)} scenes of {run_dir} on http://{host}:{port} (docs at /docs)", err=True
+    )
     uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)

@@ -102,7 +102,9 @@ class Guard:
         length = headers.get("content-length", "")
         if length.isdigit() and int(length) > self.max_body:
             await _drain(receive, _DRAIN_BYTES)
-            response = _error(413, f"request body of {int(length)} bytes is over the limit of {self.max_body} bytes")
+            response = _error(
+                413, f"request body of {int(length)} bytes is over the limit of {self.max_body} bytes"
+            )
             await response(scope, receive, send)
             return
         seen = 0
@@ -157,7 +159,11 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
     app = FastAPI(
         title="projscore pose service",
         description="Best projection poses, projector plans and map updates of the live scenes of a run.",
-        responses={400: {"model": ErrorResponse}, 404: {"model": ErrorResponse}, 422: {"model": ErrorResponse}},
+        responses={
+            400: {"model": ErrorResponse},
+            404: {"model": ErrorResponse},
+            422: {"model": ErrorResponse},
+        },
     )
     metrics = Metrics()
     started = time.monotonic()
@@ -179,8 +185,11 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         return _error(400 if msg.startswith("malformed JSON") else 422, msg)
 
     @app.exception_handler(HTTPException)
-    async def http_error(_request: Request, err: HTTPException):
-        return _error(err.status_code, str(err.detail), getattr(err, "headers", None))
+    async def http_error(request: Request, err: HTTPException):
+        detail = str(err.detail)
+        if err.status_code in (404, 405) and detail in ("Not Found", "Method Not Allowed"):
+            detail = f"no such route: {request.method} {request.url.path} (see /docs)"
+        return _error(err.status_code, detail, getattr(err, "headers", None))
 
     @app.exception_handler(ProjscoreError)
     async def known(request: Request, err: ProjscoreError):
@@ -195,7 +204,9 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
     @app.get("/health", response_model=HealthResponse)
     def health() -> HealthResponse:
         loaded = sum(s.loaded for s in store.scenes.values())
-        return HealthResponse(scenes=len(store.scenes), scenes_loaded=loaded, uptime_s=time.monotonic() - started)
+        return HealthResponse(
+            scenes=len(store.scenes), scenes_loaded=loaded, uptime_s=time.monotonic() - started
+        )
 
     @app.get("/metrics", response_class=PlainTextResponse)
     def prometheus() -> PlainTextResponse:
@@ -216,10 +227,11 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         check_method(req.method)
         radius = cfg.query.radius_m if req.radius_m is None else req.radius_m
         user = None if req.user is None else (req.user.x, req.user.y)
-        version, res = served.best_pose((req.near.x, req.near.y), radius, user, req.search, req.max_evaluations)
+        search = req.search or cfg.query.method
+        version, res = served.best_pose((req.near.x, req.near.y), radius, user, search, req.max_evaluations)
         pose = pose_stamped(res.x, res.y, res.robot_heading_rad) if res.found else None
         return BestPoseResponse(
-            scene=scene, map_version=version, method=req.method, search=req.search, pose=pose,
+            scene=scene, map_version=version, method=req.method, search=search, pose=pose,
             projector_yaw_rad=res.yaw_rad if res.found else None, result=query_answer(res),
         )  # fmt: skip
 
@@ -228,7 +240,9 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         served = store.get(scene)
         check_method(req.method)
         pose = (req.pose.x, req.pose.y, req.pose.yaw)
-        ans = served.plan(pose, req.robot_heading_rad, req.min_scale, req.warped_png, lambda im: png_bytes(im, "warped.png"))
+        ans = served.plan(
+            pose, req.robot_heading_rad, req.min_scale, req.warped_png, lambda im: png_bytes(im, "warped.png")
+        )
         p = ans.plan
         x, y, heading = p.robot_pose
         return PlanResponse(
@@ -270,7 +284,10 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
             changes = _changes(req)
             version, report = await run_in_threadpool(served.update, changes)
         else:
-            return _error(415, f"content type {kind!r}: send application/json cell changes or an application/octet-stream map.npz")
+            return _error(
+                415,
+                f"content type {kind!r}: send application/json cell changes or an application/octet-stream map.npz",
+            )
         metrics.count_update(scene)
         return UpdateResponse(scene=scene, map_version=version, report=dataclasses.asdict(report))
 

@@ -64,12 +64,20 @@ class Metrics:
                 for bound, n in zip((*LATENCY_BUCKETS_S, float("inf")), counts):
                     total += n
                     le = "+Inf" if bound == float("inf") else repr(bound)
-                    lines.append(f'projscore_request_duration_seconds_bucket{{route="{r}",le="{le}"}} {total}')
-                lines.append(f'projscore_request_duration_seconds_sum{{route="{r}"}} {self.latency_sum[route]!r}')
+                    lines.append(
+                        f'projscore_request_duration_seconds_bucket{{route="{r}",le="{le}"}} {total}'
+                    )
+                lines.append(
+                    f'projscore_request_duration_seconds_sum{{route="{r}"}} {self.latency_sum[route]!r}'
+                )
                 lines.append(f'projscore_request_duration_seconds_count{{route="{r}"}} {total}')
             for name, help_text, table in (
                 ("projscore_updates_total", "Map updates applied and logged, by scene.", self.updates),
-                ("projscore_pso_timeouts_total", "PSO queries stopped by the time limit, by scene.", self.pso_timeouts),
+                (
+                    "projscore_pso_timeouts_total",
+                    "PSO queries stopped by the time limit, by scene.",
+                    self.pso_timeouts,
+                ),
             ):
                 lines += [f"# HELP {name} {help_text}", f"# TYPE {name} counter"]
                 lines += [f'{name}{{scene="{_label(s)}"}} {n}' for s, n in sorted(table.items())]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 MAX_RADIUS_M = 50.0
 """Largest query radius the service accepts, metres."""
@@ -51,8 +51,8 @@ class BestPoseRequest(_Strict):
     """Search radius around ``near``, metres (default: the run config's ``query.radius_m``)."""
     user: Point2 | None = None
     """A user to keep in the robot camera's view."""
-    search: Literal["grid", "pso"] = "grid"
-    """``grid``: the live score grid; ``pso``: particle swarm on the live scorer."""
+    search: Literal["grid", "pso"] | None = None
+    """``grid``: the live score grid; ``pso``: particle swarm on the live scorer (default: ``query.method``)."""
     method: str = "paper"
     """Scoring method (``paper`` is the one served today)."""
     max_evaluations: Annotated[int, Field(ge=1, le=MAX_EVALUATIONS)] = 1000
@@ -93,6 +93,15 @@ class CellUpdateRequest(_Strict):
     removed_ijk: list[Cell] = []
     floor_z: Finite | None = None
     """Floor height after the change, metres (default: estimated from the floor cells)."""
+
+    @model_validator(mode="after")
+    def _one_entry_per_cell(self) -> CellUpdateRequest:
+        n = len(self.set_ijk)
+        for name in ("set_mean", "set_semantic", "set_cov", "set_count", "set_instance"):
+            value = getattr(self, name)
+            if value is not None and len(value) != n:
+                raise ValueError(f"{name} has {len(value)} entries for {n} cells of set_ijk")
+        return self
 
 
 class Header(BaseModel):
