@@ -3,8 +3,8 @@
 The 90 m^2 benchmark home of ``bench_live.py`` (the generator's hypersim home 7, mesh sampled into labelled
 points, NDT at 0.1 m, default config: 0.2 m grid, 36 yaws) is written as a one-scene run folder and served
 on a free loopback port (``--preload``, PSO time limit raised so no query is cut).  For each number of
-clients, each client a thread with its own keep-alive httpx connection, a fixed number of best-pose
-requests (seeded query points on reachable cells, radius 3 m) is sent back to back, and the latency of each
+clients, each client a thread with its own keep-alive httpx connection, a fixed total of best-pose
+requests (shared out among the clients) (seeded query points on reachable cells, radius 3 m) is sent back to back, and the latency of each
 request (send to parsed answer) gives p50 / p99, for the grid lookup and for PSO (1000 evaluations), once
 alone and once with map updates interleaved (a 1 x 1 x 0.8 m box put down and taken away again in the
 most open spot, one update per second from one more client, each acknowledged only once logged).
@@ -169,7 +169,7 @@ def main() -> None:
     proc, url, ready_s = start(run)
     result: dict = {"home": f"{PROFILE} {INDEX}", "cells": len(vmap), "radius_m": RADIUS_M,
                     "serve_ready_s": ready_s, "cpus": os.cpu_count(), "runs": []}  # fmt: skip
-    per = {"grid": 25 if args.quick else 100, "pso": 4 if args.quick else 12}
+    per = {"grid": 64 if args.quick else 400, "pso": 16 if args.quick else 64}  # requests per run, all clients
     try:
         with ServeClient(url) as c:  # warm both paths once
             c.best_pose(SCENE, points[0], RADIUS_M, search="grid")
@@ -177,7 +177,7 @@ def main() -> None:
         for with_updates in (False, True):
             for search in ("grid", "pso"):
                 for clients in CLIENTS:
-                    n = max(1, (per[search] * 4) // clients) if search == "pso" else per[search]
+                    n = max(1, per[search] // clients)
                     row = load(url, points, search, clients, n, updates if with_updates else None)
                     row["with_updates"] = with_updates
                     result["runs"].append(row)

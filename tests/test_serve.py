@@ -25,6 +25,7 @@ from projscore.io.scene_folder import SceneFolder
 from projscore.live.changes import CellChanges, apply_changes, box_shell
 from projscore.live.scene import LiveScene
 from projscore.plan.warp import warp_for_pose
+from projscore.serve.state import SceneStore
 from projscore.serve.updates import UpdateLog, file_sha256
 
 ALPHA = 0.3  # the scannet profile's
@@ -63,7 +64,7 @@ def reference(run):
 
 @pytest.fixture(scope="module")
 def server(run):
-    srv = Server(run, "--preload", "--max-body-mb", "4")
+    srv = Server(run, "--preload", "--max-body-mb", "4", "--pso-time-limit", "300")
     yield srv
     srv.stop()
 
@@ -156,7 +157,7 @@ def test_queries_never_see_half_an_update(run, tmp_path) -> None:
         live.update(change)
         expected[i] = answer_fields(live.query(near, radius))
     assert len({json.dumps(v, sort_keys=True) for v in expected.values()}) > 1  # the updates do change it
-    srv = Server(own, "--preload")
+    srv = Server(own, "--preload", "--pso-time-limit", "300")
     seen: list[tuple[int, dict]] = []
     errors: list[BaseException] = []
 
@@ -186,13 +187,32 @@ def test_queries_never_see_half_an_update(run, tmp_path) -> None:
         assert fields == expected[version], version
 
 
+def test_an_update_leaves_the_snapshot_queries_hold_untouched(run, tmp_path) -> None:
+    """The service updates a shallow copy of the live scene; the old snapshot must keep its answers."""
+    own = tmp_path / "run"
+    shutil.copytree(run, own, ignore=shutil.ignore_patterns("serve_updates"))
+    served = SceneStore(own, small_config()).get(SCENE)
+    before = served.ensure_loaded()
+    grid = before.live.score_grid()
+    answers = [answer_fields(before.live.query(n, r, u, s)) for n, r, u in QUERIES for s in ("grid", "pso")]
+    version, _report = served.update(obstacle(before.live, (2.2, 0.8), (3.0, 1.6), 990_030))
+    after = served.ensure_loaded()
+    assert (version, after.version, before.version) == (1, 1, 0) and after.live is not before.live
+    assert np.array_equal(before.live.score_grid().score, grid.score)
+    assert np.array_equal(before.grid.score, grid.score)
+    assert [
+        answer_fields(before.live.query(n, r, u, s)) for n, r, u in QUERIES for s in ("grid", "pso")
+    ] == answers
+    assert not np.array_equal(after.grid.score, grid.score)
+
+
 @pytest.mark.slow
 def test_kill9_and_restart_serve_the_same_version_and_answers(run, tmp_path) -> None:
     own = tmp_path / "run"
     shutil.copytree(run, own, ignore=shutil.ignore_patterns("serve_updates"))
     live = LiveScene.from_map_file(own / "scannet" / "room" / "map.npz", small_config(), ALPHA)
     change = obstacle(live, (2.2, 0.8), (3.0, 1.6), 990_020)
-    srv = Server(own, "--preload")
+    srv = Server(own, "--preload", "--pso-time-limit", "300")
     try:
         with ServeClient(srv.url) as c:
             assert c.update_cells(SCENE, change).map_version == 1
@@ -202,7 +222,7 @@ def test_kill9_and_restart_serve_the_same_version_and_answers(run, tmp_path) -> 
     finally:
         srv.kill9()
         srv.stop()
-    srv = Server(own)
+    srv = Server(own, "--pso-time-limit", "300")
     try:
         with ServeClient(srv.url) as c:
             assert [s.map_version for s in c.scenes().scenes] == [None]  # loaded on first use

@@ -2,7 +2,7 @@
 
 Every error is answered ``{"error": "<one line>"}`` with a 4xx status (a 500 only for a fault of the
 service itself), and the service goes on answering.  Query routes are plain functions, so uvicorn runs them
-in its thread pool, concurrently; the scene's read/write lock (:mod:`.state`) orders them with updates.
+in its thread pool, concurrently, each on one snapshot of its scene (:mod:`.state`).
 """
 
 from __future__ import annotations

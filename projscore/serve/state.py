@@ -1,21 +1,21 @@
-"""The scenes of a run as the service holds them: a live scene per scene, its map version and its lock.
+"""The scenes of a run as the service holds them: per scene, snapshots of a live scene, one per map version.
 
 A scene is loaded on first use: ``LiveScene.from_map_file`` on its ``map.npz``, then every entry of its
 update log (:mod:`.updates`) replayed in order, so that after a restart it serves the same map version and
-the same answers.  Queries hold the scene's read lock (any number at once); an update holds the write
-lock while it is checked, applied and logged, so no query sees it half-applied or before it is durable.
-Writers are preferred: a waiting update stops new queries from starting.
+the same answers.  A query takes the current :class:`Snapshot` and answers from it alone; an update (one
+at a time per scene) is applied to a copy, logged durably, and only then swapped in as the next snapshot,
+so no query sees it half-applied or before it is durable, and queries never wait for updates.
 """
 
 from __future__ import annotations
 
 import base64
+import copy
 import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,8 +27,9 @@ from ..io.scene_folder import SceneFolder, scene_id_of
 from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
 from ..projector import plan_projection, test_pattern, warp_content
-from ..query import QueryResult
+from ..query import QueryResult, best_pose_grid, best_pose_pso
 from ..single_pose import SinglePoseScorer
+from ..types import ScoreGrid
 from .updates import UpdateLog, file_sha256
 
 SERVED_METHODS = ("paper",)
@@ -49,45 +50,6 @@ class SceneUnavailable(ProjscoreError):
 
 class PsoTimeout(ProjscoreError):
     """A PSO query ran past the service's time limit."""
-
-
-class ReadWriteLock:
-    """Many readers or one writer; a waiting writer blocks new readers (no writer starvation)."""
-
-    def __init__(self) -> None:
-        self._cond = threading.Condition()
-        self._readers = 0
-        self._writer = False
-        self._writers_waiting = 0
-
-    @contextmanager
-    def read(self) -> Iterator[None]:
-        with self._cond:
-            while self._writer or self._writers_waiting:
-                self._cond.wait()
-            self._readers += 1
-        try:
-            yield
-        finally:
-            with self._cond:
-                self._readers -= 1
-                if self._readers == 0:
-                    self._cond.notify_all()
-
-    @contextmanager
-    def write(self) -> Iterator[None]:
-        with self._cond:
-            self._writers_waiting += 1
-            while self._writer or self._readers:
-                self._cond.wait()
-            self._writers_waiting -= 1
-            self._writer = True
-        try:
-            yield
-        finally:
-            with self._cond:
-                self._writer = False
-                self._cond.notify_all()
 
 
 class DeadlineScorer:
@@ -138,19 +100,27 @@ class PlanAnswer:
     warped_png: bytes | None
 
 
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """One map version of a scene: the live scene at that version (never changed afterwards) and its grid."""
+
+    version: int
+    live: LiveScene
+    grid: ScoreGrid
+
+
 class ServedScene:
-    """One scene of the run: loaded on first use, then queried and updated under its lock."""
+    """One scene of the run: loaded on first use, then queried on snapshots and updated one at a time."""
 
     def __init__(self, folder: SceneFolder, config: Config, pso_time_limit_s: float) -> None:
         self.folder = folder
         self.config = config
         self.pso_time_limit_s = float(pso_time_limit_s)
         self.alpha_m = config.walls.alpha_for(folder.dataset)
-        self.lock = ReadWriteLock()
         self._load_lock = threading.Lock()
-        self.live: LiveScene | None = None
+        self._update_lock = threading.Lock()
+        self.snapshot: Snapshot | None = None
         self.log: UpdateLog | None = None
-        self.version = 0
 
     @property
     def key(self) -> str:
@@ -158,27 +128,33 @@ class ServedScene:
 
     @property
     def loaded(self) -> bool:
-        return self.live is not None
+        return self.snapshot is not None
 
-    def ensure_loaded(self) -> None:
-        """Build the live scene from ``map.npz`` and replay the update log (once; concurrent callers wait)."""
-        if self.live is not None:
-            return
+    @property
+    def version(self) -> int:
+        return -1 if self.snapshot is None else self.snapshot.version
+
+    def ensure_loaded(self) -> Snapshot:
+        """The current snapshot; on first use the live scene of ``map.npz`` with the update log replayed
+        (once: concurrent callers wait for it)."""
+        snap = self.snapshot
+        if snap is not None:
+            return snap
         with self._load_lock:
-            if self.live is not None:
-                return
+            if self.snapshot is not None:
+                return self.snapshot
             path = self.folder.path("map")
             log = UpdateLog(self.folder.dir, file_sha256(path))
             try:
-                versions = log.versions()
-                changes = [log.read(version) for version in versions]
+                changes = [log.read(version) for version in log.versions()]
             except InputError as err:
                 raise SceneUnavailable(str(err)) from None
             live = LiveScene.from_map_file(path, self.config, self.alpha_m)
             for change in changes:
                 live.update(change)
-            self.log, self.version = log, len(versions)
-            self.live = live
+            self.log = log
+            self.snapshot = Snapshot(len(changes), live, live.score_grid())
+            return self.snapshot
 
     def best_pose(
         self,
@@ -189,21 +165,31 @@ class ServedScene:
         max_evaluations: int,
     ) -> tuple[int, QueryResult]:
         """(map version, result) of ``LiveScene.query``; PSO stops with PsoTimeout past the time limit."""
-        self.ensure_loaded()
-        with self.lock.read():
-            live = self._live()
-            if search == "grid":
-                return self.version, live.query(near_xy, radius_m, user_xy, "grid")
-            cfg = self.config
-            from ..query import best_pose_pso
+        snap = self.ensure_loaded()
+        live, cfg = snap.live, self.config
+        if search == "grid":
+            return snap.version, self._grid_query(snap, near_xy, radius_m, user_xy)
+        deadline = time.perf_counter() + self.pso_time_limit_s
+        scorer = DeadlineScorer(SinglePoseScorer(live.scorer), deadline, self.pso_time_limit_s)
+        res = best_pose_pso(
+            scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
+            max_evaluations=max_evaluations, reach=live.reach,
+        )  # fmt: skip
+        return snap.version, res
 
-            deadline = time.perf_counter() + self.pso_time_limit_s
-            scorer = DeadlineScorer(SinglePoseScorer(live.scorer), deadline, self.pso_time_limit_s)
-            res = best_pose_pso(
-                scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
-                max_evaluations=max_evaluations, reach=live.reach,
-            )  # fmt: skip
-            return self.version, res
+    def _grid_query(self, snap: Snapshot, near_xy, radius_m, user_xy) -> QueryResult:
+        """``live.query(..., "grid")``, with the surfaces of the winning position only.
+
+        ``best_pose_grid`` reads the surfaces row of the pose it picks and no other, so picking first
+        (without the table) and then answering with that one position's rows gives the same result, without
+        the rectangles of every position in the disc.
+        """
+        cfg = self.config
+        args = (near_xy, radius_m, snap.live.reach, user_xy, cfg.query, cfg.projector)
+        pick = best_pose_grid(snap.grid, None, *args)
+        if not pick.found:
+            return pick
+        return best_pose_grid(snap.grid, snap.live.surfaces_near((pick.x, pick.y), 0.0), *args)
 
     def plan(
         self,
@@ -214,19 +200,16 @@ class ServedScene:
         png_encode: Callable[[np.ndarray], bytes],
     ) -> PlanAnswer:
         """Pan, tilt and homography for ``pose`` scored on the live scene (a test pattern as content)."""
-        self.ensure_loaded()
-        cfg = self.config
+        snap = self.ensure_loaded()
+        live, cfg = snap.live, self.config
         x, y, yaw = (float(v) for v in pose)
-        with self.lock.read():
-            live = self._live()
-            ps = live.scorer.score_pose(x, y, yaw)
-            if ps.score <= 0 or ps.wall_id < 0:
-                raise SceneError(
-                    f"{self.key}: pose ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) lights no surface (score 0)"
-                )
-            floor_z = float(live.walls.floor_z)
-            floor_z = floor_z if math.isfinite(floor_z) else float(live.reach.floor_z)
-            version = self.version
+        ps = live.scorer.score_pose(x, y, yaw)
+        if ps.score <= 0 or ps.wall_id < 0:
+            raise SceneError(
+                f"{self.key}: pose ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) lights no surface (score 0)"
+            )
+        floor_z = float(live.walls.floor_z)
+        floor_z = floor_z if math.isfinite(floor_z) else float(live.reach.floor_z)
         image = test_pattern(cfg.projector.width_px, cfg.projector.height_px)
         size = (int(image.shape[1]), int(image.shape[0]))
         corners = np.asarray(ps.corners, dtype=np.float64)
@@ -235,50 +218,42 @@ class ServedScene:
             min_scale=min_scale,
         )  # fmt: skip
         png = png_encode(warp_content(image, plan)) if warped_png else None
-        return PlanAnswer(version, (x, y, yaw), float(ps.score), int(ps.wall_id), plan, png)
+        return PlanAnswer(snap.version, (x, y, yaw), float(ps.score), int(ps.wall_id), plan, png)
 
     def update(self, changes: CellChanges) -> tuple[int, UpdateReport]:
-        """Apply, then log (durably), one change; returns the new map version and the live scene's report.
-
-        The change is checked first (``apply_changes``), so a bad one leaves the scene as it was.  If the
-        live scene fails half-way, it is dropped and rebuilt from the log on next use.
-        """
-        self.ensure_loaded()
-        with self.lock.write():
-            return self._apply(changes)
+        """Apply, then log (durably), one change; returns the new map version and the live scene's report."""
+        return self._apply(lambda vmap: changes)
 
     def update_from_map(self, map_path: Path) -> tuple[int, UpdateReport]:
         """Update to the whole map in ``map_path`` (same grid): the change is its difference to the live map."""
         from ..io.maps import load_voxel_map
 
         new = load_voxel_map(map_path)
+        return self._apply(lambda vmap: diff_maps(vmap, new))
+
+    def _apply(self, change_of: Callable[[Any], CellChanges]) -> tuple[int, UpdateReport]:
+        """One update at a time: check the change, update a copy of the live scene, log, then swap.
+
+        ``LiveScene.update`` rebinds every attribute it changes to new objects and arrays (it never writes
+        into the old ones), so the update runs on a shallow copy while queries go on with the current
+        snapshot, untouched; a failure leaves the scene as it was.  Only a logged update is swapped in.
+        """
         self.ensure_loaded()
-        with self.lock.write():
-            return self._apply(diff_maps(self._live().vmap, new))
-
-    def _apply(self, changes: CellChanges) -> tuple[int, UpdateReport]:
-        live = self._live()
-        apply_changes(live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
-        try:
+        with self._update_lock:
+            snap = self.snapshot
+            changes = change_of(snap.live.vmap)
+            apply_changes(snap.live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
+            live = copy.copy(snap.live)
             report = live.update(changes)
-            self.log.append(self.version + 1, changes)
-        except BaseException:
-            self.live = None
-            raise
-        self.version += 1
-        return self.version, report
-
-    def _live(self) -> LiveScene:
-        """The live scene (under the lock); SceneUnavailable when a failed update dropped it meanwhile."""
-        if self.live is None:
-            raise SceneUnavailable(f"{self.key}: the scene is being rebuilt after a failed update; ask again")
-        return self.live
+            self.log.append(snap.version + 1, changes)
+            self.snapshot = Snapshot(snap.version + 1, live, live.score_grid())
+            return snap.version + 1, report
 
 
 class SceneStore:
     """Every scene of a run (a scene is a folder ``RUN/<dataset>/<scene>/`` holding ``map.npz``)."""
 
-    def __init__(self, run_dir: str | Path, config: Config, pso_time_limit_s: float = 2.0) -> None:
+    def __init__(self, run_dir: str | Path, config: Config, pso_time_limit_s: float = 5.0) -> None:
         self.run_dir = Path(run_dir)
         if not self.run_dir.is_dir():
             raise InputError(f"{self.run_dir}: run folder not found")
