@@ -2,7 +2,9 @@
 
 The 90 m^2 benchmark home of ``bench_live.py`` (the generator's hypersim home 7, mesh sampled into labelled
 points, NDT at 0.1 m, default config: 0.2 m grid, 36 yaws) is written as a one-scene run folder and served
-on a free loopback port (``--preload``, PSO time limit raised so no query is cut).  For each number of
+on a free loopback port (``--preload``, PSO time limit raised so no query is cut).  First the same
+requests are answered in this process, one at a time (the baseline: the service's latency over it is the
+cost of HTTP, JSON and threads).  For each number of
 clients, each client a thread with its own keep-alive httpx connection, a fixed total of best-pose
 requests (shared out among the clients) (seeded query points on reachable cells, radius 3 m) is sent back to back, and the latency of each
 request (send to parsed answer) gives p50 / p99, for the grid lookup and for PSO (1000 evaluations), once
@@ -150,6 +152,33 @@ def load(url: str, points, search: str, clients: int, per_client: int, updates) 
     return out
 
 
+def in_process(run: Path, cfg: Config, points, per: dict) -> dict:
+    """The same requests answered in this process, one at a time: the service's own code path
+    (``ServedScene.best_pose``) and, for the grid, ``LiveScene.query`` (which builds the rectangles of
+    every position in the disc); the service's latency over these is the cost of HTTP and threads."""
+    from projscore.serve.state import SceneStore
+
+    served = SceneStore(run, cfg).get(SCENE)
+    t0 = time.perf_counter()
+    snap = served.ensure_loaded()
+    out: dict = {"load_s": time.perf_counter() - t0}
+    for search in ("grid", "pso"):
+        served.best_pose(points[0], RADIUS_M, None, search, 1000)  # warm
+        lat = []
+        for i in range(per[search]):
+            t0 = time.perf_counter()
+            served.best_pose(points[i % len(points)], RADIUS_M, None, search, 1000)
+            lat.append(time.perf_counter() - t0)
+        out[search] = percentiles(lat)
+    lat = []
+    for i in range(min(per["grid"], 16)):
+        t0 = time.perf_counter()
+        snap.live.query(points[i % len(points)], RADIUS_M)
+        lat.append(time.perf_counter() - t0)
+    out["live_scene_query_grid"] = percentiles(lat)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, default=None, help="Folder for the run (default: a temporary one).")
@@ -166,10 +195,17 @@ def main() -> None:
     hi = (spot[0] + 0.5, spot[1] + 0.5, vmap.floor_z + 0.8)
     put = box_shell(vmap.origin, vmap.voxel_size, lo, hi, 3, 990_001)
     updates = (put, CellChanges.removal(put.set_ijk))  # the box put down, then its cells taken away
+    per = {
+        "grid": 64 if args.quick else 400,
+        "pso": 16 if args.quick else 64,
+    }  # requests per run, all clients
+    base = in_process(run, cfg, points, per)
+    print(f"in process: grid p50 {base['grid']['p50_ms']:.1f} ms p99 {base['grid']['p99_ms']:.1f} ms; "
+          f"pso p50 {base['pso']['p50_ms']:.1f} ms p99 {base['pso']['p99_ms']:.1f} ms; "
+          f"LiveScene.query grid p50 {base['live_scene_query_grid']['p50_ms']:.1f} ms", flush=True)  # fmt: skip
     proc, url, ready_s = start(run)
     result: dict = {"home": f"{PROFILE} {INDEX}", "cells": len(vmap), "radius_m": RADIUS_M,
-                    "serve_ready_s": ready_s, "cpus": os.cpu_count(), "runs": []}  # fmt: skip
-    per = {"grid": 64 if args.quick else 400, "pso": 16 if args.quick else 64}  # requests per run, all clients
+                    "serve_ready_s": ready_s, "cpus": os.cpu_count(), "in_process": base, "runs": []}  # fmt: skip
     try:
         with ServeClient(url) as c:  # warm both paths once
             c.best_pose(SCENE, points[0], RADIUS_M, search="grid")
@@ -196,6 +232,7 @@ def main() -> None:
         proc.wait(30)
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
+    result["load_average_after"] = os.getloadavg()
     print(json.dumps({k: v for k, v in result.items() if k != "runs"}))
 
 
