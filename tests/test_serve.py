@@ -283,7 +283,7 @@ def _post(server, path: str, **kwargs) -> httpx.Response:
             422,
             "set_mean",
         ),
-        (f"/scenes/{SCENE}/updates", b"PK\x03\x04 not a zip", 422, "npz"),
+        (f"/scenes/{SCENE}/updates", b"PK\x03\x04 not a zip", 422, "uploaded map.npz: not a readable .npz"),
         (f"/scenes/{SCENE}/plan", b'{"pose": {"x": 1, "y": 1}}', 422, "pose.yaw"),
     ],
 )
@@ -336,6 +336,15 @@ def test_metrics_are_prometheus_text(server, client) -> None:
     for line in text.splitlines():  # every sample line is NAME{labels} VALUE
         if not line.startswith("#"):
             float(line.rsplit(" ", 1)[1])
+
+
+def test_openapi_schema_and_docs(server) -> None:
+    schema = httpx.get(f"{server.url}/openapi.json").json()
+    for route in ("/scenes/{scene}/best-pose", "/scenes/{scene}/plan", "/scenes/{scene}/updates", "/metrics"):
+        assert route in schema["paths"], sorted(schema["paths"])
+    body = schema["paths"]["/scenes/{scene}/updates"]["post"]["requestBody"]["content"]
+    assert set(body) == {"application/json", "application/octet-stream"}
+    assert httpx.get(f"{server.url}/docs").status_code == 200
 
 
 def test_token_and_pso_time_limit(run, tmp_path) -> None:

@@ -22,7 +22,7 @@ from fastapi.responses import JSONResponse, PlainTextResponse
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
-from ..errors import ProjscoreError
+from ..errors import InputError, ProjscoreError
 from ..live.changes import CellChanges
 from ..query import QueryResult
 from .metrics import Metrics
@@ -295,7 +295,11 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
 
 
 def _update_from_bytes(served: Any, body: bytes) -> tuple[int, Any]:
+    """Update ``served`` to the ``map.npz`` in ``body`` (read from a private temporary file)."""
     with tempfile.TemporaryDirectory(prefix="projscore-serve-") as tmp:
         path = Path(tmp) / "map.npz"
         path.write_bytes(body)
-        return served.update_from_map(path)
+        try:
+            return served.update_from_map(path)
+        except InputError as err:
+            raise InputError(str(err).replace(str(path), "uploaded map.npz")) from None
