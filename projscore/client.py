@@ -63,6 +63,9 @@ class ServeClient:
         self.close()
 
     def _call(self, method: str, path: str, **kwargs: Any) -> Any:
+        return self._send(method, path, **kwargs).json()
+
+    def _send(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
         try:
             response = self.http.request(method, path, **kwargs)
         except httpx.HTTPError as err:
@@ -75,7 +78,7 @@ class ServeClient:
                     response.text.strip().splitlines()[0] if response.text.strip() else response.reason_phrase
                 )
             raise ServeError(f"{self.url}{path}: {response.status_code} {message}", response.status_code)
-        return response.json()
+        return response
 
     def health(self) -> HealthResponse:
         return HealthResponse.model_validate(self._call("GET", "/health"))
@@ -84,9 +87,8 @@ class ServeClient:
         return ScenesResponse.model_validate(self._call("GET", "/scenes"))
 
     def metrics(self) -> str:
-        response = self.http.get("/metrics")
-        response.raise_for_status()
-        return response.text
+        """The Prometheus text of ``GET /metrics``."""
+        return self._send("GET", "/metrics").text
 
     def best_pose(
         self,
