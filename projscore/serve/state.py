@@ -1,0 +1,280 @@
+"""The scenes of a run as the service holds them: per scene, snapshots of a live scene, one per map version.
+
+A scene is loaded on first use: ``LiveScene.from_map_file`` on its ``map.npz``, then every entry of its
+update log (:mod:`.updates`) replayed in order, so that after a restart it serves the same map version and
+the same answers.  A query takes the current :class:`Snapshot` and answers from it alone; an update (one
+at a time per scene) is applied to a copy, logged durably, and only then swapped in as the next snapshot,
+so no query sees it half-applied or before it is durable, and queries never wait for updates.
+"""
+
+from __future__ import annotations
+
+import base64
+import copy
+import dataclasses
+import math
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..errors import InputError, ProjscoreError, SceneError
+from ..io.scene_folder import SceneFolder, scene_id_of
+from ..live.changes import CellChanges, apply_changes, diff_maps
+from ..live.scene import LiveScene, UpdateReport
+from ..projector import plan_projection, test_pattern, warp_content
+from ..query import QueryResult, best_pose_grid, best_pose_pso
+from ..single_pose import SinglePoseScorer
+from ..types import ScoreGrid
+from .updates import UpdateLog, file_sha256
+
+SERVED_METHODS = ("paper",)
+"""Scoring methods a live scene can be built for today."""
+
+
+class SceneNotFound(ProjscoreError):
+    """The scene id names no scene of the run."""
+
+
+class NotServable(ProjscoreError):
+    """A request the service understands but cannot answer (a scoring method it does not serve)."""
+
+
+class SceneUnavailable(ProjscoreError):
+    """The scene cannot be served as it is (its update log is not this map's, or it is being rebuilt)."""
+
+
+class PsoTimeout(ProjscoreError):
+    """A PSO query ran past the service's time limit."""
+
+
+class DeadlineScorer:
+    """A live scorer whose ``score_*`` calls raise :class:`PsoTimeout` once ``deadline`` (perf_counter)
+    has passed; every other attribute is the wrapped scorer's, so a PSO run gives the same answer."""
+
+    def __init__(self, scorer: Any, deadline: float, limit_s: float) -> None:
+        self._scorer, self._deadline, self._limit_s = scorer, deadline, limit_s
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._scorer, name)
+        if not (name.startswith("score_") and callable(attr)):
+            return attr
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            if time.perf_counter() > self._deadline:
+                raise PsoTimeout(
+                    f"PSO ran past the time limit of {self._limit_s:g} s; ask with a smaller max_evaluations or radius"
+                )
+            return attr(*args, **kwargs)
+
+        return timed
+
+
+def check_method(method: str) -> None:
+    """NotServable for a scoring method the live scene cannot be built for; InputError for an unknown one."""
+    from ..methods import METHODS
+
+    if method in SERVED_METHODS:
+        return
+    if method in METHODS:
+        raise NotServable(
+            f"scoring method {method!r} is not yet servable (served: {', '.join(SERVED_METHODS)})"
+        )
+    raise InputError(f"unknown scoring method {method!r} (known: {', '.join(METHODS)})")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanAnswer:
+    """The projection plan for one pose of a served scene."""
+
+    version: int
+    pose: tuple[float, float, float]
+    score: float
+    wall_id: int
+    plan: Any
+    """:class:`projscore.projector.ProjectionPlan`."""
+    warped_png: bytes | None
+
+
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """One map version of a scene: the live scene at that version (never changed afterwards) and its grid."""
+
+    version: int
+    live: LiveScene
+    grid: ScoreGrid
+
+
+class ServedScene:
+    """One scene of the run: loaded on first use, then queried on snapshots and updated one at a time."""
+
+    def __init__(self, folder: SceneFolder, config: Config, pso_time_limit_s: float) -> None:
+        self.folder = folder
+        self.config = config
+        self.pso_time_limit_s = float(pso_time_limit_s)
+        self.alpha_m = config.walls.alpha_for(folder.dataset)
+        self._load_lock = threading.Lock()
+        self._update_lock = threading.Lock()
+        self.snapshot: Snapshot | None = None
+        self.log: UpdateLog | None = None
+
+    @property
+    def key(self) -> str:
+        return self.folder.key
+
+    @property
+    def loaded(self) -> bool:
+        return self.snapshot is not None
+
+    @property
+    def version(self) -> int:
+        return -1 if self.snapshot is None else self.snapshot.version
+
+    def ensure_loaded(self) -> Snapshot:
+        """The current snapshot; on first use the live scene of ``map.npz`` with the update log replayed
+        (once: concurrent callers wait for it)."""
+        snap = self.snapshot
+        if snap is not None:
+            return snap
+        with self._load_lock:
+            if self.snapshot is not None:
+                return self.snapshot
+            path = self.folder.path("map")
+            log = UpdateLog(self.folder.dir, file_sha256(path))
+            try:
+                changes = [log.read(version) for version in log.versions()]
+            except InputError as err:
+                raise SceneUnavailable(str(err)) from None
+            live = LiveScene.from_map_file(path, self.config, self.alpha_m)
+            for change in changes:
+                live.update(change)
+            self.log = log
+            self.snapshot = Snapshot(len(changes), live, live.score_grid())
+            return self.snapshot
+
+    def best_pose(
+        self,
+        near_xy: tuple[float, float],
+        radius_m: float,
+        user_xy: tuple[float, float] | None,
+        search: str,
+        max_evaluations: int,
+    ) -> tuple[int, QueryResult]:
+        """(map version, result) of ``LiveScene.query``; PSO stops with PsoTimeout past the time limit."""
+        snap = self.ensure_loaded()
+        live, cfg = snap.live, self.config
+        if search == "grid":
+            return snap.version, self._grid_query(snap, near_xy, radius_m, user_xy)
+        deadline = time.perf_counter() + self.pso_time_limit_s
+        scorer = DeadlineScorer(SinglePoseScorer(live.scorer), deadline, self.pso_time_limit_s)
+        res = best_pose_pso(
+            scorer, near_xy, radius_m, cfg.query, cfg.projector, seed=cfg.seed, user_xy=user_xy,
+            max_evaluations=max_evaluations, reach=live.reach,
+        )  # fmt: skip
+        return snap.version, res
+
+    def _grid_query(self, snap: Snapshot, near_xy, radius_m, user_xy) -> QueryResult:
+        """``live.query(..., "grid")``, with the surfaces of the winning position only.
+
+        ``best_pose_grid`` reads the surfaces row of the pose it picks and no other, so picking first
+        (without the table) and then answering with that one position's rows gives the same result, without
+        the rectangles of every position in the disc.
+        """
+        cfg = self.config
+        args = (near_xy, radius_m, snap.live.reach, user_xy, cfg.query, cfg.projector)
+        pick = best_pose_grid(snap.grid, None, *args)
+        if not pick.found:
+            return pick
+        return best_pose_grid(snap.grid, snap.live.surfaces_near((pick.x, pick.y), 0.0), *args)
+
+    def plan(
+        self,
+        pose: tuple[float, float, float],
+        robot_heading_rad: float | None,
+        min_scale: float,
+        warped_png: bool,
+        png_encode: Callable[[np.ndarray], bytes],
+    ) -> PlanAnswer:
+        """Pan, tilt and homography for ``pose`` scored on the live scene (a test pattern as content)."""
+        snap = self.ensure_loaded()
+        live, cfg = snap.live, self.config
+        x, y, yaw = (float(v) for v in pose)
+        ps = live.scorer.score_pose(x, y, yaw)
+        if ps.score <= 0 or ps.wall_id < 0:
+            raise SceneError(
+                f"{self.key}: pose ({x:.2f}, {y:.2f}, {math.degrees(yaw):.1f} deg) lights no surface (score 0)"
+            )
+        floor_z = float(live.walls.floor_z)
+        floor_z = floor_z if math.isfinite(floor_z) else float(live.reach.floor_z)
+        image = test_pattern(cfg.projector.width_px, cfg.projector.height_px)
+        size = (int(image.shape[1]), int(image.shape[0]))
+        corners = np.asarray(ps.corners, dtype=np.float64)
+        plan = plan_projection(
+            (x, y, yaw), corners, cfg.projector, floor_z, size, robot_heading_rad=robot_heading_rad,
+            min_scale=min_scale,
+        )  # fmt: skip
+        png = png_encode(warp_content(image, plan)) if warped_png else None
+        return PlanAnswer(snap.version, (x, y, yaw), float(ps.score), int(ps.wall_id), plan, png)
+
+    def update(self, changes: CellChanges) -> tuple[int, UpdateReport]:
+        """Apply, then log (durably), one change; returns the new map version and the live scene's report."""
+        return self._apply(lambda vmap: changes)
+
+    def update_from_map(self, map_path: Path) -> tuple[int, UpdateReport]:
+        """Update to the whole map in ``map_path`` (same grid): the change is its difference to the live map."""
+        from ..io.maps import load_voxel_map
+
+        new = load_voxel_map(map_path)
+        return self._apply(lambda vmap: diff_maps(vmap, new))
+
+    def _apply(self, change_of: Callable[[Any], CellChanges]) -> tuple[int, UpdateReport]:
+        """One update at a time: check the change, update a copy of the live scene, log, then swap.
+
+        ``LiveScene.update`` rebinds every attribute it changes to new objects and arrays (it never writes
+        into the old ones), so the update runs on a shallow copy while queries go on with the current
+        snapshot, untouched; a failure leaves the scene as it was.  Only a logged update is swapped in.
+        """
+        self.ensure_loaded()
+        with self._update_lock:
+            snap = self.snapshot
+            changes = change_of(snap.live.vmap)
+            apply_changes(snap.live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
+            live = copy.copy(snap.live)
+            report = live.update(changes)
+            self.log.append(snap.version + 1, changes)
+            self.snapshot = Snapshot(snap.version + 1, live, live.score_grid())
+            return snap.version + 1, report
+
+
+class SceneStore:
+    """Every scene of a run (a scene is a folder ``RUN/<dataset>/<scene>/`` holding ``map.npz``)."""
+
+    def __init__(self, run_dir: str | Path, config: Config, pso_time_limit_s: float = 5.0) -> None:
+        self.run_dir = Path(run_dir)
+        if not self.run_dir.is_dir():
+            raise InputError(f"{self.run_dir}: run folder not found")
+        self.config = config
+        self.scenes: dict[str, ServedScene] = {}
+        for dataset_dir in sorted(p for p in self.run_dir.iterdir() if p.is_dir()):
+            for scene_dir in sorted(p for p in dataset_dir.iterdir() if p.is_dir()):
+                folder = SceneFolder(self.run_dir, dataset_dir.name, scene_id_of(scene_dir.name))
+                if folder.has("map"):
+                    self.scenes[folder.key] = ServedScene(folder, config, pso_time_limit_s)
+        if not self.scenes:
+            raise InputError(f"{self.run_dir}: no scene with a map.npz (RUN/<dataset>/<scene>/map.npz)")
+
+    def get(self, key: str) -> ServedScene:
+        """The scene ``key`` (``DATASET/SCENE``); SceneNotFound for anything else (no path is built from it)."""
+        scene = self.scenes.get(key)
+        if scene is None:
+            shown = key if len(key) <= 80 else key[:77] + "..."
+            raise SceneNotFound(f"unknown scene {shown!r}; GET /scenes lists the scenes of the run")
+        return scene
+
+
+def encode_png_base64(png: bytes | None) -> str | None:
+    return None if png is None else base64.b64encode(png).decode("ascii")
