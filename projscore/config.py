@@ -2,9 +2,11 @@
 
 Precedence: the dataclass defaults < a ``--config`` YAML file < command-line
 flags (given as dotted overrides such as ``{"score.step_m": 0.2}``).  Unknown
-keys are rejected with their dotted name.  The resolved config is written into
-every run folder together with its hash (:func:`config_hash`), so that every
-artifact can be traced to the settings that made it.
+keys are rejected with their dotted name.  The resolved config, every key, is
+written into every run folder together with its hash (:func:`config_hash`, of
+every key, versioned by :data:`HASH_VERSION`), so that every artifact can be
+traced to the settings that made it; ``configs/default.yaml`` is generated from
+these dataclasses (:mod:`projscore.config_file`).
 """
 
 from __future__ import annotations
@@ -29,18 +31,22 @@ def _require(ok: bool, key: str, rule: str, value: Any) -> None:
         raise ConfigError(f"config key '{key}' must be {rule}, got {value!r}")
 
 
-_OMIT_DEFAULT = {"hash": "omit_default"}
-"""Field metadata: the field is left out of :func:`config_hash` while it has its default value.
+HASH_VERSION = 2
+"""Version of :func:`config_hash`: 2 hashes every key of the resolved config.  Version 1 left a switch
+(a field marked :data:`_V1_OMITTED_AT_DEFAULT`) out while it had its default value, so that changing such a
+default left old artifacts looking fresh; the run manifest records the version with each hash, and an entry
+of another version is stale."""
 
-Switches added after artifacts were first written (the scoring methods and their ablations) carry it, so
-that a config at its defaults keeps the hash, and the artifact bytes, it had before the switch existed."""
+_V1_OMITTED_AT_DEFAULT = {"v1": "omitted_at_default"}
+"""Field metadata: a switch added after the first artifacts were written, which the version-1 form of
+the hash (:func:`provenance_hash`, the tag inside artifacts) leaves out while it has its default value."""
 
 
 def _switch(default: Any, **kwargs: Any) -> Any:
-    """A dataclass field left out of the config hash while at ``default`` (see ``_OMIT_DEFAULT``)."""
+    """A dataclass field the provenance tag leaves out while at ``default`` (see ``_V1_OMITTED_AT_DEFAULT``)."""
     if dataclasses.is_dataclass(default) or callable(default):
-        return field(default_factory=default, metadata=_OMIT_DEFAULT, **kwargs)
-    return field(default=default, metadata=_OMIT_DEFAULT, **kwargs)
+        return field(default_factory=default, metadata=_V1_OMITTED_AT_DEFAULT, **kwargs)
+    return field(default=default, metadata=_V1_OMITTED_AT_DEFAULT, **kwargs)
 
 
 def _positive(section: str, obj: Any, *names: str) -> None:
@@ -326,8 +332,11 @@ class StudyConfig:
     """The paper's studies (section 4)."""
 
     radius_min_m: float = 0.2
+    """Smallest search radius of Figure 3a/3b, metres."""
     radius_max_m: float = 10.0
+    """Largest search radius, metres."""
     radius_step_m: float = 0.2
+    """Step between search radii, metres."""
     samples_per_radius: int = 100
     """Random reachable start poses per radius."""
     success_diagonal_m: float = 0.76708
@@ -451,27 +460,27 @@ def _at_default(obj: Any, f: dataclasses.Field) -> bool:
     return getattr(obj, f.name) == default
 
 
-def to_dict(cfg: Any, compact: bool = False) -> dict[str, Any]:
-    """Plain, JSON/YAML-ready dict of a config dataclass (tuples become lists).
+def _plain(value: Any, v1: bool) -> Any:
+    """JSON/YAML-ready form of a config value (tuples become lists, mappings sorted by key).
 
-    ``compact=True`` leaves out the switches (fields made with ``_switch``) that have their default value:
-    the dict the config hash is taken of and the run's config.yaml is written from.
+    ``v1``: leave out the switches at their default (the version-1 form, :func:`provenance_hash`).
     """
+    if dataclasses.is_dataclass(value):
+        return {
+            f.name: _plain(getattr(value, f.name), v1)
+            for f in fields(value)
+            if not (v1 and f.metadata.get("v1") == "omitted_at_default" and _at_default(value, f))
+        }
+    if isinstance(value, (tuple, list)):
+        return [_plain(x, v1) for x in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(x, v1) for k, x in sorted(value.items())}
+    return value
 
-    def conv(v: Any) -> Any:
-        if dataclasses.is_dataclass(v):
-            return {
-                f.name: conv(getattr(v, f.name))
-                for f in fields(v)
-                if not (compact and f.metadata.get("hash") == "omit_default" and _at_default(v, f))
-            }
-        if isinstance(v, (tuple, list)):
-            return [conv(x) for x in v]
-        if isinstance(v, dict):
-            return {str(k): conv(x) for k, x in sorted(v.items())}
-        return v
 
-    return conv(cfg)
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain, JSON/YAML-ready dict of a config dataclass, every key (tuples become lists)."""
+    return _plain(cfg, v1=False)
 
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:
@@ -592,11 +601,26 @@ def load_config(path: str | Path | None = None, overrides: dict[str, Any] | None
 
 
 def dump_config(cfg: Config) -> str:
-    """The resolved config as YAML text (stable key order)."""
-    return yaml.safe_dump(to_dict(cfg, compact=True), sort_keys=False, default_flow_style=None)
+    """The resolved config as YAML text: every key, in the dataclasses' order."""
+    return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None)
+
+
+def _digest(doc: Any) -> str:
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def config_hash(cfg: Any) -> str:
-    """16 hex digits identifying a config (or a section of it)."""
-    text = json.dumps(to_dict(cfg, compact=True), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    """16 hex digits identifying a config, a section of it, or a mapping of sections: every key, under
+    :data:`HASH_VERSION` (so that a hash of another version never equals it)."""
+    return _digest({"hash_version": HASH_VERSION, "config": _plain(cfg, v1=False)})
+
+
+def provenance_hash(cfg: Any) -> str:
+    """The version-1 hash of a config (switches at their default left out): the ``config_hash`` tag that
+    ``walls.json``, ``walls.npz``, ``reach.npz``, ``scores.npz`` and ``timing.json`` carry.
+
+    Provenance only, never freshness (that is the manifest's :func:`config_hash`); it keeps its first
+    form so that an artifact's bytes depend on the computation alone, not on the hash version.
+    """
+    return _digest(_plain(cfg, v1=True))

@@ -7,9 +7,28 @@ from pathlib import Path
 import click
 import pandas as pd
 
-from ..pipeline.manifest import RunManifest
+from ..config import HASH_VERSION
+from ..pipeline.freshness import recorded_hash_version
+from ..pipeline.manifest import UP_TO_DATE, RunManifest
 
 COLUMNS = ("scene", "stage", "status", "seconds", "peak_rss_mb", "config_hash", "input_fingerprint", "error")
+
+
+def old_hash_version_note(run_dir: Path) -> str | None:
+    """One line on the finished entries recorded under another config hash version (stale), or None."""
+    old = [
+        recorded_hash_version(entry)
+        for stages in RunManifest.load(run_dir, must_exist=True).scenes.values()
+        for entry in stages.values()
+        if entry.get("status") in UP_TO_DATE and recorded_hash_version(entry) != HASH_VERSION
+    ]
+    if not old:
+        return None
+    versions = ", ".join(str(v) for v in sorted(set(old)))
+    return (
+        f"{len(old)} finished entries recorded under config hash version {versions} "
+        f"(now {HASH_VERSION}, which hashes every key): stale, redone when their stage runs next"
+    )
 
 
 def status_table(run_dir: Path, stage: str | None = None, failed_only: bool = False) -> pd.DataFrame:
@@ -34,3 +53,6 @@ def command(run_dir: Path, stage: str | None, failed_only: bool) -> None:
     with pd.option_context("display.max_colwidth", 100, "display.width", 250, "display.max_rows", None):
         click.echo(table.to_string(index=False, na_rep="-") if len(table) else "(no entries)")
     click.echo(", ".join(f"{counts.get(s, 0)} {s}" for s in ("done", "skipped", "failed", "pending")))
+    note = old_hash_version_note(run_dir)
+    if note:
+        click.echo(note)

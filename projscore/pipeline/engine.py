@@ -48,7 +48,7 @@ import os
 import resource
 import time
 import traceback
-from collections import OrderedDict, deque
+from collections import Counter, OrderedDict, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,14 +56,14 @@ from typing import Any
 
 from tqdm import tqdm
 
-from ..config import BatchConfig, Config, config_hash
+from ..config import HASH_VERSION, BatchConfig, Config, config_hash, provenance_hash
 from ..errors import ConfigError, ProjscoreError
 from ..io import clean_stale_temporaries, dumps_json
 from .cluster import SCHEDULER_TIMEOUT_S, DaskSession
 from .cluster import last_line as _last_line
 from .freshness import stale_reason
 from .lock import run_lock
-from .manifest import RunManifest, fingerprint_inputs, params_hash, utc_now
+from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
 from .stage import NeedFailure, SceneTask, Stage, stage_config_hash
 
 __all__ = ["DaskSession", "SceneTask", "Stage", "StageReport", "results_config_hash", "run_stage"]
@@ -79,6 +79,8 @@ class StageReport:
     skipped: dict[str, str] = field(default_factory=dict)
     error_types: dict[str, str] = field(default_factory=dict)
     """Class name of each failed scene's error (``SceneError``, ``InputError``, ...)."""
+    stale: dict[str, str] = field(default_factory=dict)
+    """Scenes whose finished entry was no longer up to date, so they ran again: why (one line)."""
 
     @property
     def ok(self) -> bool:
@@ -88,6 +90,11 @@ class StageReport:
         text = f"{self.stage}: {len(self.done)} done, {len(self.failed)} failed, {len(self.skipped)} skipped"
         if self.failed:
             text += " (failed: " + ", ".join(sorted(self.failed)) + ")"
+        if self.stale:
+            reasons = Counter(self.stale.values()).most_common()
+            text += f"; {len(self.stale)} redone: {reasons[0][0]}"
+            if len(reasons) > 1:
+                text += f" (and {len(reasons) - 1} other reason(s))"
         return text
 
     def failures(self) -> dict[str, NeedFailure]:
@@ -255,15 +262,23 @@ class _Run:
     def _base(self, task: SceneTask) -> dict[str, Any]:
         return {
             "config_hash": self.config_hash,
+            "hash_version": HASH_VERSION,
             "params_hash": params_hash(task.params),
             "outputs": list(self.stage.output_files()),
         }
 
     def up_to_date(self, task: SceneTask) -> bool:
-        """The one freshness rule (:func:`projscore.pipeline.freshness.stale_reason`)."""
+        """The one freshness rule (:func:`projscore.pipeline.freshness.stale_reason`); a finished
+        entry that is no longer up to date is counted in the report with its reason."""
         if self.manifest is None or task.failed_needs:
             return False
-        return stale_reason(self.manifest, self.stage, task, self.config_hash) is None
+        why = stale_reason(self.manifest, self.stage, task, self.config_hash)
+        if (
+            why is not None
+            and (self.manifest.get(task.key, self.stage.name) or {}).get("status") in UP_TO_DATE
+        ):
+            self.report.stale[task.key] = why
+        return why is None
 
     def select(
         self, tasks: Sequence[SceneTask], failed_needs: Mapping[str, Sequence[NeedFailure]], force: bool
@@ -554,11 +569,12 @@ def _totals(state: dict[str, Any]) -> dict[str, Any]:
 
 
 def results_config_hash(config: Config) -> str:
-    """The config hash of everything but the ``batch`` section (written into the score artifacts).
+    """The provenance tag of everything but the ``batch`` section (written into the score artifacts;
+    :func:`~projscore.config.provenance_hash`).
 
     How a stage is run (workers, scheduler, chunk rows) never changes what it writes.
     """
-    return config_hash(dataclasses.replace(config, batch=BatchConfig()))
+    return provenance_hash(dataclasses.replace(config, batch=BatchConfig()))
 
 
 def _failed_needs(

@@ -1,19 +1,26 @@
 """The one freshness rule, for the engine and for commands that answer from a stage's artifacts.
 
 A scene's stage is up to date when its declared outputs exist and the manifest
-recorded it as done (or skipped) for the same hash of the stage's config
-sections, the same task parameters and the same input fingerprint.
+recorded it as done (or skipped) for the same hash of every key of the stage's
+config sections (of the current hash version), the same task parameters and the
+same input fingerprint.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import Config
+from ..config import HASH_VERSION, Config
 from ..errors import InputError
 from ..io.scene_folder import SceneFolder
 from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash
 from .stage import SceneTask, Stage, get_stage, stage_config_hash
+
+
+def recorded_hash_version(entry: dict) -> int:
+    """The config hash version of a manifest entry (1 for entries written before versions were recorded)."""
+    version = entry.get("hash_version", 1)
+    return version if isinstance(version, int) else 0
 
 
 def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: str) -> str | None:
@@ -24,6 +31,9 @@ def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: s
     entry = manifest.get(task.key, stage.name)
     if entry is None or entry.get("status") not in UP_TO_DATE:
         return f"no finished {stage.name} stage recorded for this scene"
+    version = recorded_hash_version(entry)
+    if version != HASH_VERSION:
+        return f"recorded under config hash version {version} (now {HASH_VERSION}, which hashes every key)"
     if entry.get("config_hash") != digest:
         return f"made with other {', '.join(stage.config_sections)} settings than the current config"
     if entry.get("params_hash") != params_hash(task.params):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import config_hash, to_dict
+from ..config import config_hash
 from ..errors import ConfigError
 from ..io.scene_folder import ARTIFACTS, DEFAULT_METHOD, METHOD_ARTIFACTS, method_file
 
@@ -133,11 +133,12 @@ class Stage:
 
 
 def stage_config_hash(stage: Stage, config: Any) -> str:
-    """16 hex digits over the stage's declared config sections (and its name)."""
+    """16 hex digits over every key of the stage's declared config sections (and its name), of
+    :data:`~projscore.config.HASH_VERSION`."""
     unknown = [name for name in stage.config_sections if not hasattr(config, name)]
     if unknown:
         raise ConfigError(f"stage {stage.name} depends on unknown config section(s) {', '.join(unknown)}")
-    sections = {name: to_dict(getattr(config, name), compact=True) for name in stage.config_sections}
+    sections = {name: getattr(config, name) for name in stage.config_sections}
     return config_hash({"stage": stage.name, "sections": sections})
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ...config import Config, config_hash, to_dict
+from ...config import Config, provenance_hash
 from ...io.maps import load_voxel_map
 from ...io.reach import save_reach, write_map_server
 from ...io.scene_folder import ARTIFACTS
@@ -21,8 +21,9 @@ from ..stage import SceneTask, Stage
 
 
 def reach_hash(config: Config) -> str:
-    """The provenance hash written into ``reach.npz``: the reach settings."""
-    return config_hash({"reach": to_dict(config.reach)})
+    """The provenance tag written into ``reach.npz`` (:func:`~projscore.config.provenance_hash`): the reach
+    settings."""
+    return provenance_hash({"reach": config.reach})
 
 
 def run(task: SceneTask, config: Config) -> dict:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ...config import Config, config_hash, to_dict
+from ...config import Config, provenance_hash
 from ...io import read_json
 from ...io.maps import load_voxel_map
 from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
@@ -28,14 +28,15 @@ def scene_profile(scene_dir: Path, default: str) -> str:
 
 
 def walls_hash(config: Config, alpha_m: float) -> str:
-    """The provenance hash written into ``walls.json``: the walls settings, alpha and seed (and for a method
-    with a wall extraction of its own, its name and config sections)."""
-    doc = {"walls": to_dict(config.walls, compact=True), "alpha_m": alpha_m, "seed": config.seed}
+    """The provenance tag written into ``walls.json`` (:func:`~projscore.config.provenance_hash`): the walls
+    settings, alpha and seed (and for a method with a wall extraction of its own, its name and config
+    sections)."""
+    doc = {"walls": config.walls, "alpha_m": alpha_m, "seed": config.seed}
     method = get_method(config.method)
     if method.config_sections:
         doc["method"] = method.name
-        doc.update({name: to_dict(getattr(config, name), compact=True) for name in method.config_sections})
-    return config_hash(doc)
+        doc.update({name: getattr(config, name) for name in method.config_sections})
+    return provenance_hash(doc)
 
 
 def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str) -> tuple[WallSet, float]:
