@@ -21,11 +21,24 @@ REFERENCE ?= $(if $(wildcard $(REALDATA)/scene0000_00_vert_all.npy),scannet-expo
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-11s %s\n", $$1, $$2}'
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml requirements.lock requirements-bootstrap.lock scripts/setup_env.sh
 	@bash scripts/setup_env.sh "$(PYTHON)" "$(VENV)"
 	@touch $(STAMP)
 
-setup: $(STAMP) ## create .venv and install projscore with its test extras (and libusb if needed)
+setup: $(STAMP) ## create .venv and install projscore with its test extras at the locked versions (and libusb if needed)
+
+# Python version the lock is resolved for (the machines' CPython); UPGRADE=1 takes the newest versions.
+LOCK_PYTHON := 3.11
+UPGRADE ?=
+lock: $(STAMP) ## regenerate requirements.lock (+ the bootstrap lock of uv) from pyproject.toml, keeping its pins
+	$(BIN)/uv pip compile pyproject.toml --extra test --generate-hashes --python-version $(LOCK_PYTHON) \
+	  --custom-compile-command "make lock" $(if $(UPGRADE),--upgrade,) -q -o requirements.lock
+	$(if $(UPGRADE),echo uv,$(BIN)/uv --version | awk '{print "uv==" $$2}') | $(BIN)/uv pip compile - \
+	  --generate-hashes --python-version $(LOCK_PYTHON) --custom-compile-command "make lock" $(if $(UPGRADE),--upgrade,) -q \
+	  -o requirements-bootstrap.lock
+
+configs: $(STAMP) ## regenerate configs/default.yaml from the config dataclasses (every key, its doc as a comment)
+	$(BIN)/projscore config --defaults --out configs/default.yaml
 
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest tests
@@ -49,4 +62,4 @@ bench: $(STAMP) ## speed benchmarks (see benchmarks/)
 clean: ## remove the venv, runs and generated data
 	rm -rf $(VENV) runs $(SYNTH)
 
-.PHONY: help setup test check synth reproduce bench clean
+.PHONY: help setup lock configs test check synth reproduce bench clean

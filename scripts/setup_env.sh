@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Create the virtual environment and install projscore with its test extras.
+# Create the virtual environment and install projscore with its test extras, at the versions of
+# requirements.lock.
 # open3d needs the system library libusb-1.0 and the viewer's browser tests Chromium;
 # install them with apt when missing.
 set -euo pipefail
@@ -35,8 +36,11 @@ if [ ! -x "$VENV/bin/python" ]; then
     echo "setup: creating $VENV"
     "$PYTHON" -m venv "$VENV"
 fi
-"$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-echo "setup: installing projscore and its test extras into $VENV"
-"$VENV/bin/python" -m pip install -q -e ".[test]"
+# Exact versions with their hashes (requirements.lock, `make lock` regenerates it), installed by uv,
+# which pip installs first from requirements-bootstrap.lock (uv itself, with its hashes).
+"$VENV/bin/python" -m pip install -q --require-hashes --no-deps -r requirements-bootstrap.lock
+echo "setup: installing the locked packages (requirements.lock) and projscore into $VENV"
+"$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --require-hashes -r requirements.lock
+"$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --no-deps --no-build-isolation -e .
 "$VENV/bin/python" -c "import open3d, cv2, trimesh, h5py" || {
     echo "setup: open3d/cv2/trimesh/h5py failed to import" >&2; exit 1; }
