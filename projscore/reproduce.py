@@ -25,7 +25,9 @@ from pathlib import Path
 import click
 
 from .config import Config, load_config
+from .environment import collect_environment, environment_note
 from .errors import ProjscoreError
+from .io.environment import read_environment
 from .methods import DEFAULT_METHOD, METHODS, get_method
 from .pipeline.engine import DaskSession, StageReport, run_stage
 from .pipeline.graph import run_pipeline
@@ -64,6 +66,16 @@ def _warp_example_scene(run_dir: Path) -> tuple[str, tuple[float, float]] | None
             continue
         return folder.key, (float(reach.start_xy[0]), float(reach.start_xy[1]))
     return None
+
+
+def _say_how_the_environment_differs(out_dir: Path) -> None:
+    """One line when this environment differs from the one that made the results in ``out_dir``; goes on."""
+    try:
+        note = environment_note(collect_environment(), read_environment(out_dir), out_dir)
+    except ProjscoreError as err:
+        note = str(err)
+    if note:
+        click.echo(f"reproduce: {note}")
 
 
 def _parse_datasets(text: str) -> list[tuple[str, Path]]:
@@ -147,7 +159,7 @@ def write_study_report(
         run = load_run(run_dir)
         truths = real_scan_truths(run, points) if points else None
         results = compute_studies(run, truths=truths, reference_runs=reference_runs)
-        paths = write_report(results, out_dir)
+        paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]}")
     return paths[-1]
 
@@ -203,6 +215,7 @@ def main(
             "a study of other datasets needs its own --out",
             param_hint="--out",
         )
+    _say_how_the_environment_differs(out_dir)
     try:
         config = load_config(config_path, {"batch.workers": workers})
         with DaskSession(workers, config.batch.scheduler, "projscore.pipeline.stages.score") as session:

@@ -74,9 +74,10 @@ def test_save_load_round_trip_and_stale_temporaries(tmp_path: Path) -> None:
 
 def test_status_command_prints_the_table(tmp_path: Path) -> None:
     m = RunManifest(tmp_path)
-    m.set("scannet/a", "score", {"status": "done", "seconds": 2.25, "config_hash": "0123456789abcdef"})
+    done = {"status": "done", "seconds": 2.25, "config_hash": "0123456789abcdef", "hash_version": 2}
+    m.set("scannet/a", "score", done)
     m.set("scannet/b", "score", {"status": "failed", "error": "scene scannet/b: no walls found"})
-    m.set("scannet/b", "walls", {"status": "skipped"})
+    m.set("scannet/b", "walls", {"status": "skipped", "hash_version": 2})
     m.save()
     result = CliRunner().invoke(cli, ["status", "--run", str(tmp_path)])
     assert result.exit_code == 0, result.output

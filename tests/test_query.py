@@ -282,6 +282,7 @@ def write_run(tmp_path: Path, scored_room) -> Path:
 def record_scored(run: Path, scene_dir: Path, cfg: Config, grid, walls, reach) -> None:
     """Complete a hand-scored scene as the score stage would (heatmap.png, timing.json) and record the
     stage in the run manifest as the engine does, so that grid answers find it current for ``cfg``."""
+    from projscore.config import HASH_VERSION
     from projscore.io import write_json_atomic
     from projscore.pipeline.manifest import RunManifest, fingerprint_inputs, params_hash
     from projscore.pipeline.stage import SceneTask, get_stage, stage_config_hash
@@ -295,6 +296,7 @@ def record_scored(run: Path, scene_dir: Path, cfg: Config, grid, walls, reach) -
     entry = {
         "status": "done",
         "config_hash": stage_config_hash(stage, cfg),
+        "hash_version": HASH_VERSION,
         "params_hash": params_hash(()),
         "input_fingerprint": fingerprint_inputs(stage.input_paths(task)),
     }

@@ -15,7 +15,10 @@ from click.testing import CliRunner
 
 from projscore.cli import cli
 from projscore.config import Config, StudyConfig
+from projscore.environment import collect_environment
 from projscore.io import write_json_atomic, write_npz_atomic
+from projscore.io.environment import read_environment
+from projscore.report.environment import environment_markdown
 from projscore.report.render import write_report
 from projscore.studies.loader import SURFACE_CORNER_COLUMNS, load_run
 from projscore.studies.run_studies import compute_studies
@@ -194,6 +197,9 @@ def test_report_end_to_end(tiny_run: Path, tmp_path: Path):
     for needle in ("79.2", "73.6", "76.3", "0.015", "just below 90 %", "1.3 m", "4.2 m", "fig3a_success.png"):
         assert needle in text
     assert "0123456789abcdef" in text
+    # The environment that made it: environment.json and the report's last section.
+    assert read_environment(out) == collect_environment()
+    assert text.endswith("\n".join(environment_markdown(collect_environment())) + "\n")
 
     # Same artifacts + config -> same bytes.
     out2 = tmp_path / "again"

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import click
 
+from ..environment import collect_environment
 from ..report.render import write_report
 from ..studies.dataset_points import real_scan_truths
 from ..studies.loader import load_run
@@ -58,5 +59,5 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     run = load_run(run_dir)
     truths = real_scan_truths(run, roots) if roots else None
     results = compute_studies(run, truths=truths, reference_runs=list(references))
-    paths = write_report(results, out_dir)
+    paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

@@ -11,10 +11,12 @@ import math
 import numpy as np
 import pandas as pd
 
+from ..environment import Environment
 from ..studies.distance import DISTANCE_LIMIT_M
 from ..studies.run_studies import StudyResults
 from ..studies.surfaces_pr import PAPER_F1_PCT, PAPER_PRECISION_PCT, PAPER_RECALL_PCT
 from ..studies.timing import PAPER_S_PER_POSE
+from .environment import environment_markdown
 from .methods import methods_markdown
 from .realism import realism_markdown
 from .surface_settings import object_fronts_markdown, surface_settings_section
@@ -394,10 +396,11 @@ def _surface_settings_section(res: StudyResults) -> list[str]:
     return [*out, "", *object_fronts_markdown(st.objects)]
 
 
-def render_markdown(res: StudyResults) -> str:
-    """The text of report.md."""
+def render_markdown(res: StudyResults, environment: Environment | None = None) -> str:
+    """The text of report.md (with an Environment section last when ``environment`` is given)."""
     sections = (
         _header, _radius_section, _distance_section, _pr_section, _methods_section, _surface_settings_section,
         _realism_section, _timing_section, _scenes_section,
     )  # fmt: skip
-    return "\n".join(line for section in sections for line in section(res))
+    lines = [line for section in sections for line in section(res)]
+    return "\n".join(lines + (environment_markdown(environment) if environment is not None else []))

@@ -16,13 +16,16 @@ output folder::
     fig3a_success.csv fig3b_distance.csv pr_scenes.csv pr_datasets.csv pr_surfaces.csv
     table1.csv scenes.csv timing.csv realism.csv methods.csv methods_success.csv fp_causes.csv
     surface_settings.csv appearance_truth.csv object_fronts.csv
+    environment.json           Python, platform, CPU and package versions that made it (when given)
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ..environment import Environment
 from ..io import write_text_atomic
+from ..io.environment import write_environment
 from ..studies.run_studies import StudyResults
 from . import plots
 from .markdown import render_markdown
@@ -42,8 +45,13 @@ CSV_TABLES: dict[str, str] = {
 """CSV file stem -> :class:`StudyResults` table, in the order they are written."""
 
 
-def write_report(res: StudyResults, out_dir: str | Path) -> list[Path]:
-    """Write every CSV, figure and report.md of ``res`` into ``out_dir``; return the paths (report.md last)."""
+def write_report(
+    res: StudyResults, out_dir: str | Path, environment: Environment | None = None
+) -> list[Path]:
+    """Write every CSV, figure and report.md of ``res`` into ``out_dir``; return the paths (report.md last).
+
+    With ``environment`` (what made the report), also ``environment.json`` and report.md's Environment section.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [write_csv(getattr(res, table), out / f"{stem}.csv") for stem, table in CSV_TABLES.items()]
@@ -80,6 +88,8 @@ def write_report(res: StudyResults, out_dir: str | Path) -> list[Path]:
     paths += plots.plot_gallery(
         list(res.run.scenes), {f"{ds}/{r.scene_id}": r for ds, r in res.pr}, out / "gallery"
     )
-    write_text_atomic(out / "report.md", render_markdown(res) + "\n")
+    if environment is not None:
+        paths.append(write_environment(out, environment))
+    write_text_atomic(out / "report.md", render_markdown(res, environment) + "\n")
     paths.append(out / "report.md")
     return paths
