@@ -8,8 +8,7 @@ import click
 import pandas as pd
 
 from ..config import HASH_VERSION
-from ..pipeline.freshness import recorded_hash_version
-from ..pipeline.manifest import UP_TO_DATE, RunManifest
+from ..pipeline.manifest import UP_TO_DATE, RunManifest, recorded_hash_version
 
 COLUMNS = ("scene", "stage", "status", "seconds", "peak_rss_mb", "config_hash", "input_fingerprint", "error")
 

@@ -13,14 +13,8 @@ from pathlib import Path
 from ..config import HASH_VERSION, Config
 from ..errors import InputError
 from ..io.scene_folder import SceneFolder
-from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash
+from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, recorded_hash_version
 from .stage import SceneTask, Stage, get_stage, stage_config_hash
-
-
-def recorded_hash_version(entry: dict) -> int:
-    """The config hash version of a manifest entry (1 for entries written before versions were recorded)."""
-    version = entry.get("hash_version", 1)
-    return version if isinstance(version, int) else 0
 
 
 def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: str) -> str | None:

@@ -5,7 +5,8 @@ One entry per scene key (``dataset/scene_id``) and stage::
     {"schema": "manifest/1",
      "scenes": {"scannet/scene0000_00": {"build-maps": {
          "status": "done",                # done | failed | skipped | pending
-         "config_hash": "<16 hex>",       # config_hash of the config without its batch section
+         "config_hash": "<16 hex>",       # hash of every key of the stage's config sections
+         "hash_version": 2,               # version of that hash (absent: 1, which is stale)
          "input_fingerprint": "<64 hex>", # sha256 over the task's input files (None: an input was missing)
          "params_hash": "<16 hex>",       # hash of the task's stage parameters
          "outputs": ["map.npz", "summary.json"],
@@ -84,6 +85,12 @@ def params_hash(params: Iterable[tuple[str, Any]]) -> str:
     kept = sorted((str(k), v) for k, v in params if not str(k).startswith("_"))
     text = json.dumps(kept, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def recorded_hash_version(entry: dict[str, Any]) -> int:
+    """The config hash version of an entry (1 for entries written before versions were recorded)."""
+    version = entry.get("hash_version", 1)
+    return version if isinstance(version, int) else 0
 
 
 def utc_now() -> str:
