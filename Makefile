@@ -40,7 +40,7 @@ synth: $(STAMP) ## generate the default synthetic suite into datasets/synthetic 
 	$(BIN)/projscore synth --suite default --out $(SYNTH) --workers $(WORKERS)
 
 reproduce: $(STAMP) ## the whole study on the bundled synthetic suite (or DATASETS=...)
-	$(BIN)/python -m projscore.reproduce --synth $(SYNTH) --workers $(WORKERS) $(if $(RUN),--run $(RUN),) \
+	$(BIN)/python -m projscore.cli.reproduce --synth $(SYNTH) --workers $(WORKERS) $(if $(RUN),--run $(RUN),) \
 	  $(if $(OUT),--out $(OUT),) $(if $(DATASETS),--datasets "$(DATASETS)",) $(if $(REFERENCE),--reference "$(REFERENCE)",)
 
 bench: $(STAMP) ## speed benchmarks (see benchmarks/)

@@ -40,7 +40,7 @@ from projscore.ndt import build_voxel_map  # noqa: E402
 from projscore.query import best_pose_pso  # noqa: E402
 from projscore.reach import build_reach  # noqa: E402
 from projscore.score import PoseScorer, score_grid  # noqa: E402
-from projscore.single_pose import SinglePoseScorer  # noqa: E402
+from projscore.score.single_pose import SinglePoseScorer  # noqa: E402
 from projscore.walls import extract_walls  # noqa: E402
 
 HOMES = {"50 m2": ("morphia", 0), "90 m2": ("hypersim", 7), "200 m2": ("hypersim", 3)}

@@ -30,7 +30,7 @@ from projscore.config import Config, ReachConfig, ScoreConfig, WallsConfig
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
 from projscore.score import PoseScorer, score_grid
-from projscore.score_reference import ReferenceScorer
+from projscore.score.reference import ReferenceScorer
 from projscore.types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints
 from projscore.walls import extract_walls
 

@@ -5,7 +5,7 @@ Scenes: seeded synthetic homes of every profile (hypersim, scannet, morphia; bui
 points) and the real ScanNet scans in ``../shared/realdata/scannet`` where present.  Each goes
 through build_voxel_map -> extract_walls -> build_reach; then on random reachable positions (and a
 few unreachable ones) with random yaws, :class:`projscore.score.PoseScorer` and
-:class:`projscore.score_reference.ReferenceScorer` must give the same wall, the score within 1e-5
+:class:`projscore.score.reference.ReferenceScorer` must give the same wall, the score within 1e-5
 relative and the same rectangle (corners within 1e-9 m).
 
 Run: ``python benchmarks/check_reference.py [--poses 540] [--out DIR]``; exits 1 on any mismatch.
@@ -28,7 +28,7 @@ from projscore.methods import get_method
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
 from projscore.score import PoseScorer
-from projscore.score_reference import ReferenceScorer
+from projscore.score.reference import ReferenceScorer
 from projscore.types import LabelledPoints
 
 PROFILES = ("hypersim", "scannet", "morphia")

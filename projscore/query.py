@@ -137,15 +137,6 @@ def _check_query(near_xy: tuple[float, float], radius_m: float) -> tuple[float, 
     return nx, ny
 
 
-def reachable_at(reach: ReachMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(...) bool: positions whose reach-map cell has a finite geodesic cost."""
-    row, col = reach.grid.to_cell(np.stack([np.asarray(x, float), np.asarray(y, float)], axis=-1))
-    inside = reach.grid.contains(row, col)
-    out = np.zeros(np.shape(row), dtype=bool)
-    out[inside] = np.isfinite(reach.cost_m[row[inside], col[inside]])
-    return out
-
-
 def line_of_sight(
     reach: ReachMap, x: np.ndarray, y: np.ndarray, target_xy: tuple[float, float]
 ) -> np.ndarray:
@@ -254,7 +245,7 @@ def best_pose_grid(
     xs, ys = score_grid.positions()
     in_disc = np.hypot(xs - nx, ys - ny) <= radius_m + 1e-9
     if reach is not None:
-        in_disc &= reachable_at(reach, xs, ys)
+        in_disc &= reach.reachable_at(xs, ys)
     iy, ix = np.nonzero(in_disc)
     scores = score_grid.score[iy, ix, :].astype(np.float64)  # (n, K)
     yaws = np.asarray(score_grid.yaw_rad, dtype=np.float64)
@@ -622,7 +613,7 @@ def best_pose_pso(
     with ``score_position(x, y, yaws)`` (all yaws of one position at once)
     is used for the seeding; each yaw still counts as one evaluation.  A
     :class:`~projscore.score.PoseScorer` is wrapped in a
-    :class:`~projscore.single_pose.SinglePoseScorer` (a new one per query, so
+    :class:`~projscore.score.single_pose.SinglePoseScorer` (a new one per query, so
     its visibility memo never outlives a change of the scorer's scenes).
     """
     query_cfg = query_cfg or QueryConfig()
@@ -631,11 +622,10 @@ def best_pose_pso(
     nx, ny = _check_query(near_xy, radius_m)
     if max_evaluations < 1:
         raise ProjscoreError(f"max_evaluations must be >= 1, got {max_evaluations}")
-    from .score import PoseScorer  # numba kernels: loaded only for live scoring
-    from .single_pose import SinglePoseScorer
+    from .score import PoseScorer, SinglePoseScorer  # numba kernels: loaded only for live scoring
 
     if isinstance(scorer, PoseScorer):
-        # Same scores bit for bit, a fraction of the work per evaluation (:mod:`projscore.single_pose`).
+        # Same scores bit for bit, a fraction of the work per evaluation (:mod:`projscore.score.single_pose`).
         scorer = SinglePoseScorer(scorer)
     reach = reach if reach is not None else getattr(scorer, "reach", None)
     rng = np.random.default_rng(seed)

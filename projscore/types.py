@@ -17,7 +17,6 @@ Grid conventions
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -300,13 +299,17 @@ class ReachMap:
         """(H, W) bool: cells with finite geodesic cost."""
         return np.isfinite(self.cost_m)
 
+    def reachable_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(...) bool: the points (x, y) whose cell (:meth:`Grid2D.to_cell`) has a finite geodesic cost."""
+        row, col = self.grid.to_cell(np.stack([np.asarray(x, float), np.asarray(y, float)], axis=-1))
+        inside = self.grid.contains(row, col)
+        out = np.zeros(np.shape(row), dtype=bool)
+        out[inside] = np.isfinite(self.cost_m[row[inside], col[inside]])
+        return out
+
     def reachable_point(self, x: float, y: float) -> bool:
-        """Whether the point's cell has a finite geodesic cost (one point; :meth:`Grid2D.to_cell`'s rule)."""
-        g = self.grid
-        col = math.floor((float(x) - g.origin_xy[0]) / g.resolution)
-        row = math.floor((float(y) - g.origin_xy[1]) / g.resolution)
-        h, w = g.shape
-        return 0 <= row < h and 0 <= col < w and math.isfinite(self.cost_m[row, col])
+        """:meth:`reachable_at` of one point."""
+        return bool(self.reachable_at(x, y))
 
 
 @dataclass(frozen=True)

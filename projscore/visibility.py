@@ -85,7 +85,7 @@ def voxel_boundary_mesh(
     return xyz, tris
 
 
-def _raycasting_scene(
+def raycasting_scene(
     ijk: np.ndarray, origin: np.ndarray, voxel_size: float
 ) -> o3d.t.geometry.RaycastingScene | None:
     verts, tris = voxel_boundary_mesh(ijk, origin, voxel_size)
@@ -98,7 +98,7 @@ def _raycasting_scene(
     return scene
 
 
-def _xy_corners(ijk: np.ndarray, origin: np.ndarray, vs: float) -> np.ndarray:
+def xy_corners(ijk: np.ndarray, origin: np.ndarray, vs: float) -> np.ndarray:
     """(n, 4, 2) floor-plane corners of voxels."""
     base = origin[:2] + ijk[:, :2].astype(np.float64) * vs
     offs = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], dtype=np.float64) * vs
@@ -146,8 +146,8 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
     vs = float(walls.voxel_size)
     origin = np.asarray(walls.origin, dtype=np.float64)
     all_ijk, all_owner = obstacle_cells(walls)
-    full = _raycasting_scene(all_ijk, origin, vs)
-    corners = _xy_corners(all_ijk, origin, vs)
+    full = raycasting_scene(all_ijk, origin, vs)
+    corners = xy_corners(all_ijk, origin, vs)
     n_walls = len(walls.walls)
     p0 = np.zeros((n_walls, 2))
     normal = np.zeros((n_walls, 2))
@@ -165,7 +165,7 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
         # Thin cells (the targets) count too: the target point must lie inside the slab.
         thin = np.asarray(w.thin_ijk, dtype=np.int64).reshape(-1, 3)
         if thin.shape[0]:
-            s = max(s, float(np.abs((_xy_corners(thin, origin, vs) - p0[i]) @ normal[i]).max()))
+            s = max(s, float(np.abs((xy_corners(thin, origin, vs) - p0[i]) @ normal[i]).max()))
         s += SLAB_MARGIN_M
         slab[i] = s
         lo = -reach_m
@@ -177,7 +177,7 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
             & (u.max(1) >= lo)
             & (u.min(1) <= hi)
         )
-        near.append(_raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
+        near.append(raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
     slabs = WallSlabs(p0, normal, slab)
     return ObstacleScene(full, near, slabs, int(all_ijk.shape[0]), threads or default_threads())
 
@@ -201,7 +201,7 @@ def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, th
 
 
 @njit(cache=True)
-def _segment_rays(origin, targets, owner, slabs, end_gap):
+def segment_rays(origin, targets, owner, slabs, end_gap):
     """Rays (origin, direction; t in [0, 1]) of the part outside and the part inside each target's slab."""
     p0, normal, slab = slabs.p0, slabs.normal, slabs.slab_m
     n = targets.shape[0]
@@ -259,7 +259,7 @@ def visible_cells(
     owner = np.full(n, -1, dtype=np.int64) if owner is None else np.asarray(owner, dtype=np.int64).reshape(n)
     if n == 0:
         return np.zeros(0, dtype=bool)
-    rays_out, need_out, rays_in, need_in = _segment_rays(origin, targets, owner, scene.slabs, END_GAP_M)
+    rays_out, need_out, rays_in, need_in = segment_rays(origin, targets, owner, scene.slabs, END_GAP_M)
     return ~occluded_rays(scene, rays_out, need_out, rays_in, need_in, owner)
 
 

@@ -83,7 +83,7 @@ _NORMAL_BAND_M = 1.0
 """Floor cells up to this far from a wall decide which side is the room."""
 
 
-def _ransac_line(
+def ransac_line(
     xy: np.ndarray, thresh_m: float, n_iter: int, min_sep_m: float, rng: np.random.Generator
 ) -> tuple[np.ndarray, float] | None:
     """Best line ``n . p = c`` (unit ``n``) through most of ``xy`` within ``thresh_m``; None if degenerate."""
@@ -114,7 +114,7 @@ def _ransac_line(
     return normals[best], float(offsets[best])
 
 
-def _fit_line_lsq(xy: np.ndarray) -> tuple[np.ndarray, float]:
+def fit_line_lsq(xy: np.ndarray) -> tuple[np.ndarray, float]:
     """Total least-squares line through ``xy`` (at least 2 distinct points): unit normal and offset."""
     centroid = xy.mean(axis=0)
     cov = np.cov((xy - centroid).T, bias=True)
@@ -154,7 +154,7 @@ def _longest_run(
     return u0 + starts[best] * bin_w, u0 + stops[best] * bin_w
 
 
-def _orient(
+def orient(
     normal: np.ndarray, offset: float, u_lo: float, u_hi: float, floor_xy: np.ndarray, fallback_xy: np.ndarray
 ) -> float:
     """+1 if ``normal`` points into the room, else -1 (see the module doc)."""
@@ -171,7 +171,8 @@ def _orient(
     return 1.0 if side >= 0 else -1.0
 
 
-def _sorted_ijk(ijk: np.ndarray) -> np.ndarray:
+def sorted_ijk(ijk: np.ndarray) -> np.ndarray:
+    """(n, 3) int32 cells in lexicographic (i, j, k) order (the order every WallSet stores)."""
     ijk = np.asarray(ijk, dtype=np.int32).reshape(-1, 3)
     return ijk[np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))]
 
@@ -249,7 +250,7 @@ def extract_walls(vmap: VoxelMap, cfg: WallsConfig, alpha_m: float, seed: int) -
     other = ~in_thick & ~boundary
     return WallSet(
         walls=tuple(walls),
-        other_ijk=_sorted_ijk(vmap.ijk[other]),
+        other_ijk=sorted_ijk(vmap.ijk[other]),
         voxel_size=voxel,
         origin=np.asarray(vmap.origin, dtype=np.float64).copy(),
         floor_z=float(vmap.floor_z),
@@ -278,14 +279,14 @@ def _segments(
     center_xy_all = vmap.centers()[:, :2]
     while len(walls) < cfg.max_walls and remaining.size >= 2:
         xy = xy_all[remaining]
-        model = _ransac_line(xy, alpha_m, cfg.ransac_iterations, min_sep, rng)
+        model = ransac_line(xy, alpha_m, cfg.ransac_iterations, min_sep, rng)
         if model is None:
             break
         normal, offset = model
         thick = remaining[np.abs(xy @ normal - offset) < alpha_m]
         thick_xy = xy_all[thick]
         if cfg.thin_refit:
-            model = _ransac_line(thick_xy, thin_thresh, cfg.ransac_iterations, min_sep, rng)
+            model = ransac_line(thick_xy, thin_thresh, cfg.ransac_iterations, min_sep, rng)
             if model is None:
                 break
             normal, offset = model
@@ -293,7 +294,7 @@ def _segments(
             for _ in range(2):  # least-squares refinement, then re-collect the thin inliers
                 if np.count_nonzero(thin_mask) < 2:
                     break
-                normal, offset = _fit_line_lsq(thick_xy[thin_mask])
+                normal, offset = fit_line_lsq(thick_xy[thin_mask])
                 thin_mask = np.abs(thick_xy @ normal - offset) < thin_thresh
             # Re-collect the thick set around the refined line: the RANSAC hypothesis that found the wall
             # can be off by up to alpha, which would make the occluder lopsided and eat into neighbours.
@@ -319,7 +320,7 @@ def _segments(
         u_lo, u_hi = float(u_thin.min()) - half, float(u_thin.max()) + half
         u_thick = center_xy_all[thick] @ direction
         thick = thick[(u_thick >= u_lo) & (u_thick <= u_hi)]
-        sign = _orient(normal, offset, u_lo, u_hi, floor_xy, fallback_xy)
+        sign = orient(normal, offset, u_lo, u_hi, floor_xy, fallback_xy)
         if sign < 0:  # flip the line so that the normal points into the room, p0 -> p1 stays left-handed
             normal, offset, u_lo, u_hi = -normal, -offset, -u_hi, -u_lo
             direction = -direction
@@ -334,8 +335,8 @@ def _segments(
                 normal=normal.copy(),
                 z_min=z0 + float(k_thin.min()) * voxel,
                 z_max=z0 + (float(k_thin.max()) + 1.0) * voxel,
-                thin_ijk=_sorted_ijk(vmap.ijk[thin]),
-                thick_ijk=_sorted_ijk(vmap.ijk[thick]),
+                thin_ijk=sorted_ijk(vmap.ijk[thin]),
+                thick_ijk=sorted_ijk(vmap.ijk[thick]),
                 rms_m=float(np.sqrt(np.mean(dist * dist))),
                 inliers=int(thin.size),
                 surface_class=surface_class,

@@ -1,4 +1,5 @@
-"""Shared fixtures: the real-scan folder (skipped where absent) and small rooms."""
+"""Shared fixtures (the real-scan folder, skipped where absent; a scored room) and tests/ on sys.path for
+the shared helpers (``helpers/``, ``rooms.py``)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from helpers.scored_room import scored_room  # noqa: E402, F401  (a fixture: test_query, test_warp)
 
 REPO = Path(__file__).resolve().parents[1]
 

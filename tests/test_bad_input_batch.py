@@ -10,9 +10,9 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from helpers.hypersim_room import known_room, trajectories
+from helpers.morphia_scene import write_morphia_scene
 from rooms import box_room
-from test_build_maps import _write_morphia_scene
-from test_hypersim import known_room, trajectories
 
 from projscore.cli import cli
 from projscore.synth.hypersim_writer import write_hypersim_scene
@@ -46,7 +46,7 @@ def bad_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     # morphia: good, truncated PLY, zero-byte PLY, no walls, and a folder with unexpected extra files.
     homes = base / "homes"
     for name in ("good", "truncated", "empty", "nowalls", "extras"):
-        _write_morphia_scene(homes, name)
+        write_morphia_scene(homes, name)
     ply = homes / "truncated" / "truncated.ply"
     ply.write_bytes(ply.read_bytes()[: len(ply.read_bytes()) // 2])
     (homes / "empty" / "empty.ply").write_bytes(b"")

@@ -5,37 +5,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
-from rooms import box_room
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.io.maps import load_voxel_map
-from projscore.io.ply import write_ply
-
-
-def _write_morphia_scene(root: Path, name: str, floor: bool = True) -> None:
-    pts = box_room(size=(3.0, 2.5, 2.4), spacing=0.05)
-    keep = np.ones(len(pts), bool) if floor else pts.semantic != 2
-    folder = root / name
-    folder.mkdir(parents=True)
-    vertex = {
-        "x": pts.xyz[keep, 0],
-        "y": pts.xyz[keep, 1],
-        "z": pts.xyz[keep, 2],
-        "label": pts.semantic[keep].astype(np.int32),
-        "instance": pts.instance[keep].astype(np.int32),
-    }
-    write_ply(folder / f"{name}.ply", {"vertex": vertex})
-    (folder / "label_map.tsv").write_text("id\tname\tnyu40\n1\twall\t\n2\tfloor\t\n22\tceiling\t\n")
 
 
 def test_batch_goes_on_past_bad_scenes(tmp_path: Path) -> None:
     root = tmp_path / "homes"
-    _write_morphia_scene(root, "good")
-    _write_morphia_scene(root, "nofloor", floor=False)
-    _write_morphia_scene(root, "truncated")
+    write_morphia_scene(root, "good")
+    write_morphia_scene(root, "nofloor", floor=False)
+    write_morphia_scene(root, "truncated")
     ply = root / "truncated" / "truncated.ply"
     ply.write_bytes(ply.read_bytes()[:-500])
     run = tmp_path / "run"
@@ -56,7 +38,7 @@ def test_batch_goes_on_past_bad_scenes(tmp_path: Path) -> None:
 
 def test_unknown_scene_and_root_are_one_line_errors(tmp_path: Path) -> None:
     root = tmp_path / "homes"
-    _write_morphia_scene(root, "good")
+    write_morphia_scene(root, "good")
     runner = CliRunner()
     res = runner.invoke(
         cli,

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import click
 import pytest
-from test_batch import BUILD_MAP, OUTPUTS, artifacts, build_map_stage, make_suite, temporaries
+from helpers.batch_stage import BUILD_MAP, OUTPUTS, artifacts, build_map_stage, make_suite, temporaries
 
 from projscore.cli._batch import batch_options, batch_overrides, run_and_report
 from projscore.config import Config, load_config

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from test_build_maps import _write_morphia_scene
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.io import read_json
@@ -47,7 +47,7 @@ def mapped_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     base = tmp_path_factory.mktemp("crash")
     homes = base / "homes"
     for k in range(4):
-        _write_morphia_scene(homes, f"home{k}")
+        write_morphia_scene(homes, f"home{k}")
     run = base / "run"
     res = CliRunner().invoke(
         cli, ["build-maps", "--dataset", "morphia", "--root", str(homes), "--out", str(run)]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-from test_viewer import SCENE, write_scored_room
+from helpers.viewer_scene import SCENE, write_scored_room
 
 from projscore.cli import cli
 from projscore.io.scene_folder import SceneFolder

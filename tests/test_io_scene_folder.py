@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -164,7 +166,8 @@ def test_every_artifact_round_trips_under_its_documented_name(tmp_path: Path) ->
 
 
 def test_one_definition_of_the_surfaces_columns() -> None:
-    assert loader.SURFACE_COLUMNS == SURFACE_COLUMNS == tuple(score.SURFACE_COLUMNS)
+    assert loader.SURFACE_COLUMNS == SURFACE_COLUMNS
+    assert tuple(score.surfaces_frame([]).columns) == SURFACE_COLUMNS
     assert SURFACE_CORNER_COLUMNS == tuple(f"c{i}{a}" for i in range(4) for a in "xyz")
     assert loader.SURFACE_CORNER_COLUMNS == SURFACE_CORNER_COLUMNS
 
@@ -267,3 +270,12 @@ def test_png_round_trip_and_unreadable_images(tmp_path: Path) -> None:
     (tmp_path / "bad.png").write_bytes(b"\x89PNG not really")
     _expect(r"bad\.png: not a readable image", lambda: read_image(tmp_path / "bad.png"))
     _expect(r"absent\.png: file not found", lambda: read_image(tmp_path / "absent.png"))
+
+
+def test_reading_score_artifacts_loads_neither_the_kernels_nor_open3d() -> None:
+    code = (
+        "import sys, projscore.io.scores, projscore.io.scene_folder; "
+        "print(sorted(m for m in ('numba', 'open3d', 'projscore.score') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -155,7 +155,7 @@ def test_updated_scene_rays_equal_a_fresh_scene() -> None:
     blocked_somewhere = 0
     for o in origins:
         cand = sc.candidate_walls(o[0], o[1])
-        idx, targets, owner = sc._candidate_cells(o[0], o[1], cand)
+        idx, targets, owner = sc.candidate_cells(o[0], o[1], cand)
         a = visible_cells(o, targets, fresh, owner)
         b = visible_many(o[None], np.zeros(len(targets), np.int64), targets, owner, live)
         assert np.array_equal(a, b)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_report import make_tiny_run, write_scene
+from helpers.report_run import make_tiny_run, write_scene
 
 from projscore.report.render import write_report
 from projscore.studies.loader import load_run, run_methods

@@ -11,8 +11,8 @@ from rooms import Box, box_room
 
 from projscore.config import Config, config_hash, to_dict
 from projscore.errors import ConfigError
-from projscore.map2d import laser_slice, map2d_walls
 from projscore.methods import METHODS, get_method
+from projscore.methods.map2d_walls import laser_slice, map2d_walls
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
 from projscore.score import PoseScorer, score_grid

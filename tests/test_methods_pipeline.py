@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from test_build_maps import _write_morphia_scene
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.errors import ConfigError
@@ -27,7 +27,7 @@ def _invoke(*args: str, code: int = 0):
 @pytest.fixture
 def scored(tmp_path: Path) -> Path:
     """A run with one box-room scene scored by ``paper``."""
-    _write_morphia_scene(tmp_path / "homes", "room")
+    write_morphia_scene(tmp_path / "homes", "room")
     run = tmp_path / "run"
     _invoke("build-maps", "--dataset", "morphia", "--root", str(tmp_path / "homes"), "--out", str(run))
     _invoke("score", "--run", str(run), *SMALL)

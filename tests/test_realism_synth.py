@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.synth_scene import SMALL, hand_scene
 from scipy import ndimage
-from test_synth import SMALL, _hand_scene
 
 from projscore.config import Config
 from projscore.datasets import get_adapter
@@ -30,7 +30,7 @@ NOISELESS = dataclasses.replace(SMALL, scan_noise_scale=0.0, label_error_fractio
 
 
 def test_defects_are_blocked_exactly_and_round_trip(tmp_path: Path) -> None:
-    base = _hand_scene()
+    base = hand_scene()
     defects = (
         ScanDefect("wall_cut", 0, 0.0, 4.0, 2.0, 2.5),
         ScanDefect("unscanned_wall", 1, 0.2, 1.0, 0.0, 2.5),

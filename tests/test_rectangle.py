@@ -20,7 +20,7 @@ from projscore.rectangle import (
     image_sizes,
     search_wall,
 )
-from projscore.score_reference import tilt_interval
+from projscore.score.reference import tilt_interval
 
 
 def test_image_sizes_small():

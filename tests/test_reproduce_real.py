@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 from click.testing import CliRunner
 
-from projscore.reproduce import main
+from projscore.cli.reproduce import main
 
 SCANS = ("scene0001_00", "scene0004_00")  # a room with walls to project on, and the glass-walled one
 

@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from click.testing import CliRunner
-from test_build_maps import _write_morphia_scene
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.pipeline.manifest import params_hash
@@ -21,7 +21,7 @@ def _run(*args: str):
 
 def test_walls_redone_after_score_rewrote_them_with_another_config(tmp_path: Path) -> None:
     homes = tmp_path / "homes"
-    _write_morphia_scene(homes, "room")
+    write_morphia_scene(homes, "room")
     run = tmp_path / "run"
     _run("build-maps", "--dataset", "morphia", "--root", str(homes), "--out", str(run))
     _run("walls", "--run", str(run), "--config", str(Path(__file__).parents[1] / "configs" / "default.yaml"))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from test_build_maps import _write_morphia_scene
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.config import load_config
@@ -24,7 +24,7 @@ def _artifacts(run: Path) -> dict[str, bytes]:
 @pytest.fixture(scope="module")
 def mapped(tmp_path_factory: pytest.TempPathFactory) -> Path:
     base = tmp_path_factory.mktemp("chunks")
-    _write_morphia_scene(base / "homes", "room")
+    write_morphia_scene(base / "homes", "room")
     run = base / "run"
     res = CliRunner().invoke(
         cli, ["build-maps", "--dataset", "morphia", "--root", str(base / "homes"), "--out", str(run)]

@@ -14,7 +14,7 @@ from projscore.ndt import build_voxel_map
 from projscore.query import best_pose_pso
 from projscore.reach import build_reach
 from projscore.score import PoseScorer
-from projscore.single_pose import SinglePoseScorer
+from projscore.score.single_pose import SinglePoseScorer
 from projscore.walls import extract_walls
 
 FIELDS = ("wall", "size", "r0", "c0", "factor", "score")

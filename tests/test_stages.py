@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from test_build_maps import _write_morphia_scene
-from test_hypersim import render
+from helpers.hypersim_room import render
+from helpers.morphia_scene import write_morphia_scene
 
 from projscore.cli import cli
 from projscore.config import load_config
@@ -38,7 +38,7 @@ def _manifest(run: Path) -> dict:
 @pytest.fixture
 def mapped(tmp_path: Path) -> Path:
     """A run folder with one box-room scene mapped, nothing else."""
-    _write_morphia_scene(tmp_path / "homes", "room")
+    write_morphia_scene(tmp_path / "homes", "room")
     run = tmp_path / "run"
     _invoke("build-maps", "--dataset", "morphia", "--root", str(tmp_path / "homes"), "--out", str(run))
     return run
@@ -87,7 +87,7 @@ def test_score_step_then_walls_skips_the_walls(mapped: Path) -> None:
 
 def test_a_scene_whose_walls_fail_scores_zero_and_reach_does_not_run(tmp_path: Path) -> None:
     homes = tmp_path / "homes"
-    _write_morphia_scene(homes, "bare")
+    write_morphia_scene(homes, "bare")
     (homes / "bare" / "label_map.tsv").write_text(
         "id\tname\tnyu40\n1\totherprop\t\n2\tfloor\t\n22\tceiling\t\n"
     )
@@ -112,7 +112,7 @@ def test_a_scene_whose_walls_fail_scores_zero_and_reach_does_not_run(tmp_path: P
 
 def test_empty_root_names_the_layout_and_the_folder_to_use(tmp_path: Path) -> None:
     out = tmp_path / "synthetic"
-    _write_morphia_scene(out / "morphia", "apartment_01")
+    write_morphia_scene(out / "morphia", "apartment_01")
     (out / "scannet").mkdir()
     res = _invoke(
         "build-maps", "--dataset", "morphia", "--root", str(out), "--out", str(tmp_path / "run"), code=1

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from test_synth import SMALL
+from helpers.synth_scene import SMALL
 
 from projscore.config import Config
 from projscore.datasets import get_adapter

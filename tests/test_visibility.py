@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+from helpers.hand_room import hand_reach, hand_walls
 from rooms import Box
-from test_score import hand_reach, hand_walls
 
 from projscore.config import Config
 from projscore.score import PoseScorer, wall_grid
-from projscore.score_reference import segments_hit_boxes
+from projscore.score.reference import segments_hit_boxes
 from projscore.types import Wall, WallSet
 from projscore.visibility import build_obstacle_scene, visible_cells, voxel_boundary_mesh
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
-from test_query import CFG, scored_room, write_run  # noqa: F401  (scored_room is a fixture)
+from helpers.scored_room import CFG, write_run
 
 from projscore.cli import cli
 from projscore.errors import InputError, SceneError

@@ -10,14 +10,17 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
-from ..score import SURFACE_COLUMNS as _SCORE_SURFACE_COLUMNS
 from ..types import ScoreGrid
 from . import atomic_path, check_schema, read_npz, write_npz_atomic
 
 SCHEMA = "scores"
 VERSION = 1
-SURFACE_COLUMNS: tuple[str, ...] = tuple(_SCORE_SURFACE_COLUMNS)
-"""The columns of ``surfaces.parquet``, in order (defined by :func:`projscore.score.score_grid`'s table)."""
+SURFACE_COLUMNS: tuple[str, ...] = (
+    ("ix", "iy", "k", "x", "y", "yaw_rad", "wall_id")
+    + tuple(f"c{i}{a}" for i in range(4) for a in "xyz")
+    + ("area_m2", "diagonal_m", "distance_m", "incidence_rad", "score")
+)
+"""The columns of ``surfaces.parquet``, in order (the table of :func:`projscore.score.score_grid`)."""
 SURFACE_CORNER_COLUMNS: tuple[str, ...] = tuple(
     c for c in SURFACE_COLUMNS if len(c) == 3 and c[0] == "c" and c[1].isdigit()
 )

@@ -21,7 +21,7 @@ from ..types import VoxelMap
 _FIELDS = ("mean", "cov", "count", "semantic", "instance")
 
 
-def _keys(ijk: np.ndarray) -> np.ndarray:
+def cell_keys(ijk: np.ndarray) -> np.ndarray:
     s = np.asarray(ijk, dtype=np.int64).reshape(-1, 3) + (1 << 20)
     return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
 
@@ -106,7 +106,7 @@ def _same_grid(a: VoxelMap, b: VoxelMap) -> None:
 def diff_maps(old: VoxelMap, new: VoxelMap) -> CellChanges:
     """The change that turns ``old`` into ``new`` (same voxel size and origin, else :class:`InputError`)."""
     _same_grid(old, new)
-    ko, kn = _keys(old.ijk), _keys(new.ijk)
+    ko, kn = cell_keys(old.ijk), cell_keys(new.ijk)
     common, io, inew = np.intersect1d(ko, kn, assume_unique=True, return_indices=True)
     differs = np.zeros(len(common), dtype=bool)
     for name in _FIELDS:
@@ -136,11 +136,11 @@ def apply_changes(vmap: VoxelMap, changes: CellChanges, ndt_cfg: NdtConfig | Non
     The floor height is ``changes.floor_z`` when given, else estimated from the floor cells as
     :func:`projscore.ndt.build_voxel_map` does (``ndt_cfg``, defaults when None).
     """
-    set_keys = _keys(changes.set_ijk)
+    set_keys = cell_keys(changes.set_ijk)
     if np.unique(set_keys).size != set_keys.size:
         raise InputError("cell changes: a cell is written twice")
-    keys = _keys(vmap.ijk)
-    drop = np.isin(keys, _keys(changes.removed_ijk)) | np.isin(keys, set_keys)
+    keys = cell_keys(vmap.ijk)
+    drop = np.isin(keys, cell_keys(changes.removed_ijk)) | np.isin(keys, set_keys)
     keep = np.flatnonzero(~drop)
     parts = {
         "ijk": (vmap.ijk[keep], np.asarray(changes.set_ijk, np.int32).reshape(-1, 3)),
@@ -151,7 +151,7 @@ def apply_changes(vmap: VoxelMap, changes: CellChanges, ndt_cfg: NdtConfig | Non
         "instance": (vmap.instance[keep], np.asarray(changes.set_instance, np.uint32)),
     }
     merged = {name: np.concatenate(p) for name, p in parts.items()}
-    order = np.argsort(_keys(merged["ijk"]), kind="stable")
+    order = np.argsort(cell_keys(merged["ijk"]), kind="stable")
     merged = {name: arr[order] for name, arr in merged.items()}
     rgb = None
     if vmap.rgb_mean is not None:  # written cells have no colour: grey

@@ -21,11 +21,11 @@ from ..visibility import (
     END_GAP_M,
     SLAB_MARGIN_M,
     ObstacleScene,
-    _raycasting_scene,
-    _segment_rays,
-    _xy_corners,
     obstacle_cells,
     occluded_rays,
+    raycasting_scene,
+    segment_rays,
+    xy_corners,
 )
 
 BOX_MARGIN_M = 1e-4
@@ -44,7 +44,7 @@ def near_keep(
     :func:`projscore.visibility.build_obstacle_scene` (not own, reaching into the slab strip)."""
     w = walls.walls[i]
     origin = np.asarray(walls.origin, dtype=np.float64)
-    corners = _xy_corners(ijk, origin, float(walls.voxel_size))
+    corners = xy_corners(ijk, origin, float(walls.voxel_size))
     p0 = np.asarray(w.p0, dtype=np.float64)
     normal = np.asarray(w.normal, dtype=np.float64)
     tvec = np.asarray(w.p1, dtype=np.float64) - p0
@@ -70,7 +70,7 @@ def updated_scene(
     ijk, owner = obstacle_cells(walls)
     vs = float(walls.voxel_size)
     origin = np.asarray(walls.origin, dtype=np.float64)
-    full = _raycasting_scene(ijk, origin, vs)
+    full = raycasting_scene(ijk, origin, vs)
     near = list(old.near)
     rebuilt = []
     changed = np.asarray(changed_ijk, dtype=np.int64).reshape(-1, 3)
@@ -79,7 +79,7 @@ def updated_scene(
         if not near_keep(walls, i, old.slabs.slab_m[i], changed, ch_owner, reach_m).any():
             continue
         keep = near_keep(walls, i, old.slabs.slab_m[i], ijk, owner, reach_m)
-        near[i] = _raycasting_scene(ijk[keep], origin, vs) if keep.any() else None
+        near[i] = raycasting_scene(ijk[keep], origin, vs) if keep.any() else None
         rebuilt.append(i)
     scene = ObstacleScene(full, near, old.slabs, int(ijk.shape[0]), old.threads)
     return scene, np.array(rebuilt, dtype=np.int64)
@@ -90,7 +90,7 @@ def updated_scene(
 
 @njit(cache=True)
 def _rays_many(origins, group, targets, owner, slabs, end_gap):
-    """:func:`projscore.visibility._segment_rays` of each target from ``origins[group[j]]`` (same floats)."""
+    """:func:`projscore.visibility.segment_rays` of each target from ``origins[group[j]]`` (same floats)."""
     n = targets.shape[0]
     rays_out = np.zeros((n, 6), dtype=np.float32)
     rays_in = np.zeros((n, 6), dtype=np.float32)
@@ -101,7 +101,7 @@ def _rays_many(origins, group, targets, owner, slabs, end_gap):
         b = a
         while b < n and group[b] == group[a]:
             b += 1
-        ro, no, ri, ni = _segment_rays(origins[group[a]], targets[a:b], owner[a:b], slabs, end_gap)
+        ro, no, ri, ni = segment_rays(origins[group[a]], targets[a:b], owner[a:b], slabs, end_gap)
         rays_out[a:b] = ro
         rays_in[a:b] = ri
         need_out[a:b] = no

@@ -1,50 +1,8 @@
 """A live scene: the paper's scores of one map, kept equal to a full recompute while the map changes.
 
-``LiveScene(vmap, config, alpha_m)`` extracts the walls, builds the reach map and the scorer and scores
-every pose of the grid once.  ``update(changes)`` (a :class:`~.changes.CellChanges`) applies the change and
-brings every artifact up to date; ``query(near, radius, user)`` answers from the live grid (or by PSO on
-the live scorer).
-
-What is equal
--------------
-After any sequence of updates, :meth:`LiveScene.score_grid` and :meth:`LiveScene.surfaces` equal, bit for
-bit, :func:`recompute` on the final map: ``extract_walls`` (the seeded RANSAC of Algorithm 1, run on the
-whole map), ``build_reach``, a fresh :class:`~projscore.score.PoseScorer` and ``score_grid``.  Wall
-extraction is global (each RANSAC round draws from what the earlier rounds left, so a local re-extraction of
-the touched walls cannot reproduce it bit for bit); the live scene therefore never re-extracts part of the
-walls: when a change touches a cell the RANSAC reads (a surface-class cell) or the floor height, or floor
-cells that could flip a wall's orientation (:func:`_orientations_hold`), it runs ``extract_walls`` on the
-whole new map and compares the result wall by wall; only the walls whose result changed are rescored.
-Otherwise (furniture, clutter, ceiling, floor cells under a new object: most changes) the walls are
-provably unchanged (Algorithm 1 reads none of those cells, or reads floor cells only to orient the normals)
-and only B_other is updated, by the rule of ``extract_walls``.  The reach map is rebuilt whole (it is cheap); positions whose reachability changed
-are rescored or cleared.
-
-Which entries are rescored (derived from geometry)
---------------------------------------------------
-Let O be the voxels whose obstacle status changed (present and not a room-boundary cell, before vs after).
-A segment's visibility outcome can change only if it meets the box of a voxel of O
-(:mod:`.raycast`), so :func:`~.raycast.rays_through_boxes` lists, for every position, the in-range
-segments to wall cells that meet those boxes; they are cast against the old and the new obstacle scenes.
-A position's result is a function of the usable cells of its candidate walls: per wall and yaw the
-rectangle search is a canonical function of that wall's usable cells (:mod:`projscore.rectangle`: largest
-size, then factor, row, column), and the pose picks the highest score (ties: lowest wall id).  So for a
-position whose walls ``C`` had a ray change, the walls outside ``C`` keep their results, and
-
-* at a yaw whose best wall is not in ``C``, the new best is the old best merged with a search of ``C``;
-* at a yaw whose best wall is in ``C``, the search of ``C`` decides if its best beats the old best score
-  (then no unchanged wall can beat it); if not, that yaw alone is scored again in full.
-
-Positions without a changed ray keep every yaw.  Two properties of the scorer are relied on: a segment's
-outcome is the OR of exact per-triangle tests (Open3D builds its Embree scenes in robust mode), so a
-segment far from every changed triangle keeps its outcome; and the floor-plan pre-check drops only cells
-whose ray would be blocked anyway (``PoseScorer(plan_check=False)`` gives the same scores), so a cell's
-usability is its ray's outcome, whatever the pre-check decided.  When walls change, the positions where a changed wall is a
-candidate (before or after) and those with a segment through a voxel of O are scored again in full; a
-change of the wall count (ids shift), of the floor height or of the image size table (the stored results
-index it) rescores everything.  A change of the near-scene reach does not: it only bounds which boxes a
-wall's near scene holds, and every segment the scorer casts (to a cell within that wall's reach) has its
-inner part within it, so no outcome depends on it.
+``LiveScene(vmap, config, alpha_m)`` scores the grid once; ``update(changes)`` rescores only the
+entries the change can affect, and afterwards :meth:`LiveScene.score_grid` equals :func:`recompute` on
+the final map bit for bit (which entries, and why: docs/scoring.md, "The live rescoring").
 """
 
 from __future__ import annotations
@@ -60,25 +18,25 @@ import pandas as pd
 
 from ..config import Config
 from ..errors import ProjscoreError
-from ..query import QueryResult, best_pose_grid, best_pose_pso, reachable_at
+from ..query import QueryResult, best_pose_grid, best_pose_pso
 from ..reach import build_reach
 from ..score import (
     PoseScorer,
+    SinglePoseScorer,
     YawBest,
-    _search_walls,
-    _select_cells,
-    _surfaces_frame,
-    _wall_bounds,
     empty_yaw_best,
     grid_spec,
     score_grid,
+    search_walls,
+    select_cells,
     surface_record,
+    surfaces_frame,
+    wall_bounds,
 )
-from ..single_pose import SinglePoseScorer
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
-from ..walls import _sorted_ijk, extract_walls
-from .changes import CellChanges, _keys, apply_changes
+from ..walls import extract_walls, sorted_ijk
+from .changes import CellChanges, apply_changes, cell_keys
 from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
 
 _BEST_FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
@@ -194,14 +152,14 @@ class LiveScene:
         best = empty_yaw_best(self.yaws.size)
         cand = sc.candidate_walls(x, y) if sc.reachable(x, y) else np.zeros(0, np.int64)
         if cand.size:
-            idx_all, _t, _o = _select_cells(
+            idx_all, _t, _o = select_cells(
                 cand, sc.cells, x, y, sc.projector, sc.cell_reach_m, sc.scene.slabs, sc.plan, False
             )
             in_range[idx_all] = True
-            idx, targets, owner = sc._candidate_cells(x, y, cand)
+            idx, targets, owner = sc.candidate_cells(x, y, cand)
             if idx.size:
-                usable[idx] = sc._visible(x, y, targets, owner)
-                _search_walls(cand, usable, sc.cells, x, y, sc.projector, self.yaws, sc.rule, best)
+                usable[idx] = sc.visible(x, y, targets, owner)
+                search_walls(cand, usable, sc.cells, x, y, sc.projector, self.yaws, sc.rule, best)
         self.in_range[iy, ix] = np.packbits(in_range)
         self.usable[iy, ix] = np.packbits(usable)
         self._store(iy, ix, best)
@@ -237,7 +195,7 @@ class LiveScene:
             best = self._yaw_best(iy, ix)
             x, y = float(self.xs[iy, ix]), float(self.ys[iy, ix])
             records.append(surface_record(self.scorer, ix, iy, x, y, self.yaws, best))
-        return _surfaces_frame(records)
+        return surfaces_frame(records)
 
     def _need_scores(self) -> None:
         if not self.scored:
@@ -284,7 +242,7 @@ class LiveScene:
                     "score": best.score[sel],
                 }
             )  # fmt: skip
-        return _surfaces_frame(records)
+        return surfaces_frame(records)
 
     # ------------------------------------------------------------ updates
 
@@ -396,8 +354,8 @@ class LiveScene:
             old_ys[oy[inside], ox[inside]] == ys[inside]
         )
         was = np.zeros(shape, dtype=bool)
-        was[same] = reachable_at(old_reach, xs[same], ys[same])
-        now = reachable_at(self.reach, xs, ys)
+        was[same] = old_reach.reachable_at(xs[same], ys[same])
+        now = self.reach.reachable_at(xs, ys)
         kept = same & was & now
         gone = same & was & ~now
         full = now & ~kept  # newly reachable, or new coordinates: scored in full
@@ -482,7 +440,7 @@ class LiveScene:
         """New result at one position where the rays to cells ``ray_cell`` (of walls ``ray_wall``) changed.
 
         Returns the yaws scored in full.  Wall ``i``'s result at yaw ``k`` reads only the usable cells in the
-        columns of its yaw window (:func:`projscore.score._wall_bounds`; taken on the crop of all its thin
+        columns of its yaw window (:func:`projscore.score.wall_bounds`; taken on the crop of all its thin
         cells, which holds the window of every crop of usable cells), so a (wall, yaw) whose window holds no
         changed column keeps its result.
         """
@@ -497,7 +455,7 @@ class LiveScene:
         win_lo, win_hi, fub = np.empty(k, np.int64), np.empty(k, np.int64), np.empty(k)
         for a, i in enumerate(cand):
             col = (ray_cell[ray_wall == i] - cells.grid_off[i]) % cells.nu[i]
-            _r_lo, _r_hi, c_lo, _c_hi = _wall_bounds(
+            _r_lo, _r_hi, c_lo, _c_hi = wall_bounds(
                 i,
                 cells.thin,
                 cells,
@@ -528,7 +486,7 @@ class LiveScene:
         for name in _BEST_FIELDS:
             getattr(new, name)[hit] = getattr(empty, name)[hit]
         usable = np.unpackbits(self.usable[iy, ix], count=cells.thin.shape[0]).astype(bool)
-        _search_walls(cand, usable, cells, x, y, scorer.projector, self.yaws[yaw_sel], scorer.rule, new)
+        search_walls(cand, usable, cells, x, y, scorer.projector, self.yaws[yaw_sel], scorer.rule, new)
         wins = (new.score > old_sub.score) | (
             (new.score == old_sub.score) & (new.wall >= 0) & (new.wall <= old_sub.wall)
         )
@@ -536,7 +494,7 @@ class LiveScene:
         if redo.any():  # those yaws over every candidate wall (the other walls' cells are kept too)
             every = scorer.candidate_walls(x, y)
             sub = empty_yaw_best(int(redo.sum()))
-            _search_walls(
+            search_walls(
                 every, usable, cells, x, y, scorer.projector, self.yaws[yaw_sel[redo]], scorer.rule, sub
             )
             for name in _BEST_FIELDS:
@@ -580,7 +538,7 @@ def _orientations_hold(
     """After a change of floor cells (rows ``old_rows`` of ``old``, ``new_rows`` of ``new``; -1: absent), does
     ``extract_walls`` still orient every wall's normal the same way?
 
-    ``walls._orient`` counts the floor cells in a band by the wall on each side (on the oriented wall it must
+    ``walls.orient`` counts the floor cells in a band by the wall on each side (on the oriented wall it must
     give +1), and only on a tie looks at the floor centroid.  A wall holds when no touched floor cell is near
     its band and its counts are not a tie (or the centroid stays on its side), or when the new floor cells
     decide it towards its normal outright; every comparison with a margin of ``_ORIENT_MARGIN_M``.
@@ -635,8 +593,8 @@ def _same_float(a: float, b: float) -> bool:
 
 def _rows_of(vmap: VoxelMap, ijk: np.ndarray) -> np.ndarray:
     """Row of each cell of ``ijk`` in ``vmap`` (-1: absent)."""
-    keys = _keys(vmap.ijk)
-    q = _keys(ijk)
+    keys = cell_keys(vmap.ijk)
+    q = cell_keys(ijk)
     pos = np.minimum(np.searchsorted(keys, q), max(len(keys) - 1, 0))
     found = (keys[pos] == q) if len(keys) else np.zeros(len(q), dtype=bool)
     return np.where(found, pos, -1)
@@ -663,9 +621,9 @@ def _obstacle_changes(old: VoxelMap, new: VoxelMap, touched: np.ndarray, old_row
 def _other_cells(vmap: VoxelMap, walls: WallSet) -> np.ndarray:
     """B_other of ``vmap`` for unchanged walls, by the rule of ``extract_walls`` (not thick, not boundary)."""
     thick = [np.asarray(w.thick_ijk).reshape(-1, 3) for w in walls.walls]
-    in_thick = np.isin(_keys(vmap.ijk), _keys(np.concatenate(thick + [np.zeros((0, 3), np.int32)])))
+    in_thick = np.isin(cell_keys(vmap.ijk), cell_keys(np.concatenate(thick + [np.zeros((0, 3), np.int32)])))
     other = ~in_thick & ~_boundary(vmap, np.arange(len(vmap)))
-    return _sorted_ijk(vmap.ijk[other])
+    return sorted_ijk(vmap.ijk[other])
 
 
 def _changed_walls(old: WallSet, new: WallSet) -> np.ndarray:

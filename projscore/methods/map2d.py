@@ -1,6 +1,6 @@
 """``2d-map``: the laser-map baseline (Stricker et al., ECMR 2015), scored like ``paper``.
 
-The walls come from :func:`projscore.map2d.map2d_walls` (read its module doc
+The walls come from :func:`projscore.methods.map2d_walls.map2d_walls` (read its module doc
 for which parts follow the 2015 paper and which are our reading); the score
 is the paper's (rectangle, angle and distance terms unchanged), so the
 comparison isolates what the 3D semantic map adds.
@@ -9,9 +9,9 @@ comparison isolates what the 3D semantic map adds.
 from __future__ import annotations
 
 from ..config import Config
-from ..map2d import map2d_walls
 from ..types import VoxelMap, WallSet
 from .base import Method
+from .map2d_walls import map2d_walls
 
 
 def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:

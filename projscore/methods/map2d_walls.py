@@ -48,10 +48,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import Map2dConfig, WallsConfig
-from .errors import SceneError
-from .types import VoxelMap, Wall, WallSet
-from .walls import _fit_line_lsq, _orient, _ransac_line, _sorted_ijk
+from ..config import Map2dConfig, WallsConfig
+from ..errors import SceneError
+from ..types import VoxelMap, Wall, WallSet
+from ..walls import fit_line_lsq, orient, ransac_line, sorted_ijk
 
 _LINE_THRESH_CELLS = 0.75
 """RANSAC inlier threshold, in map cells."""
@@ -104,13 +104,13 @@ def _lines(xy: np.ndarray, vs: float, cfg: Map2dConfig, walls_cfg: WallsConfig, 
     remaining = np.arange(xy.shape[0])
     out = []
     while len(out) < walls_cfg.max_walls and remaining.size >= 2:
-        model = _ransac_line(xy[remaining], thresh, walls_cfg.ransac_iterations, 2.0 * vs, rng)
+        model = ransac_line(xy[remaining], thresh, walls_cfg.ransac_iterations, 2.0 * vs, rng)
         if model is None:
             break
         normal, offset = model
         inl = remaining[np.abs(xy[remaining] @ normal - offset) < thresh]
         if inl.size >= 2:
-            normal, offset = _fit_line_lsq(xy[inl])
+            normal, offset = fit_line_lsq(xy[inl])
             inl = remaining[np.abs(xy[remaining] @ normal - offset) < thresh]
         direction = np.array([normal[1], -normal[0]])
         u = xy[inl] @ direction
@@ -148,7 +148,7 @@ def map2d_walls(vmap: VoxelMap, cfg: Map2dConfig, walls_cfg: WallsConfig, seed: 
     ks = np.arange(k_lo, k_hi, dtype=np.int64)
     walls: list[Wall] = []
     for normal, offset, u_lo, u_hi, members, rms in lines:
-        if _orient(normal, offset, u_lo, u_hi, free_xy, fallback) < 0:
+        if orient(normal, offset, u_lo, u_hi, free_xy, fallback) < 0:
             normal, offset, u_lo, u_hi = -normal, -offset, -u_hi, -u_lo
         direction = np.array([normal[1], -normal[0]])
         n_col = max(1, int(round((u_hi - u_lo) / vs)))
@@ -174,7 +174,7 @@ def map2d_walls(vmap: VoxelMap, cfg: Map2dConfig, walls_cfg: WallsConfig, seed: 
         ijk = np.concatenate(
             [np.repeat(col_ij, ks.size, axis=0), np.tile(ks, col_ij.shape[0])[:, None]], axis=1
         )
-        ijk = _sorted_ijk(np.unique(ijk, axis=0))
+        ijk = sorted_ijk(np.unique(ijk, axis=0))
         walls.append(
             Wall(
                 p0=foot + u_lo * direction,
@@ -193,7 +193,7 @@ def map2d_walls(vmap: VoxelMap, cfg: Map2dConfig, walls_cfg: WallsConfig, seed: 
     )
     return WallSet(
         walls=tuple(walls),
-        other_ijk=_sorted_ijk(prisms),
+        other_ijk=sorted_ijk(prisms),
         voxel_size=vs,
         origin=origin.copy(),
         floor_z=float(vmap.floor_z),

@@ -1,14 +1,7 @@
-"""A slow, obviously correct pose scorer to check :mod:`projscore.score` against.
+"""A slow, obviously correct pose scorer: the oracle the fast drivers are checked against.
 
-Same definitions (module docs of :mod:`projscore.score` and
-:mod:`projscore.rectangle`), none of the speed-ups: every wall, every cell,
-every obstacle box tested with a segment/box slab test in numpy, and an
-exhaustive search over every minimal block size and position, each image tested
-for the projector frame (:func:`tilt_interval`, written here in numpy from the
-pinhole model of :mod:`projscore.projector`) without any column window.  No wall or cell is culled by distance (the fast
-scorer's culling must not change any result), no ray-casting library is used.
-The ablation switches of ``score`` (``occlusion``, ``angle_term``,
-``autofocus``) mean here what they mean there.
+Same definitions (docs/scoring.md), none of the speed-ups: numpy slab tests against every obstacle box
+and an exhaustive search of every block; no culling, no ray-casting library.
 """
 
 from __future__ import annotations
@@ -18,11 +11,12 @@ import math
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .config import ProjectorConfig, ScoreConfig
-from .rectangle import FACTOR_TIE_REL
-from .score import PoseScore, wall_grid
-from .types import ReachMap, WallSet
-from .visibility import END_GAP_M
+from ..config import ProjectorConfig, ScoreConfig
+from ..rectangle import FACTOR_TIE_REL
+from ..types import ReachMap, WallSet
+from ..visibility import END_GAP_M
+from .cells import wall_grid
+from .scorer import PoseScore
 
 
 def segments_hit_boxes(

@@ -24,17 +24,17 @@ from pathlib import Path
 
 import click
 
-from .config import Config, load_config
-from .errors import ProjscoreError
-from .methods import DEFAULT_METHOD, METHODS, get_method
-from .pipeline.engine import DaskSession, StageReport, run_stage
-from .pipeline.graph import run_pipeline
-from .pipeline.lock import run_lock
-from .pipeline.run_config import write_run_config
-from .pipeline.stage import stage_name
-from .pipeline.stages import build_maps, find_scene_tasks
-from .pipeline.stages.synth import run_synth
-from .synth.suite import plan_suite
+from ..config import Config, load_config
+from ..errors import ProjscoreError
+from ..methods import DEFAULT_METHOD, METHODS, get_method
+from ..pipeline.engine import DaskSession, StageReport, run_stage
+from ..pipeline.graph import run_pipeline
+from ..pipeline.lock import run_lock
+from ..pipeline.run_config import write_run_config
+from ..pipeline.stage import stage_name
+from ..pipeline.stages import build_maps, find_scene_tasks
+from ..pipeline.stages.synth import run_synth
+from ..synth.suite import plan_suite
 
 SYNTH_PROFILES = ("hypersim", "scannet", "morphia")
 INTERRUPTED = 130
@@ -49,9 +49,9 @@ def _print(report: StageReport) -> None:
 
 def _warp_example_scene(run_dir: Path) -> tuple[str, tuple[float, float]] | None:
     """The first scored scene (MORPHIA-like first) and its start position, for the warp example."""
-    from .io.reach import load_reach
-    from .io.scene_folder import SceneFolder
-    from .io.scores import load_score_grid
+    from ..io.reach import load_reach
+    from ..io.scene_folder import SceneFolder
+    from ..io.scores import load_score_grid
 
     scored = sorted(run_dir.glob("*/*/scores.npz"), key=lambda p: (p.parent.parent.name != "morphia", str(p)))
     for path in scored:
@@ -78,9 +78,9 @@ def _parse_datasets(text: str) -> list[tuple[str, Path]]:
 
 def _warp_example(run_dir: Path, out_dir: Path, config: Config) -> None:
     """The projector plan for the best pose near the start of the first scored scene, if any."""
-    from .plan.outputs import write_warp_outputs
-    from .plan.scene import scene_folder
-    from .plan.warp import warp_near
+    from ..plan.outputs import write_warp_outputs
+    from ..plan.scene import scene_folder
+    from ..plan.warp import warp_near
 
     example = _warp_example_scene(run_dir)
     if example is None:
@@ -137,10 +137,10 @@ def write_study_report(
 ) -> Path:
     """Compute every study of ``run_dir`` (realism beside ``reference_runs``; real scans of ``points``,
     run dataset -> root, judged against their labelled points) and write the report."""
-    from .report.render import write_report
-    from .studies.dataset_points import real_scan_truths
-    from .studies.loader import load_run
-    from .studies.run_studies import compute_studies
+    from ..report.render import write_report
+    from ..studies.dataset_points import real_scan_truths
+    from ..studies.loader import load_run
+    from ..studies.run_studies import compute_studies
 
     click.echo("\nreproduce: report")
     with run_lock(run_dir):

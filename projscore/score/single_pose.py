@@ -1,31 +1,8 @@
-"""Single poses scored for PSO and live queries: the grid scorer's result, with less work per evaluation.
+"""Single poses for PSO and live queries: the grid scorer's result bit for bit, with less work per evaluation.
 
-:class:`SinglePoseScorer` wraps a :class:`~projscore.score.PoseScorer` (its obstacle scenes and wall grids;
-a live scene's are updated with the map, never rebuilt) and returns, for any pose, the score, wall and
-image of ``PoseScorer.score_pose``, bit for bit.  A swarm asks for one yaw at a time, at positions that
-repeat (the seeding scores several yaws of one position; the pattern search turns in place), so the work
-the grid shares between the 36 yaws of a position is cut to what the asked yaws need:
-
-* walls whose score bound for the asked yaws is 0 with *every* thin cell usable (outside the field of
-  view, or no image fits) are dropped before any cell is selected (fewer usable cells never raise a
-  bound);
-* only the cells in the columns of the asked yaws' windows are selected (a wall's result at a yaw reads
-  only the columns of its window, which holds every column of every image that fits; the window found
-  with every thin cell holds the one found with fewer);
-* rays are cast only to the cells of the images found, not to every cell (:meth:`SinglePoseScorer.
-  best_per_yaw`), and a cell's visibility is kept while the evaluations stay at one position, so turning
-  in place casts no ray twice;
-* a caller that only asks whether a pose beats a score passes it as a floor (``score_pose_above``: the
-  swarm passes the particle's best), and one that reads only the best few of several yaws says so
-  (``keep``: the seeding reads the two best of eight); nothing below is searched;
-* the whole evaluation runs in compiled code, leaving it only to cast rays (Open3D); the kernels' state is
-  one numba StructRef (:class:`_Workspace`), since passing its ~45 arrays one by one costs about 15 us of
-  argument conversion per call;
-* the image corners, sizes and distance are computed only when asked (the swarm reads the score of every
-  evaluation but the surface of the best one only).
-
-:func:`projscore.query.best_pose_pso` wraps a bare ``PoseScorer`` in a new one per query.  The visibility
-memo belongs to one scorer object: make a new one after the obstacle scenes change.
+:class:`SinglePoseScorer` wraps a :class:`~projscore.score.PoseScorer` and keeps each cell's visibility
+while the evaluations stay at one position; make a new one after the obstacle scenes change.  Why each
+shortcut keeps the result: docs/scoring.md.
 """
 
 from __future__ import annotations
@@ -37,23 +14,22 @@ import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
-from .rectangle import Placement
-from .score import (
-    PoseScore,
-    PoseScorer,
+from ..rectangle import Placement
+from ..visibility import END_GAP_M, occluded_rays, plan_blocked_heights, segment_rays
+from .kernels import (
     YawBest,
-    _candidate_walls,
-    _crops_bounds,
-    _merge_images,
-    _score_bounds,
-    _select_cells_in,
-    _usable_crop,
-    _wall_images,
-    _wall_order,
+    candidate_walls,
+    crops_bounds,
     empty_yaw_best,
+    merge_images,
     new_wall_bounds,
+    score_bounds,
+    select_cells_in,
+    usable_crop,
+    wall_images,
+    wall_order,
 )
-from .visibility import END_GAP_M, _segment_rays, occluded_rays, plan_blocked_heights
+from .scorer import PoseScore, PoseScorer
 
 
 class LazyPoseScore:
@@ -191,11 +167,11 @@ _NOTHING, _BLOCKS, _WHOLE_WALL = 0, 1, 2
 
 @njit(cache=True)
 def _thin_crops(cells):
-    """(n_walls, 4) the box of each wall's thin cells (:func:`~projscore.score._usable_crop`)."""
+    """(n_walls, 4) the box of each wall's thin cells (:func:`~projscore.score.usable_crop`)."""
     n = cells.nv.shape[0]
     out = np.empty((n, 4), dtype=np.int64)
     for i in range(n):
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _usable_crop(i, cells.thin, cells)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = usable_crop(i, cells.thin, cells)
     return out
 
 
@@ -208,14 +184,14 @@ def _prepare(
     Returns ``(cand, off, idx, owner, ub, order)``: wall ``cand[j]``'s selected cells are
     ``idx[off[j]:off[j+1]]`` (``usable`` is set on them: every one not known to be hidden; the floor-plan
     test is left to the cells checked), ``ub`` the score bounds and ``order`` the rows of ``cand`` by bound
-    (:func:`~projscore.score._wall_order`).
+    (:func:`~projscore.score.wall_order`).
     """
     k = yaws.shape[0]
     u_lo, u_hi, z_lo, z_hi, d_opt, d_tol, autofocus = line_box
-    cand = _candidate_walls(cells.line, cells.nv, u_lo, u_hi, z_lo, z_hi, proj.optical_z_m, d_opt, d_tol,
+    cand = candidate_walls(cells.line, cells.nv, u_lo, u_hi, z_lo, z_hi, proj.optical_z_m, d_opt, d_tol,
                             autofocus, x, y)  # fmt: skip
     bounds = new_wall_bounds(cand.shape[0], k)
-    _crops_bounds(cand, thin_crops[cand], cells, x, y, proj, yaws, rule, bounds)
+    crops_bounds(cand, thin_crops[cand], cells, x, y, proj, yaws, rule, bounds)
     keep = np.zeros(cand.shape[0], dtype=np.bool_)
     for j in range(cand.shape[0]):
         for q in range(k):
@@ -223,7 +199,7 @@ def _prepare(
     keep_j = np.flatnonzero(keep)
     col_lo, col_hi = _window_columns(bounds, keep_j)
     cand = cand[keep_j]
-    idx, _targets, owner = _select_cells_in(cand, col_lo, col_hi, cells, x, y, proj, cell_reach_m, slabs, plan,
+    idx, _targets, owner = select_cells_in(cand, col_lo, col_hi, cells, x, y, proj, cell_reach_m, slabs, plan,
                                             False)  # fmt: skip
     off = np.zeros(cand.shape[0] + 1, dtype=np.int64)
     q = 0
@@ -235,12 +211,12 @@ def _prepare(
         usable[c] = not (known[c] and not visible[c])
     # The bounds found with every thin cell usable hold for these cells too (fewer never raise them).
     ub = np.ascontiguousarray(bounds.score_ub[keep_j])
-    return cand, off, idx, owner, ub, _wall_order(ub)
+    return cand, off, idx, owner, ub, wall_order(ub)
 
 
 @njit(cache=True)
 def _rays_to(cells_idx, owner, cells, x, y, proj, slabs, end_gap):
-    """The segment parts (:func:`~projscore.visibility._segment_rays`) from the optical centre to cells."""
+    """The segment parts (:func:`~projscore.visibility.segment_rays`) from the optical centre to cells."""
     n = cells_idx.shape[0]
     targets = np.empty((n, 3))
     for q in range(n):
@@ -248,7 +224,7 @@ def _rays_to(cells_idx, owner, cells, x, y, proj, slabs, end_gap):
         targets[q, 1] = cells.cell_xy[cells_idx[q], 1]
         targets[q, 2] = cells.cell_z[cells_idx[q]]
     origin = np.array([x, y, proj.optical_z_m])
-    rays_out, need_out, rays_in, need_in = _segment_rays(origin, targets, owner, slabs, end_gap)
+    rays_out, need_out, rays_in, need_in = segment_rays(origin, targets, owner, slabs, end_gap)
     return cells_idx, owner, rays_out, need_out, rays_in, need_in
 
 
@@ -322,14 +298,14 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
                     return _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap)
                 continue
             bounds = new_wall_bounds(1, k)
-            _score_bounds(walls, usable, cells, x, y, proj, yaws, rule, bounds)
-            if not _wall_images(0, walls, bounds, usable, cells, x, y, proj, yaws, rule, floor, found, score):
+            score_bounds(walls, usable, cells, x, y, proj, yaws, rule, bounds)
+            if not wall_images(0, walls, bounds, usable, cells, x, y, proj, yaws, rule, floor, found, score):
                 state[:] = 0
                 pos += 1
                 continue
             ks = np.flatnonzero(found.size >= 0)
             if ks.shape[0] == 0 or state[_EXACT] == 1:
-                _merge_images(wall, found, score, out)
+                merge_images(wall, found, score, out)
                 state[:] = 0
                 pos += 1
                 continue
@@ -361,7 +337,7 @@ def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, s
         bad = b_idx[~visible[b_idx]]
         state[_PENDING] = _NOTHING
         if bad.shape[0] == 0:
-            _merge_images(wall, found, score, out)
+            merge_images(wall, found, score, out)
             state[:] = 0
             pos += 1
             continue

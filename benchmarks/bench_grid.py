@@ -1,0 +1,98 @@
+"""Grid scoring speed on one scored scene of a run: ms per reachable pose, this checkout against another.
+
+Loads the scene's ``walls.npz``/``walls.json`` and ``reach.npz`` (the ``paper`` method's), builds the
+scorer with Open3D on one thread (``score.raycast_threads = 1``) and times :func:`score_grid` over the
+whole grid (0.2 m, 36 yaws).  With ``--other DIR`` (another checkout of projscore, e.g. today's main)
+the two codes are timed alternately, each in its own process pinned to the same core (``taskset``), for
+``--rounds`` rounds; the ratio per round is reported, with both grids checked equal.
+
+Run: ``python benchmarks/bench_grid.py --scene runs/synthetic/morphia/apartment_03 --other ../main``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def time_grid(scene: Path) -> dict:
+    """Score the scene's whole grid once (after a warm-up position); seconds, poses and a digest."""
+    import numpy as np
+
+    from projscore.config import Config
+    from projscore.io.reach import load_reach
+    from projscore.io.walls import load_walls
+    from projscore.score import PoseScorer, reachable_positions, score_grid
+
+    cfg = Config()
+    score_cfg = dataclasses.replace(cfg.score, raycast_threads=1)
+    walls, reach = load_walls(scene), load_reach(scene / "reach.npz")
+    scorer = PoseScorer(walls, reach, score_cfg, cfg.projector)
+    scorer.best_per_yaw(*reach.start_xy, np.zeros(1))  # compile / warm up
+    t0 = time.perf_counter()
+    grid, table = score_grid(scorer, score_cfg)
+    seconds = time.perf_counter() - t0
+    poses = int(reachable_positions(grid, reach).sum()) * grid.yaw_rad.size
+    digest = hashlib.sha256(grid.score.tobytes() + grid.wall_id.tobytes()).hexdigest()[:16]
+    return {"seconds": seconds, "reachable_poses": poses, "ms_per_reachable_pose": 1000 * seconds / poses,
+            "surfaces": len(table), "digest": digest}  # fmt: skip
+
+
+def _child(code_dir: Path, scene: Path, core: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(code_dir))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--scene", str(scene), "--child"]
+    if shutil.which("taskset"):
+        cmd = ["taskset", "-c", str(core), *cmd]
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd=code_dir)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", type=Path, required=True, help="a scored scene folder (walls, reach)")
+    ap.add_argument("--other", type=Path, default=None, help="another projscore checkout to compare with")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--core", type=int, default=0, help="the CPU core both codes are pinned to")
+    ap.add_argument("--out", type=Path, default=None, help="write bench_grid.json here")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    scene = args.scene.resolve()
+    if args.child:
+        print(json.dumps(time_grid(scene)))
+        return
+    codes = {"this": REPO} | ({"other": args.other.resolve()} if args.other else {})
+    rounds = []
+    for r in range(args.rounds):
+        order = list(codes) if r % 2 == 0 else list(codes)[::-1]
+        res = {name: _child(codes[name], scene, args.core) for name in order}
+        rounds.append(res)
+        line = "  ".join(f"{n} {res[n]['ms_per_reachable_pose']:.4f} ms" for n in codes)
+        if "other" in res:
+            if res["this"]["digest"] != res["other"]["digest"]:
+                raise SystemExit(f"round {r}: the two codes give different grids")
+            line += f"  ratio other/this {res['other']['seconds'] / res['this']['seconds']:.2f}"
+        print(f"round {r}: {line}", flush=True)
+    result = {"scene": str(scene), "rounds": rounds}
+    if args.other:
+        result["median_ratio_other_over_this"] = statistics.median(
+            x["other"]["seconds"] / x["this"]["seconds"] for x in rounds
+        )
+        print(f"median ratio other/this: {result['median_ratio_other_over_this']:.2f}")
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "bench_grid.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+
+
+if __name__ == "__main__":
+    main()

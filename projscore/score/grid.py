@@ -1,0 +1,123 @@
+"""The score grid: every pose of the position grid over the reachable box, and its surfaces table."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pandas as pd
+
+from ..config import ScoreConfig
+from ..types import ReachMap, ScoreGrid
+from .kernels import YawBest
+from .scorer import PoseScorer
+
+
+def reachable_positions(grid: ScoreGrid, reach: ReachMap) -> np.ndarray:
+    """(H, W) bool: the grid positions that lie in a reachable reach cell (the poses that cost scoring work)."""
+    return reach.reachable_at(*grid.positions())
+
+
+def grid_spec(reach: ReachMap, step_m: float) -> tuple[np.ndarray, tuple[int, int]]:
+    """Origin (2,) and shape (H, W) of the position grid: multiples of ``step_m`` over the reachable box.
+
+    With no reachable cell: a single point at the start (or the origin), aligned to the step.
+    """
+    step = float(step_m)
+    reach_cells = np.argwhere(reach.reachable())
+    g = reach.grid
+    if reach_cells.size == 0:
+        start = np.nan_to_num(np.asarray(reach.start_xy, dtype=np.float64))
+        return np.round(start / step) * step, (1, 1)
+    lo = g.origin_xy + reach_cells.min(0)[::-1] * g.resolution
+    hi = g.origin_xy + (reach_cells.max(0)[::-1] + 1) * g.resolution
+    i_lo = np.floor(lo / step + 1e-9).astype(np.int64)
+    i_hi = np.ceil(hi / step - 1e-9).astype(np.int64)
+    origin = i_lo * step
+    shape = (int(i_hi[1] - i_lo[1] + 1), int(i_hi[0] - i_lo[0] + 1))
+    return origin.astype(np.float64), shape
+
+
+def score_grid(
+    scorer: PoseScorer,
+    score_cfg: ScoreConfig,
+    progress: Callable[[int], None] | None = None,
+    rows: slice | None = None,
+) -> tuple[ScoreGrid, pd.DataFrame]:
+    """Score every pose of the position grid (``score_cfg.step_m``, ``score_cfg.angles`` yaws from 0).
+
+    Returns the :class:`ScoreGrid` and the surfaces table (one row per pose
+    with score > 0, columns per docs/artifacts.md, ordered by iy, ix, k).
+    With ``rows`` only those grid rows are scored (the others stay 0 / -1), so
+    chunks combine by ``np.maximum`` and concatenation.  ``progress(n)`` is
+    called with the number of positions finished since the last call.
+    """
+    sc = score_cfg
+    origin, (h, w) = grid_spec(scorer.reach, sc.step_m)
+    k = int(sc.angles)
+    yaws = 2.0 * np.pi * np.arange(k) / k
+    score = np.zeros((h, w, k), dtype=np.float32)
+    wall_id = np.full((h, w, k), -1, dtype=np.int16)
+    records: list[dict[str, np.ndarray]] = []
+    row_range = range(h)[rows] if rows is not None else range(h)
+    for iy in row_range:
+        y = float(origin[1] + iy * sc.step_m)
+        for ix in range(w):
+            x = float(origin[0] + ix * sc.step_m)
+            best = scorer.best_per_yaw(x, y, yaws)
+            if not (best.wall >= 0).any():
+                continue
+            score[iy, ix] = best.score
+            wall_id[iy, ix] = best.wall
+            records.append(surface_record(scorer, ix, iy, x, y, yaws, best))
+        if progress is not None:
+            progress(w)
+    grid = ScoreGrid(origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score, wall_id=wall_id)
+    return grid, surfaces_frame(records)
+
+
+def surface_record(
+    scorer: PoseScorer, ix: int, iy: int, x: float, y: float, yaws: np.ndarray, best: YawBest
+) -> dict[str, np.ndarray]:
+    """The surfaces-table columns of grid position (ix, iy) at (x, y): one entry per yaw with a wall."""
+    surf = scorer.surfaces(x, y, best)
+    sel = np.flatnonzero(best.wall >= 0)
+    return {
+        "ix": np.full(sel.size, ix),
+        "iy": np.full(sel.size, iy),
+        "k": sel,
+        "x": np.full(sel.size, x),
+        "y": np.full(sel.size, y),
+        "yaw_rad": yaws[sel],
+        "wall_id": best.wall[sel],
+        "corners": surf["corners"][sel].reshape(sel.size, 12),
+        **{name: surf[name][sel] for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")},
+        "score": best.score[sel],
+    }
+
+
+def surfaces_frame(records: list[dict[str, np.ndarray]]) -> pd.DataFrame:
+    """The surfaces table of :func:`surface_record` rows, in order (columns: ``projscore.io.scores.SURFACE_COLUMNS``)."""
+
+    def cat(name: str, width: int = 0) -> np.ndarray:
+        if not records:
+            return np.zeros((0, width)) if width else np.zeros(0)
+        return np.concatenate([r[name] for r in records])
+
+    corners = cat("corners", 12)
+    data: dict[str, np.ndarray] = {
+        "ix": cat("ix").astype(np.int32),
+        "iy": cat("iy").astype(np.int32),
+        "k": cat("k").astype(np.int32),
+        "x": cat("x").astype(np.float64),
+        "y": cat("y").astype(np.float64),
+        "yaw_rad": cat("yaw_rad").astype(np.float64),
+        "wall_id": cat("wall_id").astype(np.int16),
+    }
+    names = [f"c{i}{a}" for i in range(4) for a in "xyz"]
+    for j, name in enumerate(names):
+        data[name] = corners[:, j].astype(np.float64)
+    for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad"):
+        data[name] = cat(name).astype(np.float64)
+    data["score"] = cat("score").astype(np.float64)
+    return pd.DataFrame(data)
