@@ -27,7 +27,18 @@ from projscore.pipeline.graph import run_pipeline
 from projscore.pipeline.stages import find_scene_tasks
 from projscore.pipeline.stages import reach as reach_stage
 from projscore.reach import build_reach
-from projscore.types import FREE, NYU40_FLOOR, NYU40_WALL, OCCUPIED, UNKNOWN, LabelledPoints
+from projscore.score import reachable_positions
+from projscore.types import (
+    FREE,
+    NYU40_FLOOR,
+    NYU40_WALL,
+    OCCUPIED,
+    UNKNOWN,
+    Grid2D,
+    LabelledPoints,
+    ReachMap,
+    ScoreGrid,
+)
 
 CFG = ReachConfig()  # 0.1 m cells, robot radius 0.25 m
 
@@ -216,3 +227,24 @@ def test_start_avoids_a_closed_pocket_at_the_floor_centroid():
     assert np.isfinite(literal.cost_m).sum() <= 64  # at most the 0.8 x 0.8 m inside of the ring
     assert not (2.0 < default.start_xy[0] < 3.0 and 1.5 < default.start_xy[1] < 2.5)
     assert np.isfinite(default.cost_m).sum() > 1000
+
+
+def test_reachable_at_is_the_one_reachability_test() -> None:
+    """Cells [row 1, cols 1-2] of a 3 x 4 grid (0.5 m cells from (-1, 2)) are reachable; a point belongs
+    to the cell whose lower-left corner is at or below it, outside the grid nothing is reachable."""
+    grid = Grid2D(np.array([-1.0, 2.0]), 0.5, (3, 4))
+    cost = np.full((3, 4), np.inf, np.float32)
+    cost[1, 1:3] = [0.0, 0.5]
+    reach = ReachMap(
+        grid, np.zeros((3, 4), np.int8), np.isfinite(cost), cost, np.array([-0.25, 2.75]), 0.0, 0.2
+    )
+    x = np.array([-0.5, -0.25, 0.49, 0.5, -0.51, 0.0, -0.3, -5.0, 1.2])
+    y = np.array([2.5, 2.75, 2.99, 2.75, 2.75, 2.49, 3.0, 2.75, 2.75])
+    want = np.array([True, True, True, False, False, False, False, False, False])
+    np.testing.assert_array_equal(reach.reachable_at(x, y), want)
+    np.testing.assert_array_equal(reach.reachable_at(x.reshape(3, 3), y.reshape(3, 3)), want.reshape(3, 3))
+    assert [reach.reachable_point(a, b) for a, b in zip(x, y)] == want.tolist()
+    grid_positions = ScoreGrid(np.array([-0.5, 2.5]), 0.5, np.zeros(1), np.zeros((2, 3, 1), np.float32))
+    np.testing.assert_array_equal(
+        reachable_positions(grid_positions, reach), [[True, True, False], [False] * 3]
+    )

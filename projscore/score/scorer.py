@@ -45,6 +45,7 @@ class PoseScore:
 
 
 def empty_pose() -> PoseScore:
+    """The PoseScore of a pose where nothing scores."""
     return PoseScore(0.0, -1, np.full((4, 3), np.nan), 0.0, 0.0, math.nan, math.nan)
 
 

@@ -29,7 +29,7 @@ from .kernels import (
     wall_images,
     wall_order,
 )
-from .scorer import PoseScore, PoseScorer
+from .scorer import PoseScore, PoseScorer, empty_pose
 
 
 class LazyPoseScore:
@@ -49,7 +49,7 @@ class LazyPoseScore:
         if self._full is None:
             x, y, _yaw = self._pose
             if self.wall_id < 0:
-                self._full = PoseScore(0.0, -1, np.full((4, 3), np.nan), 0.0, 0.0, math.nan, math.nan)
+                self._full = empty_pose()
             else:
                 j = self._j
                 s = self._scorer.surfaces(x, y, YawBest(*(a[j : j + 1] for a in self._best)))
