@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 from click.testing import CliRunner
 
-from projscore.cli.reproduce import main
+from projscore.cli.reproduce import command as reproduce
 
 SCANS = ("scene0001_00", "scene0004_00")  # a room with walls to project on, and the glass-walled one
 
@@ -28,7 +28,7 @@ def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
     monkeypatch.chdir(tmp_path)
     (tmp_path / "two.yaml").write_text("methods: [paper, 2d-map]\n")
     args = ["--datasets", f"scannet-export={scans}", "--workers", "1", "--config", "two.yaml"]
-    res = CliRunner().invoke(main, args)
+    res = CliRunner().invoke(reproduce, args)
     assert res.exit_code == 0, res.output
     report = (tmp_path / "results" / "scannet-export" / "report.md").read_text()
     assert (tmp_path / "runs" / "scannet-export" / "scannet-export" / "scene0001_00" / "scores.npz").is_file()
@@ -49,5 +49,5 @@ def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
     assert methods["precision_pct"].notna().all() and methods["true_success_pct_1.2m"].notna().all()
     assert "## Methods side by side" in report
     # The committed reference results of the synthetic suite are never the target of another study.
-    res = CliRunner().invoke(main, [*args, "--out", "results/synthetic"])
+    res = CliRunner().invoke(reproduce, [*args, "--out", "results/synthetic"])
     assert res.exit_code == 2 and "results/synthetic holds the reference results" in res.output

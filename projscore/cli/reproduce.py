@@ -156,7 +156,7 @@ def _study_name(roots: list[tuple[str, Path]]) -> str:
     return "+".join(dict.fromkeys(name for name, _ in roots))
 
 
-@click.command()
+@click.command("reproduce")
 @click.option(
     "--run",
     "run_dir",
@@ -181,7 +181,7 @@ def _study_name(roots: list[tuple[str, Path]]) -> str:
 )
 @click.option("--workers", type=click.IntRange(min=1), default=2, help="Parallel worker processes.")
 @click.option("--config", "config_path", default=None, help="Config YAML for every stage.")
-def main(
+def command(
     run_dir: Path | None,
     out_dir: Path | None,
     synth_dir: Path,
@@ -190,7 +190,7 @@ def main(
     workers: int,
     config_path: str | None,
 ) -> None:
-    """Run the whole study and write the report."""
+    """Run the whole study and write the report (``make reproduce``)."""
     t0 = time.perf_counter()
     roots = _parse_datasets(datasets) if datasets else [(p, synth_dir / p) for p in SYNTH_PROFILES]
     references = _parse_datasets(reference) if reference else []
@@ -240,4 +240,4 @@ def main(
 
 
 if __name__ == "__main__":
-    main()
+    command()
