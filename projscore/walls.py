@@ -172,6 +172,7 @@ def orient(
 
 
 def sorted_ijk(ijk: np.ndarray) -> np.ndarray:
+    """(n, 3) int32 cells in lexicographic (i, j, k) order (the order every WallSet stores)."""
     ijk = np.asarray(ijk, dtype=np.int32).reshape(-1, 3)
     return ijk[np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))]
 

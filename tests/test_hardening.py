@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from test_viewer import SCENE, write_scored_room
+from helpers.viewer_scene import SCENE, write_scored_room
 
 from projscore.cli import cli
 from projscore.config import load_config

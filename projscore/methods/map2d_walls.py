@@ -48,10 +48,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import Map2dConfig, WallsConfig
-from .errors import SceneError
-from .types import VoxelMap, Wall, WallSet
-from .walls import fit_line_lsq, orient, ransac_line, sorted_ijk
+from ..config import Map2dConfig, WallsConfig
+from ..errors import SceneError
+from ..types import VoxelMap, Wall, WallSet
+from ..walls import fit_line_lsq, orient, ransac_line, sorted_ijk
 
 _LINE_THRESH_CELLS = 0.75
 """RANSAC inlier threshold, in map cells."""
