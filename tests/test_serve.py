@@ -16,7 +16,7 @@ import cv2
 import httpx
 import numpy as np
 import pytest
-from serve_helpers import REPO, SCENE, Server, make_run, small_config
+from helpers.serve_service import REPO, SCENE, Server, make_run, small_config
 
 from projscore.client import ServeClient, ServeError
 from projscore.io import npz_bytes

@@ -19,7 +19,7 @@ from projscore.io.maps import save_voxel_map
 from projscore.ndt import build_voxel_map
 from projscore.pipeline.run_config import write_run_config
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SCENE = "scannet/room"
 
 
