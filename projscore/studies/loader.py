@@ -86,12 +86,23 @@ class RunData:
         return [s for s in self.scenes if s.dataset == dataset]
 
 
-def load_scene(scene_dir: Path, dataset: str, method: str = DEFAULT_METHOD) -> SceneData:
-    """Read one scene folder ``RUN/<dataset>/<scene_id>`` as ``method`` sees it (through :class:`SceneFolder`)."""
+def load_scene(
+    scene_dir: Path, dataset: str, method: str = DEFAULT_METHOD, shared: SceneData | None = None
+) -> SceneData:
+    """Read one scene folder ``RUN/<dataset>/<scene_id>`` as ``method`` sees it (through :class:`SceneFolder`).
+
+    ``shared`` (the same scene loaded for another method) lends its summary, reach map and ground
+    truth, which every method shares, instead of reading them again.
+    """
     folder = SceneFolder.at(scene_dir, method)
-    summary = folder.load_summary() if folder.has("summary") else {}
+    if shared is not None:
+        summary, reach, truth = shared.summary, shared.reach, shared.ground_truth
+    else:
+        summary = folder.load_summary() if folder.has("summary") else {}
+        reach = folder.load_reach()
+        truth = folder.load_ground_truth() if folder.has_ground_truth() else None
     timing = folder.load_timing() if folder.has("timing") else {}
-    scores, reach = folder.load_scores(), folder.load_reach()
+    scores = folder.load_scores()
     surfaces = folder.load_surfaces()
     for c in SURFACE_INTEGER_COLUMNS:
         surfaces[c] = surfaces[c].astype(np.int64)
@@ -104,7 +115,7 @@ def load_scene(scene_dir: Path, dataset: str, method: str = DEFAULT_METHOD) -> S
         surfaces=surfaces.sort_values(["iy", "ix", "k"], kind="stable").reset_index(drop=True),
         summary=summary,
         timing=timing,
-        ground_truth=folder.load_ground_truth() if folder.has_ground_truth() else None,
+        ground_truth=truth,
         wall_lines=folder.load_wall_lines() if folder.has("walls") else np.zeros((0, 2, 2)),
     )
 
@@ -120,9 +131,13 @@ def run_methods(run_dir: str | Path, known: Sequence[str]) -> list[str]:
 
 
 def load_run(
-    run_dir: str | Path, datasets: Sequence[str] | None = None, method: str = DEFAULT_METHOD
+    run_dir: str | Path,
+    datasets: Sequence[str] | None = None,
+    method: str = DEFAULT_METHOD,
+    shared_with: RunData | None = None,
 ) -> RunData:
-    """Load every scene of a run scored by ``method`` (optionally only ``datasets``)."""
+    """Load every scene of a run scored by ``method`` (optionally only ``datasets``); the scenes of
+    ``shared_with`` (the same run loaded for another method) lend what every method shares."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise InputError(f"{run_dir}: run folder not found")
@@ -130,11 +145,12 @@ def load_run(
     config = load_config(cfg_path) if cfg_path.exists() else Config()
     scenes: list[SceneData] = []
     skipped: dict[str, str] = {}
+    lend = {} if shared_with is None else {s.key: s for s in shared_with.scenes}
     for dataset, scene_dir in find_scene_dirs(run_dir, method):
         if datasets is not None and dataset not in datasets:
             continue
         try:
-            scenes.append(load_scene(scene_dir, dataset, method))
+            scenes.append(load_scene(scene_dir, dataset, method, lend.get(f"{dataset}/{scene_dir.name}")))
         except ProjscoreError as err:
             skipped[f"{dataset}/{scene_dir.name}"] = str(err)
     if not scenes:

@@ -47,7 +47,7 @@ from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
 from .search_radius import success_table
-from .surfaces_pr import ScenePR, evaluate_surfaces, fp_causes, free_fraction, match_gt_wall, pr_tables
+from .surfaces_pr import Judge, ScenePR, fp_causes, free_in_truth, pr_tables
 
 COMPARISON_RADII_M = (0.2, 1.2, 5.0)
 """Search radii whose success the comparison table shows, metres."""
@@ -110,12 +110,17 @@ def _selected_corners(scene: SceneData, rows: pd.DataFrame) -> np.ndarray:
 
 
 def true_success(
-    run: RunData, selections: pd.DataFrame, truth: dict[str, GroundTruth], obstructed_fraction: float
+    run: RunData,
+    selections: pd.DataFrame,
+    truth: dict[str, GroundTruth],
+    obstructed_fraction: float,
+    judge: Judge | None = None,
 ) -> pd.Series:
     """Per selection row: success whose rectangle is free in the scene's ground truth (False without truth).
 
     Each distinct selected pose (scene, x, y, k) is judged once.
     """
+    judge = judge or Judge(run.config.study)
     out = pd.Series(False, index=selections.index)
     scenes = {(s.dataset, s.scene_id): s for s in run.scenes}
     pose = ["dataset", "scene_id", "x", "y", "k"]
@@ -124,11 +129,9 @@ def true_success(
         gt = truth.get(f"{ds}/{scene_id}")
         if gt is None:
             continue
-        free = []
-        for c in _selected_corners(scenes[ds, scene_id], rows):
-            wi = match_gt_wall(c, gt)
-            free.append(wi >= 0 and 1.0 - free_fraction(c, gt.walls[wi]) <= obstructed_fraction + 1e-12)
-        judged = rows[pose].assign(_free=free)
+        corners = _selected_corners(scenes[ds, scene_id], rows)
+        free = free_in_truth(corners, judge.walls(gt), obstructed_fraction)
+        judged = rows[pose].assign(_free=[bool(f) for f in free])
         at = won.reset_index().merge(judged, on=pose, how="inner").set_index("index")["_free"]
         out.loc[at.index] = at.to_numpy(bool)
     return out
@@ -145,10 +148,16 @@ def finish_truth(gt: GroundTruth) -> GroundTruth | None:
     return dataclasses.replace(gt, walls=walls)
 
 
-def finish_pr(run: RunData, finish: dict[str, GroundTruth]) -> pd.DataFrame:
+def finish_truths(truth: dict[str, GroundTruth]) -> dict[str, GroundTruth]:
+    """:func:`finish_truth` of each ground truth that has a known finish."""
+    return {k: f for k, gt in truth.items() if (f := finish_truth(gt)) is not None}
+
+
+def finish_pr(run: RunData, finish: dict[str, GroundTruth], judge: Judge | None = None) -> pd.DataFrame:
     """Per-dataset precision/recall of a method's run against the finish-judged ground truth."""
+    judge = judge or Judge(run.config.study)
     pr = [
-        (s.dataset, evaluate_surfaces(s.surfaces, finish[s.key], run.config.study, scene_id=s.scene_id))
+        (s.dataset, judge.evaluate(s.surfaces, finish[s.key], scene_id=s.scene_id))
         for s in run.scenes
         if s.key in finish
     ]
@@ -161,10 +170,17 @@ def method_rows(
     selections: pd.DataFrame,
     pr: Sequence[tuple[str, ScenePR]],
     truth: dict[str, GroundTruth],
+    judge: Judge | None = None,
+    finish: dict[str, GroundTruth] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(table rows, success curve rows) of one method from its loaded run, selections and judgements."""
+    """(table rows, success curve rows) of one method from its loaded run, selections and judgements;
+    ``finish`` is :func:`finish_truth` of each of ``truth`` that has one (made from ``truth`` if None)."""
+    judge = judge or Judge(run.config.study)
+    if finish is None:
+        finish = finish_truths(truth)
     sel = selections[selections["metric"] == "euclidean"]
-    sel = sel.assign(true_success=true_success(run, sel, truth, run.config.study.pr_obstructed_fraction))
+    obstructed = run.config.study.pr_obstructed_fraction
+    sel = sel.assign(true_success=true_success(run, sel, truth, obstructed, judge))
     success = success_table(sel)
     true = sel.groupby(["dataset", "radius_m"], sort=True)["true_success"].mean().mul(100.0)
     true = true.rename("success_pct").reset_index()
@@ -177,8 +193,8 @@ def method_rows(
     prf = pr_ds.set_index("dataset") if len(pr_ds) else pd.DataFrame()
     for col in ("precision_pct", "recall_pct", "f1_pct", "tp", "fp", "fn", "found"):
         table[col] = [float(prf.at[ds, col]) if ds in prf.index else np.nan for ds in run.datasets]
-    finish = finish_pr(run, {k: f for k, gt in truth.items() if (f := finish_truth(gt)) is not None})
-    fin = finish.set_index("dataset") if len(finish) else pd.DataFrame()
+    finished = finish_pr(run, finish, judge)
+    fin = finished.set_index("dataset") if len(finished) else pd.DataFrame()
     for col in ("precision_pct", "recall_pct", "f1_pct"):
         table[f"finish_{col}"] = [
             float(fin.at[ds, col]) if ds in fin.index else np.nan for ds in run.datasets
@@ -205,24 +221,29 @@ def compare_methods(
     selections_of: Callable[[RunData], pd.DataFrame],
     pr_of: PrOf,
     truth: dict[str, GroundTruth] | None = None,
+    judge: Judge | None = None,
 ) -> MethodComparison:
     """Every method with scores in ``paper``'s run beside ``paper`` (whose studies are passed in, already computed).
 
     ``selections_of`` and ``pr_of`` compute a loaded method run's search-radius
     selections and judged scenes the way the paper's were computed; ``truth``
     (``dataset/scene`` -> ground truth) adds to the synthetic scenes' own the
-    ground truth of real scans, for the true success columns.
+    ground truth of real scans, for the true success columns; ``judge`` keeps what the methods'
+    judgements share (the ground truths' free regions).  Every method's run is loaded with
+    ``paper``'s reach maps and ground truths (the same files), so that these are read once.
     """
+    judge = judge or Judge(paper.config.study)
     truth = {s.key: s.ground_truth for s in paper.scenes if s.ground_truth is not None} | dict(truth or {})
+    finish = finish_truths(truth)
     methods = run_methods(paper.run_dir, list(METHODS)) or [DEFAULT_METHOD]
     tables, curves, causes = [], [], []
     for m in methods:
         if m == DEFAULT_METHOD:
             run, sel, pr = paper, paper_selections, list(paper_pr)
         else:
-            run = load_run(paper.run_dir, paper.datasets, method=m)
+            run = load_run(paper.run_dir, paper.datasets, method=m, shared_with=paper)
             sel, pr = selections_of(run), pr_of(run)
-        table, curve = method_rows(m, run, sel, pr, truth)
+        table, curve = method_rows(m, run, sel, pr, truth, judge, finish)
         tables.append(table)
         curves.append(curve)
         causes.append(fp_causes(pr).assign(method=m))

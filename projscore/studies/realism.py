@@ -56,7 +56,14 @@ from ..io.scene_folder import SceneFolder
 from ..io.walls import load_walls
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, WallSet
 from .loader import RunData, SceneData, load_run
-from .search_radius import dataset_rng, dataset_selections, radius_scene, sample_starts, select_poses
+from .search_radius import (
+    SharedStarts,
+    dataset_rng,
+    dataset_selections,
+    radius_scene,
+    sample_starts,
+    select_poses,
+)
 
 PROJECTION_BAND_M = (0.5, 2.0)
 """Heights above the floor where the study's images land, metres: a 16:9 image of the success
@@ -290,6 +297,7 @@ def realism_tables(
     run_dir: str | Path | RunData,
     datasets: Sequence[str] | None = None,
     radii_m: Sequence[float] = TABLE_RADII_M,
+    shared: SharedStarts | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-dataset table, per-scene table) of a scored run.
 
@@ -297,7 +305,8 @@ def realism_tables(
     over scenes and ``<name>_min`` / ``<name>_max`` over scenes, plus
     ``scenes``, ``no_success_share``, ``pooled_median_best_score``,
     ``pooled_p90_best_score`` and ``success_pct_<r>m`` at each radius.
-    ``run_dir`` may be a run already loaded.  Scenes without a map or walls
+    ``run_dir`` may be a run already loaded; ``shared`` reuses the study's starts and distances.
+    Scenes without a map or walls
     (a run folder made by hand) are left out.
     """
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir, datasets)
@@ -321,7 +330,7 @@ def realism_tables(
         scenes = run.scenes_of(dataset)
         rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in scenes]
         # The study's own starts (as Figure 3a), read at the table's radii.
-        sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",))
+        sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",), shared=shared)
         on_step = np.isin(np.round(radii, 6), np.round(sel["radius_m"].to_numpy(), 6))
         if not on_step.all():  # radii off the study's step: the same starts, selected at exactly these radii
             sel = _selections_at(dataset, rs, study, run.config.seed, radii)

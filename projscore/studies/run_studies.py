@@ -20,9 +20,9 @@ from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run
 from .method_comparison import MethodComparison, compare_methods
 from .realism import realism_tables
-from .search_radius import dataset_selections, radius_scene, success_table
+from .search_radius import SharedStarts, dataset_selections, radius_scene, success_table
 from .surface_settings import SurfaceSettingsStudy, surface_settings_study
-from .surfaces_pr import ScenePR, evaluate_surfaces, pr_tables
+from .surfaces_pr import Judge, ScenePR, pr_tables
 from .timing import dataset_timing, scene_table, table1
 
 
@@ -93,28 +93,34 @@ def surfaces_table(pr: Sequence[tuple[str, ScenePR]]) -> pd.DataFrame | None:
     return df[["dataset", "scene_id", *[c for c in df.columns if c not in ("dataset", "scene_id")]]]
 
 
-def radius_selections(run: RunData, weighting: str = "scene") -> pd.DataFrame:
-    """The search-radius study's selections of every dataset of the run (paper 4.2, 4.3)."""
+def radius_selections(
+    run: RunData, weighting: str = "scene", shared: SharedStarts | None = None
+) -> pd.DataFrame:
+    """The search-radius study's selections of every dataset of the run (paper 4.2, 4.3); ``shared``
+    keeps the starts and distances for the other methods of the run."""
     sels = []
     for ds in run.datasets:
         scenes = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in run.scenes_of(ds)]
-        sels.append(dataset_selections(ds, scenes, run.config.study, run.config.seed, weighting=weighting))
+        sels.append(
+            dataset_selections(
+                ds, scenes, run.config.study, run.config.seed, weighting=weighting, shared=shared
+            )
+        )
     return pd.concat(sels, ignore_index=True) if sels else pd.DataFrame()
 
 
 def ground_truth_pr(
-    run: RunData, truths: Mapping[str, GroundTruth] | None = None
+    run: RunData, truths: Mapping[str, GroundTruth] | None = None, judge: Judge | None = None
 ) -> list[tuple[str, ScenePR]]:
     """Precision/recall of every scene with ground truth: its own (synthetic) or ``truths[dataset/scene]``
-    (real scans) (paper 4.4)."""
+    (real scans) (paper 4.4); ``judge`` keeps what the other methods' judgements share."""
     truths = truths or {}
+    judge = judge or Judge(run.config.study)
     out = []
     for sc in run.scenes:
         gt = sc.ground_truth if sc.ground_truth is not None else truths.get(sc.key)
         if gt is not None:
-            out.append(
-                (sc.dataset, evaluate_surfaces(sc.surfaces, gt, run.config.study, scene_id=sc.scene_id))
-            )
+            out.append((sc.dataset, judge.evaluate(sc.surfaces, gt, scene_id=sc.scene_id)))
     return out
 
 
@@ -143,12 +149,14 @@ def dataset_provenance(run: RunData) -> dict[str, str]:
     return out
 
 
-def realism_with_references(run: RunData, reference_runs: Sequence[str | Path] = ()) -> pd.DataFrame:
+def realism_with_references(
+    run: RunData, reference_runs: Sequence[str | Path] = (), shared: SharedStarts | None = None
+) -> pd.DataFrame:
     """The realism table of ``run`` and, below it, of each reference run (real scans to compare with)."""
     tables = []
     for source, run_dir in (("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)):
         loaded = run if source == "run" else load_run(run_dir)
-        table, _ = realism_tables(loaded)
+        table, _ = realism_tables(loaded, shared=shared)
         if table.empty:
             continue
         provenance = dataset_provenance(loaded)
@@ -176,13 +184,15 @@ def compute_studies(
     whose realism rows are put beside the run's.
     """
     truths = dict(truths or {})
+    judge = Judge(run.config.study)
 
     def pr_of(loaded: RunData) -> list[tuple[str, ScenePR]]:
-        return ground_truth_pr(loaded, truths)
+        return ground_truth_pr(loaded, truths, judge)
 
+    shared = SharedStarts()
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
-    selections = radius_selections(run, weighting)
+    selections = radius_selections(run, weighting, shared)
     secs["radius_and_distance"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pr = pr_of(run)
@@ -190,10 +200,13 @@ def compute_studies(
     secs["precision_recall"] = time.perf_counter() - t0
     scenes = scene_table(run.scenes)
     t0 = time.perf_counter()
-    realism_table = realism_with_references(run, reference_runs) if realism else None
+    realism_table = realism_with_references(run, reference_runs, shared) if realism else None
     references = [load_run(r) for r in reference_runs]
     reference_success = (
-        pd.concat([success_table(radius_selections(ref, weighting)) for ref in references], ignore_index=True)
+        pd.concat(
+            [success_table(radius_selections(ref, weighting, shared)) for ref in references],
+            ignore_index=True,
+        )
         if references
         else None
     )
@@ -204,9 +217,10 @@ def compute_studies(
             run,
             selections,
             pr,
-            selections_of=lambda r: radius_selections(r, weighting),
+            selections_of=lambda r: radius_selections(r, weighting, shared),
             pr_of=pr_of,
             truth=truths,
+            judge=judge,
         )
         if methods
         else None

@@ -29,6 +29,7 @@ Choices the paper leaves open, made here:
 
 from __future__ import annotations
 
+import hashlib
 import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -190,11 +191,12 @@ def geodesic_to_points(reach: ReachMap, cell_dist: np.ndarray, points_xy: np.nda
 # ----------------------------------------------------------------- selection
 
 
-def _select_prefix(dist: np.ndarray, score: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """Index of the selected point for each radius (-1 = no scoring point within it).
+def select_prefix(dist: np.ndarray, score: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Index of the selected point for each radius (-1 = no scoring point within it), one start.
 
     Points are visited by increasing distance; the running best keeps the first
     (nearest) point reaching a new maximum, so ties go to the nearer point.
+    The straightforward form of :func:`select_within_radii`, kept as its reference.
     """
     order = np.lexsort((np.arange(dist.size), dist))
     d = dist[order]
@@ -211,10 +213,44 @@ def _select_prefix(dist: np.ndarray, score: np.ndarray, radii: np.ndarray) -> np
     return out
 
 
-def _start_distances(
-    scene: RadiusScene, cells: np.ndarray, radii: np.ndarray, metrics: Sequence[str]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Start positions (n, 2) of reach cells (n, 2) and their (n, P) straight-line and geodesic distances.
+def select_within_radii(dist: np.ndarray, score: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """(n, R) index of the selected point of each start (row of ``dist`` (n, P)) and radius (-1 = none).
+
+    ``radii`` is (R,) for every start or (n, R) per start.  The rule of
+    :func:`select_prefix` for all starts at once.
+    """
+    n, size = dist.shape
+    radii = np.broadcast_to(np.asarray(radii, dtype=np.float64), (n, np.shape(radii)[-1]))
+    order = np.argsort(dist, axis=1, kind="stable")  # ties in distance: grid order
+    d = np.take_along_axis(dist, order, axis=1)
+    s = score[order]
+    prev = np.concatenate([np.zeros((n, 1)), np.maximum.accumulate(s, axis=1)[:, :-1]], axis=1)
+    run = np.maximum.accumulate(np.where(s > prev, np.arange(size), -1), axis=1)
+    n_within = np.stack([np.searchsorted(d[j], radii[j] + _EPS_M, side="right") for j in range(n)])
+    n_within = n_within.reshape(radii.shape)
+    pick = np.take_along_axis(run, np.maximum(n_within - 1, 0), axis=1)
+    ok = (n_within > 0) & (pick >= 0)
+    return np.where(ok, np.take_along_axis(order, np.maximum(pick, 0), axis=1), -1)
+
+
+@dataclass(frozen=True)
+class StartDistances:
+    """The starts drawn in one scene and their distances to every grid point of it."""
+
+    rows: np.ndarray
+    """(n,) int64 indices of these starts in the dataset's start array."""
+    start_xy: np.ndarray
+    """(n, 2) start positions (reach cell centres), metres."""
+    euclidean_m: np.ndarray
+    """(n, P) straight-line metres to each grid point."""
+    geodesic_m: np.ndarray | None
+    """(n, P) driven-path metres, cut off a little beyond the largest radius (None when not asked)."""
+
+
+def start_distances(
+    scene: RadiusScene, rows: np.ndarray, cells: np.ndarray, radii: np.ndarray, metrics: Sequence[str]
+) -> StartDistances:
+    """The distances of the starts ``rows`` at reach cells ``cells`` (n, 2) of ``scene``.
 
     The geodesic distances (None unless ``geodesic`` is among ``metrics``) are
     cut off a little beyond the largest radius.
@@ -229,46 +265,59 @@ def _start_distances(
     if "geodesic" in metrics:
         cell_dist = geodesic_from_cells(scene.reach, cells, limit_m=float(radii.max()) + res * 2)
         d_geo = geodesic_to_points(scene.reach, cell_dist, scene.points_xy)
-    return start_xy, d_euc, d_geo
+    return StartDistances(np.asarray(rows, dtype=np.int64), start_xy, d_euc, d_geo)
 
 
-def _selection_record(
+def scene_start_distances(
+    scenes: Sequence[RadiusScene], starts: np.ndarray, radii: np.ndarray, metrics: Sequence[str]
+) -> dict[int, StartDistances]:
+    """Scene index -> the distances of the starts ``starts`` (n, 3) drawn in it."""
+    out = {}
+    for si in sorted({int(s) for s in starts[:, 0]}):
+        rows = np.flatnonzero(starts[:, 0] == si)
+        out[si] = start_distances(scenes[si], rows, starts[rows, 1:], np.asarray(radii, np.float64), metrics)
+    return out
+
+
+def _selection_columns(
     scene: RadiusScene,
     metric: str,
-    start: int,
-    start_xy: np.ndarray,
+    dist: StartDistances,
     radii: np.ndarray,
     picks: np.ndarray,
-    d_euc: np.ndarray,
-    d_geo: np.ndarray | None,
     success_diagonal_m: float,
-) -> pd.DataFrame:
-    """The rows of one start and metric: the selected point per radius (``picks``, -1 = none)."""
+    geodesic: bool,
+) -> dict[str, np.ndarray]:
+    """The rows of one scene's starts and one metric, start-major: the selected point per start and
+    radius (``radii`` and ``picks`` (n, R), -1 = none); ``distance_geodesic_m`` is NaN unless ``geodesic``."""
+    n, r = picks.shape
     found = picks >= 0
     p = np.where(found, picks, 0)
-    de = np.where(found, d_euc[p], np.nan)
-    dg = np.where(found, d_geo[p], np.nan) if d_geo is not None else np.full(p.size, np.nan)
+    de = np.where(found, np.take_along_axis(dist.euclidean_m, p, axis=1), np.nan)
+    if geodesic and dist.geodesic_m is not None:
+        dg = np.where(found, np.take_along_axis(dist.geodesic_m, p, axis=1), np.nan)
+    else:
+        dg = np.full(p.shape, np.nan)
     diag = np.where(found, scene.best_diagonal_m[p], 0.0)
-    return pd.DataFrame(
-        {
-            "metric": metric,
-            "radius_m": radii,
-            "start": start,
-            "scene_id": scene.scene_id,
-            "start_x": start_xy[0],
-            "start_y": start_xy[1],
-            "found": found,
-            "x": np.where(found, scene.points_xy[p, 0], np.nan),
-            "y": np.where(found, scene.points_xy[p, 1], np.nan),
-            "k": np.where(found, scene.best_yaw_index[p], -1),
-            "score": np.where(found, scene.best_score[p], 0.0),
-            "diagonal_m": diag,
-            "success": found & (diag >= success_diagonal_m - _EPS_M),
-            "distance_euclidean_m": de,
-            "distance_geodesic_m": dg,
-            "distance_m": de if metric == "euclidean" else dg,
-        }
-    )
+    columns = {
+        "metric": np.full(n * r, metric, dtype=object),
+        "radius_m": radii.ravel(),
+        "start": np.repeat(dist.rows, r),
+        "scene_id": np.full(n * r, scene.scene_id, dtype=object),
+        "start_x": np.repeat(dist.start_xy[:, 0], r),
+        "start_y": np.repeat(dist.start_xy[:, 1], r),
+        "found": found,
+        "x": np.where(found, scene.points_xy[p, 0], np.nan),
+        "y": np.where(found, scene.points_xy[p, 1], np.nan),
+        "k": np.where(found, scene.best_yaw_index[p], -1),
+        "score": np.where(found, scene.best_score[p], 0.0),
+        "diagonal_m": diag,
+        "success": found & (diag >= success_diagonal_m - _EPS_M),
+        "distance_euclidean_m": de,
+        "distance_geodesic_m": dg,
+        "distance_m": de if metric == "euclidean" else dg,
+    }
+    return {name: np.asarray(v).ravel() for name, v in columns.items()}
 
 
 def select_poses(
@@ -278,46 +327,42 @@ def select_poses(
     success_diagonal_m: float,
     metrics: Sequence[str] = METRICS,
     radius_index: np.ndarray | None = None,
+    distances: dict[int, StartDistances] | None = None,
 ) -> pd.DataFrame:
     """Per start, radius and metric: the selected pose and whether it succeeds.
 
     ``starts`` is (n, 3) (scene index, reach row, reach col).  With
     ``radius_index`` (n,), start j serves only radius ``radii[radius_index[j]]``;
-    without it, every start serves every radius.  Columns: metric, radius_m,
+    without it, every start serves every radius.  ``distances``
+    (:func:`scene_start_distances` of these starts, radii and metrics) saves
+    measuring them again.  Columns: metric, radius_m,
     start, scene_id, start_x, start_y, found, x, y, k, score, diagonal_m,
     success, distance_euclidean_m, distance_geodesic_m, distance_m (in the
     row's metric; NaN when nothing was found).
     """
     radii = np.asarray(radii, dtype=np.float64)
-    records: list[pd.DataFrame] = []
-    for si in sorted({int(s) for s in starts[:, 0]}):
+    if distances is None:
+        distances = scene_start_distances(scenes, starts, radii, metrics)
+    parts: list[dict[str, np.ndarray]] = []
+    for si, dist in sorted(distances.items()):
         scene = scenes[si]
-        rows = np.flatnonzero(starts[:, 0] == si)
-        start_xy, d_euc, d_geo = _start_distances(scene, starts[rows, 1:], radii, metrics)
+        if radius_index is None:
+            row_radii = np.broadcast_to(radii, (dist.rows.size, radii.size))
+        else:
+            row_radii = radii[np.asarray(radius_index)[dist.rows]][:, None]
         for metric in metrics:
-            dm = d_euc if metric == "euclidean" else d_geo
-            if dm is None:
+            dm = dist.euclidean_m if metric == "euclidean" else dist.geodesic_m
+            if metric not in METRICS or dm is None:
                 raise ValueError(f"unknown metric {metric!r}")
-            for j, row in enumerate(rows):
-                rad_sel = np.arange(radii.size) if radius_index is None else np.array([radius_index[row]])
-                picks = _select_prefix(dm[j], scene.best_score, radii[rad_sel])
-                geo = None if d_geo is None else d_geo[j]
-                records.append(
-                    _selection_record(
-                        scene,
-                        metric,
-                        int(row),
-                        start_xy[j],
-                        radii[rad_sel],
-                        picks,
-                        d_euc[j],
-                        geo,
-                        success_diagonal_m,
-                    )  # fmt: skip
+            picks = select_within_radii(dm, scene.best_score, row_radii)
+            parts.append(
+                _selection_columns(
+                    scene, metric, dist, row_radii, picks, success_diagonal_m, "geodesic" in metrics
                 )
-    if not records:
+            )
+    if not parts:
         return pd.DataFrame(columns=_SELECTION_COLUMNS)
-    out = pd.concat(records, ignore_index=True)
+    out = pd.DataFrame({c: np.concatenate([p[c] for p in parts]) for c in _SELECTION_COLUMNS})
     return out.sort_values(["metric", "radius_m", "start"], kind="stable").reset_index(drop=True)
 
 
@@ -346,6 +391,73 @@ def dataset_rng(seed: int, dataset: str) -> np.random.Generator:
     return np.random.default_rng([int(seed), zlib.crc32(dataset.encode("utf-8"))])
 
 
+def _scene_key(scene: RadiusScene) -> tuple:
+    """What a scene's starts and distances depend on: its id, reach grid, reachable and traversable
+    cells and grid positions (digests of the arrays)."""
+    reach = scene.reach
+    digest = hashlib.blake2b(digest_size=16)
+    for a in (reach.traversable, np.isfinite(reach.cost_m), reach.grid.origin_xy, scene.points_xy):
+        digest.update(np.ascontiguousarray(a).tobytes())
+    return (scene.scene_id, reach.grid.shape, float(reach.grid.resolution), digest.hexdigest())
+
+
+class SharedStarts:
+    """The starts of each dataset and their distances, drawn and measured once for every scoring method.
+
+    The methods of a run share the reach maps and the score grid's positions,
+    hence the starts and their distances; an entry serves a call only when
+    its scenes' reach grids, reachable and traversable cells and positions
+    are those it was made from (otherwise it is made again).
+    """
+
+    def __init__(self) -> None:
+        self._entries: dict[tuple, tuple[np.ndarray, np.ndarray | None, dict[int, StartDistances]]] = {}
+
+    def starts(
+        self,
+        dataset: str,
+        scenes: Sequence[RadiusScene],
+        study: StudyConfig,
+        seed: int,
+        weighting: str,
+        resample_per_radius: bool,
+        metrics: Sequence[str],
+    ) -> tuple[np.ndarray, np.ndarray | None, dict[int, StartDistances]]:
+        """(starts, radius index or None, distances) of ``dataset`` (see :func:`dataset_selections`)."""
+        radii = radii_m(study)
+        key = (
+            dataset, int(seed), weighting, bool(resample_per_radius), study.samples_per_radius,
+            radii.tobytes(), tuple(_scene_key(s) for s in scenes),
+        )  # fmt: skip
+        entry = self._entries.get(key)
+        geodesic = "geodesic" in metrics
+        if entry is None or (geodesic and any(d.geodesic_m is None for d in entry[2].values())):
+            starts, radius_index = draw_starts(scenes, study, seed, dataset, weighting, resample_per_radius)
+            wanted = METRICS if geodesic else tuple(metrics)
+            entry = (starts, radius_index, scene_start_distances(scenes, starts, radii, wanted))
+            self._entries[key] = entry
+        return entry
+
+
+def draw_starts(
+    scenes: Sequence[RadiusScene],
+    study: StudyConfig,
+    seed: int,
+    dataset: str,
+    weighting: str = "scene",
+    resample_per_radius: bool = False,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """(starts (n, 3), radius index (n,) or None) of one dataset: ``samples_per_radius`` starts serving
+    every radius, or as many fresh ones per radius (``resample_per_radius``)."""
+    radii = radii_m(study)
+    rng = dataset_rng(seed, dataset)
+    n = study.samples_per_radius
+    if resample_per_radius:
+        starts = sample_starts(scenes, n * radii.size, rng, weighting)
+        return starts, np.repeat(np.arange(radii.size), n)[: len(starts)]
+    return sample_starts(scenes, n, rng, weighting), None
+
+
 def dataset_selections(
     dataset: str,
     scenes: Sequence[RadiusScene],
@@ -355,18 +467,20 @@ def dataset_selections(
     weighting: str = "scene",
     resample_per_radius: bool = False,
     metrics: Sequence[str] = METRICS,
+    shared: SharedStarts | None = None,
 ) -> pd.DataFrame:
-    """Sample the starts of one dataset and select poses for every radius and metric."""
-    radii = radii_m(study)
-    rng = dataset_rng(seed, dataset)
-    n = study.samples_per_radius
-    if resample_per_radius:
-        starts = sample_starts(scenes, n * radii.size, rng, weighting)
-        radius_index = np.repeat(np.arange(radii.size), n)[: len(starts)]
-    else:
-        starts = sample_starts(scenes, n, rng, weighting)
-        radius_index = None
-    sel = select_poses(scenes, starts, radii, study.success_diagonal_m, metrics, radius_index)
+    """Sample the starts of one dataset and select poses for every radius and metric.
+
+    ``shared`` keeps the starts and their distances for the next call on the
+    same reach maps and positions (another scoring method of the run).
+    """
+    shared = shared or SharedStarts()
+    starts, radius_index, distances = shared.starts(
+        dataset, scenes, study, seed, weighting, resample_per_radius, metrics
+    )
+    sel = select_poses(
+        scenes, starts, radii_m(study), study.success_diagonal_m, metrics, radius_index, distances
+    )
     sel.insert(0, "dataset", dataset)
     return sel
 

@@ -113,12 +113,12 @@ def candidate_surfaces(surfaces: pd.DataFrame) -> pd.DataFrame:
     return nz[nz["score"].to_numpy(np.float64) > med].copy()
 
 
-def _corners(df: pd.DataFrame) -> np.ndarray:
+def surface_corners(df: pd.DataFrame) -> np.ndarray:
     """(n, 4, 3) rectangle corners of surface rows."""
     return df[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
 
 
-def _uz_boxes(corners: np.ndarray, origin_xy: np.ndarray, dir_xy: np.ndarray) -> np.ndarray:
+def uz_boxes(corners: np.ndarray, origin_xy: np.ndarray, dir_xy: np.ndarray) -> np.ndarray:
     """(n, 4) [u0, u1, z0, z1] of rectangles projected onto a wall line (u along dir_xy from origin_xy)."""
     u = (corners[..., 0] - origin_xy[0]) * dir_xy[0] + (corners[..., 1] - origin_xy[1]) * dir_xy[1]
     z = corners[..., 2]
@@ -139,29 +139,44 @@ def box_iou(box: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFrame:
     """Greedy non-maximum suppression per wall (see module doc); one row per surface, best first."""
     cols = ["wall_id", "score", "n_merged", "area_m2", "diagonal_m", *SURFACE_CORNER_COLUMNS]
-    out = []
-    for wall_id, grp in candidates.groupby("wall_id", sort=True):
-        grp = grp.sort_values("score", ascending=False, kind="stable")
-        corners = _corners(grp)
+    if candidates.empty:
+        return pd.DataFrame([], columns=cols)
+    walls = candidates["wall_id"].to_numpy()
+    scores = candidates["score"].to_numpy(np.float64)
+    area = candidates["area_m2"].to_numpy(np.float64)
+    diagonal = candidates["diagonal_m"].to_numpy(np.float64)
+    corners_all = surface_corners(candidates)
+    kept: list[int] = []
+    n_merged: list[int] = []
+    for wall_id in np.unique(walls):
+        rows = np.flatnonzero(walls == wall_id)
+        rows = rows[np.lexsort((np.arange(rows.size), -scores[rows]))]  # best first, ties in table order
+        corners = corners_all[rows]
         d = corners[0, 1, :2] - corners[0, 0, :2]
         norm = float(np.hypot(*d))
         dir_xy = d / norm if norm > 1e-9 else np.array([1.0, 0.0])
-        boxes = _uz_boxes(corners, corners[0, 0, :2], dir_xy)
-        alive = np.ones(len(grp), dtype=bool)
-        scores = grp["score"].to_numpy(np.float64)
-        for i in range(len(grp)):
+        boxes = uz_boxes(corners, corners[0, 0, :2], dir_xy)
+        alive = np.ones(rows.size, dtype=bool)
+        for i in range(rows.size):
             if not alive[i]:
                 continue
             rest = np.flatnonzero(alive)
             absorb = rest[box_iou(boxes[i], boxes[rest]) > iou_threshold]
             absorb = np.union1d(absorb, [i])
             alive[absorb] = False
-            row = {"wall_id": int(wall_id), "score": scores[i], "n_merged": int(absorb.size)}
-            row["area_m2"] = float(grp["area_m2"].iloc[i])
-            row["diagonal_m"] = float(grp["diagonal_m"].iloc[i])
-            row.update(dict(zip(SURFACE_CORNER_COLUMNS, corners[i].ravel())))
-            out.append(row)
-    df = pd.DataFrame(out, columns=cols)
+            kept.append(int(rows[i]))
+            n_merged.append(int(absorb.size))
+    at = np.asarray(kept, dtype=np.int64)
+    df = pd.DataFrame(
+        {
+            "wall_id": walls[at].astype(np.int64),
+            "score": scores[at],
+            "n_merged": np.asarray(n_merged, dtype=np.int64),
+            "area_m2": area[at],
+            "diagonal_m": diagonal[at],
+            **dict(zip(SURFACE_CORNER_COLUMNS, corners_all[at].reshape(-1, 12).T)),
+        }
+    )
     return df.sort_values(["score", "wall_id"], ascending=[False, True], kind="stable").reset_index(drop=True)
 
 
@@ -214,7 +229,7 @@ def rect_cells(corners: np.ndarray, wall: GroundTruthWall) -> tuple[int, int, in
     return iu0, iu1, iv0, iv1
 
 
-def _clip_window(wall: GroundTruthWall, cells: tuple[int, int, int, int]) -> tuple[slice, slice, int]:
+def clip_window(wall: GroundTruthWall, cells: tuple[int, int, int, int]) -> tuple[slice, slice, int]:
     iu0, iu1, iv0, iv1 = cells
     total = max(iu1 - iu0, 0) * max(iv1 - iv0, 0)
     n_v, n_u = wall.mask.shape
@@ -230,14 +245,14 @@ def surface_cause(corners: np.ndarray, gt: GroundTruth, wall_index: int, is_tp: 
     if wall_index < 0:
         return NO_WALL
     wall = gt.walls[wall_index]
-    sv, su, total = _clip_window(wall, rect_cells(corners, wall))
+    sv, su, total = clip_window(wall, rect_cells(corners, wall))
     inside = (sv.stop - sv.start) * (su.stop - su.start)
     return obstructed_cause(wall, sv, su, total - inside)
 
 
 def free_fraction(corners: np.ndarray, wall: GroundTruthWall) -> float:
     """Fraction of a rectangle's mask cells that are free (cells beyond the mask count as not free)."""
-    sv, su, total = _clip_window(wall, rect_cells(corners, wall))
+    sv, su, total = clip_window(wall, rect_cells(corners, wall))
     if total == 0:
         return 0.0
     return float(wall.mask[sv, su].sum()) / total
@@ -274,6 +289,140 @@ def free_regions(
 # ----------------------------------------------------------------- evaluation
 
 
+@dataclass(frozen=True)
+class TruthWalls:
+    """One ground truth's walls as arrays, and each wall's free regions: what judging the surfaces of
+    any method on it shares."""
+
+    gt: GroundTruth
+    p0: np.ndarray
+    """(m, 2) wall starts, metres."""
+    direction: np.ndarray
+    """(m, 2) unit vectors p0 -> p1."""
+    normal: np.ndarray
+    """(m, 2) unit normals into the room."""
+    length_m: np.ndarray
+    z_min_m: np.ndarray
+    z_max_m: np.ndarray
+    region_labels: tuple[np.ndarray, ...]
+    """Per wall, its free components (:func:`free_regions`)."""
+    qualifying: tuple[tuple[int, ...], ...]
+    """Per wall, the labels of the components that hold the minimum rectangle."""
+    free_cells: tuple[np.ndarray, ...]
+    """Per wall, the (n_v + 1, n_u + 1) summed-area table of its free mask."""
+
+    def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
+        """Free mask cells of wall ``wall_index`` in the window [sv, su]."""
+        t = self.free_cells[wall_index]
+        return int(t[sv.stop, su.stop] - t[sv.start, su.stop] - t[sv.stop, su.start] + t[sv.start, su.start])
+
+
+def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (16, 9)) -> TruthWalls:
+    """The arrays and free regions of a ground truth (checking that every blocked reason has a cause)."""
+    check_reasons(gt)
+    min_w, min_h = min_rectangle_m(study.pr_min_diagonal_m, aspect)
+    labels, good, tables = [], [], []
+    for w in gt.walls:
+        lab, g = free_regions(w, min_w, min_h)
+        labels.append(lab)
+        good.append(tuple(g))
+        sat = np.zeros((w.mask.shape[0] + 1, w.mask.shape[1] + 1), dtype=np.int64)
+        sat[1:, 1:] = w.mask.astype(np.int64).cumsum(0).cumsum(1)
+        tables.append(sat)
+
+    def rows(values: list, width: int) -> np.ndarray:
+        return np.asarray(values, dtype=np.float64).reshape(-1, width)
+
+    return TruthWalls(
+        gt=gt,
+        p0=rows([w.p0 for w in gt.walls], 2),
+        direction=rows([w.direction for w in gt.walls], 2),
+        normal=rows([w.normal for w in gt.walls], 2),
+        length_m=np.array([w.length_m for w in gt.walls], dtype=np.float64),
+        z_min_m=np.array([w.z_min_m for w in gt.walls], dtype=np.float64),
+        z_max_m=np.array([w.z_max_m for w in gt.walls], dtype=np.float64),
+        region_labels=tuple(labels),
+        qualifying=tuple(good),
+        free_cells=tuple(tables),
+    )
+
+
+def match_gt_walls(
+    corners: np.ndarray,
+    walls: TruthWalls,
+    max_plane_distance_m: float = 0.15,
+    max_angle_deg: float = 10.0,
+) -> np.ndarray:
+    """(n,) int64 index into ``walls.gt.walls`` of the wall each (n, 4, 3) rectangle lies on, or -1:
+    :func:`match_gt_wall` for many rectangles at once (the same arithmetic, the same answers)."""
+    n = len(corners)
+    out = np.full(n, -1, dtype=np.int64)
+    if n == 0 or walls.p0.shape[0] == 0:
+        return out
+    d = corners[:, 1, :2] - corners[:, 0, :2]
+    norm = np.hypot(d[:, 0], d[:, 1])
+    ok = norm >= 1e-9
+    d = d / np.where(ok, norm, 1.0)[:, None]
+    centre = corners[:, :, :2].mean(axis=1)
+    z_lo, z_hi = corners[:, :, 2].min(axis=1), corners[:, :, 2].max(axis=1)
+    sin_max = math.sin(math.radians(max_angle_deg))
+    best = np.full(n, math.inf)
+    for i in range(walls.p0.shape[0]):
+        gd, nrm, p0 = walls.direction[i], walls.normal[i], walls.p0[i]
+        rel = centre - p0
+        dist = np.abs(rel[:, 0] * nrm[0] + rel[:, 1] * nrm[1])
+        u = np.matmul(corners[:, :, :2] - p0, gd)
+        hit = (
+            ok
+            & ~(np.abs(d[:, 0] * gd[1] - d[:, 1] * gd[0]) > sin_max)
+            & ~(dist > max_plane_distance_m)
+            & ~(u.max(axis=1) <= 0)
+            & ~(u.min(axis=1) >= walls.length_m[i])
+            & ~(z_hi <= walls.z_min_m[i])
+            & ~(z_lo >= walls.z_max_m[i])
+            & (dist < best)
+        )
+        out[hit] = i
+        best[hit] = dist[hit]
+    return out
+
+
+def rect_windows(corners: np.ndarray, walls: TruthWalls, wall_index: np.ndarray) -> np.ndarray:
+    """(n, 4) int64 (iu0, iu1, iv0, iv1) of :func:`rect_cells` of each rectangle on its wall
+    (``wall_index`` >= 0; rows of unmatched rectangles are 0)."""
+    out = np.zeros((len(corners), 4), dtype=np.int64)
+    for i in np.unique(wall_index[wall_index >= 0]):
+        at = np.flatnonzero(wall_index == i)
+        w = walls.gt.walls[i]
+        u = np.matmul(corners[at, :, :2] - w.p0, w.direction)
+        z = corners[at, :, 2] - w.z_min_m
+        res = w.resolution_m
+        out[at, 0] = np.ceil(u.min(axis=1) / res - 0.5 - 1e-9)
+        out[at, 1] = np.floor(u.max(axis=1) / res - 0.5 + 1e-9) + 1
+        out[at, 2] = np.ceil(z.min(axis=1) / res - 0.5 - 1e-9)
+        out[at, 3] = np.floor(z.max(axis=1) / res - 0.5 + 1e-9) + 1
+    return out
+
+
+def free_fractions(corners: np.ndarray, walls: TruthWalls, wall_index: np.ndarray) -> np.ndarray:
+    """(n,) :func:`free_fraction` of each rectangle on its wall (0 where ``wall_index`` is -1)."""
+    cells = rect_windows(corners, walls, wall_index)
+    out = np.zeros(len(corners), dtype=np.float64)
+    for j in np.flatnonzero(wall_index >= 0):
+        wi = int(wall_index[j])
+        sv, su, total = clip_window(walls.gt.walls[wi], tuple(int(v) for v in cells[j]))
+        out[j] = walls.free_count(wi, sv, su) / total if total else 0.0
+    return out
+
+
+def free_in_truth(corners: np.ndarray, walls: TruthWalls, obstructed_fraction: float) -> np.ndarray:
+    """(n,) bool: each rectangle matches a ground-truth wall and at most ``obstructed_fraction`` of it is
+    not free (the rule of a true positive)."""
+    wi = match_gt_walls(corners, walls)
+    frac = free_fractions(corners, walls, wi)
+    return (wi >= 0) & ((1.0 - frac) <= obstructed_fraction + 1e-12)
+
+
 def evaluate_surfaces(
     surfaces: pd.DataFrame,
     gt: GroundTruth,
@@ -284,50 +433,90 @@ def evaluate_surfaces(
     cover_fraction: float = 0.5,
     max_plane_distance_m: float = 0.15,
     max_angle_deg: float = 10.0,
+    merged: tuple[int, pd.DataFrame] | None = None,
+    walls: TruthWalls | None = None,
 ) -> ScenePR:
-    """Candidates -> merged surfaces -> TP/FP per surface and FN per missed free region (module doc)."""
-    cands = candidate_surfaces(surfaces)
-    merged = merge_surfaces(cands, study.pr_merge_iou)
-    min_w, min_h = min_rectangle_m(study.pr_min_diagonal_m, aspect)
-    region_labels = []
-    qualifying: list[list[int]] = []
-    for w in gt.walls:
-        lab, good = free_regions(w, min_w, min_h)
-        region_labels.append(lab)
-        qualifying.append(good)
-    check_reasons(gt)
-    covered = [set() for _ in gt.walls]
-    gt_idx, fracs, labels, causes = [], [], [], []
-    corners_all = _corners(merged) if len(merged) else np.zeros((0, 4, 3))
-    for c in corners_all:
-        wi = match_gt_wall(c, gt, max_plane_distance_m, max_angle_deg)
-        frac = free_fraction(c, gt.walls[wi]) if wi >= 0 else 0.0
-        is_tp = wi >= 0 and (1.0 - frac) <= study.pr_obstructed_fraction + 1e-12
-        gt_idx.append(gt.walls[wi].wall_id if wi >= 0 else -1)
-        fracs.append(frac)
-        labels.append("TP" if is_tp else "FP")
-        causes.append(surface_cause(c, gt, wi, is_tp))
-        if is_tp and qualifying[wi]:
-            sv, su, total = _clip_window(gt.walls[wi], rect_cells(c, gt.walls[wi]))
-            under = region_labels[wi][sv, su].ravel()
-            counts = np.bincount(under, minlength=1)
-            for g in qualifying[wi]:
+    """Candidates -> merged surfaces -> TP/FP per surface and FN per missed free region (module doc).
+
+    ``merged`` (:func:`merged_candidates` of ``surfaces``) and ``walls``
+    (:func:`truth_walls` of ``gt``) save computing them again.
+    """
+    n_candidates, merged_df = merged if merged is not None else merged_candidates(surfaces, study)
+    walls = walls if walls is not None else truth_walls(gt, study, aspect)
+    corners = surface_corners(merged_df) if len(merged_df) else np.zeros((0, 4, 3))
+    wi = match_gt_walls(corners, walls, max_plane_distance_m, max_angle_deg)
+    fracs = free_fractions(corners, walls, wi)
+    is_tp = (wi >= 0) & ((1.0 - fracs) <= study.pr_obstructed_fraction + 1e-12)
+    cells = rect_windows(corners, walls, wi)
+    covered: list[set[int]] = [set() for _ in gt.walls]
+    causes = []
+    for j in range(len(corners)):
+        w = int(wi[j])
+        if is_tp[j]:
+            causes.append(FREE_WALL)
+        elif w < 0:
+            causes.append(NO_WALL)
+        else:
+            sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
+            inside = (sv.stop - sv.start) * (su.stop - su.start)
+            causes.append(obstructed_cause(gt.walls[w], sv, su, total - inside))
+        if is_tp[j] and walls.qualifying[w]:
+            sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
+            counts = np.bincount(walls.region_labels[w][sv, su].ravel(), minlength=1)
+            for g in walls.qualifying[w]:
                 if g < counts.size and counts[g] >= cover_fraction * total:
-                    covered[wi].add(g)
-    merged = merged.copy()
-    merged["gt_wall"] = np.asarray(gt_idx, dtype=np.int64)
-    merged["free_fraction"] = np.asarray(fracs, dtype=np.float64)
-    merged["label"] = labels
-    merged["cause"] = pd.Series(causes, index=merged.index, dtype=object)
+                    covered[w].add(g)
+    merged_df = merged_df.copy()
+    merged_df["gt_wall"] = np.array([gt.walls[w].wall_id if w >= 0 else -1 for w in wi], dtype=np.int64)
+    merged_df["free_fraction"] = fracs
+    merged_df["label"] = ["TP" if t else "FP" for t in is_tp]
+    merged_df["cause"] = pd.Series(causes, index=merged_df.index, dtype=object)
     rows = []
-    for wi, w in enumerate(gt.walls):
-        for g in qualifying[wi]:
-            area = float((region_labels[wi] == g).sum()) * w.resolution_m**2
-            rows.append({"gt_wall": w.wall_id, "region": g, "area_m2": area, "covered": g in covered[wi]})
+    for w, gw in enumerate(gt.walls):
+        for g in walls.qualifying[w]:
+            area = float((walls.region_labels[w] == g).sum()) * gw.resolution_m**2
+            rows.append({"gt_wall": gw.wall_id, "region": g, "area_m2": area, "covered": g in covered[w]})
     regions = pd.DataFrame(rows, columns=["gt_wall", "region", "area_m2", "covered"])
     return ScenePR(
-        scene_id=scene_id or gt.scene_id, surfaces=merged, regions=regions, n_candidates=len(cands)
+        scene_id=scene_id or gt.scene_id, surfaces=merged_df, regions=regions, n_candidates=n_candidates
     )
+
+
+def merged_candidates(surfaces: pd.DataFrame, study: StudyConfig) -> tuple[int, pd.DataFrame]:
+    """(number of candidates, merged surfaces) of a scene's surfaces table: steps 1 and 2 of the module
+    doc, which do not depend on the ground truth."""
+    cands = candidate_surfaces(surfaces)
+    return len(cands), merge_surfaces(cands, study.pr_merge_iou)
+
+
+class Judge:
+    """Judges surfaces against ground truth, computing once what several judgements share: a surfaces
+    table's merged candidates (judged against the plain and the finish ground truth) and a ground
+    truth's walls and free regions (judged for every method).
+
+    Entries are kept per object (a table or ground truth is the same one when it is the same object).
+    """
+
+    def __init__(self, study: StudyConfig) -> None:
+        self.study = study
+        self._merged: dict[int, tuple[pd.DataFrame, tuple[int, pd.DataFrame]]] = {}
+        self._walls: dict[int, TruthWalls] = {}
+
+    def walls(self, gt: GroundTruth) -> TruthWalls:
+        """:func:`truth_walls` of ``gt``, made once."""
+        entry = self._walls.get(id(gt))
+        if entry is None or entry.gt is not gt:
+            entry = self._walls[id(gt)] = truth_walls(gt, self.study)
+        return entry
+
+    def evaluate(self, surfaces: pd.DataFrame, gt: GroundTruth, scene_id: str = "") -> ScenePR:
+        """:func:`evaluate_surfaces` of ``surfaces`` on ``gt`` with the study's settings."""
+        entry = self._merged.get(id(surfaces))
+        if entry is None or entry[0] is not surfaces:
+            entry = self._merged[id(surfaces)] = (surfaces, merged_candidates(surfaces, self.study))
+        return evaluate_surfaces(
+            surfaces, gt, self.study, scene_id=scene_id, merged=entry[1], walls=self.walls(gt)
+        )
 
 
 def pr_tables(results: Sequence[tuple[str, ScenePR]]) -> tuple[pd.DataFrame, pd.DataFrame]:
