@@ -43,6 +43,7 @@ positions of the dataset.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -109,9 +110,15 @@ def _band_wall_cells(vmap: VoxelMap, band_m: tuple[float, float]) -> np.ndarray:
     return np.flatnonzero((vmap.semantic == NYU40_WALL) & (z >= band_m[0]) & (z <= band_m[1]))
 
 
-def _floor_columns(vmap: VoxelMap) -> set[tuple[int, int]]:
-    ij = vmap.ijk[vmap.semantic == NYU40_FLOOR][:, :2]
-    return {(int(a), int(b)) for a, b in np.unique(ij, axis=0)}
+def _column_keys(ij: np.ndarray) -> np.ndarray:
+    """(n,) int64 key of each (i, j) map column (the same key for the same column)."""
+    ij = np.asarray(ij, dtype=np.int64).reshape(-1, 2)
+    return ((ij[:, 0] + 2**31) << 32) | (ij[:, 1] + 2**31)
+
+
+def _floor_columns(vmap: VoxelMap) -> np.ndarray:
+    """Sorted int64 keys (:func:`_column_keys`) of the map columns holding a floor-labelled cell."""
+    return np.unique(_column_keys(vmap.ijk[vmap.semantic == NYU40_FLOOR][:, :2]))
 
 
 def _cell_normals(vmap: VoxelMap, idx: np.ndarray) -> np.ndarray:
@@ -131,15 +138,14 @@ def _cell_normals(vmap: VoxelMap, idx: np.ndarray) -> np.ndarray:
     return n / np.maximum(norm, 1e-12)
 
 
-def _front_normals(vmap: VoxelMap, idx: np.ndarray, floor: set[tuple[int, int]]) -> np.ndarray:
+def _front_normals(vmap: VoxelMap, idx: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """(n, 2) normals pointing to the side with observed floor (NaN when neither or both sides has it)."""
     n = _cell_normals(vmap, idx)
     xy = vmap.mean[idx, :2].astype(np.float64)
     vs, org = vmap.voxel_size, vmap.origin[:2]
 
     def has_floor(p: np.ndarray) -> np.ndarray:
-        ij = np.floor((p - org) / vs).astype(np.int64)
-        return np.array([(int(a), int(b)) in floor for a, b in ij], dtype=bool)
+        return np.isin(_column_keys(np.floor((p - org) / vs)), floor)
 
     step = 3.5 * vs
     plus, minus = has_floor(xy + step * n), has_floor(xy - step * n)
@@ -166,17 +172,20 @@ def free_wall_share(
     vs = vmap.voxel_size
     tree = cKDTree(obs)
     pts = vmap.mean[idx].astype(np.float64)
-    near = tree.query_ball_point(pts, np.hypot(clearance_m + vs, 1.5 * vs))
-    free = np.ones(idx.size, dtype=bool)
-    for j, cand in enumerate(near):
-        if not cand:
-            continue
-        rel = obs[cand] - pts[j]
-        n = normals[j]
-        s = rel[:, :2] @ n
-        u = rel[:, 0] * -n[1] + rel[:, 1] * n[0]
-        hit = (s >= -vs) & (s <= clearance_m) & (np.abs(u) <= vs) & (np.abs(rel[:, 2]) <= vs)
-        free[j] = not hit.any()
+    # Candidates: a ball around the middle of the prism in front of the cell that holds the whole prism.
+    centres = pts.copy()
+    centres[:, :2] += normals * ((clearance_m - vs) / 2)
+    near = tree.query_ball_point(centres, math.sqrt(((clearance_m + vs) / 2) ** 2 + 2 * vs**2) + 1e-6)
+    counts = np.array([len(c) for c in near], dtype=np.int64)
+    if counts.sum() == 0:
+        return 1.0
+    owner = np.repeat(np.arange(idx.size), counts)
+    rel = obs[np.concatenate([np.asarray(c, dtype=np.int64) for c in near])] - pts[owner]
+    n = normals[owner]
+    s = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+    u = rel[:, 0] * -n[:, 1] + rel[:, 1] * n[:, 0]
+    hit = (s >= -vs) & (s <= clearance_m) & (np.abs(u) <= vs) & (np.abs(rel[:, 2]) <= vs)
+    free = np.bincount(owner[hit], minlength=idx.size) == 0
     return float(free.mean())
 
 

@@ -132,3 +132,44 @@ def obstructed_cause(wall: GroundTruthWall, sv: slice, su: slice, outside_cells:
     counts["unscanned"] += int((nonfree & ~covered).sum())
     counts[NO_WALL] += outside_cells
     return max(FP_CAUSES, key=lambda c: (counts[c], -FP_CAUSES.index(c)))
+
+
+def cause_tables(wall: GroundTruthWall) -> dict[str, np.ndarray]:
+    """Cause -> (n_v + 1, n_u + 1) summed-area table of the wall's non-free cells counted for that cause
+    (:func:`obstructed_cause` over the whole wall, ``no wall`` aside), so that any window's counts are
+    four look-ups."""
+    n_v, n_u = wall.mask.shape
+    sv, su = slice(0, n_v), slice(0, n_u)
+    nonfree = ~wall.mask
+    layers = _label_layers(wall, sv, su) if wall.obstruction is not None else _blocked_layers(wall, sv, su)
+    covered = np.zeros(nonfree.shape, dtype=bool)
+    counts = {c: np.zeros(nonfree.shape, dtype=np.int64) for c in FP_CAUSES if c != NO_WALL}
+    for cause, layer in layers.items():
+        counts[cause] += layer & nonfree
+        covered |= layer
+    counts["unscanned"] += nonfree & ~covered
+    tables = {}
+    for cause, cells in counts.items():
+        sat = np.zeros((n_v + 1, n_u + 1), dtype=np.int64)
+        sat[1:, 1:] = cells.cumsum(0).cumsum(1)
+        tables[cause] = sat
+    return tables
+
+
+def window_sum(table: np.ndarray, sv: slice, su: slice) -> int:
+    """The sum over the window [sv, su] of the array whose summed-area table is ``table``."""
+    return int(
+        table[sv.stop, su.stop]
+        - table[sv.start, su.stop]
+        - table[sv.stop, su.start]
+        + table[sv.start, su.start]
+    )
+
+
+def tabled_cause(tables: dict[str, np.ndarray], sv: slice, su: slice, outside_cells: int) -> str:
+    """:func:`obstructed_cause` from the wall's :func:`cause_tables` (the same counts, the same answer)."""
+    counts = dict.fromkeys(FP_CAUSES, 0)
+    for cause, table in tables.items():
+        counts[cause] += window_sum(table, sv, su)
+    counts[NO_WALL] += outside_cells
+    return max(FP_CAUSES, key=lambda c: (counts[c], -FP_CAUSES.index(c)))

@@ -56,7 +56,16 @@ from scipy import ndimage
 from ..config import StudyConfig
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, LabelledPoints, Wall, WallSet
 from .loader import SURFACE_CORNER_COLUMNS, GroundTruth, GroundTruthWall
-from .surface_causes import FP_CAUSES, FREE_WALL, NO_WALL, check_reasons, obstructed_cause
+from .surface_causes import (
+    FP_CAUSES,
+    FREE_WALL,
+    NO_WALL,
+    cause_tables,
+    check_reasons,
+    obstructed_cause,
+    tabled_cause,
+    window_sum,
+)
 
 PAPER_PRECISION_PCT = 79.2
 PAPER_RECALL_PCT = 73.6
@@ -160,12 +169,11 @@ def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFra
         for i in range(rows.size):
             if not alive[i]:
                 continue
-            rest = np.flatnonzero(alive)
-            absorb = rest[box_iou(boxes[i], boxes[rest]) > iou_threshold]
-            absorb = np.union1d(absorb, [i])
-            alive[absorb] = False
+            absorb = alive & (box_iou(boxes[i], boxes) > iou_threshold)
+            absorb[i] = True
+            alive &= ~absorb
             kept.append(int(rows[i]))
-            n_merged.append(int(absorb.size))
+            n_merged.append(int(absorb.sum()))
     at = np.asarray(kept, dtype=np.int64)
     df = pd.DataFrame(
         {
@@ -310,11 +318,12 @@ class TruthWalls:
     """Per wall, the labels of the components that hold the minimum rectangle."""
     free_cells: tuple[np.ndarray, ...]
     """Per wall, the (n_v + 1, n_u + 1) summed-area table of its free mask."""
+    causes: tuple[dict[str, np.ndarray], ...]
+    """Per wall, its :func:`~projscore.studies.surface_causes.cause_tables`."""
 
     def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
         """Free mask cells of wall ``wall_index`` in the window [sv, su]."""
-        t = self.free_cells[wall_index]
-        return int(t[sv.stop, su.stop] - t[sv.start, su.stop] - t[sv.stop, su.start] + t[sv.start, su.start])
+        return window_sum(self.free_cells[wall_index], sv, su)
 
 
 def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (16, 9)) -> TruthWalls:
@@ -344,6 +353,7 @@ def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (
         region_labels=tuple(labels),
         qualifying=tuple(good),
         free_cells=tuple(tables),
+        causes=tuple(cause_tables(w) for w in gt.walls),
     )
 
 
@@ -459,7 +469,7 @@ def evaluate_surfaces(
         else:
             sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
             inside = (sv.stop - sv.start) * (su.stop - su.start)
-            causes.append(obstructed_cause(gt.walls[w], sv, su, total - inside))
+            causes.append(tabled_cause(walls.causes[w], sv, su, total - inside))
         if is_tp[j] and walls.qualifying[w]:
             sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
             counts = np.bincount(walls.region_labels[w][sv, su].ravel(), minlength=1)
