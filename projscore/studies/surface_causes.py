@@ -143,15 +143,18 @@ def cause_tables(wall: GroundTruthWall) -> dict[str, np.ndarray]:
     nonfree = ~wall.mask
     layers = _label_layers(wall, sv, su) if wall.obstruction is not None else _blocked_layers(wall, sv, su)
     covered = np.zeros(nonfree.shape, dtype=bool)
-    counts = {c: np.zeros(nonfree.shape, dtype=np.int64) for c in FP_CAUSES if c != NO_WALL}
+    counts: dict[str, np.ndarray] = {}
     for cause, layer in layers.items():
-        counts[cause] += layer & nonfree
+        cells = layer & nonfree
+        counts[cause] = counts[cause] | cells if cause in counts else cells
         covered |= layer
-    counts["unscanned"] += nonfree & ~covered
+    counts["unscanned"] = (
+        counts["unscanned"] | (nonfree & ~covered) if "unscanned" in counts else nonfree & ~covered
+    )
     tables = {}
     for cause, cells in counts.items():
         sat = np.zeros((n_v + 1, n_u + 1), dtype=np.int64)
-        sat[1:, 1:] = cells.cumsum(0).cumsum(1)
+        sat[1:, 1:] = cells.astype(np.int32).cumsum(0, dtype=np.int64).cumsum(1)
         tables[cause] = sat
     return tables
 

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -316,28 +316,37 @@ class TruthWalls:
     """Per wall, its free components (:func:`free_regions`)."""
     qualifying: tuple[tuple[int, ...], ...]
     """Per wall, the labels of the components that hold the minimum rectangle."""
-    free_cells: tuple[np.ndarray, ...]
-    """Per wall, the (n_v + 1, n_u + 1) summed-area table of its free mask."""
-    causes: tuple[dict[str, np.ndarray], ...]
-    """Per wall, its :func:`~projscore.studies.surface_causes.cause_tables`."""
+    _free_tables: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    _cause_tables: dict[int, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
 
     def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
-        """Free mask cells of wall ``wall_index`` in the window [sv, su]."""
-        return window_sum(self.free_cells[wall_index], sv, su)
+        """Free mask cells of wall ``wall_index`` in the window [sv, su] (a summed-area table, made once)."""
+        table = self._free_tables.get(wall_index)
+        if table is None:
+            mask = self.gt.walls[wall_index].mask
+            table = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
+            table[1:, 1:] = mask.astype(np.int64).cumsum(0).cumsum(1)
+            self._free_tables[wall_index] = table
+        return window_sum(table, sv, su)
+
+    def cause(self, wall_index: int, sv: slice, su: slice, outside_cells: int) -> str:
+        """:func:`~projscore.studies.surface_causes.obstructed_cause` on wall ``wall_index`` (from its
+        :func:`~projscore.studies.surface_causes.cause_tables`, made once)."""
+        tables = self._cause_tables.get(wall_index)
+        if tables is None:
+            tables = self._cause_tables[wall_index] = cause_tables(self.gt.walls[wall_index])
+        return tabled_cause(tables, sv, su, outside_cells)
 
 
 def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (16, 9)) -> TruthWalls:
     """The arrays and free regions of a ground truth (checking that every blocked reason has a cause)."""
     check_reasons(gt)
     min_w, min_h = min_rectangle_m(study.pr_min_diagonal_m, aspect)
-    labels, good, tables = [], [], []
+    labels, good = [], []
     for w in gt.walls:
         lab, g = free_regions(w, min_w, min_h)
         labels.append(lab)
         good.append(tuple(g))
-        sat = np.zeros((w.mask.shape[0] + 1, w.mask.shape[1] + 1), dtype=np.int64)
-        sat[1:, 1:] = w.mask.astype(np.int64).cumsum(0).cumsum(1)
-        tables.append(sat)
 
     def rows(values: list, width: int) -> np.ndarray:
         return np.asarray(values, dtype=np.float64).reshape(-1, width)
@@ -352,8 +361,6 @@ def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (
         z_max_m=np.array([w.z_max_m for w in gt.walls], dtype=np.float64),
         region_labels=tuple(labels),
         qualifying=tuple(good),
-        free_cells=tuple(tables),
-        causes=tuple(cause_tables(w) for w in gt.walls),
     )
 
 
@@ -469,7 +476,7 @@ def evaluate_surfaces(
         else:
             sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
             inside = (sv.stop - sv.start) * (su.stop - su.start)
-            causes.append(tabled_cause(walls.causes[w], sv, su, total - inside))
+            causes.append(walls.cause(w, sv, su, total - inside))
         if is_tp[j] and walls.qualifying[w]:
             sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
             counts = np.bincount(walls.region_labels[w][sv, su].ravel(), minlength=1)
