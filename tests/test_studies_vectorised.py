@@ -41,6 +41,7 @@ from projscore.studies.surfaces_pr import (
     truth_walls,
     uz_boxes,
 )
+from projscore.studies.ties import IOU_TOL, tied_scores
 from projscore.types import Grid2D, ReachMap
 
 RES = 0.2
@@ -170,11 +171,14 @@ def _with_traversable(reach: ReachMap, trav: np.ndarray) -> ReachMap:
 
 
 def reference_merge(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFrame:
-    """Greedy non-maximum suppression per wall, one pandas row at a time (the study's former loop)."""
+    """Greedy non-maximum suppression per wall, one pandas row at a time (the study's former loop, with
+    its tie rules: scores tied up to SCORE_RTOL in table order, IoU above the threshold by IOU_TOL)."""
     cols = ["wall_id", "score", "n_merged", "area_m2", "diagonal_m", *SURFACE_CORNER_COLUMNS]
     out = []
     for wall_id, grp in candidates.groupby("wall_id", sort=True):
-        grp = grp.sort_values("score", ascending=False, kind="stable")
+        grp = grp.assign(_rank=tied_scores(grp["score"].to_numpy())).sort_values(
+            "_rank", ascending=False, kind="stable"
+        )
         corners = grp[list(SURFACE_CORNER_COLUMNS)].to_numpy(np.float64).reshape(-1, 4, 3)
         d = corners[0, 1, :2] - corners[0, 0, :2]
         norm = float(np.hypot(*d))
@@ -186,15 +190,16 @@ def reference_merge(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFr
             if not alive[i]:
                 continue
             rest = np.flatnonzero(alive)
-            absorb = np.union1d(rest[box_iou(boxes[i], boxes[rest]) > iou_threshold], [i])
+            absorb = np.union1d(rest[box_iou(boxes[i], boxes[rest]) > iou_threshold + IOU_TOL], [i])
             alive[absorb] = False
             row = {"wall_id": int(wall_id), "score": scores[i], "n_merged": int(absorb.size)}
             row["area_m2"] = float(grp["area_m2"].iloc[i])
             row["diagonal_m"] = float(grp["diagonal_m"].iloc[i])
             row.update(dict(zip(SURFACE_CORNER_COLUMNS, corners[i].ravel())))
             out.append(row)
-    df = pd.DataFrame(out, columns=cols)
-    return df.sort_values(["score", "wall_id"], ascending=[False, True], kind="stable").reset_index(drop=True)
+    df = pd.DataFrame(out, columns=cols).assign(_rank=lambda d: tied_scores(d["score"].to_numpy()))
+    df = df.sort_values(["_rank", "wall_id"], ascending=[False, True], kind="stable")
+    return df.drop(columns="_rank").reset_index(drop=True)
 
 
 def wall_rect(

@@ -23,6 +23,7 @@ from ..io.scene_folder import SceneFolder, scene_folders
 from ..score import wall_colour_grid, wall_grid
 from ..types import WallSet
 from .search_radius import dataset_selections, radius_scene, success_table
+from .ties import above, first_best
 
 SETTINGS: tuple[str, ...] = ("paper", "appearance", "surface-classes", "eye-height")
 """The methods this study compares (``paper`` first: the reference of every change)."""
@@ -56,7 +57,7 @@ def best_surfaces(run_dir: str | Path, methods: Sequence[str] = SETTINGS) -> pd.
             if table.empty:
                 rows.append({**row, "score": 0.0, "wall_id": -1, "surface_class": ""})
                 continue
-            best = table.iloc[int(np.argmax(table["score"].to_numpy()))]
+            best = table.iloc[first_best(table["score"].to_numpy())]
             corners = best[CORNERS].to_numpy(np.float64).reshape(4, 3)
             centre = corners.mean(axis=0)
             wall_id = int(best["wall_id"])
@@ -240,13 +241,13 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
             if table.empty:
                 continue
             score = table["score"].to_numpy()
-            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
             frac = np.array([unsuitable_fraction(c, faces, res) for c in corners])
             acc["candidates"] += len(cand)
             acc["matched"] += int(np.isfinite(frac).sum())
             acc["on_unsuitable"] += int((frac > limit).sum())
-            best = table.iloc[int(np.argmax(score))][CORNERS].to_numpy(np.float64).reshape(4, 3)
+            best = table.iloc[first_best(score)][CORNERS].to_numpy(np.float64).reshape(4, 3)
             acc["best_on_unsuitable"] += int(unsuitable_fraction(best, faces, res) > limit)
         for dataset, acc in sorted(per.items()):
             pct = 100.0 * acc["on_unsuitable"] / acc["matched"] if acc["matched"] else np.nan
@@ -306,7 +307,7 @@ def object_surface_truth(
                 continue
             kinds = np.array([w.surface_class for w in folder.load_walls().walls])
             score = table["score"].to_numpy()
-            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             cand = cand[kinds[cand["wall_id"].to_numpy(np.int64)] != "wall"]
             found = np.zeros(len(fronts), dtype=bool)
             for corners in cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3):

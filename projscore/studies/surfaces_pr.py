@@ -35,6 +35,11 @@ steps, with the choices the paper leaves open:
    positive covers.  A true positive covers a region when at least
    ``cover_fraction`` (default half) of its own area lies in that region.
 
+Comparisons of scores and IoUs use the tolerances of :mod:`projscore.studies.ties`
+(a score within 1e-9 of the median is not above it, an IoU within 1e-9 of
+the threshold does not exceed it, tied scores keep table order), so that
+last-digit differences between machines change no judgement.
+
 precision = TP / (TP + FP) over surfaces; recall = found / (found + FN) over the
 qualifying ground-truth regions, where ``found`` counts the regions some true
 positive covers; F1 is their harmonic mean (counts summed over scenes for a
@@ -66,6 +71,7 @@ from .surface_causes import (
     tabled_cause,
     window_sum,
 )
+from .ties import IOU_TOL, above, tied_scores
 
 PAPER_PRECISION_PCT = 79.2
 PAPER_RECALL_PCT = 73.6
@@ -114,12 +120,12 @@ def prf_pct(tp: int, fp: int, fn: int, found: int) -> tuple[float, float, float]
 
 
 def candidate_surfaces(surfaces: pd.DataFrame) -> pd.DataFrame:
-    """Rows whose score is strictly above the median of the non-zero scores."""
+    """Rows whose score is above the median of the non-zero scores (beyond :data:`~.ties.SCORE_RTOL`)."""
     nz = surfaces[surfaces["score"] > 0]
     if nz.empty:
         return nz.copy()
     med = float(np.median(nz["score"].to_numpy(np.float64)))
-    return nz[nz["score"].to_numpy(np.float64) > med].copy()
+    return nz[above(nz["score"].to_numpy(np.float64), med)].copy()
 
 
 def surface_corners(df: pd.DataFrame) -> np.ndarray:
@@ -159,7 +165,8 @@ def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFra
     n_merged: list[int] = []
     for wall_id in np.unique(walls):
         rows = np.flatnonzero(walls == wall_id)
-        rows = rows[np.lexsort((np.arange(rows.size), -scores[rows]))]  # best first, ties in table order
+        # Best first; scores tied up to SCORE_RTOL in table order (iy, ix, k).
+        rows = rows[np.lexsort((np.arange(rows.size), -tied_scores(scores[rows])))]
         corners = corners_all[rows]
         d = corners[0, 1, :2] - corners[0, 0, :2]
         norm = float(np.hypot(*d))
@@ -169,7 +176,7 @@ def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFra
         for i in range(rows.size):
             if not alive[i]:
                 continue
-            absorb = alive & (box_iou(boxes[i], boxes) > iou_threshold)
+            absorb = alive & (box_iou(boxes[i], boxes) > iou_threshold + IOU_TOL)
             absorb[i] = True
             alive &= ~absorb
             kept.append(int(rows[i]))
@@ -185,7 +192,8 @@ def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFra
             **dict(zip(SURFACE_CORNER_COLUMNS, corners_all[at].reshape(-1, 12).T)),
         }
     )
-    return df.sort_values(["score", "wall_id"], ascending=[False, True], kind="stable").reset_index(drop=True)
+    order = np.lexsort((np.arange(len(df)), df["wall_id"].to_numpy(), -tied_scores(df["score"].to_numpy())))
+    return df.iloc[order].reset_index(drop=True)  # best first (ties: lower wall, then kept first)
 
 
 # ----------------------------------------------------------------- ground truth geometry
