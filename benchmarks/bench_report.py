@@ -10,7 +10,8 @@ of each, median over rounds.  The two output folders are compared file by
 file: every file must be byte-identical (the report's timing columns come
 from the run's timing.json, the same for both).  The run folder is only read.
 
-Run: ``python benchmarks/bench_report.py --run runs/synthetic [--before REV] [--rounds 3] [--out DIR]``
+Run: ``python benchmarks/bench_report.py --run runs/synthetic [--before REV] [--after REV] [--rounds 3]
+[--out DIR]`` (``--after``: a later revision instead of this checkout)
 (writes ``DIR/bench_report.json``).
 """
 
@@ -34,6 +35,7 @@ REPO = Path(__file__).resolve().parent.parent
 def extract_revision(rev: str, into: Path) -> Path:
     """The tree of ``rev`` of this repository, extracted under ``into``."""
     archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True, capture_output=True).stdout
+    into.mkdir(parents=True, exist_ok=True)
     tar_path = into / "tree.tar"
     tar_path.write_bytes(archive)
     tree = into / "tree"
@@ -78,15 +80,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", type=Path, required=True, help="A scored run folder (only read).")
     ap.add_argument("--before", default="ffbf63b", help="The earlier revision to compare with.")
+    ap.add_argument("--after", default="", help="A later revision instead of this checkout.")
     ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("."))
     args = ap.parse_args()
     rounds = []
     with tempfile.TemporaryDirectory(prefix="bench_report_") as tmp:
         tmp_dir = Path(tmp)
-        before_code = extract_revision(args.before, tmp_dir)
+        before_code = extract_revision(args.before, tmp_dir / "before")
+        after_code = extract_revision(args.after, tmp_dir / "after") if args.after else REPO
         for r in range(args.rounds):
-            order = [("before", before_code), ("after", REPO)]
+            order = [("before", before_code), ("after", after_code)]
             if r % 2:
                 order.reverse()
             row: dict[str, dict[str, float]] = {}
@@ -100,6 +104,7 @@ def main() -> None:
     result = {
         "run": str(args.run),
         "before": args.before,
+        "after": args.after or "this checkout",
         "rounds": rounds,
         "wall_ratio": statistics.median(r["before"]["wall_s"] / r["after"]["wall_s"] for r in rounds),
         "cpu_ratio": statistics.median(r["before"]["cpu_s"] / r["after"]["cpu_s"] for r in rounds),
