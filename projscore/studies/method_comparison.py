@@ -244,6 +244,7 @@ def compare_methods(
             run = load_run(paper.run_dir, paper.datasets, method=m, shared_with=paper)
             sel, pr = selections_of(run), pr_of(run)
         table, curve = method_rows(m, run, sel, pr, truth, judge, finish)
+        judge.release_surfaces()  # this method's tables are done with: let them go
         tables.append(table)
         curves.append(curve)
         causes.append(fp_causes(pr).assign(method=m))

@@ -527,6 +527,10 @@ class Judge:
         self._merged: dict[int, tuple[pd.DataFrame, tuple[int, pd.DataFrame]]] = {}
         self._walls: dict[int, TruthWalls] = {}
 
+    def release_surfaces(self) -> None:
+        """Forget the merged candidates (and the tables they were made from), keeping the ground truths'."""
+        self._merged.clear()
+
     def walls(self, gt: GroundTruth) -> TruthWalls:
         """:func:`truth_walls` of ``gt``, made once."""
         entry = self._walls.get(id(gt))
