@@ -307,3 +307,18 @@ def test_judgement_with_shared_merge_and_regions_equals_a_fresh_one():
         pd.testing.assert_frame_equal(r.surfaces, fresh.surfaces, check_exact=True)
         pd.testing.assert_frame_equal(r.regions, fresh.regions, check_exact=True)
     assert fresh.tp and fresh.fp and len(fresh.regions)
+
+
+def test_unsuitable_fractions_of_many_rectangles_equal_one_at_a_time():
+    from projscore.studies.surface_settings import unsuitable_fraction, unsuitable_fractions
+
+    rng = np.random.default_rng(19)
+    gt = truth(rng)
+    faces = []
+    for w in gt.walls:  # (p0, direction, normal, z_min, mask), a random finish mask per wall
+        faces.append((w.p0, w.direction, w.normal, w.z_min_m, rng.random(w.mask.shape) > 0.3))
+    corners = random_surfaces(rng, gt, 400)[list(SURFACE_CORNER_COLUMNS)].to_numpy().reshape(-1, 4, 3)
+    fast = unsuitable_fractions(corners, faces, 0.05)
+    slow = np.array([unsuitable_fraction(c, faces, 0.05) for c in corners])
+    np.testing.assert_array_equal(fast, slow)
+    assert np.isfinite(fast).any() and np.isnan(fast).any()

@@ -212,6 +212,34 @@ def unsuitable_fraction(
     return best
 
 
+def unsuitable_fractions(
+    corners: np.ndarray, faces: list, resolution_m: float, plane_tol_m: float = 0.15
+) -> np.ndarray:
+    """(n,) :func:`unsuitable_fraction` of each of ``corners (n, 4, 3)`` (the same arithmetic, at once)."""
+    n = len(corners)
+    best = np.full(n, np.nan)
+    best_off = np.full(n, np.inf)
+    for p0, d, nrm, z0, mask in faces:
+        rel = corners[:, :, :2] - p0
+        off = np.abs(np.matmul(rel, nrm)).max(axis=1)
+        u = np.matmul(rel, d)
+        n_v, n_u = mask.shape
+        iu0 = np.maximum(np.floor(u.min(axis=1) / resolution_m).astype(np.int64), 0)
+        iu1 = np.minimum(np.ceil(u.max(axis=1) / resolution_m).astype(np.int64), n_u)
+        iv0 = np.maximum(np.floor((corners[:, :, 2].min(axis=1) - z0) / resolution_m).astype(np.int64), 0)
+        iv1 = np.minimum(np.ceil((corners[:, :, 2].max(axis=1) - z0) / resolution_m).astype(np.int64), n_v)
+        take = ~(off > plane_tol_m) & ~(off >= best_off) & (iu1 > iu0) & (iv1 > iv0)
+        if not take.any():
+            continue
+        sat = np.zeros((n_v + 1, n_u + 1), dtype=np.int64)
+        sat[1:, 1:] = mask.astype(np.int64).cumsum(0).cumsum(1)
+        a, b, c, e = iv0[take], iv1[take], iu0[take], iu1[take]
+        count = sat[b, e] - sat[a, e] - sat[b, c] + sat[a, c]
+        best[take] = 1.0 - count / ((b - a) * (e - c))
+        best_off[take] = off[take]
+    return best
+
+
 def _truth_scenes(run_dir: str | Path, method: str, *artifacts: str):
     """(folder, ground-truth document, masks) of each of ``method``'s scenes with ground truth and ``artifacts``."""
     for folder in _folders(run_dir, method):
@@ -243,7 +271,7 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
             score = table["score"].to_numpy()
             cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
-            frac = np.array([unsuitable_fraction(c, faces, res) for c in corners])
+            frac = unsuitable_fractions(corners, faces, res)
             acc["candidates"] += len(cand)
             acc["matched"] += int(np.isfinite(frac).sum())
             acc["on_unsuitable"] += int((frac > limit).sum())
