@@ -202,9 +202,10 @@ def unsuitable_fraction(
             continue
         u = (corners[:, :2] - p0) @ d
         n_v, n_u = mask.shape
-        iu0, iu1 = int(np.floor(u.min() / resolution_m)), int(np.ceil(u.max() / resolution_m))
-        iv0 = int(np.floor((corners[:, 2].min() - z0) / resolution_m))
-        iv1 = int(np.ceil((corners[:, 2].max() - z0) / resolution_m))
+        # Cells the rectangle touches; an edge on a cell boundary (within 1e-9 cells) touches no more.
+        iu0, iu1 = int(np.floor(u.min() / resolution_m + 1e-9)), int(np.ceil(u.max() / resolution_m - 1e-9))
+        iv0 = int(np.floor((corners[:, 2].min() - z0) / resolution_m + 1e-9))
+        iv1 = int(np.ceil((corners[:, 2].max() - z0) / resolution_m - 1e-9))
         iu0, iu1, iv0, iv1 = max(iu0, 0), min(iu1, n_u), max(iv0, 0), min(iv1, n_v)
         if iu1 <= iu0 or iv1 <= iv0:
             continue
@@ -224,10 +225,11 @@ def unsuitable_fractions(
         off = np.abs(np.matmul(rel, nrm)).max(axis=1)
         u = np.matmul(rel, d)
         n_v, n_u = mask.shape
-        iu0 = np.maximum(np.floor(u.min(axis=1) / resolution_m).astype(np.int64), 0)
-        iu1 = np.minimum(np.ceil(u.max(axis=1) / resolution_m).astype(np.int64), n_u)
-        iv0 = np.maximum(np.floor((corners[:, :, 2].min(axis=1) - z0) / resolution_m).astype(np.int64), 0)
-        iv1 = np.minimum(np.ceil((corners[:, :, 2].max(axis=1) - z0) / resolution_m).astype(np.int64), n_v)
+        z = corners[:, :, 2] - z0
+        iu0 = np.maximum(np.floor(u.min(axis=1) / resolution_m + 1e-9).astype(np.int64), 0)
+        iu1 = np.minimum(np.ceil(u.max(axis=1) / resolution_m - 1e-9).astype(np.int64), n_u)
+        iv0 = np.maximum(np.floor(z.min(axis=1) / resolution_m + 1e-9).astype(np.int64), 0)
+        iv1 = np.minimum(np.ceil(z.max(axis=1) / resolution_m - 1e-9).astype(np.int64), n_v)
         take = ~(off > plane_tol_m) & ~(off >= best_off) & (iu1 > iu0) & (iv1 > iv0)
         if not take.any():
             continue
