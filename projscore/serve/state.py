@@ -28,7 +28,7 @@ from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
 from ..projector import plan_projection, test_pattern, warp_content
 from ..query import QueryResult, best_pose_grid, best_pose_pso
-from ..single_pose import SinglePoseScorer
+from ..score import SinglePoseScorer
 from ..types import ScoreGrid
 from .updates import UpdateLog, file_sha256
 

@@ -43,6 +43,7 @@ positions of the dataset.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -56,7 +57,14 @@ from ..io.scene_folder import SceneFolder
 from ..io.walls import load_walls
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, WallSet
 from .loader import RunData, SceneData, load_run
-from .search_radius import dataset_rng, dataset_selections, radius_scene, sample_starts, select_poses
+from .search_radius import (
+    SharedStarts,
+    dataset_rng,
+    dataset_selections,
+    radius_scene,
+    sample_starts,
+    select_poses,
+)
 
 PROJECTION_BAND_M = (0.5, 2.0)
 """Heights above the floor where the study's images land, metres: a 16:9 image of the success
@@ -102,9 +110,15 @@ def _band_wall_cells(vmap: VoxelMap, band_m: tuple[float, float]) -> np.ndarray:
     return np.flatnonzero((vmap.semantic == NYU40_WALL) & (z >= band_m[0]) & (z <= band_m[1]))
 
 
-def _floor_columns(vmap: VoxelMap) -> set[tuple[int, int]]:
-    ij = vmap.ijk[vmap.semantic == NYU40_FLOOR][:, :2]
-    return {(int(a), int(b)) for a, b in np.unique(ij, axis=0)}
+def _column_keys(ij: np.ndarray) -> np.ndarray:
+    """(n,) int64 key of each (i, j) map column (the same key for the same column)."""
+    ij = np.asarray(ij, dtype=np.int64).reshape(-1, 2)
+    return ((ij[:, 0] + 2**31) << 32) | (ij[:, 1] + 2**31)
+
+
+def _floor_columns(vmap: VoxelMap) -> np.ndarray:
+    """Sorted int64 keys (:func:`_column_keys`) of the map columns holding a floor-labelled cell."""
+    return np.unique(_column_keys(vmap.ijk[vmap.semantic == NYU40_FLOOR][:, :2]))
 
 
 def _cell_normals(vmap: VoxelMap, idx: np.ndarray) -> np.ndarray:
@@ -124,15 +138,14 @@ def _cell_normals(vmap: VoxelMap, idx: np.ndarray) -> np.ndarray:
     return n / np.maximum(norm, 1e-12)
 
 
-def _front_normals(vmap: VoxelMap, idx: np.ndarray, floor: set[tuple[int, int]]) -> np.ndarray:
+def _front_normals(vmap: VoxelMap, idx: np.ndarray, floor: np.ndarray) -> np.ndarray:
     """(n, 2) normals pointing to the side with observed floor (NaN when neither or both sides has it)."""
     n = _cell_normals(vmap, idx)
     xy = vmap.mean[idx, :2].astype(np.float64)
     vs, org = vmap.voxel_size, vmap.origin[:2]
 
     def has_floor(p: np.ndarray) -> np.ndarray:
-        ij = np.floor((p - org) / vs).astype(np.int64)
-        return np.array([(int(a), int(b)) in floor for a, b in ij], dtype=bool)
+        return np.isin(_column_keys(np.floor((p - org) / vs)), floor)
 
     step = 3.5 * vs
     plus, minus = has_floor(xy + step * n), has_floor(xy - step * n)
@@ -159,17 +172,20 @@ def free_wall_share(
     vs = vmap.voxel_size
     tree = cKDTree(obs)
     pts = vmap.mean[idx].astype(np.float64)
-    near = tree.query_ball_point(pts, np.hypot(clearance_m + vs, 1.5 * vs))
-    free = np.ones(idx.size, dtype=bool)
-    for j, cand in enumerate(near):
-        if not cand:
-            continue
-        rel = obs[cand] - pts[j]
-        n = normals[j]
-        s = rel[:, :2] @ n
-        u = rel[:, 0] * -n[1] + rel[:, 1] * n[0]
-        hit = (s >= -vs) & (s <= clearance_m) & (np.abs(u) <= vs) & (np.abs(rel[:, 2]) <= vs)
-        free[j] = not hit.any()
+    # Candidates: a ball around the middle of the prism in front of the cell that holds the whole prism.
+    centres = pts.copy()
+    centres[:, :2] += normals * ((clearance_m - vs) / 2)
+    near = tree.query_ball_point(centres, math.sqrt(((clearance_m + vs) / 2) ** 2 + 2 * vs**2) + 1e-6)
+    counts = np.array([len(c) for c in near], dtype=np.int64)
+    if counts.sum() == 0:
+        return 1.0
+    owner = np.repeat(np.arange(idx.size), counts)
+    rel = obs[np.concatenate([np.asarray(c, dtype=np.int64) for c in near])] - pts[owner]
+    n = normals[owner]
+    s = rel[:, 0] * n[:, 0] + rel[:, 1] * n[:, 1]
+    u = rel[:, 0] * -n[:, 1] + rel[:, 1] * n[:, 0]
+    hit = (s >= -vs) & (s <= clearance_m) & (np.abs(u) <= vs) & (np.abs(rel[:, 2]) <= vs)
+    free = np.bincount(owner[hit], minlength=idx.size) == 0
     return float(free.mean())
 
 
@@ -290,6 +306,7 @@ def realism_tables(
     run_dir: str | Path | RunData,
     datasets: Sequence[str] | None = None,
     radii_m: Sequence[float] = TABLE_RADII_M,
+    shared: SharedStarts | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-dataset table, per-scene table) of a scored run.
 
@@ -297,7 +314,8 @@ def realism_tables(
     over scenes and ``<name>_min`` / ``<name>_max`` over scenes, plus
     ``scenes``, ``no_success_share``, ``pooled_median_best_score``,
     ``pooled_p90_best_score`` and ``success_pct_<r>m`` at each radius.
-    ``run_dir`` may be a run already loaded.  Scenes without a map or walls
+    ``run_dir`` may be a run already loaded; ``shared`` reuses the study's starts and distances.
+    Scenes without a map or walls
     (a run folder made by hand) are left out.
     """
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir, datasets)
@@ -321,7 +339,7 @@ def realism_tables(
         scenes = run.scenes_of(dataset)
         rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in scenes]
         # The study's own starts (as Figure 3a), read at the table's radii.
-        sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",))
+        sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",), shared=shared)
         on_step = np.isin(np.round(radii, 6), np.round(sel["radius_m"].to_numpy(), 6))
         if not on_step.all():  # radii off the study's step: the same starts, selected at exactly these radii
             sel = _selections_at(dataset, rs, study, run.config.seed, radii)

@@ -23,6 +23,7 @@ from ..io.scene_folder import SceneFolder, scene_folders
 from ..score import wall_colour_grid, wall_grid
 from ..types import WallSet
 from .search_radius import dataset_selections, radius_scene, success_table
+from .ties import above, first_best
 
 SETTINGS: tuple[str, ...] = ("paper", "appearance", "surface-classes", "eye-height")
 """The methods this study compares (``paper`` first: the reference of every change)."""
@@ -56,7 +57,7 @@ def best_surfaces(run_dir: str | Path, methods: Sequence[str] = SETTINGS) -> pd.
             if table.empty:
                 rows.append({**row, "score": 0.0, "wall_id": -1, "surface_class": ""})
                 continue
-            best = table.iloc[int(np.argmax(table["score"].to_numpy()))]
+            best = table.iloc[first_best(table["score"].to_numpy())]
             corners = best[CORNERS].to_numpy(np.float64).reshape(4, 3)
             centre = corners.mean(axis=0)
             wall_id = int(best["wall_id"])
@@ -201,13 +202,43 @@ def unsuitable_fraction(
             continue
         u = (corners[:, :2] - p0) @ d
         n_v, n_u = mask.shape
-        iu0, iu1 = int(np.floor(u.min() / resolution_m)), int(np.ceil(u.max() / resolution_m))
-        iv0 = int(np.floor((corners[:, 2].min() - z0) / resolution_m))
-        iv1 = int(np.ceil((corners[:, 2].max() - z0) / resolution_m))
+        # Cells the rectangle touches; an edge on a cell boundary (within 1e-9 cells) touches no more.
+        iu0, iu1 = int(np.floor(u.min() / resolution_m + 1e-9)), int(np.ceil(u.max() / resolution_m - 1e-9))
+        iv0 = int(np.floor((corners[:, 2].min() - z0) / resolution_m + 1e-9))
+        iv1 = int(np.ceil((corners[:, 2].max() - z0) / resolution_m - 1e-9))
         iu0, iu1, iv0, iv1 = max(iu0, 0), min(iu1, n_u), max(iv0, 0), min(iv1, n_v)
         if iu1 <= iu0 or iv1 <= iv0:
             continue
         best, best_off = 1.0 - float(mask[iv0:iv1, iu0:iu1].mean()), off.max()
+    return best
+
+
+def unsuitable_fractions(
+    corners: np.ndarray, faces: list, resolution_m: float, plane_tol_m: float = 0.15
+) -> np.ndarray:
+    """(n,) :func:`unsuitable_fraction` of each of ``corners (n, 4, 3)`` (the same arithmetic, at once)."""
+    n = len(corners)
+    best = np.full(n, np.nan)
+    best_off = np.full(n, np.inf)
+    for p0, d, nrm, z0, mask in faces:
+        rel = corners[:, :, :2] - p0
+        off = np.abs(np.matmul(rel, nrm)).max(axis=1)
+        u = np.matmul(rel, d)
+        n_v, n_u = mask.shape
+        z = corners[:, :, 2] - z0
+        iu0 = np.maximum(np.floor(u.min(axis=1) / resolution_m + 1e-9).astype(np.int64), 0)
+        iu1 = np.minimum(np.ceil(u.max(axis=1) / resolution_m - 1e-9).astype(np.int64), n_u)
+        iv0 = np.maximum(np.floor(z.min(axis=1) / resolution_m + 1e-9).astype(np.int64), 0)
+        iv1 = np.minimum(np.ceil(z.max(axis=1) / resolution_m - 1e-9).astype(np.int64), n_v)
+        take = ~(off > plane_tol_m) & ~(off >= best_off) & (iu1 > iu0) & (iv1 > iv0)
+        if not take.any():
+            continue
+        sat = np.zeros((n_v + 1, n_u + 1), dtype=np.int64)
+        sat[1:, 1:] = mask.astype(np.int64).cumsum(0).cumsum(1)
+        a, b, c, e = iv0[take], iv1[take], iu0[take], iu1[take]
+        count = sat[b, e] - sat[a, e] - sat[b, c] + sat[a, c]
+        best[take] = 1.0 - count / ((b - a) * (e - c))
+        best_off[take] = off[take]
     return best
 
 
@@ -240,13 +271,13 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
             if table.empty:
                 continue
             score = table["score"].to_numpy()
-            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
-            frac = np.array([unsuitable_fraction(c, faces, res) for c in corners])
+            frac = unsuitable_fractions(corners, faces, res)
             acc["candidates"] += len(cand)
             acc["matched"] += int(np.isfinite(frac).sum())
             acc["on_unsuitable"] += int((frac > limit).sum())
-            best = table.iloc[int(np.argmax(score))][CORNERS].to_numpy(np.float64).reshape(4, 3)
+            best = table.iloc[first_best(score)][CORNERS].to_numpy(np.float64).reshape(4, 3)
             acc["best_on_unsuitable"] += int(unsuitable_fraction(best, faces, res) > limit)
         for dataset, acc in sorted(per.items()):
             pct = 100.0 * acc["on_unsuitable"] / acc["matched"] if acc["matched"] else np.nan
@@ -306,7 +337,7 @@ def object_surface_truth(
                 continue
             kinds = np.array([w.surface_class for w in folder.load_walls().walls])
             score = table["score"].to_numpy()
-            cand = table[score > np.median(score[score > 0])] if (score > 0).sum() > 1 else table
+            cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             cand = cand[kinds[cand["wall_id"].to_numpy(np.int64)] != "wall"]
             found = np.zeros(len(fronts), dtype=bool)
             for corners in cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3):
