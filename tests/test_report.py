@@ -157,3 +157,21 @@ def test_report_points_gives_real_scans_precision_recall(tiny_run: Path, tmp_pat
     assert (row.tp, row.fp, row.fn) == (want.tp, want.fp, want.fn)
     bad = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out), "--points", "real"])
     assert bad.exit_code == 2 and "DATASET=ROOT" in bad.output
+
+
+def test_report_shows_how_each_method_finds_the_walls(tmp_path: Path):
+    from helpers.viewer_scene import write_scored_room
+
+    folder = write_scored_room(tmp_path / "run")
+    res = compute_studies(load_run(folder.run_dir))
+    paths = write_report(res, tmp_path / "out")
+    table = pd.read_csv(tmp_path / "out" / "wall_finding.csv")
+    # A clean box room: Algorithm 1 finds each of its four walls whole, one segment each.
+    row = table.set_index(["dataset", "method"]).loc[("test", "paper")]
+    assert row["source"] == "run" and row["scenes"] == 1 and row["instances"] == 4
+    assert row["instances_covered_share"] == 1.0 and row["one_segment_recall"] == 1.0
+    assert row["segments_per_instance"] == 1.0 and row["union_coverage"] > 0.9
+    scenes = pd.read_csv(tmp_path / "out" / "wall_finding_scenes.csv")
+    assert list(scenes["scene_id"]) == ["room"]
+    text = paths[-1].read_text()
+    assert "## Wall finding" in text and "| test | paper | 1 | 4 |" in text

@@ -60,6 +60,6 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     roots = _roots(points)
     run = load_run(run_dir)
     truths = real_scan_truths(run, roots) if roots else None
-    results = compute_studies(run, truths=truths, reference_runs=list(references))
+    results = compute_studies(run, truths=truths, points_roots=roots or None, reference_runs=list(references))
     paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

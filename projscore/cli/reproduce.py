@@ -29,6 +29,7 @@ from ..environment import collect_environment, environment_note
 from ..errors import ProjscoreError
 from ..io.environment import read_environment
 from ..methods import DEFAULT_METHOD, METHODS, get_method
+from ..methods.whole_walls import WHOLE_WALLS
 from ..pipeline.engine import DaskSession, StageReport, run_stage
 from ..pipeline.graph import run_pipeline
 from ..pipeline.lock import run_lock
@@ -112,6 +113,12 @@ def study_methods(config: Config) -> tuple[str, ...]:
     return (DEFAULT_METHOD, *dict.fromkeys(get_method(n).name for n in names if n != DEFAULT_METHOD))
 
 
+def reference_methods(config: Config) -> tuple[str, ...]:
+    """The methods scored on the reference real scans: ``paper`` and, where the study has it, the wall
+    model beyond Algorithm 1 (their wall-finding rows stand side by side in the report)."""
+    return tuple(m for m in study_methods(config) if m in (DEFAULT_METHOD, WHOLE_WALLS.name))
+
+
 def map_and_score(
     run_dir: Path,
     roots: list[tuple[str, Path]],
@@ -158,7 +165,7 @@ def write_study_report(
     with run_lock(run_dir):
         run = load_run(run_dir)
         truths = real_scan_truths(run, points) if points else None
-        results = compute_studies(run, truths=truths, reference_runs=reference_runs)
+        results = compute_studies(run, truths=truths, points_roots=points, reference_runs=reference_runs)
         paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]}")
     return paths[-1]
@@ -230,7 +237,9 @@ def command(
             reference_runs = []
             for ref_name, root in references:
                 ref_run = run_dir.parent / f"reference-{ref_name}"
-                failures += map_and_score(ref_run, [(ref_name, root)], config, session)
+                failures += map_and_score(
+                    ref_run, [(ref_name, root)], config, session, reference_methods(config)
+                )
                 reference_runs.append(ref_run)
         write_study_report(run_dir, out_dir, reference_runs, dict(roots) if datasets else None)
         try:

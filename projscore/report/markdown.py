@@ -21,6 +21,7 @@ from .methods import methods_markdown
 from .realism import realism_markdown
 from .surface_settings import object_fronts_markdown, surface_settings_section
 from .tables import fmt, markdown_table
+from .wall_finding import wall_finding_markdown
 
 PICKED_RADII_M = (0.2, 1.2, 2.0, 4.0, 5.0)
 """Radii of the summary tables of Figure 3a/3b (the largest radius studied is added)."""
@@ -384,6 +385,11 @@ def _methods_section(res: StudyResults) -> list[str]:
     return methods_markdown(res.methods)
 
 
+def _wall_finding_section(res: StudyResults) -> list[str]:
+    methods_table = res.methods.table if res.methods is not None else None
+    return wall_finding_markdown(res.wall_finding, methods_table)
+
+
 def _surface_settings_section(res: StudyResults) -> list[str]:
     st = res.surface_settings
     if st is None:
@@ -399,7 +405,8 @@ def _surface_settings_section(res: StudyResults) -> list[str]:
 def render_markdown(res: StudyResults, environment: Environment | None = None) -> str:
     """The text of report.md (with an Environment section last when ``environment`` is given)."""
     sections = (
-        _header, _radius_section, _distance_section, _pr_section, _methods_section, _surface_settings_section,
+        _header, _radius_section, _distance_section, _pr_section, _methods_section, _wall_finding_section,
+        _surface_settings_section,
         _realism_section, _timing_section, _scenes_section,
     )  # fmt: skip
     lines = [line for section in sections for line in section(res)]

@@ -57,6 +57,10 @@ def write_report(
     paths = [write_csv(getattr(res, table), out / f"{stem}.csv") for stem, table in CSV_TABLES.items()]
     if res.pr_surfaces is not None:
         paths.append(write_csv(res.pr_surfaces, out / "pr_surfaces.csv"))
+    for stem in ("wall_finding", "wall_finding_scenes"):
+        table = getattr(res, stem)
+        if table is not None and not table.empty:
+            paths.append(write_csv(table, out / f"{stem}.csv"))
     if res.realism is not None and not res.realism.empty:
         paths.append(write_csv(res.realism, out / "realism.csv"))
     if res.methods is not None and len(res.methods.methods) > 1:

@@ -15,15 +15,21 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..io.scene_folder import run_file
+from ..config import Config
+from ..errors import ProjscoreError
+from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, run_file
+from ..methods import METHODS
+from ..types import LabelledPoints
+from .dataset_points import folder_points
 from .distance import distance_table
-from .loader import GroundTruth, RunData, SceneData, load_run
+from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
 from .method_comparison import MethodComparison, compare_methods
 from .realism import realism_tables
 from .search_radius import SharedStarts, dataset_selections, radius_scene, success_table
 from .surface_settings import SurfaceSettingsStudy, surface_settings_study
 from .surfaces_pr import Judge, ScenePR, pr_tables
 from .timing import dataset_timing, scene_table, table1
+from .wall_finding import wall_finding_tables
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,12 @@ class StudyResults:
     """Every scoring method of the run side by side (None when not computed)."""
     surface_settings: SurfaceSettingsStudy | None = None
     """The appearance, surface-class and viewing-height settings beside paper (None when none was scored)."""
+    wall_finding: pd.DataFrame | None = None
+    """How well each method's walls find the real walls (:mod:`.wall_finding`): one row per dataset and
+    method of the run, then of each reference run of real scans, with ``source`` (``run`` or
+    ``reference``); None when not computed."""
+    wall_finding_scenes: pd.DataFrame | None = None
+    """The same per scene."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds of the studies, by study."""
 
@@ -166,10 +178,44 @@ def realism_with_references(
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
 
 
+def scan_points_or_none(
+    folder: SceneFolder, config: Config, roots: Mapping[str, str | Path] | None
+) -> LabelledPoints | None:
+    """A real scan's labelled points, or None where its dataset files are not at hand (the scene is then
+    left out of the wall-finding tables, whose ``scenes`` column counts the judged ones)."""
+    try:
+        return folder_points(folder, config, roots)
+    except ProjscoreError:
+        return None
+
+
+def wall_finding_of_runs(
+    run: RunData, reference_runs: Sequence[str | Path], points_roots: Mapping[str, str | Path] | None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per dataset, per scene) wall-finding tables of every scoring method of the run and of each
+    reference run, each row with its ``source``; real scans are judged on their labelled points, read
+    from ``points_roots`` (dataset -> root) or from the root their ``summary.json`` names."""
+    tables, scenes = [], []
+    for source, run_dir in [("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)]:
+        config = run.config if source == "run" else load_run(run_dir).config
+        roots = points_roots if source == "run" else None
+        methods = run_methods(run_dir, list(METHODS)) or [DEFAULT_METHOD]
+        table, per_scene = wall_finding_tables(
+            run_dir,
+            methods,
+            lambda folder, c=config, r=roots: scan_points_or_none(folder, c, r),
+            run.datasets if source == "run" else None,
+        )
+        tables.append(table.assign(source=source))
+        scenes.append(per_scene.assign(source=source))
+    return pd.concat(tables, ignore_index=True), pd.concat(scenes, ignore_index=True)
+
+
 def compute_studies(
     run: RunData,
     *,
     truths: Mapping[str, GroundTruth] | None = None,
+    points_roots: Mapping[str, str | Path] | None = None,
     weighting: str = "scene",
     reference_runs: Sequence[str | Path] = (),
     realism: bool = True,
@@ -181,7 +227,8 @@ def compute_studies(
     synthetic ground truth: real scans, from their labelled points
     (:func:`projscore.studies.dataset_points.real_scan_truths`), the same truth
     for every scoring method; ``reference_runs`` are scored runs of real scans
-    whose realism rows are put beside the run's.
+    whose realism rows are put beside the run's; ``points_roots`` (dataset -> root) says where the
+    run's real scans' labelled points are for the wall-finding measures.
     """
     truths = dict(truths or {})
     judge = Judge(run.config.study)
@@ -229,6 +276,9 @@ def compute_studies(
     t0 = time.perf_counter()
     settings = surface_settings_study(run.run_dir, run.config) if methods else None
     secs["surface_settings"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    walls_found, walls_found_scenes = wall_finding_of_runs(run, reference_runs, points_roots)
+    secs["wall_finding"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
         config_label=config_label(run),
@@ -248,5 +298,7 @@ def compute_studies(
         realism=realism_table,
         methods=comparison,
         surface_settings=settings,
+        wall_finding=walls_found,
+        wall_finding_scenes=walls_found_scenes,
         seconds=secs,
     )

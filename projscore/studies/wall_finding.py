@@ -193,17 +193,16 @@ def _shares(counts: dict[str, float] | pd.Series) -> dict[str, float]:
     }
 
 
-PointsReader = Callable[[SceneFolder], LabelledPoints]
-"""Reads a real scan's full-resolution labelled points for its scene folder."""
+PointsReader = Callable[[SceneFolder], LabelledPoints | None]
+"""Reads a real scan's full-resolution labelled points for its scene folder (None: not available)."""
 
 
 def scene_truth(folder: SceneFolder, read_points: PointsReader | None) -> WallPoints | None:
     """The truth wall points of a scene: its synthetic ground truth, else its labelled points (or None)."""
     if folder.has_ground_truth():
         return ground_truth_wall_points(folder.load_ground_truth())
-    if read_points is None:
-        return None
-    return labelled_wall_points(read_points(folder))
+    points = None if read_points is None else read_points(folder)
+    return None if points is None else labelled_wall_points(points)
 
 
 def wall_finding_tables(
@@ -214,14 +213,14 @@ def wall_finding_tables(
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-dataset table, per-scene table) of the four measures for every method's walls in a run.
 
-    Scenes of a method without ``walls.json`` are left out; real scans need ``read_points``
+    Scenes of a method without ``walls.json`` and ``walls.npz`` are left out; real scans need ``read_points``
     (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once.
     """
     rows = []
     truths: dict[str, WallPoints | None] = {}
     for method in methods:
         for folder in scene_folders(run_dir, having="walls", method=method):
-            if datasets is not None and folder.dataset not in datasets:
+            if (datasets is not None and folder.dataset not in datasets) or not folder.has("walls_cells"):
                 continue
             if folder.key not in truths:
                 truths[folder.key] = scene_truth(folder, read_points)
