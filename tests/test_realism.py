@@ -10,8 +10,16 @@ from click.testing import CliRunner
 
 from projscore.cli import cli
 from projscore.studies.loader import load_run
-from projscore.studies.realism import free_wall_share, realism_tables, wall_detection
+from projscore.studies.realism import (
+    GAIN_COLUMN,
+    TABLE_RADII_M,
+    free_wall_share,
+    realism_tables,
+    success_gain,
+    wall_detection,
+)
 from projscore.studies.search_radius import dataset_selections, radius_scene, success_table
+from projscore.synth.profiles import SCANNET_FIT_SCANS, SCANNET_HELD_OUT_SCANS
 from projscore.types import VoxelMap, Wall, WallSet
 
 VS = 0.1
@@ -130,9 +138,21 @@ def test_table_agrees_with_the_search_radius_study_and_the_maps(small_run: Path)
     rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in run.scenes]
     curve = success_table(dataset_selections("scannet", rs, run.config.study, run.config.seed))
     curve = curve[curve["metric"] == "euclidean"]
-    for r in (0.2, 1.2, 5.0, 10.0):
-        want = float(curve[np.isclose(curve["radius_m"], r)]["success_pct"].iloc[0])
-        assert table[f"success_pct_{r:g}m"].iloc[0] == pytest.approx(want)
+    pct = {}
+    for r in TABLE_RADII_M:
+        pct[r] = float(curve[np.isclose(curve["radius_m"], r)]["success_pct"].iloc[0])
+        assert table[f"success_pct_{r:g}m"].iloc[0] == pytest.approx(pct[r])
+    assert table[GAIN_COLUMN].iloc[0] == pytest.approx(pct[1.2] - pct[0.2])
+    # Within rooms that have a success: the share of scenes with one, NaN in the others.
+    has = scenes["no_success"] == 0.0
+    assert (
+        scenes.loc[has, "success_cell_share_where_any"].tolist()
+        == scenes.loc[has, "success_cell_share"].tolist()
+    )
+    assert scenes.loc[~has, "success_cell_share_where_any"].isna().all()
+    if has.any():
+        want_where = scenes.loc[has, "success_cell_share"].mean()
+        assert table["success_cell_share_where_any"].iloc[0] == pytest.approx(want_where)
     # Floor area: the floor-labelled columns of map.npz, counted here independently.
     from projscore.io.maps import load_voxel_map
 
@@ -149,9 +169,22 @@ def test_cli_prints_the_table_and_writes_csvs(small_run: Path, tmp_path: Path) -
     res = CliRunner().invoke(cli, ["realism", "--run", str(small_run), "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "| search-radius success at 0.2 m (%) |" in res.output
+    assert "| same, within scenes that have one |" in res.output
+    assert "| success gained from 0.2 to 1.2 m (points) |" in res.output
     assert out.is_file() and (tmp_path / "realism_scenes.csv").is_file()
     bad = CliRunner().invoke(cli, ["realism", "--run", str(tmp_path / "missing")])
     assert bad.exit_code == 1 and "run folder not found" in bad.output
+
+
+def test_success_gain_is_the_difference_of_the_two_radii() -> None:
+    import pandas as pd
+
+    sel = pd.DataFrame(
+        {"radius_m": [0.2] * 4 + [1.2] * 4 + [5.0] * 4, "success": [1, 0, 0, 0, 1, 1, 1, 0, 1, 1, 1, 1]}
+    )
+    assert success_gain(sel) == pytest.approx(50.0)
+    assert success_gain(sel, (1.2, 5.0)) == pytest.approx(25.0)
+    assert np.isnan(success_gain(sel, (0.2, 2.0)))
 
 
 @pytest.mark.realdata
@@ -175,6 +208,16 @@ def test_real_scans_give_the_measured_curve(realdata_scannet: Path, tmp_path: Pa
     row = table.iloc[0]
     # The curve the report of the same run shows (issue 13): 82 / 90 / 92 / 92 %.
     assert [round(row[f"success_pct_{r:g}m"]) for r in (0.2, 1.2, 5.0, 10.0)] == [82, 90, 92, 92]
+    assert row["success_cell_share_where_any"] == pytest.approx(0.916, abs=0.001)
+    assert row[GAIN_COLUMN] == pytest.approx(8.0, abs=0.5)
+    # The rooms split for the calibration's held-out check: the hard starts are all in held-out rooms
+    # (the kitchen scene0003_00 and the office scene0005_00, narrow aisles between furniture).
+    fit, _ = realism_tables(tmp_path, scene_ids=SCANNET_FIT_SCANS)
+    held, _ = realism_tables(tmp_path, scene_ids=SCANNET_HELD_OUT_SCANS)
+    assert int(fit["scenes"].iloc[0]) == 6 and int(held["scenes"].iloc[0]) == 5
+    assert fit["success_cell_share_where_any"].iloc[0] == pytest.approx(0.999, abs=0.001)
+    assert held["success_cell_share_where_any"].iloc[0] == pytest.approx(0.834, abs=0.001)
+    assert [round(held[f"success_pct_{r:g}m"].iloc[0]) for r in (0.2, 1.2, 5.0)] == [87, 96, 100]
     # scene0004_00 (a glass-walled room) has no wall segment and no successful pose.
     s4 = scenes[scenes["scene_id"] == "scene0004_00"].iloc[0]
     assert s4["walls"] == 0 and s4["no_success"] == 1.0 and row["no_success_share"] == pytest.approx(1 / 11)

@@ -173,3 +173,76 @@ def test_every_parameter_has_a_value_and_a_source_per_profile() -> None:
             if isinstance(v, float):
                 assert v >= 0 and math.isfinite(v), (profile, k)
     assert len(parameter_rows()) == len(names) * len(REALISM)
+
+
+FREE_TALL_NAMES = ("tall stack", "shelving unit", "standing lamp", "tall plant")
+
+
+def _free_tall(scene: SceneDescription) -> list:
+    return [o for o in scene.objects if o.name in FREE_TALL_NAMES and o.wall_face < 0]
+
+
+def test_free_standing_tall_things_at_their_rate_gap_and_height() -> None:
+    real = REALISM["scannet"]
+    found, area = 0, 0.0
+    for index in range(40):
+        s = generate_scene("scannet", "x", scene_seed(2, "scannet", index))
+        area += sum(r.area_m2() for r in s.rooms)
+        for o in _free_tall(s):
+            found += 1
+            # Above the projector (1.2 m), standing on the floor, off every wall by the measured gap.
+            assert o.z_range[0] == 0.0 and o.z_range[1] >= 1.2
+            corners = o.footprint()
+            gaps = []
+            for f in s.faces:
+                rel = corners - np.asarray(f.p0)
+                u, d = rel @ f.direction, rel @ f.normal
+                if (u > -0.05).all() and (u < f.length_m + 0.05).all():
+                    gaps.append(float(d.min()))
+            assert gaps and min(gaps) > 0.0, o
+            # The back stands gap_m off its wall; a yaw of a few degrees brings one corner nearer.
+            assert real.free_tall_gap_m[0] - 0.25 < min(gaps) < real.free_tall_gap_m[1] + 0.05, (o, gaps)
+    # Some draws find no free spot in a furnished room, none are added beyond the rate.
+    assert 0.5 * real.free_tall_per_m2 <= found / area <= 1.2 * real.free_tall_per_m2, (found, area)
+
+
+def _blocked_u_by_sampling(o, face, clearance_m: float, n: int = 400) -> tuple[float, float] | None:
+    """The u range of the object's footprint within 0 <= s <= clearance of the face, by dense sampling."""
+    a, b = np.meshgrid(np.linspace(-0.5, 0.5, n), np.linspace(-0.5, 0.5, n))
+    local = np.stack([a.ravel() * o.size[0], b.ravel() * o.size[1]], 1)
+    c, s_ = math.cos(o.yaw_rad), math.sin(o.yaw_rad)
+    pts = local @ np.array([[c, -s_], [s_, c]]).T + np.asarray(o.center[:2])
+    rel = pts - np.asarray(face.p0)
+    u, d = rel @ face.direction, rel @ face.normal
+    keep = (d >= 0.0) & (d <= clearance_m) & (u > 0.0) & (u < face.length_m)
+    if not keep.any():
+        return None
+    return float(u[keep].min()), float(u[keep].max())
+
+
+def test_ground_truth_blocks_exactly_behind_free_standing_tall_things() -> None:
+    from projscore.synth.ground_truth import CLEARANCE_M, wall_truth
+
+    checked = 0
+    for index in range(20):
+        s = generate_scene("scannet", "x", scene_seed(0, "scannet", index))
+        for o in _free_tall(s):
+            for f in s.faces:
+                want = _blocked_u_by_sampling(o, f, CLEARANCE_M)
+                got = [b for b in wall_truth(s, f).blocked if b[0] == o.name]
+                if want is None:
+                    continue
+                # The exact clipped polygon's span contains every sample and exceeds them by < 1.5 samples,
+                # over the object's own heights.
+                step = max(o.size[:2]) / 399 * 1.5
+                match = [
+                    (z0, z1)
+                    for _, u0, u1, z0, z1 in got
+                    if u0 <= want[0] + 1e-9
+                    and u1 >= want[1] - 1e-9
+                    and want[0] - u0 < step
+                    and u1 - want[1] < step
+                ]
+                assert (o.z_range[0], o.z_range[1]) in match, (o, f.id, got, want)
+                checked += 1
+    assert checked >= 3

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from ..studies.realism import TABLE_RADII_M
+from ..studies.realism import GAIN_COLUMN, GAIN_RADII_M, TABLE_RADII_M
 
 _ROWS: tuple[tuple[str, str, str], ...] = (
     ("observed floor area (m²)", "floor_area_m2", "{:.1f}"),
@@ -19,6 +19,7 @@ _ROWS: tuple[tuple[str, str, str], ...] = (
     ("median best score, reachable cells", "median_best_score", "{:.2f}"),
     ("90th pct best score, reachable cells", "p90_best_score", "{:.2f}"),
     ("share of reachable cells with a success", "success_cell_share", "{:.2f}"),
+    ("same, within scenes that have one", "success_cell_share_where_any", "{:.2f}"),
     ("band wall found by a segment (≤ 0.1 m)", "wall_found_share", "{:.2f}"),
     ("segments per labelled wall instance", "segments_per_wall", "{:.2f}"),
 )
@@ -59,4 +60,14 @@ def realism_markdown(table: pd.DataFrame, radii_m: Sequence[float] = TABLE_RADII
         lines.append(
             f"| search-radius success at {rad:g} m (%) | " + " | ".join(f"{r[key]:.0f}" for r in recs) + " |"
         )
+    lo, hi = GAIN_RADII_M
+    lines.append(
+        f"| success gained from {lo:g} to {hi:g} m (points) | "
+        + " | ".join(_signed(r.get(GAIN_COLUMN, float("nan"))) for r in recs)
+        + " |"
+    )
     return "\n".join(lines) + "\n"
+
+
+def _signed(points: float) -> str:
+    return f"{points:+.0f}" if np.isfinite(points) else "—"

@@ -25,6 +25,10 @@ side by side.  Per scene:
 * ``success_cell_share``: share of those positions whose best-scoring pose
   succeeds (rectangle diagonal >= ``study.success_diagonal_m``, as in
   :mod:`.search_radius`); ``no_success`` is 1 when no position does.
+* ``success_cell_share_where_any``: the same share in scenes where some
+  position succeeds (NaN where none does), so its mean over scenes is the
+  share of reachable cells with a success *within rooms that have one*: how
+  much of a room with a usable wall cannot use it without moving.
 * ``wall_found_share``: share of the wall-labelled cells in the projection
   band whose mean lies within :data:`FOUND_DISTANCE_M` of an extracted
   segment (floor-plane distance to the segment, height within its z range
@@ -35,7 +39,8 @@ side by side.  Per scene:
 
 Per dataset, the search-radius success (Euclidean radius, the study's own
 start sampling, :func:`.search_radius.dataset_selections`) is added at
-:data:`TABLE_RADII_M`.  Scene statistics are averaged over scenes (each scene
+:data:`TABLE_RADII_M`, and ``success_gain_0.2_1.2m``: the points of success
+gained from 0.2 m to 1.2 m (what a short drive buys).  Scene statistics are averaged over scenes (each scene
 weighs the same, as the study's start sampling does) and their range over
 scenes is kept; the score distribution is also pooled over all reachable
 positions of the dataset.
@@ -44,6 +49,7 @@ positions of the dataset.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -68,8 +74,13 @@ FOUND_DISTANCE_M = 0.1
 """A labelled wall cell is found when its mean lies this close to an extracted segment, metres."""
 MIN_INSTANCE_CELLS = 10
 """Wall instances with fewer cells in the band (0.1 m^2 at 0.1 m voxels) are not counted."""
-TABLE_RADII_M = (0.2, 1.2, 5.0, 10.0)
+TABLE_RADII_M = (0.2, 0.6, 1.2, 2.0, 5.0, 10.0)
 """Search radii of the table's success curve, metres."""
+
+GAIN_RADII_M = (0.2, 1.2)
+"""The short drive whose success gain the table gives: from the first radius to the second, metres."""
+GAIN_COLUMN = "success_gain_0.2_1.2m"
+"""Column of the dataset table: success at ``GAIN_RADII_M[1]`` less success at ``GAIN_RADII_M[0]``, points."""
 
 SCENE_COLUMNS: tuple[str, ...] = (
     "dataset",
@@ -83,6 +94,7 @@ SCENE_COLUMNS: tuple[str, ...] = (
     "median_best_score",
     "p90_best_score",
     "success_cell_share",
+    "success_cell_share_where_any",
     "no_success",
     "wall_found_share",
     "segments_per_wall",
@@ -276,6 +288,7 @@ def scene_realism(
         "median_best_score": float(np.median(best)) if best.size else 0.0,
         "p90_best_score": float(np.percentile(best, 90)) if best.size else 0.0,
         "success_cell_share": float(success.mean()) if success.size else 0.0,
+        "success_cell_share_where_any": float(success.mean()) if success.any() else float("nan"),
         "no_success": float(not success.any()),
         "wall_found_share": found,
         "segments_per_wall": per_wall,
@@ -290,17 +303,23 @@ def realism_tables(
     run_dir: str | Path | RunData,
     datasets: Sequence[str] | None = None,
     radii_m: Sequence[float] = TABLE_RADII_M,
+    scene_ids: Sequence[str] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per-dataset table, per-scene table) of a scored run.
 
     The dataset table has, per statistic of :data:`SCENE_COLUMNS`, its mean
     over scenes and ``<name>_min`` / ``<name>_max`` over scenes, plus
     ``scenes``, ``no_success_share``, ``pooled_median_best_score``,
-    ``pooled_p90_best_score`` and ``success_pct_<r>m`` at each radius.
+    ``pooled_p90_best_score``, ``success_pct_<r>m`` at each radius and
+    :data:`GAIN_COLUMN`.
     ``run_dir`` may be a run already loaded.  Scenes without a map or walls
-    (a run folder made by hand) are left out.
+    (a run folder made by hand) are left out; ``scene_ids`` keeps only those
+    scenes (a subset of rooms, as the held-out check of the calibration).
     """
     run = run_dir if isinstance(run_dir, RunData) else load_run(run_dir, datasets)
+    if scene_ids is not None:
+        keep = set(scene_ids)
+        run = replace(run, scenes=tuple(s for s in run.scenes if s.scene_id in keep))
     study = run.config.study
     rows, pooled = [], {}
     for scene in run.scenes:
@@ -314,6 +333,7 @@ def realism_tables(
         pooled.setdefault(scene.dataset, []).append(best)
     per_scene = pd.DataFrame(rows, columns=list(SCENE_COLUMNS))
     radii = np.asarray(radii_m, dtype=np.float64)
+    select_at = np.union1d(radii, np.asarray(GAIN_RADII_M, dtype=np.float64))
     out = []
     for dataset in run.datasets:
         if dataset not in pooled:  # no scene of it has a map and walls
@@ -322,9 +342,9 @@ def realism_tables(
         rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in scenes]
         # The study's own starts (as Figure 3a), read at the table's radii.
         sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",))
-        on_step = np.isin(np.round(radii, 6), np.round(sel["radius_m"].to_numpy(), 6))
+        on_step = np.isin(np.round(select_at, 6), np.round(sel["radius_m"].to_numpy(), 6))
         if not on_step.all():  # radii off the study's step: the same starts, selected at exactly these radii
-            sel = _selections_at(dataset, rs, study, run.config.seed, radii)
+            sel = _selections_at(dataset, rs, study, run.config.seed, select_at)
         df = per_scene[per_scene["dataset"] == dataset]
         rec: dict[str, float | str] = {"dataset": dataset, "scenes": float(len(df))}
         for c in _MEAN_COLUMNS:
@@ -340,8 +360,18 @@ def realism_tables(
         for r in radii:
             hit = sel[np.isclose(sel["radius_m"], r)]["success"]
             rec[f"success_pct_{r:g}m"] = 100.0 * float(hit.mean()) if len(hit) else float("nan")
+        rec[GAIN_COLUMN] = success_gain(sel, GAIN_RADII_M)
         out.append(rec)
     return pd.DataFrame(out), per_scene
+
+
+def success_gain(selections: pd.DataFrame, radii_m: tuple[float, float] = GAIN_RADII_M) -> float:
+    """Points of search-radius success gained from ``radii_m[0]`` to ``radii_m[1]`` (NaN if either is absent)."""
+    pct = []
+    for r in radii_m:
+        hit = selections[np.isclose(selections["radius_m"], r)]["success"]
+        pct.append(100.0 * float(hit.mean()) if len(hit) else float("nan"))
+    return pct[1] - pct[0]
 
 
 def _selections_at(dataset: str, rs: list, study: StudyConfig, seed: int, radii: np.ndarray) -> pd.DataFrame:

@@ -36,7 +36,7 @@ from .profiles import REALISM
 from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bumped when the same seed and config make different homes (2: the realism model of profiles.py;
 3: painted wall finishes in the scan colours and object fronts in the ground truth, same geometry),
 so that scene folders made by an older generator are made again instead of skipped as complete."""
@@ -141,6 +141,14 @@ _FREE_ITEMS = {
     "lamp": Item("lamp", 35, "lamp", (0.3, 0.4), (0.3, 0.4), (1.4, 1.75)),
     "box": Item("box", 29, "box", (0.3, 0.6), (0.3, 0.5), (0.25, 0.5)),
     "bag": Item("bag", 37, "box", (0.3, 0.5), (0.15, 0.3), (0.3, 0.5)),
+}
+# Person-height things standing in a room (profiles.Realism.free_tall_kinds); no nyu40 with a flat
+# surface front (ground_truth.OBJECT_SURFACE_KINDS), so they only block.
+_FREE_TALL_ITEMS = {
+    "stack": Item("tall stack", 40, "box", (0.35, 0.6), (0.3, 0.5), (1.3, 2.0)),
+    "shelving": Item("shelving unit", 15, "shelves", (0.6, 1.0), (0.3, 0.45), (1.4, 2.0)),
+    "lamp": Item("standing lamp", 35, "lamp", (0.3, 0.4), (0.3, 0.4), (1.5, 1.85)),
+    "plant": Item("tall plant", 40, "plant", (0.4, 0.6), (0.4, 0.6), (1.2, 1.7)),
 }
 
 # Per room kind: (wall items, mounted items, free items), each a list of (key, min count, max count).
@@ -1047,6 +1055,29 @@ class _Builder:
                 self._add(Item(name, nyu, shape, (1, 1), (1, 1), (1, 1)), centre, o.z_range[1],
                           (w, d, h), o.yaw_rad, room, o.wall_face)  # fmt: skip
 
+    def free_tall(self, room: Room, tries: int = 30) -> None:
+        """Person-height things standing in the room, a measured gap off a wall face (``free_tall_*``)."""
+        rng, real = self.rng, self.realism
+        faces = [f for f in self._room_faces(room.id) if f.length_m >= 1.0]
+        if not faces or not real.free_tall_kinds:
+            return
+        lengths = np.array([f.length_m for f in faces])
+        for _ in range(self._count(real.free_tall_per_m2, room.area_m2())):
+            item = _FREE_TALL_ITEMS[_draw_kind(rng, real.free_tall_kinds)]
+            for _attempt in range(tries):
+                f = faces[int(rng.choice(len(faces), p=lengths / lengths.sum()))]
+                w, dep, h = self._size(item)
+                if h > self.height - 0.1 or w > f.length_m - 0.2:
+                    continue
+                u = rng.uniform(w / 2 + 0.1, f.length_m - w / 2 - 0.1)
+                gap = rng.uniform(*real.free_tall_gap_m)
+                c = np.asarray(f.p0) + f.direction * u + f.normal * (gap + dep / 2)
+                yaw = math.atan2(f.direction[1], f.direction[0]) + rng.normal(0.0, 0.2)
+                fp = SceneObject(0, 1, "", "box", (c[0], c[1], h / 2), (w, dep, h), yaw, room.id).footprint()
+                if self._free_for(fp, room.id, margin=0.1):
+                    self._add(item, c, 0.0, (w, dep, h), yaw, room.id, -1)
+                    break
+
     def floor_clutter(self, room: Room) -> None:
         for _ in range(self._count(self.realism.floor_clutter_per_m2, room.area_m2())):
             key = "box" if self.rng.random() < 0.6 else "bag"
@@ -1091,6 +1122,7 @@ class _Builder:
             self.window_furniture(room.id)
             self.furnish(room)
             self.furnish_extra(room)
+            self.free_tall(room)
             if room.kind == "kitchen":
                 self.wall_cabinets(room.id)
             self.wall_hung(room.id)

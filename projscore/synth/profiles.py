@@ -30,6 +30,19 @@ from dataclasses import dataclass, fields
 
 PROFILE_NAMES = ("hypersim", "scannet", "morphia")
 
+SCANNET_FIT_SCANS = (
+    "scene0000_00",
+    "scene0002_00",
+    "scene0004_00",
+    "scene0006_00",
+    "scene0006_01",
+    "scene0006_02",
+)
+"""The real scans (rooms 0000, 0002, 0004, 0006 with its rescans) that a parameter measured on part of
+the rooms is measured on; the other rooms check it (split by room, so rescans stay on one side)."""
+SCANNET_HELD_OUT_SCANS = ("scene0001_00", "scene0003_00", "scene0005_00", "scene0005_01", "scene0007_00")
+"""The real scans of the held-out rooms (0001, 0003, 0005 with its rescan, 0007)."""
+
 CALIBRATION: dict[str, str] = {
     "scannet": "calibrated against the real ScanNet v2 scans (rates per metre of wall, room sizes and "
     "scan defects measured on their labels; the realism table compares the two)",
@@ -103,6 +116,16 @@ class Realism:
     """Wall behind furniture standing within this distance of it is not in the scan (0 = seen through)."""
     camera_sweep_turns: float
     """Rendered profiles: turns the camera's heading sweeps along a room's trajectory (1.25 sees every wall)."""
+    free_tall_per_m2: float
+    """Person-height things standing in the room, not against a wall, per m² of floor: stacks of boxes
+    and things, shelving units, standing lamps, tall plants (top 1.2-2.0 m, above the projector's
+    1.2 m).  Each stands between the projector and the wall behind it for the starts beyond it, so that
+    some starts in a room with a usable wall cannot use it until the robot moves."""
+    free_tall_gap_m: tuple[float, float]
+    """Range of the gap between such a thing and the nearest wall face, metres (it stands in the room,
+    not against the wall)."""
+    free_tall_kinds: tuple[tuple[str, float], ...]
+    """Kinds of those things (``stack``, ``shelving``, ``lamp``, ``plant``) and their weights."""
 
 
 REALISM: dict[str, Realism] = {
@@ -143,6 +166,9 @@ REALISM: dict[str, Realism] = {
         ceiling_kept_p=0.55,
         occluded_wall_gap_m=0.15,
         camera_sweep_turns=1.25,
+        free_tall_per_m2=0.08,
+        free_tall_gap_m=(0.3, 0.65),
+        free_tall_kinds=(("stack", 7.0), ("shelving", 2.0), ("lamp", 1.0), ("plant", 1.0)),
     ),
     "morphia": Realism(
         room_kinds=(),
@@ -174,6 +200,9 @@ REALISM: dict[str, Realism] = {
         ceiling_kept_p=0.4,
         occluded_wall_gap_m=0.15,
         camera_sweep_turns=1.25,
+        free_tall_per_m2=0.08,
+        free_tall_gap_m=(0.3, 1.2),
+        free_tall_kinds=(("stack", 2.0), ("shelving", 2.0), ("lamp", 2.0), ("plant", 2.0)),
     ),
     "hypersim": Realism(
         room_kinds=(("dining", 1.0), ("office", 1.0), ("kitchen", 1.0), ("bedroom", 1.0)),
@@ -205,6 +234,9 @@ REALISM: dict[str, Realism] = {
         ceiling_kept_p=1.0,
         occluded_wall_gap_m=0.0,
         camera_sweep_turns=0.4,
+        free_tall_per_m2=0.0,
+        free_tall_gap_m=(0.0, 0.0),
+        free_tall_kinds=(),
     ),
 }
 """The realism model of each profile."""
@@ -250,6 +282,14 @@ SOURCES: dict[str, dict[str, str]] = {
         "ceiling_kept_p": _MEASURED + ": 6 of 11 scans hold ceiling points",
         "occluded_wall_gap_m": "physical: a hand-held scanner does not see the wall behind furniture",
         "camera_sweep_turns": "not used (a scan, not rendered)",
+        "free_tall_per_m2": _MEASURED + ": 11 labelled instances (at least 30 points) whose 98th percentile "
+        "height is 1.2 m or more above the floor and whose points lie, 90 % of them, 0.3 m or more from "
+        "every wall point, over 138.1 m² of observed floor (10 scans; the glass-walled scene0004_00 left "
+        "out): 0.08 per m²",
+        "free_tall_gap_m": _MEASURED + ": those instances stand 0.30-0.63 m from the nearest wall point",
+        "free_tall_kinds": _MEASURED + ": of the 11, 7 otherprop and box stacks (tops 1.69-2.04 m), 1 "
+        "shelves, 1 cabinet, 1 lamp (2.25 m), 1 sofa back (1.27 m); shelving for shelves and cabinet, a "
+        "plant assumed in place of the sofa back",
     },
     "morphia": {
         "room_kinds": "apartment plan (living, bedroom, kitchen, dining, hall, office)",
@@ -282,6 +322,11 @@ SOURCES: dict[str, dict[str, str]] = {
         "ceiling_kept_p": "as before this model (sparse ceilings of RGB-D maps)",
         "occluded_wall_gap_m": "physical: the scanner does not see the wall behind furniture",
         "camera_sweep_turns": "not used (a scan, not rendered)",
+        "free_tall_per_m2": "assumed as measured on the real ScanNet scans (0.08 per m²): cluttered homes "
+        "of elderly people (paper section 4); paper 4.2: success just below 90 % at 0.2 m, so some starts "
+        "need a drive",
+        "free_tall_gap_m": "assumed: as ScanNet's 0.3-0.65 m, and further out in the larger rooms",
+        "free_tall_kinds": "assumed: lived-in homes (standing lamps, plants, shelving, stacked things)",
     },
     "hypersim": {
         "room_kinds": "designed interiors: a living room with 1-2 of dining, office, kitchen, bedroom "
@@ -318,6 +363,11 @@ SOURCES: dict[str, dict[str, str]] = {
         "occluded_wall_gap_m": "rendered: what the cameras do not see is missing already",
         "camera_sweep_turns": "Roberts et al. 2021: camera trajectories are made to look at the salient parts "
         "of a scene, not to cover it, so a map from them misses walls; paper 4.2: fewer walls within reach",
+        "free_tall_per_m2": "none: no source gives a rate for designed interiors, and at 0.03 per m² the "
+        "things hide whole short faces from the few rendered cameras (a map that misses walls is what "
+        "camera_sweep_turns already models)",
+        "free_tall_gap_m": "not used (free_tall_per_m2 is 0)",
+        "free_tall_kinds": "not used (free_tall_per_m2 is 0)",
     },
 }
 """Where each parameter value of :data:`REALISM` comes from, per profile."""

@@ -187,6 +187,35 @@ def _scanned(
     return keep, facts
 
 
+def _reveal_edges_gone(
+    scene: SceneDescription, v: np.ndarray, f: np.ndarray, semantic: np.ndarray
+) -> np.ndarray:
+    """(F,) bool: reveal triangles (jambs, lintels, sills) with a vertex on a scan defect's stretch of a face.
+
+    A jamb's triangle whose centroid lies deeper in the slab than the first 5 cm that a defect removes
+    still has its front vertices on the face's plane; a mesh scan exports vertices, so those would be
+    wall points where the defect says the scan saw none.
+    """
+    gone = np.zeros(len(f), dtype=bool)
+    face_of = {w.id: w for w in scene.faces}
+    is_wall = semantic == NYU40_WALL
+    centroid = v[f].mean(1)
+    for x in scene.defects:
+        if x.kind == "floor_hole":
+            continue
+        w = face_of[x.face]
+        p0, d, n = np.asarray(w.p0), w.direction, w.normal
+        dc = (centroid[:, :2] - p0) @ n
+        reveal = is_wall & (np.abs(dc) > 0.005) & (dc > -w.thickness_m - 0.005) & (dc < 0.05)
+        if not reveal.any():
+            continue
+        rel = v[:, :2] - p0
+        u, dv = rel @ d, rel @ n
+        on = (np.abs(dv) < 0.05) & (u > x.u0_m) & (u < x.u1_m) & (v[:, 2] > x.z0_m) & (v[:, 2] < x.z1_m)
+        gone |= reveal & on[f].any(1)
+    return gone
+
+
 def _behind_furniture(
     scene: SceneDescription, xyz: np.ndarray, semantic: np.ndarray, gap_m: float
 ) -> np.ndarray:
@@ -291,6 +320,8 @@ def write_scannet_scene(scene: SceneDescription, root: Path, cfg: SynthConfig) -
     keep, facts = _scanned(
         scene, rng, centroid, sem, ins, "scannet", cfg.scan_defects, "hidden_face_fraction"
     )
+    if cfg.scan_defects:
+        keep &= ~_reveal_edges_gone(scene, v, f, sem)
     f, sem, ins = f[keep], sem[keep], ins[keep]
     used = np.unique(f)
     remap = np.full(len(v), -1, np.int64)
