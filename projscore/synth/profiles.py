@@ -200,7 +200,7 @@ REALISM: dict[str, Realism] = {
         ceiling_kept_p=0.4,
         occluded_wall_gap_m=0.15,
         camera_sweep_turns=1.25,
-        free_tall_per_m2=0.08,
+        free_tall_per_m2=0.0,
         free_tall_gap_m=(0.3, 1.2),
         free_tall_kinds=(("stack", 2.0), ("shelving", 2.0), ("lamp", 2.0), ("plant", 2.0)),
     ),
@@ -322,11 +322,10 @@ SOURCES: dict[str, dict[str, str]] = {
         "ceiling_kept_p": "as before this model (sparse ceilings of RGB-D maps)",
         "occluded_wall_gap_m": "physical: the scanner does not see the wall behind furniture",
         "camera_sweep_turns": "not used (a scan, not rendered)",
-        "free_tall_per_m2": "assumed as measured on the real ScanNet scans (0.08 per m²): cluttered homes "
-        "of elderly people (paper section 4); paper 4.2: success just below 90 % at 0.2 m, so some starts "
-        "need a drive",
-        "free_tall_gap_m": "assumed: as ScanNet's 0.3-0.65 m, and further out in the larger rooms",
-        "free_tall_kinds": "assumed: lived-in homes (standing lamps, plants, shelving, stacked things)",
+        "free_tall_per_m2": "none (0): the ScanNet rate (0.08 per m²) taken as an assumption raised success at "
+        "0.2 m to 100 %, further from the paper's just below 90 %, so no rate is assumed without a source",
+        "free_tall_gap_m": "not used (free_tall_per_m2 is 0)",
+        "free_tall_kinds": "not used (free_tall_per_m2 is 0)",
     },
     "hypersim": {
         "room_kinds": "designed interiors: a living room with 1-2 of dining, office, kitchen, bedroom "
