@@ -154,7 +154,7 @@ def _changes(req: CellUpdateRequest) -> CellChanges:
 
 def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int = MAX_BODY_BYTES) -> FastAPI:
     """The service over ``store``; ``token`` (when given) is required as ``Authorization: Bearer``."""
-    from ..plan.outputs import png_bytes
+    from ..io.images import png_bytes
 
     app = FastAPI(
         title="projscore pose service",
@@ -240,9 +240,7 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         served = store.get(scene)
         check_method(req.method)
         pose = (req.pose.x, req.pose.y, req.pose.yaw)
-        ans = served.plan(
-            pose, req.robot_heading_rad, req.min_scale, req.warped_png, lambda im: png_bytes(im, "warped.png")
-        )
+        ans = served.plan(pose, req.robot_heading_rad, req.min_scale, req.warped_png, png_bytes)
         p = ans.plan
         x, y, heading = p.robot_pose
         return PlanResponse(
