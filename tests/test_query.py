@@ -284,7 +284,7 @@ def record_scored(run: Path, scene_dir: Path, cfg: Config, grid, walls, reach) -
     stage in the run manifest as the engine does, so that grid answers find it current for ``cfg``."""
     from projscore.config import HASH_VERSION
     from projscore.io import write_json_atomic
-    from projscore.pipeline.manifest import RunManifest, fingerprint_inputs, params_hash
+    from projscore.pipeline.manifest import RunManifest, fingerprint_inputs, output_digests, params_hash
     from projscore.pipeline.stage import SceneTask, get_stage, stage_config_hash
     from projscore.report.heatmap import write_heatmap
 
@@ -299,6 +299,7 @@ def record_scored(run: Path, scene_dir: Path, cfg: Config, grid, walls, reach) -
         "hash_version": HASH_VERSION,
         "params_hash": params_hash(()),
         "input_fingerprint": fingerprint_inputs(stage.input_paths(task)),
+        "output_digests": output_digests(scene_dir, stage.output_files()),
     }
     manifest.set(task.key, stage.name, entry)
     manifest.save()

@@ -23,7 +23,8 @@ do not depend on how many workers ran the stage or in which order.
 * Resume (with ``run_dir``): one rule.  A scene is skipped when the run
   manifest (:mod:`projscore.pipeline.manifest`) records it done for the same
   hash of the stage's config sections (:func:`~projscore.pipeline.stage.stage_config_hash`),
-  task parameters and input fingerprint, and all its declared outputs exist;
+  task parameters and input fingerprint, and all its declared outputs exist with the size and
+  sha256 recorded when they were written (a damaged artifact is redone);
   ``force=True`` redoes everything.  Before a scene starts its entry is saved as
   ``pending``, so a scene whose run was killed half-way is never mistaken for
   done; stale temporaries in the scene folders are removed at the start.  The
@@ -63,7 +64,7 @@ from .cluster import SCHEDULER_TIMEOUT_S, DaskSession
 from .cluster import last_line as _last_line
 from .freshness import stale_reason
 from .lock import run_lock
-from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, utc_now
+from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, output_digests, params_hash, utc_now
 from .stage import NeedFailure, SceneTask, Stage, stage_config_hash
 
 __all__ = ["DaskSession", "SceneTask", "Stage", "StageReport", "results_config_hash", "run_stage"]
@@ -203,7 +204,14 @@ def _whole_scene(stage: Stage, task: SceneTask, config: Config) -> dict[str, Any
 
     out = _guarded(call)
     out["input_fingerprint"] = fingerprint
+    _record_digests(stage, task, out)
     return out
+
+
+def _record_digests(stage: Stage, task: SceneTask, out: dict[str, Any]) -> None:
+    """Add the size and sha256 of each output just written to a successful outcome (where it ran)."""
+    if out["ok"]:
+        out["output_digests"] = output_digests(task.scene_dir, stage.output_files())
 
 
 def _plan_job(stage: Stage, task: SceneTask, config: Config) -> dict[str, Any]:
@@ -236,7 +244,9 @@ def _merge_job(
         finally:
             _forget_prepared(stage, task)
 
-    return _guarded(call)
+    out = _guarded(call)
+    _record_digests(stage, task, out)
+    return out
 
 
 # ------------------------------------------------------------------ parent side
@@ -331,6 +341,7 @@ class _Run:
                 **self._base(task),
                 "status": "done" if outcome["ok"] else "failed",
                 "input_fingerprint": outcome.get("input_fingerprint"),
+                "output_digests": outcome.get("output_digests"),
                 "seconds": seconds,
                 "cpu_seconds": round(float(outcome.get("cpu_seconds") or 0.0), 3),
                 "peak_rss_mb": outcome.get("peak_rss_mb"),

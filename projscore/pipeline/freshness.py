@@ -3,7 +3,7 @@
 A scene's stage is up to date when its declared outputs exist and the manifest
 recorded it as done (or skipped) for the same hash of every key of the stage's
 config sections (of the current hash version), the same task parameters and the
-same input fingerprint.
+same input fingerprint, and every output still has the size and sha256 recorded when it was written.
 """
 
 from __future__ import annotations
@@ -13,7 +13,14 @@ from pathlib import Path
 from ..config import HASH_VERSION, Config
 from ..errors import InputError
 from ..io.scene_folder import SceneFolder
-from .manifest import UP_TO_DATE, RunManifest, fingerprint_inputs, params_hash, recorded_hash_version
+from .manifest import (
+    UP_TO_DATE,
+    RunManifest,
+    damaged_output,
+    fingerprint_inputs,
+    params_hash,
+    recorded_hash_version,
+)
 from .stage import SceneTask, Stage, get_stage, stage_config_hash
 
 
@@ -35,6 +42,9 @@ def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: s
     missing = stage.missing_outputs(task)
     if missing:
         return f"{', '.join(missing)} missing"
+    damaged = damaged_output(task.scene_dir, entry.get("output_digests"), stage.output_files())
+    if damaged is not None:
+        return damaged
     # Last: the fingerprint reads every input byte.
     recorded = entry.get("input_fingerprint")
     if recorded is None or fingerprint_inputs(stage.input_paths(task)) != recorded:

@@ -10,6 +10,7 @@ One entry per scene key (``dataset/scene_id``) and stage::
          "input_fingerprint": "<64 hex>", # sha256 over the task's input files (None: an input was missing)
          "params_hash": "<16 hex>",       # hash of the task's stage parameters
          "outputs": ["map.npz", "summary.json"],
+         "output_digests": {"map.npz": {"bytes": 3141400, "sha256": "<64 hex>"}, ...},
          "seconds": 1.234,                # wall time of the stage function on its worker
          "cpu_seconds": 1.200,            # process CPU time during the call (on a Dask worker: + its own threads)
          "peak_rss_mb": 512.0,            # ru_maxrss of the process that ran the scene (see below)
@@ -23,6 +24,10 @@ the outputs of an earlier ``done`` were still up to date, so the latest run did
 not redo them (the hashes and timings are those of the run that made them);
 ``failed`` see ``error``; ``pending`` the stage was started for the scene but
 did not finish (the process was killed), so it is redone on the next run.
+
+``output_digests`` are taken by the process that ran the stage, right after the outputs were
+written (sha256: the fastest of hashlib's digests measured here, ``benchmarks/bench_digests.py``); an
+output whose size or digest no longer matches makes the stage stale, so the next run redoes it.
 
 ``peak_rss_mb`` is ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the
 process that ran the scene, read right after it finished: the high-water mark
@@ -38,6 +43,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Iterable, Iterator
 from datetime import datetime, timezone
 from pathlib import Path
@@ -74,6 +80,49 @@ def fingerprint_inputs(paths: Iterable[str | Path]) -> str | None:
         except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
             return None
     return digest.hexdigest()
+
+
+def file_digest(path: str | Path) -> dict[str, Any] | None:
+    """``{"bytes": size, "sha256": hex}`` of one file; ``None`` if it is missing."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            size = os.fstat(fh.fileno()).st_size
+            while block := fh.read(_CHUNK_BYTES):
+                digest.update(block)
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
+        return None
+    return {"bytes": size, "sha256": digest.hexdigest()}
+
+
+def output_digests(scene_dir: str | Path, names: Iterable[str]) -> dict[str, dict[str, Any] | None]:
+    """File name (relative to ``scene_dir``) -> :func:`file_digest` of each output."""
+    return {name: file_digest(Path(scene_dir) / name) for name in names}
+
+
+def damaged_output(scene_dir: str | Path, recorded: Any, names: Iterable[str]) -> str | None:
+    """None when every output in ``names`` still has its ``recorded`` size and digest; else why not.
+
+    Sizes are compared first (a stat each), so a truncated file costs no reading.
+    """
+    if not isinstance(recorded, dict):
+        return "no output digests recorded (made before projscore recorded them)"
+    names = list(names)
+    for name in names:
+        want = recorded.get(name)
+        if not isinstance(want, dict):
+            return f"no digest recorded for {name}"
+        try:
+            size = (Path(scene_dir) / name).stat().st_size
+        except OSError:
+            return f"{name} missing"
+        if size != want.get("bytes"):
+            return f"{name} changed since it was written ({size} bytes, {want.get('bytes')} recorded)"
+    for name in names:
+        got = file_digest(Path(scene_dir) / name)
+        if got is None or got["sha256"] != recorded[name].get("sha256"):
+            return f"{name} changed since it was written (its sha256 differs)"
+    return None
 
 
 def params_hash(params: Iterable[tuple[str, Any]]) -> str:
