@@ -7,7 +7,7 @@ function and prints.  A module is imported only when its command runs (or
 ``--help`` lists them all), so ``projscore status`` does not load Open3D and
 matplotlib, and neither do Dask workers, which run the main script again.
 Known errors (:class:`ProjscoreError`) become one line on stderr and exit code
-1; anything else keeps its traceback.
+1 (naming the command that rebuilds a damaged run artifact); anything else keeps its traceback.
 """
 
 from __future__ import annotations
@@ -51,7 +51,10 @@ class _Group(click.Group):
         try:
             return super().invoke(ctx)
         except ProjscoreError as err:
-            click.echo(f"projscore: error: {err}", err=True)
+            from ..pipeline.freshness import repair_hint
+
+            hint = repair_hint(str(err))
+            click.echo(f"projscore: error: {err}" + (f"; {hint}" if hint else ""), err=True)
             sys.exit(1)
 
 

@@ -21,7 +21,7 @@ from .manifest import (
     params_hash,
     recorded_hash_version,
 )
-from .stage import SceneTask, Stage, get_stage, stage_config_hash
+from .stage import STAGES, SceneTask, Stage, get_stage, stage_config_hash
 
 
 def stale_reason(manifest: RunManifest, stage: Stage, task: SceneTask, digest: str) -> str | None:
@@ -64,3 +64,47 @@ def check_current(run_dir: str | Path, scene_dir: str | Path, stage_name: str, c
             f"{scene_dir}: the {stage_name} artifacts are not current ({why}); "
             f"run projscore {stage_name} --run {run_dir} first"
         )
+
+
+_RUN_FILE_HINTS = {
+    "manifest.json": "remove it to have the next run redo every stage",
+    "config.yaml": "fix it, or remove it to use the defaults",
+}
+
+
+def _writer(file_name: str) -> str | None:
+    """The registered stage whose declared outputs include ``file_name`` (a file of a scene folder)."""
+    for name in STAGES:
+        if file_name in get_stage(name).output_files():
+            return name
+    return None
+
+
+def repair_hint(message: str) -> str | None:
+    """The command that rebuilds the run artifact an error message starts with (``PATH: problem``).
+
+    None when the path is no artifact of a run folder (a folder holding ``manifest.json`` or
+    ``config.yaml``) or the message names a command already.
+    """
+    if "projscore " in message or ": " not in message:
+        return None
+    path = Path(message.split(": ", 1)[0])
+    run = next((p for p in list(path.parents)[:4] if (p / "manifest.json").is_file()), None)
+    if run is None:
+        run = next((p for p in list(path.parents)[:4] if (p / "config.yaml").is_file()), None)
+    if run is None:
+        return None
+    parts = path.relative_to(run).parts
+    if len(parts) == 1:
+        hint = _RUN_FILE_HINTS.get(parts[0])
+        return None if hint is None else f"{hint}"
+    if len(parts) not in (3, 4):
+        return None
+    stage = _writer(parts[-1])
+    if stage is None:
+        return None
+    if stage in ("build-maps", "synth"):
+        return f"rerun projscore {stage} --dataset {parts[0]} ... --out {run} to rebuild it"
+    method = f" --method {parts[2]}" if len(parts) == 4 else ""
+    command = "score" if stage in ("walls", "reach") else stage
+    return f"projscore {command} --run {run}{method} rebuilds it"
