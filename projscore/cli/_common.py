@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from ..config import Config, load_config
+from ..config import Config, load_config, to_dict
 from ..pipeline.run_config import write_run_config
 
 __all__ = [
@@ -117,7 +117,35 @@ def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any
     """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags."""
     if config_path is None and (Path(run_dir) / "config.yaml").is_file():
         config_path = Path(run_dir) / "config.yaml"
+        note = stored_settings_note(config_path, overrides)
+        if note:
+            click.echo(note, err=True)
     return resolve_config(config_path, overrides)
+
+
+def stored_settings_note(config_path: Path, overrides: dict[str, Any]) -> str | None:
+    """One line naming the settings of a run's ``config.yaml`` that differ from the defaults (and that
+    no flag overrides), or None when it holds only defaults."""
+    stored, default = _flat(to_dict(load_config(config_path))), _flat(to_dict(Config()))
+    given = {k for k, v in overrides.items() if v is not None}
+    changed = [
+        k for k in stored if stored[k] != default.get(k) and k not in given and not k.startswith("batch.")
+    ]
+    if not changed:
+        return None
+    shown = ", ".join(f"{k}={stored[k]!r} (default {default.get(k)!r})" for k in changed[:4])
+    more = f" and {len(changed) - 4} more" if len(changed) > 4 else ""
+    return f"using the settings stored in {config_path}: {shown}{more}"
+
+
+def _flat(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def parse_scenes(scenes: str | None) -> list[str] | None:

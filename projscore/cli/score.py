@@ -9,6 +9,7 @@ import click
 
 from ..methods import METHODS, get_method
 from ..pipeline.lock import run_lock
+from ..pipeline.preflight import check_score_grids
 from ..pipeline.stage import stage_name
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
@@ -40,9 +41,16 @@ from ._common import (
     help=f"Scoring method: {', '.join(METHODS)} "
     "[config: method, paper]; any but paper writes into RUN/<dataset>/<scene>/<method>/.",
 )
+@click.option(
+    "--yes",
+    "confirmed",
+    is_flag=True,
+    default=False,
+    help="Run even a grid estimated to exceed the memory budget (2 GiB per scene).",
+)
 @config_option
 @batch_options
-def command(run_dir, step, angles, method, scenes, config_path, workers, scheduler, force) -> None:
+def command(run_dir, step, angles, method, scenes, config_path, confirmed, workers, scheduler, force) -> None:
     """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN.
 
     The walls and reach stages run first where their artifacts are missing or out of date.
@@ -53,6 +61,7 @@ def command(run_dir, step, angles, method, scenes, config_path, workers, schedul
         cfg.method if method is None else method
     )  # the stage runs under chosen.configure(cfg)
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
+    check_score_grids(tasks, cfg.score.step_m, cfg.score.angles, confirmed=confirmed)
     show = sys.stderr.isatty()
     tasks = [dataclasses.replace(t, params=(*t.params, ("_progress", show))) for t in tasks]
     with run_lock(run_dir):

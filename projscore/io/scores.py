@@ -99,4 +99,11 @@ def load_surfaces(path: str | Path) -> pd.DataFrame:
     not_int = [c for c in SURFACE_INTEGER_COLUMNS if not pd.api.types.is_integer_dtype(table[c])]
     if not_int:
         raise InputError(f"{path}: column(s) {', '.join(not_int)} must hold integers")
+    real = [c for c in SURFACE_COLUMNS if c not in SURFACE_INTEGER_COLUMNS]
+    not_real = [c for c in real if not pd.api.types.is_float_dtype(table[c])]
+    if not_real:
+        raise InputError(f"{path}: column(s) {', '.join(not_real)} must hold real numbers")
+    bad = [c for c in real if not np.isfinite(table[c].to_numpy()).all()]
+    if bad:
+        raise InputError(f"{path}: column(s) {', '.join(bad)} hold NaN or infinite values")
     return table

@@ -8,7 +8,9 @@ X, Y and a radius typed in) answered from the score grid, or by PSO on request.
 
 from __future__ import annotations
 
+import errno
 import math
+import socket
 import threading
 import time
 from dataclasses import dataclass
@@ -417,8 +419,29 @@ class SceneViewer:
 
 
 def start_server(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
-    """A quiet viser server on ``host:port``; a port in use is a one-line :class:`ProjscoreError`."""
+    """A quiet viser server on ``host:port``; a port in use is a one-line :class:`ProjscoreError`.
+
+    viser moves on to the next free port when the one asked for is taken; that is refused here, so
+    the URL a user was given is the one served (``port=0`` asks for any free port).
+    """
+    taken = ProjscoreError(
+        f"cannot serve on {host}:{port}: the port is taken (choose another --port, or 0 for any free one)"
+    )
+    if port != 0:
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+            try:
+                probe.bind((host, port))
+            except OSError as err:
+                raise (
+                    taken
+                    if err.errno == errno.EADDRINUSE
+                    else ProjscoreError(f"cannot serve on {host}:{port}: {err.strerror or err}")
+                ) from None
     try:
-        return viser.ViserServer(host=host, port=port, verbose=False)
+        server = viser.ViserServer(host=host, port=port, verbose=False)
     except OSError as err:
         raise ProjscoreError(f"cannot serve on {host}:{port}: {err.strerror or err}") from None
+    if port != 0 and server.get_port() != port:
+        server.stop()
+        raise taken
+    return server
