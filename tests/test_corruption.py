@@ -287,7 +287,7 @@ def test_a_reader_refusal_names_the_command_that_rebuilds_it(scored_run: Path, t
         ["warp", "--run", str(run), "--scene", SCENE, "--pose", "1.5,1.2,0", "--out", str(tmp_path / "w")]
     )
     assert res.exit_code == 1
-    (line,) = res.stderr.strip().splitlines()
+    (line,) = [x for x in res.stderr.splitlines() if x.startswith("projscore: error:")]
     assert line.startswith(f"projscore: error: {run / SCENE_DIR / 'walls.json'}: ")
     assert line.endswith(f"; projscore score --run {run} rebuilds it")
 

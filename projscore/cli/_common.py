@@ -30,12 +30,15 @@ MAX_RADIUS_M = 1000.0
 
 
 class FiniteFloat(click.ParamType):
-    """A finite number (NaN and infinities refused), optionally > ``above`` and <= ``at_most``."""
+    """A finite number (NaN and infinities refused), optionally > ``above``, >= ``at_least`` and
+    <= ``at_most`` (click's ``FloatRange`` lets NaN through)."""
 
     name = "number"
 
-    def __init__(self, above: float | None = None, at_most: float | None = None) -> None:
-        self.above, self.at_most = above, at_most
+    def __init__(
+        self, above: float | None = None, at_most: float | None = None, at_least: float | None = None
+    ) -> None:
+        self.above, self.at_most, self.at_least = above, at_most, at_least
 
     def convert(self, value, param, ctx) -> float:
         try:
@@ -46,9 +49,15 @@ class FiniteFloat(click.ParamType):
             self.fail(f"must be a finite number, got {value!r}", param, ctx)
         if self.above is not None and not number > self.above:
             self.fail(f"must be > {self.above:g}, got {number:g}", param, ctx)
+        if self.at_least is not None and number < self.at_least:
+            self.fail(f"must be at least {self.at_least:g}, got {number:g}", param, ctx)
         if self.at_most is not None and number > self.at_most:
             self.fail(f"must be at most {self.at_most:g}, got {number:g}", param, ctx)
         return number
+
+
+MAX_LENGTH_M = 10.0
+"""Largest cell size, robot radius or RANSAC threshold a command takes, metres."""
 
 
 RADIUS_M = FiniteFloat(above=0.0, at_most=MAX_RADIUS_M)

@@ -11,7 +11,15 @@ from ..datasets import ADAPTERS
 from ..pipeline.lock import run_lock
 from ..pipeline.stages import build_maps
 from ._batch import batch_options, batch_overrides, run_and_report
-from ._common import config_option, parse_scenes, resolve_config, seed_option, write_run_config
+from ._common import (
+    MAX_LENGTH_M,
+    FiniteFloat,
+    config_option,
+    parse_scenes,
+    resolve_config,
+    seed_option,
+    write_run_config,
+)
 
 
 def _describe(info: dict) -> str:
@@ -24,7 +32,10 @@ def _describe(info: dict) -> str:
 @click.option("--out", "run_dir", required=True, type=click.Path(path_type=Path), help="Run folder to write.")
 @click.option("--scenes", default=None, help="Comma-separated scene ids (default: all found under --root).")
 @click.option(
-    "--voxel-size", type=float, default=None, help="NDT cell size, metres [config: ndt.voxel_size_m, 0.1]."
+    "--voxel-size",
+    type=FiniteFloat(above=0.0, at_most=MAX_LENGTH_M),
+    default=None,
+    help="NDT cell size, metres [config: ndt.voxel_size_m, 0.1].",
 )
 @click.option(
     "--per-trajectory",

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..pipeline.freshness import check_intact
 from ._common import RADIUS_M, check_writable, config_option, parse_xy, run_config, seed_option
 
 
@@ -41,10 +42,12 @@ def command(run_dir, scene, near, radius, method, image_path, ceiling, out_path,
     from ..viewer.export import export_glb
     from ..viewer.pose import find_pose, pose_view
 
-    near_xy = parse_xy(near, "--near") if near else None
+    near_xy = parse_xy(near, "--near") if near is not None else None
     check_writable(out_path, "--out", is_dir=False)
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    content = load_scene_content(scene_folder_of(run_dir, scene), cfg)
+    folder = scene_folder_of(run_dir, scene)
+    check_intact(run_dir, folder.dir)
+    content = load_scene_content(folder, cfg)
     pose = None
     if near_xy is not None:
         result = find_pose(content, near_xy, cfg.query.radius_m, cfg.query.method)

@@ -13,10 +13,9 @@ from ..errors import SceneError
 from ..io import dumps_json
 from ..pipeline.freshness import check_current
 from ..plan.best_pose import best_pose_near
-from ..plan.scene import scene_folder
 from ..query import QueryResult
 from ._common import RADIUS_M, config_option, parse_xy, run_config, seed_option
-from ._scene import scene_option
+from ._scene import intact_scene_folder, scene_option
 
 MAX_PSO_EVALUATIONS = 100_000
 """Largest PSO budget ``--max-evals`` takes (about 20 s of scoring on a 90 m^2 home)."""
@@ -91,14 +90,14 @@ def command(
 ) -> None:
     """Print the best pose near a point: pose, score, surface corners, size and distance."""
     near_xy = parse_xy(near, "--near")
-    user_xy = parse_xy(user, "--user") if user else None
+    user_xy = parse_xy(user, "--user") if user is not None else None
     if server is not None:
         ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_evals, as_json)
         return
     if run_dir is None:
         raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = scene_folder(run_dir, scene)
+    folder = intact_scene_folder(run_dir, scene)
     if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
         check_current(run_dir, folder.dir, "score", cfg)
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)

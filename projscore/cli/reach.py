@@ -10,6 +10,8 @@ from ..pipeline.lock import run_lock
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
+    MAX_LENGTH_M,
+    FiniteFloat,
     config_option,
     parse_scenes,
     run_config,
@@ -30,12 +32,15 @@ def _describe(info: dict) -> str:
 @run_scenes_options
 @click.option(
     "--robot-radius",
-    type=float,
+    type=FiniteFloat(at_least=0.0, at_most=MAX_LENGTH_M),
     default=None,
     help="Obstacle inflation, metres [config: reach.robot_radius_m, 0.25].",
 )
 @click.option(
-    "--resolution", type=float, default=None, help="2D grid cell, metres [config: reach.resolution_m, 0.1]."
+    "--resolution",
+    type=FiniteFloat(above=0.0, at_most=MAX_LENGTH_M),
+    default=None,
+    help="2D grid cell, metres [config: reach.resolution_m, 0.1].",
 )
 @config_option
 @seed_option

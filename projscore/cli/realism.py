@@ -7,6 +7,8 @@ from pathlib import Path
 import click
 
 from ..io import write_text_atomic
+from ..io.scene_folder import scene_folders
+from ..pipeline.freshness import check_intact
 from ..report.realism import realism_markdown
 from ..studies.realism import realism_tables
 from ._common import check_writable
@@ -31,6 +33,8 @@ def command(run_dir: Path, out_csv: Path | None, datasets: tuple[str, ...]) -> N
     """Print the realism table: floor, reachability, walls, free wall, scores, success, wall detection."""
     if out_csv is not None:
         check_writable(out_csv, "--out", is_dir=False)
+    for folder in scene_folders(run_dir):
+        check_intact(run_dir, folder.dir)
     table, per_scene = realism_tables(run_dir, list(datasets) or None)
     if out_csv is not None:
         write_text_atomic(out_csv, table.to_csv(index=False, float_format="%.6g"))

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import ConfigError, InputError
-from ._common import config_option, run_config, seed_option
+from ._common import FiniteFloat, config_option, run_config, seed_option
 
 
 def is_loopback(host: str) -> bool:
@@ -51,14 +51,14 @@ def read_token(path: Path) -> str:
 )
 @click.option(
     "--max-body-mb",
-    type=click.FloatRange(min=0.001),
+    type=FiniteFloat(at_least=0.001, at_most=1024.0),
     default=8.0,
     show_default=True,
     help="Request body limit, MB.",
 )
 @click.option(
     "--pso-time-limit",
-    type=click.FloatRange(min=0.01),
+    type=FiniteFloat(at_least=0.01, at_most=3600.0),
     default=2.0,
     show_default=True,
     help="PSO time limit, seconds.",

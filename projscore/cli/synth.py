@@ -16,7 +16,13 @@ from ._common import config_option, resolve_config, seed_option
 
 @click.command("synth")
 @click.option("--profile", type=click.Choice(PROFILES), default=None, help="Dataset profile to imitate.")
-@click.option("--scenes", type=int, default=3, show_default=True, help="Number of scenes of --profile.")
+@click.option(
+    "--scenes",
+    type=click.IntRange(min=1, max=10000),
+    default=3,
+    show_default=True,
+    help="Number of scenes of --profile.",
+)
 @click.option("--suite", type=click.Choice(["default"]), default=None, help="A named suite (all profiles).")
 @click.option(
     "--out",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from ..pipeline.freshness import check_intact
 from ._common import config_option, run_config
 
 
@@ -34,6 +35,7 @@ def command(run_dir, scene, host, port, image_path, config_path) -> None:
 
     t0 = time.perf_counter()
     folder = scene_folder_of(run_dir, scene)
+    check_intact(run_dir, folder.dir)
     cfg = run_config(run_dir, config_path, {})
     content = load_scene_content(folder, cfg)
     image = read_rgb(image_path) if image_path else None

@@ -10,6 +10,8 @@ from ..pipeline.lock import run_lock
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
+    MAX_LENGTH_M,
+    FiniteFloat,
     config_option,
     parse_scenes,
     run_config,
@@ -30,7 +32,7 @@ def _describe(info: dict) -> str:
 @run_scenes_options
 @click.option(
     "--alpha",
-    type=float,
+    type=FiniteFloat(at_least=0.0, at_most=MAX_LENGTH_M),
     default=None,
     help="RANSAC thick threshold, metres [config: walls.alpha_m; 0 = per profile].",
 )

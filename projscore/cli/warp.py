@@ -25,7 +25,6 @@ import click
 from ..io.images import read_image
 from ..pipeline.freshness import check_current
 from ..plan.outputs import WARP_FILES, write_warp_outputs
-from ..plan.scene import scene_folder
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
 from ._common import (
     RADIUS_M,
@@ -37,7 +36,7 @@ from ._common import (
     run_config,
     seed_option,
 )
-from ._scene import scene_option
+from ._scene import intact_scene_folder, scene_option
 
 NEAR_ONLY = ("radius", "method", "user")
 """Options that choose the pose near ``--near``; with ``--pose`` they would be ignored."""
@@ -101,7 +100,7 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 )
 @click.option(
     "--min-scale",
-    type=click.FloatRange(0.1, 1.0),
+    type=FiniteFloat(at_least=0.1, at_most=1.0),
     default=1.0,
     show_default=True,
     help="A rectangle that overhangs the projector image may shrink about its centre down to this scale.",
@@ -118,9 +117,9 @@ def command(
     check_writable(out_dir, "--out", is_dir=True)
     base_pose = parse_pose(pose) if pose is not None else None
     near_xy = parse_xy(near, "--near") if near is not None else None
-    user_xy = parse_xy(user, "--user") if user else None
+    user_xy = parse_xy(user, "--user") if user is not None else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = scene_folder(run_dir, scene)
+    folder = intact_scene_folder(run_dir, scene)
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
         "content": read_image(image_path) if image_path else None,

@@ -17,6 +17,7 @@ import json
 import os
 import secrets
 import zipfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -128,11 +129,15 @@ def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.n
     if path.is_file() and not zipfile.is_zipfile(path):
         raise input_error(path, "not a readable .npz archive (no zip archive inside)")
     try:
+        with zipfile.ZipFile(path) as archive:  # np.load reads the arrays without checking their CRC-32
+            bad = archive.testzip()
+        if bad is not None:
+            raise input_error(path, f"not a readable .npz archive (bad CRC-32 of {bad})")
         with np.load(path, allow_pickle=False) as data:
             out = {k: data[k] for k in data.files}
     except FileNotFoundError:
         raise input_error(path, "file not found") from None
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError, zlib.error) as err:
         raise input_error(path, f"not a readable .npz archive ({err})") from None
     missing = [k for k in required if k not in out]
     if missing:

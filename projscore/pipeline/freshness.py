@@ -108,3 +108,26 @@ def repair_hint(message: str) -> str | None:
     method = f" --method {parts[2]}" if len(parts) == 4 else ""
     command = "score" if stage in ("walls", "reach") else stage
     return f"projscore {command} --run {run}{method} rebuilds it"
+
+
+def check_intact(run_dir: str | Path, scene_dir: str | Path) -> None:
+    """Raise a one-line InputError when an output a stage recorded for the scene has changed since.
+
+    For commands that read a scene's artifacts without running its stages (query, warp, view,
+    export-scene, realism): a damaged or replaced artifact is refused with the command that rebuilds it,
+    instead of being read.  Outputs that are missing, or recorded without digests, are left to the readers.
+    """
+    run_dir, scene_dir = Path(run_dir), Path(scene_dir)
+    if not (run_dir / "manifest.json").is_file():
+        return
+    folder = SceneFolder.at(scene_dir)
+    for name, entry in sorted(RunManifest.load(run_dir).scenes.get(folder.key, {}).items()):
+        digests = entry.get("output_digests")
+        if entry.get("status") not in UP_TO_DATE or not isinstance(digests, dict):
+            continue
+        present = [f for f in digests if (scene_dir / f).is_file()]
+        why = damaged_output(scene_dir, digests, present)
+        if why is not None:
+            file_name = why.split(" ", 1)[0]
+            hint = repair_hint(f"{scene_dir / file_name}: x") or f"rerun the {name} stage"
+            raise InputError(f"{scene_dir / file_name}: {why.split(' ', 1)[1]}; {hint}")
