@@ -271,7 +271,11 @@ def test_query_names_the_repair_and_score_repairs(
     query = ["query", "--run", str(run), "--scene", SCENE, "--near", "1.5,1.2", "--radius", "2"]
     res = _invoke(query)
     assert res.exit_code == 1
-    assert res.stderr.strip().endswith(f"run projscore score --run {run} first"), res.stderr
+    (line,) = [x for x in res.stderr.splitlines() if x.startswith("projscore: error:")]
+    assert line.startswith(
+        f"projscore: error: {run / SCENE_DIR / artifact}: changed since it was written ("
+    ), line
+    assert line.endswith(f"; projscore score --run {run} rebuilds it"), line
     res = _invoke(["score", "--run", str(run)])
     assert res.exit_code == 0, res.output
     assert f"{stage}: 1 done" in res.output and f"{artifact} changed since it was written" in res.output

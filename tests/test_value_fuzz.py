@@ -24,6 +24,8 @@ COORDINATES = {"--near": 2, "--user": 2, "--pose": 3}
 """Text options holding comma-separated numbers, and how many."""
 SIGNED = {"--near", "--user", "--pose", "--robot-heading"}
 """Options for which a negative value is meaningful (a coordinate, a heading): it may run."""
+HUGE_OK = {"--seed"}
+"""Options for which a huge value is meaningful (any non-negative integer is a seed)."""
 SKIPPED = {"report"}
 """Commands left out: the report code is being reworked elsewhere."""
 
@@ -129,7 +131,7 @@ def test_bad_number_is_refused_in_one_line(
     if res.exception is not None and not isinstance(res.exception, SystemExit):
         raise AssertionError(f"{command} {option} {value!r} raised {res.exception!r}") from res.exception
     assert "Traceback" not in res.output
-    if kind == "negative" and option in SIGNED:
+    if (kind == "negative" and option in SIGNED) or (kind == "huge" and option in HUGE_OK):
         return  # a meaningful value: the command may run (and may find nothing there)
     assert res.exit_code != 0, f"{command} {option} {value!r} was accepted:\n{res.output}"
     errors = [line for line in res.stderr.splitlines() if line.startswith(("Error:", "projscore: error:"))]

@@ -43,7 +43,7 @@ def batch_options(fn: Callable) -> Callable:
     )(fn)
     fn = click.option(
         "--workers",
-        type=click.IntRange(min=1),
+        type=click.IntRange(min=1, max=256),
         default=None,
         help="1 = serial; N > 1 = a local Dask cluster of N worker processes [config: batch.workers].",
     )(fn)

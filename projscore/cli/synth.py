@@ -33,7 +33,7 @@ from ._common import config_option, resolve_config, seed_option
 )
 @click.option(
     "--workers",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=256),
     default=1,
     show_default=True,
     help="1 = serial; N > 1 = a local Dask cluster of N worker processes.",
