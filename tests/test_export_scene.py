@@ -79,7 +79,7 @@ def test_glb_holds_the_run_s_cells_walls_heat_map_and_pose(room: SceneFolder, tm
         cli,
         ["query", "--run", str(room.run_dir), "--scene", SCENE, "--near", "2.5,2", "--radius", "2", "--json"],
     )
-    pose = json.loads(res.output)
+    pose = json.loads(res.stdout)
     surfaces = room.load_surfaces()
     ix = int(round((pose["x_m"] - grid.origin_xy[0]) / step))
     iy = int(round((pose["y_m"] - grid.origin_xy[1]) / step))

@@ -316,7 +316,7 @@ def test_query_command_prints_the_grid_optimum(tmp_path: Path, scored_room) -> N
         ["query", "--run", str(run), "--scene", "test/room", "--near", "2.5,2", "--radius", "2", "--json"],
     )
     assert out.exit_code == 0, out.output
-    doc = json.loads(out.output)
+    doc = json.loads(out.stdout)
     assert doc["score"] == pytest.approx(want.score) and doc["x_m"] == pytest.approx(want.x)
     assert doc["diagonal_in"] == pytest.approx(want.diagonal_m / 0.0254)
     text = CliRunner().invoke(

@@ -7,6 +7,7 @@ X,Y / X,Y,YAW text options), so a new numeric option joins the fuzz without edit
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import click
@@ -26,6 +27,7 @@ SIGNED = {"--near", "--user", "--pose", "--robot-heading"}
 """Options for which a negative value is meaningful (a coordinate, a heading): it may run."""
 HUGE_OK = {"--seed"}
 """Options for which a huge value is meaningful (any non-negative integer is a seed)."""
+SERVERS = {"serve", "view"}
 SKIPPED = {"report"}
 """Commands left out: the report code is being reworked elsewhere."""
 
@@ -121,9 +123,14 @@ def test_the_fuzz_covers_every_numeric_option() -> None:
 def test_bad_number_is_refused_in_one_line(
     fuzz_run: Path, tmp_path: Path, command, option, kind, value
 ) -> None:
+    meaningful = (kind == "negative" and option in SIGNED) or (kind == "huge" and option in HUGE_OK)
+    if meaningful and command in SERVERS:
+        pytest.skip("an accepted value would start a server that runs until stopped")
     homes = tmp_path / "homes"
     homes.mkdir()
-    args = _required(fuzz_run, tmp_path, homes)[command]
+    run = tmp_path / "run"
+    shutil.copytree(fuzz_run, run)  # commands write into the run (its config.yaml)
+    args = _required(run, tmp_path, homes)[command]
     if option in args:  # the value under test replaces the one given
         i = args.index(option)
         args = args[:i] + args[i + 2 :]
@@ -131,7 +138,7 @@ def test_bad_number_is_refused_in_one_line(
     if res.exception is not None and not isinstance(res.exception, SystemExit):
         raise AssertionError(f"{command} {option} {value!r} raised {res.exception!r}") from res.exception
     assert "Traceback" not in res.output
-    if (kind == "negative" and option in SIGNED) or (kind == "huge" and option in HUGE_OK):
+    if meaningful:
         return  # a meaningful value: the command may run (and may find nothing there)
     assert res.exit_code != 0, f"{command} {option} {value!r} was accepted:\n{res.output}"
     errors = [line for line in res.stderr.splitlines() if line.startswith(("Error:", "projscore: error:"))]

@@ -300,7 +300,7 @@ def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(
             ],
         )
         assert res.exit_code == 0, res.output
-        want = json.loads(res.output)
+        want = json.loads(res.stdout)
         assert shown["method"] == "grid"
         assert shown["x"] == pytest.approx(round(want["x_m"], 3), abs=1e-9)
         assert shown["y"] == pytest.approx(round(want["y_m"], 3), abs=1e-9)

@@ -56,6 +56,10 @@ class FiniteFloat(click.ParamType):
         return number
 
 
+MAX_COORDINATE = 1e6
+"""Largest size of a coordinate (metres) or an angle (degrees) a command takes: a home fits in far less,
+and larger numbers overflow the grid indices."""
+
 MAX_LENGTH_M = 10.0
 """Largest cell size, robot radius or RANSAC threshold a command takes, metres."""
 
@@ -172,6 +176,10 @@ def parse_numbers(text: str, name: str, count: int, what: str) -> tuple[float, .
         raise click.BadParameter(f"expected {what}, got {text!r}", param_hint=name)
     if not all(math.isfinite(v) for v in values):
         raise click.BadParameter(f"expected {what} as finite numbers, got {text!r}", param_hint=name)
+    if not all(abs(v) <= MAX_COORDINATE for v in values):
+        raise click.BadParameter(
+            f"expected {what} of at most {MAX_COORDINATE:g} in size, got {text!r}", param_hint=name
+        )
     return values
 
 

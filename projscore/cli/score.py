@@ -14,6 +14,7 @@ from ..pipeline.stage import stage_name
 from ..pipeline.stages import find_scene_tasks
 from ._batch import batch_options, batch_overrides, run_and_report
 from ._common import (
+    MAX_RADIUS_M,
     FiniteFloat,
     config_option,
     parse_scenes,
@@ -27,7 +28,7 @@ from ._common import (
 @run_scenes_options
 @click.option(
     "--step",
-    type=FiniteFloat(above=0.0),
+    type=FiniteFloat(above=0.0, at_most=MAX_RADIUS_M),
     default=None,
     help="Grid step between positions, metres [config: score.step_m, 0.2].",
 )

@@ -27,6 +27,7 @@ from ..pipeline.freshness import check_current
 from ..plan.outputs import WARP_FILES, write_warp_outputs
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
 from ._common import (
+    MAX_COORDINATE,
     RADIUS_M,
     FiniteFloat,
     check_writable,
@@ -87,7 +88,7 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 @click.option("--user", default=None, help="With --near: keep the user at X,Y in the robot camera's view.")
 @click.option(
     "--robot-heading",
-    type=FiniteFloat(),
+    type=FiniteFloat(at_least=-MAX_COORDINATE, at_most=MAX_COORDINATE),
     default=None,
     help="Robot body heading in degrees (default: the pose's yaw, or the user rule's heading).",
 )

@@ -1,7 +1,7 @@
 """Checks a stage command makes before any work: settings that would exhaust memory or score nothing.
 
-The estimates come from each scene's ``summary.json`` (the map's extent), which is an upper bound of
-the reachable box the score grid covers; a scene whose summary cannot be read is left to the stage.
+The estimates come from each scene's ``summary.json`` (the map's extent; else its reach map's grid),
+an upper bound of the reachable box the score grid covers; a scene with neither is left to the stage.
 """
 
 from __future__ import annotations
@@ -37,12 +37,17 @@ class GridEstimate:
 
 def estimate_grid(task: SceneTask, step_m: float, yaws: int) -> GridEstimate | None:
     """The grid of ``task``'s scene at ``step_m``, or None when its summary cannot be read."""
+    folder = SceneFolder.at(task.scene_dir)
     try:
-        summary = SceneFolder.at(task.scene_dir).load_summary()
+        summary = folder.load_summary()
         lo, hi = summary["extent_min_m"], summary["extent_max_m"]
         width, depth = float(hi[0]) - float(lo[0]), float(hi[1]) - float(lo[1])
     except (ProjscoreError, KeyError, TypeError, ValueError, IndexError):
-        return None
+        try:  # a run without summaries (made by hand): the reach map's grid covers the map
+            grid = folder.load_reach().grid
+        except ProjscoreError:
+            return None
+        depth, width = (n * grid.resolution for n in grid.shape)
     if not (math.isfinite(width) and math.isfinite(depth)) or width <= 0 or depth <= 0:
         return None
     positions = (math.ceil(width / step_m) + 1) * (math.ceil(depth / step_m) + 1)
