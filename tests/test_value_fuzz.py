@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from test_viewer import SCENE, write_scored_room
 
 from projscore.cli import cli
-from projscore.cli._common import FiniteFloat, parse_numbers
+from projscore.cli._common import MAX_COORDINATE, FiniteFloat, parse_numbers
 
 NUMBER_TYPES = (click.types.IntParamType, click.types.FloatParamType, FiniteFloat)
 COORDINATES = {"--near": 2, "--user": 2, "--pose": 3}
@@ -159,9 +159,9 @@ def test_finite_float_returns_a_bounded_finite_number_or_refuses(text: str) -> N
 
 
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=0, max_size=4))
-def test_parse_numbers_keeps_exactly_the_finite_pairs(values: list[float]) -> None:
+def test_parse_numbers_keeps_exactly_the_bounded_finite_pairs(values: list[float]) -> None:
     text = ",".join(repr(v) for v in values)
-    ok = len(values) == 2 and all(math.isfinite(v) for v in values)
+    ok = len(values) == 2 and all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in values)
     try:
         got = parse_numbers(text, "--near", 2, "X,Y")
     except click.BadParameter:
