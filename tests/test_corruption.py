@@ -243,6 +243,8 @@ def test_truncated_scores_are_redone_not_skipped(scored_run: Path, tmp_path: Pat
     res = _invoke(["score", "--run", str(run)])
     assert res.exit_code == 0, res.output
     assert "score: 1 done, 0 failed, 0 skipped" in res.output
+    # The run's stored settings are reused, and said so in one line.
+    assert f"using the settings stored in {run / 'config.yaml'}: score.step_m=0.5 (default 0.2)" in res.stderr
     assert f"scores.npz changed since it was written ({truncate} bytes, {size} recorded)" in res.output
     assert scores.read_bytes() == (scored_run / SCENE_DIR / "scores.npz").read_bytes()
 

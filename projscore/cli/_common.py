@@ -126,11 +126,17 @@ def resolve_config(config_path: Path | None, overrides: dict[str, Any]) -> Confi
     return load_config(config_path, overrides)
 
 
-def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any]) -> Config:
-    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags."""
+def run_config(
+    run_dir: Path, config_path: Path | None, overrides: dict[str, Any], *, announce: bool = False
+) -> Config:
+    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags.
+
+    ``announce`` (the stage commands, which redo work under these settings): say on stderr which
+    stored settings differ from the defaults when the run's own file is used.
+    """
     if config_path is None and (Path(run_dir) / "config.yaml").is_file():
         config_path = Path(run_dir) / "config.yaml"
-        note = stored_settings_note(config_path, overrides)
+        note = stored_settings_note(config_path, overrides) if announce else None
         if note:
             click.echo(note, err=True)
     return resolve_config(config_path, overrides)

@@ -59,6 +59,7 @@ def command(run_dir, scenes, robot_radius, resolution, config_path, seed, worker
             "reach.resolution_m": resolution,
             **batch_overrides(workers, scheduler),
         },
+        announce=True,
     )
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
     with run_lock(run_dir):

@@ -57,7 +57,7 @@ def command(run_dir, step, angles, method, scenes, config_path, confirmed, worke
     The walls and reach stages run first where their artifacts are missing or out of date.
     """
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
-    cfg = run_config(run_dir, config_path, overrides)
+    cfg = run_config(run_dir, config_path, overrides, announce=True)
     chosen = get_method(
         cfg.method if method is None else method
     )  # the stage runs under chosen.configure(cfg)

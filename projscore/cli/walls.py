@@ -42,7 +42,7 @@ def _describe(info: dict) -> str:
 def command(run_dir, scenes, alpha, config_path, seed, workers, scheduler, force) -> None:
     """Write walls.json and walls.npz for every scene of RUN (walls.png: see projscore reach)."""
     overrides = {"seed": seed, "walls.alpha_m": alpha, **batch_overrides(workers, scheduler)}
-    cfg = run_config(run_dir, config_path, overrides)
+    cfg = run_config(run_dir, config_path, overrides, announce=True)
     tasks = find_scene_tasks(run_dir, parse_scenes(scenes))
     with run_lock(run_dir):
         write_run_config(run_dir, cfg)

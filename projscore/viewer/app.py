@@ -429,6 +429,7 @@ def start_server(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer
     )
     if port != 0:
         with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as servers bind: TIME_WAIT is free
             try:
                 probe.bind((host, port))
             except OSError as err:
