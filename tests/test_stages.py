@@ -251,4 +251,8 @@ def test_grid_answers_refuse_scores_of_another_score_config(mapped: Path, tmp_pa
     _invoke(*query)
     walls = mapped / "morphia" / "room" / "walls.json"
     walls.write_text(walls.read_text().replace('"inliers"', '"inliers" ', 1))
-    assert "its inputs changed since the score stage ran" in _invoke(*query, code=1).output
+    out = _invoke(*query, code=1).output  # walls.json no longer has the digest the walls stage recorded
+    assert (
+        f"{walls}: changed since it was written" in out
+        and f"projscore score --run {mapped} rebuilds it" in out
+    )
