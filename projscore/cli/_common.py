@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from ..config import Config, load_config
+from ..config import Config, load_config, to_dict
 from ..pipeline.run_config import write_run_config
 
 __all__ = [
@@ -30,12 +30,15 @@ MAX_RADIUS_M = 1000.0
 
 
 class FiniteFloat(click.ParamType):
-    """A finite number (NaN and infinities refused), optionally > ``above`` and <= ``at_most``."""
+    """A finite number (NaN and infinities refused), optionally > ``above``, >= ``at_least`` and
+    <= ``at_most`` (click's ``FloatRange`` lets NaN through)."""
 
     name = "number"
 
-    def __init__(self, above: float | None = None, at_most: float | None = None) -> None:
-        self.above, self.at_most = above, at_most
+    def __init__(
+        self, above: float | None = None, at_most: float | None = None, at_least: float | None = None
+    ) -> None:
+        self.above, self.at_most, self.at_least = above, at_most, at_least
 
     def convert(self, value, param, ctx) -> float:
         try:
@@ -46,9 +49,19 @@ class FiniteFloat(click.ParamType):
             self.fail(f"must be a finite number, got {value!r}", param, ctx)
         if self.above is not None and not number > self.above:
             self.fail(f"must be > {self.above:g}, got {number:g}", param, ctx)
+        if self.at_least is not None and number < self.at_least:
+            self.fail(f"must be at least {self.at_least:g}, got {number:g}", param, ctx)
         if self.at_most is not None and number > self.at_most:
             self.fail(f"must be at most {self.at_most:g}, got {number:g}", param, ctx)
         return number
+
+
+MAX_COORDINATE = 1e6
+"""Largest size of a coordinate (metres) or an angle (degrees) a command takes: a home fits in far less,
+and larger numbers overflow the grid indices."""
+
+MAX_LENGTH_M = 10.0
+"""Largest cell size, robot radius or RANSAC threshold a command takes, metres."""
 
 
 RADIUS_M = FiniteFloat(above=0.0, at_most=MAX_RADIUS_M)
@@ -113,11 +126,45 @@ def resolve_config(config_path: Path | None, overrides: dict[str, Any]) -> Confi
     return load_config(config_path, overrides)
 
 
-def run_config(run_dir: Path, config_path: Path | None, overrides: dict[str, Any]) -> Config:
-    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags."""
+def run_config(
+    run_dir: Path, config_path: Path | None, overrides: dict[str, Any], *, announce: bool = False
+) -> Config:
+    """``--config`` if given, else the run's own ``config.yaml`` (if any), then the flags.
+
+    ``announce`` (the stage commands, which redo work under these settings): say on stderr which
+    stored settings differ from the defaults when the run's own file is used.
+    """
     if config_path is None and (Path(run_dir) / "config.yaml").is_file():
         config_path = Path(run_dir) / "config.yaml"
+        note = stored_settings_note(config_path, overrides) if announce else None
+        if note:
+            click.echo(note, err=True)
     return resolve_config(config_path, overrides)
+
+
+def stored_settings_note(config_path: Path, overrides: dict[str, Any]) -> str | None:
+    """One line naming the settings of a run's ``config.yaml`` that differ from the defaults (and that
+    no flag overrides), or None when it holds only defaults."""
+    stored, default = _flat(to_dict(load_config(config_path))), _flat(to_dict(Config()))
+    given = {k for k, v in overrides.items() if v is not None}
+    changed = [
+        k for k in stored if stored[k] != default.get(k) and k not in given and not k.startswith("batch.")
+    ]
+    if not changed:
+        return None
+    shown = ", ".join(f"{k}={stored[k]!r} (default {default.get(k)!r})" for k in changed[:4])
+    more = f" and {len(changed) - 4} more" if len(changed) > 4 else ""
+    return f"using the settings stored in {config_path}: {shown}{more}"
+
+
+def _flat(doc: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def parse_scenes(scenes: str | None) -> list[str] | None:
@@ -135,6 +182,10 @@ def parse_numbers(text: str, name: str, count: int, what: str) -> tuple[float, .
         raise click.BadParameter(f"expected {what}, got {text!r}", param_hint=name)
     if not all(math.isfinite(v) for v in values):
         raise click.BadParameter(f"expected {what} as finite numbers, got {text!r}", param_hint=name)
+    if not all(abs(v) <= MAX_COORDINATE for v in values):
+        raise click.BadParameter(
+            f"expected {what} of at most {MAX_COORDINATE:g} in size, got {text!r}", param_hint=name
+        )
     return values
 
 
