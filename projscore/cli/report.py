@@ -16,7 +16,7 @@ import click
 
 from ..environment import collect_environment
 from ..report.render import write_report
-from ..studies.dataset_points import real_scan_truths
+from ..studies.dataset_points import real_scan_truths, scan_points_reader
 from ..studies.loader import load_run
 from ..studies.run_studies import compute_studies
 from ._common import check_writable
@@ -60,6 +60,11 @@ def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: t
     roots = _roots(points)
     run = load_run(run_dir)
     truths = real_scan_truths(run, roots) if roots else None
-    results = compute_studies(run, truths=truths, points_roots=roots or None, reference_runs=list(references))
+    results = compute_studies(
+        run,
+        truths=truths,
+        read_points=scan_points_reader(run.config, roots),
+        reference_runs=list(references),
+    )
     paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

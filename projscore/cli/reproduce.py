@@ -157,7 +157,7 @@ def write_study_report(
     """Compute every study of ``run_dir`` (realism beside ``reference_runs``; real scans of ``points``,
     run dataset -> root, judged against their labelled points) and write the report."""
     from ..report.render import write_report
-    from ..studies.dataset_points import real_scan_truths
+    from ..studies.dataset_points import real_scan_truths, scan_points_reader
     from ..studies.loader import load_run
     from ..studies.run_studies import compute_studies
 
@@ -165,7 +165,12 @@ def write_study_report(
     with run_lock(run_dir):
         run = load_run(run_dir)
         truths = real_scan_truths(run, points) if points else None
-        results = compute_studies(run, truths=truths, points_roots=points, reference_runs=reference_runs)
+        results = compute_studies(
+            run,
+            truths=truths,
+            read_points=scan_points_reader(run.config, points),
+            reference_runs=reference_runs,
+        )
         paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]}")
     return paths[-1]

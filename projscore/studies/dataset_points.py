@@ -11,12 +11,12 @@ returns and never imports an adapter.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from ..config import Config
 from ..datasets import get_adapter
-from ..errors import InputError
+from ..errors import InputError, ProjscoreError
 from ..io.scene_folder import SceneFolder
 from ..synth.generator import generate_scene
 from ..synth.suite import SceneJob
@@ -49,6 +49,21 @@ def folder_points(
             f"{folder.path('summary')}: no 'source_path' to read the scan's labelled points from"
         )
     return get_adapter(str(summary.get("dataset", folder.dataset))).load(Path(root), folder.scene_id, config)
+
+
+def scan_points_reader(
+    config: Config, roots: Mapping[str, str | Path] | None = None
+) -> Callable[[SceneFolder], LabelledPoints | None]:
+    """Reads a scene folder's labelled points as :func:`folder_points` does, or gives None where its
+    dataset files are not at hand (the wall-finding tables then leave the scene out and count the rest)."""
+
+    def read(folder: SceneFolder) -> LabelledPoints | None:
+        try:
+            return folder_points(folder, config, roots)
+        except ProjscoreError:
+            return None
+
+    return read
 
 
 def real_scan_truths(

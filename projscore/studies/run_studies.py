@@ -15,12 +15,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..config import Config
-from ..errors import ProjscoreError
-from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, run_file
+from ..io.scene_folder import DEFAULT_METHOD, run_file
 from ..methods import METHODS
-from ..types import LabelledPoints
-from .dataset_points import folder_points
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
 from .method_comparison import MethodComparison, compare_methods
@@ -29,7 +25,7 @@ from .search_radius import SharedStarts, dataset_selections, radius_scene, succe
 from .surface_settings import SurfaceSettingsStudy, surface_settings_study
 from .surfaces_pr import Judge, ScenePR, pr_tables
 from .timing import dataset_timing, scene_table, table1
-from .wall_finding import wall_finding_tables
+from .wall_finding import PointsReader, wall_finding_tables
 
 
 @dataclass(frozen=True)
@@ -178,34 +174,17 @@ def realism_with_references(
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
 
 
-def scan_points_or_none(
-    folder: SceneFolder, config: Config, roots: Mapping[str, str | Path] | None
-) -> LabelledPoints | None:
-    """A real scan's labelled points, or None where its dataset files are not at hand (the scene is then
-    left out of the wall-finding tables, whose ``scenes`` column counts the judged ones)."""
-    try:
-        return folder_points(folder, config, roots)
-    except ProjscoreError:
-        return None
-
-
 def wall_finding_of_runs(
-    run: RunData, reference_runs: Sequence[str | Path], points_roots: Mapping[str, str | Path] | None
+    run: RunData, reference_runs: Sequence[str | Path], read_points: PointsReader | None
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per dataset, per scene) wall-finding tables of every scoring method of the run and of each
-    reference run, each row with its ``source``; real scans are judged on their labelled points, read
-    from ``points_roots`` (dataset -> root) or from the root their ``summary.json`` names."""
+    reference run, each row with its ``source``; real scans are judged on the labelled points
+    ``read_points`` gives (:func:`.dataset_points.scan_points_reader`), synthetic homes on their walls."""
     tables, scenes = [], []
     for source, run_dir in [("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)]:
-        config = run.config if source == "run" else load_run(run_dir).config
-        roots = points_roots if source == "run" else None
         methods = run_methods(run_dir, list(METHODS)) or [DEFAULT_METHOD]
-        table, per_scene = wall_finding_tables(
-            run_dir,
-            methods,
-            lambda folder, c=config, r=roots: scan_points_or_none(folder, c, r),
-            run.datasets if source == "run" else None,
-        )
+        datasets = run.datasets if source == "run" else None
+        table, per_scene = wall_finding_tables(run_dir, methods, read_points, datasets)
         tables.append(table.assign(source=source))
         scenes.append(per_scene.assign(source=source))
     return pd.concat(tables, ignore_index=True), pd.concat(scenes, ignore_index=True)
@@ -215,7 +194,7 @@ def compute_studies(
     run: RunData,
     *,
     truths: Mapping[str, GroundTruth] | None = None,
-    points_roots: Mapping[str, str | Path] | None = None,
+    read_points: PointsReader | None = None,
     weighting: str = "scene",
     reference_runs: Sequence[str | Path] = (),
     realism: bool = True,
@@ -227,8 +206,8 @@ def compute_studies(
     synthetic ground truth: real scans, from their labelled points
     (:func:`projscore.studies.dataset_points.real_scan_truths`), the same truth
     for every scoring method; ``reference_runs`` are scored runs of real scans
-    whose realism rows are put beside the run's; ``points_roots`` (dataset -> root) says where the
-    run's real scans' labelled points are for the wall-finding measures.
+    whose realism rows are put beside the run's; ``read_points`` reads the real scans' labelled points
+    for the wall-finding measures (without it only synthetic homes are judged there).
     """
     truths = dict(truths or {})
     judge = Judge(run.config.study)
@@ -277,7 +256,7 @@ def compute_studies(
     settings = surface_settings_study(run.run_dir, run.config) if methods else None
     secs["surface_settings"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    walls_found, walls_found_scenes = wall_finding_of_runs(run, reference_runs, points_roots)
+    walls_found, walls_found_scenes = wall_finding_of_runs(run, reference_runs, read_points)
     secs["wall_finding"] = time.perf_counter() - t0
     return StudyResults(
         run=run,
