@@ -175,3 +175,18 @@ def test_report_shows_how_each_method_finds_the_walls(tmp_path: Path):
     assert list(scenes["scene_id"]) == ["room"]
     text = paths[-1].read_text()
     assert "## Wall finding" in text and "| test | paper | 1 | 4 |" in text
+
+
+def test_a_broken_scene_stops_the_report_unless_told_to_skip_it(tiny_run: Path, tmp_path: Path):
+    scores = tiny_run / "synth-morphia" / "home_b" / "scores.npz"
+    scores.write_bytes(scores.read_bytes()[:200])
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out)])
+    assert result.exit_code == 1 and not out.exists()
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "1 scene(s) of" in lines[0] and "first synth-morphia/home_b:" in lines[0]
+    assert "--skip-broken reports the others" in lines[0]
+    result = CliRunner().invoke(cli, ["report", "--run", str(tiny_run), "--out", str(out), "--skip-broken"])
+    assert result.exit_code == 0, result.output
+    assert "report: skipping synth-morphia/home_b: " in result.stderr
+    assert "synth-morphia/home_b" in (out / "report.md").read_text()

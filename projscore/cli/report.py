@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 
 from ..environment import collect_environment
+from ..errors import SceneError
 from ..report.render import write_report
 from ..studies.dataset_points import real_scan_truths, scan_points_reader
 from ..studies.loader import load_run
@@ -52,13 +53,30 @@ def _roots(values: tuple[str, ...]) -> dict[str, Path]:
     type=click.Path(file_okay=False, path_type=Path),
     help="A scored run of real scans whose realism rows stand beside this run's (repeatable).",
 )
-def command(run_dir: Path, out_dir: Path, points: tuple[str, ...], references: tuple[Path, ...]) -> None:
+@click.option(
+    "--skip-broken",
+    is_flag=True,
+    default=False,
+    help="Report the other scenes when some scene's artifacts cannot be read (each named on stderr).",
+)
+def command(
+    run_dir: Path, out_dir: Path, points: tuple[str, ...], references: tuple[Path, ...], skip_broken: bool
+) -> None:
     """Write Figure 3a/3b, precision/recall, the realism table, a score gallery, tables and report.md
     (never recomputes scores)."""
     t0 = time.perf_counter()
     check_writable(out_dir, "--out", is_dir=True)
     roots = _roots(points)
     run = load_run(run_dir)
+    if run.skipped:
+        if not skip_broken:
+            key, reason = sorted(run.skipped.items())[0]
+            raise SceneError(
+                f"{len(run.skipped)} scene(s) of {run_dir} cannot be read, first {key}: {reason} "
+                "(--skip-broken reports the others)"
+            )
+        for key, reason in sorted(run.skipped.items()):
+            click.echo(f"report: skipping {key}: {reason}", err=True)
     truths = real_scan_truths(run, roots) if roots else None
     results = compute_studies(
         run,
