@@ -45,15 +45,19 @@ def base_map():
     return _BASE["map"]
 
 
+EXACT_METHODS = ("paper", "whole-walls")
+"""Scoring methods every exactness test runs for (Algorithm 1, and a wall model extracted at every update)."""
+
+
 def assert_same_as_recompute(live: LiveScene) -> None:
     cfg = live.config
-    grid, table = recompute(live.vmap, cfg, ALPHA)
+    grid, table = recompute(live.vmap, cfg, ALPHA, live.method)
     got = live.score_grid()
     assert np.array_equal(got.origin_xy, grid.origin_xy) and got.score.shape == grid.score.shape
     assert np.array_equal(got.score, grid.score), int((got.score != grid.score).sum())
     assert np.array_equal(got.wall_id, grid.wall_id)
     assert live.surfaces().equals(table)
-    walls = extract_walls(live.vmap, cfg.walls, ALPHA, cfg.seed)
+    walls = live.method.extract(live.vmap, cfg, ALPHA)
     assert len(walls.walls) == len(live.walls.walls)
     assert np.array_equal(walls.other_ijk, live.walls.other_ijk)
     reach = build_reach(live.vmap, cfg.reach)
@@ -166,15 +170,16 @@ def test_updated_scene_rays_equal_a_fresh_scene() -> None:
 # ---------------------------------------------------------------- exactness
 
 
-def test_add_move_remove_a_box_equals_recompute() -> None:
+@pytest.mark.parametrize("method", EXACT_METHODS)
+def test_add_move_remove_a_box_equals_recompute(method) -> None:
     vmap = base_map()
-    live = LiveScene(vmap, small_config(), ALPHA)
+    live = LiveScene(vmap, small_config(), ALPHA, method=method)
     box = box_shell(vmap.origin, 0.1, (1.9, 1.2, 0.0), (2.9, 2.2, 1.0), 3, 50)
     report = live.update(box)
     assert not report.full_rescore and report.rays_tested > 0 and report.obstacle_cells == len(box.set_ijk)
-    assert (
-        not report.walls_extracted
-    )  # its bottom cells replace floor cells, but no wall's orientation can flip
+    assert report.walls_changed == ()  # a box in the middle of the room changes no wall
+    # Algorithm 1: its bottom cells replace floor cells, but no wall's orientation can flip
+    assert report.walls_extracted == (method != "paper")
     assert 0 < report.positions_changed < report.positions
     assert_same_as_recompute(live)
     live.update(moved(box, (-6, 3, 0)))
@@ -183,16 +188,18 @@ def test_add_move_remove_a_box_equals_recompute() -> None:
     assert_same_as_recompute(live)
 
 
-def test_relabel_and_a_wall_piece_equal_recompute() -> None:
+@pytest.mark.parametrize("method", EXACT_METHODS)
+def test_relabel_and_a_wall_piece_equal_recompute(method) -> None:
     vmap = base_map()
-    live = LiveScene(vmap, small_config(), ALPHA)
+    live = LiveScene(vmap, small_config(), ALPHA, method=method)
     shelf = np.flatnonzero(vmap.instance == 11)
     relabel = CellChanges(
         vmap.ijk[shelf], vmap.mean[shelf], vmap.cov[shelf], vmap.count[shelf],
         np.full(len(shelf), 6, np.uint16), vmap.instance[shelf], np.zeros((0, 3), np.int32),
     )  # fmt: skip
     report = live.update(relabel)  # shelf -> sofa: not a cell Algorithm 1 reads, no obstacle changes
-    assert not report.walls_extracted and report.obstacle_cells == 0
+    assert report.walls_extracted == (method != "paper") and report.obstacle_cells == 0
+    assert report.walls_changed == () and not report.full_rescore
     assert_same_as_recompute(live)
     piece = box_shell(vmap.origin, 0.1, (3.0, 0.0, 0.0), (3.1, 1.2, 2.4), NYU40_WALL, 60)
     report = live.update(piece)
@@ -249,9 +256,9 @@ def edit_sequences(draw):
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
-@given(edit_sequences())
-def test_random_edit_sequences_equal_recompute(edits) -> None:
-    live = LiveScene(base_map(), small_config(), ALPHA)
+@given(edit_sequences(), st.sampled_from(EXACT_METHODS))
+def test_random_edit_sequences_equal_recompute(edits, method) -> None:
+    live = LiveScene(base_map(), small_config(), ALPHA, method=method)
     for change in edits:  # (a relabel drawn on the base map writes its cells back if an edit removed them)
         live.update(change)
     assert_same_as_recompute(live)
@@ -290,10 +297,11 @@ def test_plan_kept_only_when_a_fresh_build_is_the_same() -> None:
         assert same != may
 
 
-def test_a_barrier_shrinks_the_grid_then_grows_it_back() -> None:
+@pytest.mark.parametrize("method", EXACT_METHODS)
+def test_a_barrier_shrinks_the_grid_then_grows_it_back(method) -> None:
     """A low barrier across the room cuts off its end: the reachable box and the grid shrink, then grow back."""
     vmap = base_map()
-    live = LiveScene(vmap, small_config(), ALPHA)
+    live = LiveScene(vmap, small_config(), ALPHA, method=method)
     before = live.shape
     barrier = box_shell(vmap.origin, 0.1, (1.0, 0.0, 0.0), (1.2, ROOM[1], 1.0), 39, 90)
     report = live.update(barrier)
@@ -301,4 +309,20 @@ def test_a_barrier_shrinks_the_grid_then_grows_it_back() -> None:
     assert_same_as_recompute(live)
     live.update(CellChanges.removal(barrier.set_ijk))
     assert live.shape == before
+    assert_same_as_recompute(live)
+
+
+def test_walls_that_only_move_in_the_order_keep_their_results() -> None:
+    """A new wall piece sorts before a kept wall: the kept wall's id shifts, yet the update stays incremental."""
+    vmap = base_map()
+    live = LiveScene(vmap, small_config(), ALPHA, method="whole-walls")
+    before = [w.thin_ijk.tobytes() for w in live.walls.walls]
+    piece = box_shell(vmap.origin, 0.1, (3.0, 0.0, 0.0), (3.1, 1.2, 2.4), NYU40_WALL, 60)
+    report = live.update(piece)
+    after = [w.thin_ijk.tobytes() for w in live.walls.walls]
+    shifted = [i for i, b in enumerate(before) if b in after and after.index(b) != i]
+    assert shifted, "the test needs a kept wall whose id shifts"
+    assert len(after) == len(before) + 1 and not report.full_rescore
+    assert all(after.index(before[i]) not in report.walls_changed for i in shifted)
+    assert report.positions_changed < report.positions
     assert_same_as_recompute(live)

@@ -1,6 +1,6 @@
-"""A live scene: the paper's scores of one map, kept equal to a full recompute while the map changes.
+"""A live scene: one scoring method's scores of one map, kept equal to a full recompute while the map changes.
 
-``LiveScene(vmap, config, alpha_m)`` scores the grid once; ``update(changes)`` rescores only the
+``LiveScene(vmap, config, alpha_m, method="paper")`` scores the grid once; ``update(changes)`` rescores only the
 entries the change can affect, and afterwards :meth:`LiveScene.score_grid` equals :func:`recompute` on
 the final map bit for bit (which entries, and why: docs/scoring.md, "The live rescoring").
 """
@@ -35,16 +35,27 @@ from ..score import (
 )
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
-from ..walls import extract_walls, sorted_ijk
+from ..methods import Method, get_method
+from ..methods.base import paper_walls
+from ..walls import sorted_ijk
 from .changes import CellChanges, apply_changes, cell_keys
 from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
 
 _BEST_FIELDS = ("wall", "size", "r0", "c0", "factor", "score")
 
 
-def recompute(vmap: VoxelMap, config: Config, alpha_m: float) -> tuple[ScoreGrid, pd.DataFrame]:
-    """The full recompute of one map: walls, reach, a fresh scorer and the whole score grid."""
-    walls = extract_walls(vmap, config.walls, alpha_m, config.seed)
+def resolve_method(method: str | Method) -> Method:
+    """A :class:`Method` from its name (or the method itself)."""
+    return get_method(method) if isinstance(method, str) else method
+
+
+def recompute(
+    vmap: VoxelMap, config: Config, alpha_m: float, method: str | Method = "paper"
+) -> tuple[ScoreGrid, pd.DataFrame]:
+    """The full recompute of one map under ``method``: walls, reach, a fresh scorer and the whole score grid."""
+    m = resolve_method(method)
+    config = m.configure(config)
+    walls = m.extract(vmap, config, alpha_m)
     reach = build_reach(vmap, config.reach)
     scorer = PoseScorer(walls, reach, config.score, config.projector)
     return score_grid(scorer, config.score)
@@ -59,9 +70,9 @@ class UpdateReport:
     obstacle_cells: int
     """Voxels whose obstacle status changed (|O|)."""
     walls_extracted: bool
-    """True when the change touched a cell Algorithm 1 reads, so the walls were extracted again."""
+    """True when the change touched a cell the method's wall extraction reads, so the walls were extracted again."""
     walls_changed: tuple[int, ...]
-    """Ids of the walls whose result changed."""
+    """New ids of the walls that are new or changed (a wall that only moved in the order is not changed)."""
     full_rescore: bool
     reason: str
     positions: int
@@ -79,12 +90,21 @@ class UpdateReport:
 class LiveScene:
     """The walls, reach map, scorer and score grid of one changing map (see the module doc)."""
 
-    def __init__(self, vmap: VoxelMap, config: Config, alpha_m: float, score: bool = True) -> None:
-        """Build everything for ``vmap``; ``score=False`` leaves the grid unscored (PSO queries only)."""
-        self.config = config
+    def __init__(
+        self,
+        vmap: VoxelMap,
+        config: Config,
+        alpha_m: float,
+        score: bool = True,
+        method: str | Method = "paper",
+    ) -> None:
+        """Build everything for ``vmap`` under the scoring ``method`` (its name or the :class:`Method`);
+        ``score=False`` leaves the grid unscored (PSO queries only)."""
+        self.method = resolve_method(method)
+        self.config = config = self.method.configure(config)
         self.alpha_m = float(alpha_m)
         self.vmap = vmap
-        self.walls = extract_walls(vmap, config.walls, self.alpha_m, config.seed)
+        self.walls = self.method.extract(vmap, config, self.alpha_m)
         self.reach = build_reach(vmap, config.reach)
         self.scorer = PoseScorer(self.walls, self.reach, config.score, config.projector)
         k = int(config.score.angles)
@@ -106,11 +126,13 @@ class LiveScene:
     # ------------------------------------------------------------ construction
 
     @classmethod
-    def from_map_file(cls, path: str | Path, config: Config, alpha_m: float, score: bool = True) -> LiveScene:
+    def from_map_file(
+        cls, path: str | Path, config: Config, alpha_m: float, score: bool = True, method: str | Method = "paper"
+    ) -> LiveScene:
         """A live scene of a ``map.npz``."""
         from ..io.maps import load_voxel_map
 
-        return cls(load_voxel_map(Path(path)), config, alpha_m, score=score)
+        return cls(load_voxel_map(Path(path)), config, alpha_m, score=score, method=method)
 
     def _spec(self, reach: ReachMap) -> tuple[np.ndarray, tuple[int, int]]:
         return grid_spec(reach, self.config.score.step_m)
@@ -262,10 +284,12 @@ class LiveScene:
         t0 = time.perf_counter()
         extract = self._walls_read(old_vmap, new_vmap, old_rows, new_rows)
         if extract:
-            new_walls = extract_walls(new_vmap, cfg.walls, self.alpha_m, cfg.seed)
+            new_walls = self.method.extract(new_vmap, cfg, self.alpha_m)
         else:
             new_walls = dataclasses.replace(old_walls, other_ijk=_other_cells(new_vmap, old_walls))
-        changed_walls = _changed_walls(old_walls, new_walls)
+        old_of_new = _match_walls(old_walls, new_walls)
+        changed_walls = np.flatnonzero(old_of_new < 0)
+        gone_walls = np.setdiff1d(np.arange(len(old_walls.walls)), old_of_new[old_of_new >= 0])
         times["walls_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         new_reach = build_reach(new_vmap, cfg.reach)
@@ -277,9 +301,10 @@ class LiveScene:
             rays_tested=0, positions_changed=0, poses_rescored=0, seconds=0.0, times=times,
         )  # fmt: skip
         t0 = time.perf_counter()
-        if changed_walls.size or not _same_float(old_walls.floor_z, new_walls.floor_z):
+        renumbered = not np.array_equal(old_of_new, np.arange(len(new_walls.walls)))
+        if changed_walls.size or renumbered or gone_walls.size or not _same_float(old_walls.floor_z, new_walls.floor_z):
             new_scorer = PoseScorer(new_walls, new_reach, cfg.score, cfg.projector)
-            reason = _scene_wide_change(old_scorer, new_scorer, old_walls, new_walls)
+            reason = _scene_wide_change(old_scorer, new_scorer, old_of_new)
         else:
             new_scorer = self._updated_scorer(new_walls, new_reach, obstacle)
             reason = ""
@@ -295,7 +320,7 @@ class LiveScene:
             report.positions = report.positions_changed = int(np.prod(self.shape))
             report.poses_rescored = report.positions * self.yaws.size
         else:
-            self._rescore(old_scorer, old_reach, obstacle, changed_walls, report)
+            self._rescore(old_scorer, old_reach, obstacle, old_of_new, gone_walls, report)
         times["rescore_s"] = time.perf_counter() - t0
         report.seconds = time.perf_counter() - t_start
         return report
@@ -308,6 +333,8 @@ class LiveScene:
         floor cells alone keeps the walls when every wall's orientation is decided the same way by the new
         floor cells with a margin of ``_ORIENT_MARGIN_M`` on every threshold.
         """
+        if self.method.walls is not paper_walls:
+            return True  # another wall model: extracted again, then matched wall by wall
         if not _same_float(old.floor_z, new.floor_z):
             return True
         wc = self.config.walls
@@ -336,8 +363,13 @@ class LiveScene:
                 new.plan = build_plan_occluders(walls, old.optical_z)
         return new
 
-    def _rescore(self, old_scorer, old_reach, obstacle, changed_walls, report: UpdateReport) -> None:
-        """Rescore the entries the change can affect (see the module doc)."""
+    def _rescore(self, old_scorer, old_reach, obstacle, old_of_new, gone_walls, report: UpdateReport) -> None:
+        """Rescore the entries the change can affect (see the module doc).
+
+        ``old_of_new`` is the old id of each new wall (-1: new or changed), ``gone_walls`` the old ids no new
+        wall matches; the kept results are renumbered to the new ids.
+        """
+        changed_walls = np.flatnonzero(old_of_new < 0)
         times = report.times
         scorer = self.scorer
         t0 = time.perf_counter()
@@ -367,8 +399,14 @@ class LiveScene:
         self.usable = np.zeros((*shape, n_bytes), dtype=np.uint8)
         for name in _BEST_FIELDS:
             self.best[name][kept] = old_best[name][oy[kept], ox[kept]]
-        if changed_walls.size:  # walls changed: carry the unchanged walls' cells into the new cell numbering
-            remap = _cell_remap(old_scorer, scorer, changed_walls)
+        renumbered = not np.array_equal(old_of_new, np.arange(len(old_of_new)))
+        if renumbered or gone_walls.size:  # kept results name the new ids (a gone wall's are rescored below)
+            new_of_old = np.full(len(old_scorer.grids) + 1, -1, dtype=np.int64)
+            new_of_old[old_of_new[old_of_new >= 0]] = np.flatnonzero(old_of_new >= 0)
+            self.best["wall"][kept] = new_of_old[self.best["wall"][kept]]  # -1 stays -1 (the last entry)
+        if changed_walls.size or gone_walls.size or renumbered:
+            # walls changed: carry the unchanged walls' cells into the new cell numbering
+            remap = _cell_remap(old_scorer, scorer, old_of_new)
             n_new = scorer.cells.thin.shape[0]
             for bits, old_bits in ((self.in_range, old_in_range), (self.usable, old_usable)):
                 rows = np.unpackbits(
@@ -379,8 +417,9 @@ class LiveScene:
                 bits[kept] = np.packbits(moved, axis=1)
             for iy, ix in np.argwhere(kept):  # positions where a changed wall is a candidate, before or after
                 x, y = float(xs[iy, ix]), float(ys[iy, ix])
-                cand = np.union1d(old_scorer.candidate_walls(x, y), scorer.candidate_walls(x, y))
-                if np.isin(cand, changed_walls).any():
+                if np.isin(old_scorer.candidate_walls(x, y), gone_walls).any() or np.isin(
+                    scorer.candidate_walls(x, y), changed_walls
+                ).any():
                     full[iy, ix] = True
         else:
             self.in_range[kept] = old_in_range[oy[kept], ox[kept]]
@@ -515,14 +554,14 @@ def _band(xy: np.ndarray, n: np.ndarray, offset: float, d: np.ndarray, u_lo: flo
     return maybe, sure, s
 
 
-def _cell_remap(old: PoseScorer, new: PoseScorer, changed_walls: np.ndarray) -> np.ndarray:
+def _cell_remap(old: PoseScorer, new: PoseScorer, old_of_new: np.ndarray) -> np.ndarray:
     """(C_new,) the old flat index of each new wall cell of an unchanged wall (-1: a changed wall's cell)."""
     out = np.full(new.cells.thin.shape[0], -1, dtype=np.int64)
-    for i in range(len(new.grids)):
-        if i in set(changed_walls.tolist()):
+    for i, j in enumerate(old_of_new.tolist()):
+        if j < 0:
             continue
         a, b = new.cells.grid_off[i], new.cells.grid_off[i + 1]
-        out[a:b] = np.arange(old.cells.grid_off[i], old.cells.grid_off[i] + (b - a))
+        out[a:b] = np.arange(old.cells.grid_off[j], old.cells.grid_off[j] + (b - a))
     return out
 
 
@@ -626,21 +665,31 @@ def _other_cells(vmap: VoxelMap, walls: WallSet) -> np.ndarray:
     return sorted_ijk(vmap.ijk[other])
 
 
-def _changed_walls(old: WallSet, new: WallSet) -> np.ndarray:
-    """Ids of the walls that differ in anything the scorer reads (all ids when the count differs)."""
-    n = max(len(old.walls), len(new.walls))
-    if len(old.walls) != len(new.walls):
-        return np.arange(n, dtype=np.int64)
-    out = []
-    for i, (a, b) in enumerate(zip(old.walls, new.walls)):
-        same = all(
-            np.array_equal(getattr(a, f), getattr(b, f))
-            for f in ("p0", "p1", "normal", "thin_ijk", "thick_ijk")
-        )
-        same = same and (a.z_min, a.z_max, a.rms_m, a.inliers) == (b.z_min, b.z_max, b.rms_m, b.inliers)
-        if not same:
-            out.append(i)
-    return np.array(out, dtype=np.int64)
+_WALL_ARRAYS = ("p0", "p1", "normal", "thin_ijk", "thick_ijk")
+
+
+def _wall_key(w) -> tuple:
+    """Everything the scorer reads of one wall, hashable (two walls with the same key score alike)."""
+    arrays = tuple((np.asarray(getattr(w, f)).dtype.str, np.asarray(getattr(w, f)).shape,
+                    np.asarray(getattr(w, f)).tobytes()) for f in _WALL_ARRAYS)  # fmt: skip
+    return (*arrays, w.z_min, w.z_max, w.rms_m, w.inliers)
+
+
+def _match_walls(old: WallSet, new: WallSet) -> np.ndarray:
+    """(N_new,) the id of the identical old wall of each new wall (-1: a new or changed wall).
+
+    Walls are matched by content (cells, geometry, fit), not by index, so a wall that only moved in the
+    order keeps its results; equal walls are paired in order.
+    """
+    free: dict[tuple, list[int]] = {}
+    for i, w in enumerate(old.walls):
+        free.setdefault(_wall_key(w), []).append(i)
+    out = np.full(len(new.walls), -1, dtype=np.int64)
+    for i, w in enumerate(new.walls):
+        ids = free.get(_wall_key(w))
+        if ids:
+            out[i] = ids.pop(0)
+    return out
 
 
 def _scene_reach(scorer: PoseScorer) -> float:
@@ -650,12 +699,17 @@ def _scene_reach(scorer: PoseScorer) -> float:
     return float(scorer.cell_reach_m.max()) if scorer.cell_reach_m.size else 0.0
 
 
-def _scene_wide_change(old: PoseScorer, new: PoseScorer, old_walls: WallSet, new_walls: WallSet) -> str:
-    """Why every pose must be scored again ('' when the per-wall rescoring holds)."""
-    if len(old_walls.walls) != len(new_walls.walls):
-        return f"wall count {len(old_walls.walls)} -> {len(new_walls.walls)} (ids shift)"
+def _scene_wide_change(old: PoseScorer, new: PoseScorer, old_of_new: np.ndarray) -> str:
+    """Why every pose must be scored again ('' when the per-wall rescoring holds).
+
+    The kept walls must keep their relative order: equal scores go to the lower wall id, so a kept
+    position's result stays that of a recompute only when the unchanged walls compare alike.
+    """
+    kept = old_of_new[old_of_new >= 0]
+    if np.any(np.diff(kept) < 0):
+        return f"wall order changed ({len(old.walls.walls)} -> {len(new.walls.walls)} walls)"
     if old.optical_z != new.optical_z:
         return "floor height changed"
-    if any(not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)):
+    if len(old.sizes) != len(new.sizes) or any(not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)):
         return "image size table changed"
     return ""
