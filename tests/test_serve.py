@@ -75,10 +75,11 @@ def client(server):
         yield c
 
 
-def assert_same_answers(client: ServeClient, live: LiveScene, version: int) -> None:
+def assert_same_answers(client: ServeClient, live: LiveScene, version: int, method: str = "paper") -> None:
     for near, radius, user in QUERIES:
         for search in ("grid", "pso"):
-            got = client.best_pose(SCENE, near, radius, user_xy=user, search=search)
+            got = client.best_pose(SCENE, near, radius, user_xy=user, search=search, method=method)
+            assert got.method == method
             want = live.query(near, radius, user, search)
             assert got.map_version == version
             assert served_fields(got) == answer_fields(want), (near, radius, user, search)
@@ -92,6 +93,14 @@ def test_answers_equal_the_in_process_query(client, reference) -> None:
     listing = client.scenes()
     assert [(s.scene, s.loaded, s.map_version) for s in listing.scenes] == [(SCENE, True, 0)]
     assert_same_answers(client, reference, 0)
+
+
+@pytest.mark.parametrize("method", ["whole-walls", "no-occlusion", "eye-height"])
+def test_every_scoring_method_is_answered_as_in_process(client, run, method) -> None:
+    """Each method's walls and scores: equal to the in-process live scene of that method, and not paper's."""
+    live = LiveScene.from_map_file(run / "scannet" / "room" / "map.npz", small_config(), ALPHA, method=method)
+    assert method in client.scenes().methods
+    assert_same_answers(client, live, 0, method)
 
 
 def test_plan_equals_warp_for_pose(client, reference, run) -> None:
@@ -254,12 +263,6 @@ def _post(server, path: str, **kwargs) -> httpx.Response:
             b'{"near": {"x": 1, "y": 1}, "max_evaluations": 10000000}',
             422,
             "max_evaluations",
-        ),
-        (
-            f"/scenes/{SCENE}/best-pose",
-            b'{"near": {"x": 1, "y": 1}, "method": "appearance"}',
-            422,
-            "not yet servable",
         ),
         (
             f"/scenes/{SCENE}/best-pose",

@@ -103,6 +103,39 @@ def run_scenes_options(fn: Callable) -> Callable:
     )(fn)
 
 
+def scoring_option(fn: Callable) -> Callable:
+    """``--scoring NAME``: the scoring method whose walls and scores answer [config: method]."""
+    return click.option(
+        "--scoring",
+        default=None,
+        metavar="NAME",
+        help="Scoring method (paper, whole-walls, the ablations, appearance, ...) [config: method, paper].",
+    )(fn)
+
+
+def search_options(fn: Callable) -> Callable:
+    """``--search grid|pso``, and its old spelling ``--method grid|pso`` (hidden, with a notice)."""
+    fn = click.option(
+        "--method", "old_search", type=click.Choice(["grid", "pso"]), default=None, hidden=True
+    )(fn)
+    return click.option(
+        "--search",
+        type=click.Choice(["grid", "pso"]),
+        default=None,
+        help="grid = the scored scores.npz; pso = live scoring [config: query.method].",
+    )(fn)
+
+
+def renamed(new: Any, old: Any, old_name: str, new_name: str) -> Any:
+    """The value of an option given under its new or its old name (the old one with a notice on stderr)."""
+    if old is None:
+        return new
+    click.echo(f"notice: {old_name} is now {new_name} ({old_name} will go away)", err=True)
+    if new is not None and new != old:
+        raise click.UsageError(f"{old_name} {old} and {new_name} {new} disagree")
+    return old
+
+
 def seed_option(fn: Callable) -> Callable:
     return click.option(
         "--seed", type=click.IntRange(min=0), default=None, help="Seed of every random choice [config: seed]."

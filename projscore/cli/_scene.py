@@ -1,11 +1,16 @@
-"""The ``--scene DATASET/SCENE`` option of the commands that answer for one scene (query, warp)."""
+"""The ``--scene DATASET/SCENE`` option of the commands that answer for one scene (query, warp), and the
+scoring method they answer with (its artifacts must be current)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import click
 
+from ..config import Config
+from ..errors import InputError
+from ..io.scene_folder import SceneFolder
 from ..plan.scene import split_scene_key
 
 
@@ -20,3 +25,29 @@ def _check_scene_key(ctx: click.Context, param: click.Parameter, value: str) -> 
 def scene_option(help_text: str) -> Callable[[Callable], Callable]:
     """``--scene`` (required): a ``DATASET/SCENE`` key; a key without ``/`` is a usage error."""
     return click.option("--scene", required=True, callback=_check_scene_key, help=help_text)
+
+
+def scoring_config(cfg: Config, scoring: str | None) -> Config:
+    """``cfg`` as the scoring method ``scoring`` (default: the config's ``method``) scores with."""
+    from ..methods import get_method
+
+    return get_method(cfg.method if scoring is None else scoring).configure(cfg)
+
+
+def check_method_current(run_dir: str | Path, folder: SceneFolder, cfg: Config, base: str) -> None:
+    """A one-line InputError naming the command to run when the method's ``base`` stage (walls or score) of
+    the scene is missing or not current for ``cfg`` (as :func:`scoring_config` gives it); ``projscore score``
+    runs the walls stage first, so it is the command named either way."""
+    from ..pipeline.freshness import stale_reason
+    from ..pipeline.manifest import RunManifest
+    from ..pipeline.stage import SceneTask, get_stage, stage_config_hash, stage_name
+
+    stage = get_stage(stage_name(base, folder.method))
+    task = SceneTask(folder.dataset, folder.scene_id, folder.dir)
+    why = stale_reason(RunManifest.load(run_dir), stage, task, stage_config_hash(stage, cfg))
+    if why is not None:
+        scoring = "" if folder.method == "paper" else f" --scoring {folder.method}"
+        raise InputError(
+            f"{folder.method_dir}: the {folder.method} {base} artifacts are not current ({why}); "
+            f"run projscore score --run {run_dir}{scoring} first"
+        )

@@ -6,7 +6,18 @@ from pathlib import Path
 
 import click
 
-from ._common import RADIUS_M, check_writable, config_option, parse_xy, run_config, seed_option
+from ._common import (
+    RADIUS_M,
+    check_writable,
+    config_option,
+    parse_xy,
+    renamed,
+    run_config,
+    scoring_option,
+    search_options,
+    seed_option,
+)
+from ._scene import check_method_current, scoring_config
 
 
 @click.command("export-scene")
@@ -18,9 +29,8 @@ from ._common import RADIUS_M, check_writable, config_option, parse_xy, run_conf
 @click.option(
     "--radius", type=RADIUS_M, default=None, help="With --near: search radius, m [config: query.radius_m]."
 )
-@click.option(
-    "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
-)
+@search_options
+@scoring_option
 @click.option(
     "--image",
     "image_path",
@@ -34,17 +44,34 @@ from ._common import RADIUS_M, check_writable, config_option, parse_xy, run_conf
 )
 @config_option
 @seed_option
-def command(run_dir, scene, near, radius, method, image_path, ceiling, out_path, config_path, seed) -> None:
+def command(
+    run_dir,
+    scene,
+    near,
+    radius,
+    search,
+    old_search,
+    scoring,
+    image_path,
+    ceiling,
+    out_path,
+    config_path,
+    seed,
+) -> None:
     """Write map cells, walls, floor layers, heat map and (with --near) a pose to a .glb file."""
     from ..io.images import read_rgb
     from ..viewer.content import load_scene_content, scene_folder_of
     from ..viewer.export import export_glb
     from ..viewer.pose import find_pose, pose_view
 
+    method = renamed(search, old_search, "--method", "--search")
     near_xy = parse_xy(near, "--near") if near else None
     check_writable(out_path, "--out", is_dir=False)
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    content = load_scene_content(scene_folder_of(run_dir, scene), cfg)
+    cfg = scoring_config(cfg, scoring)
+    folder = scene_folder_of(run_dir, scene, cfg.method)
+    check_method_current(run_dir, folder, cfg, "score")
+    content = load_scene_content(folder, cfg)
     pose = None
     if near_xy is not None:
         result = find_pose(content, near_xy, cfg.query.radius_m, cfg.query.method)

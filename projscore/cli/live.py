@@ -12,9 +12,18 @@ from ..errors import ConfigError, InputError
 from ..io.maps import load_voxel_map
 from ..live.changes import diff_maps
 from ..live.scene import LiveScene, recompute
+from ..methods import get_method
 from ..synth.generator import PROFILES
 from ..types import VoxelMap
-from ._common import RADIUS_M, check_writable, config_option, parse_xy, resolve_config, seed_option
+from ._common import (
+    RADIUS_M,
+    check_writable,
+    config_option,
+    parse_xy,
+    resolve_config,
+    scoring_option,
+    seed_option,
+)
 
 
 def _snapshots(folder: Path) -> list[Path]:
@@ -73,13 +82,15 @@ def check_same_scene(before: VoxelMap, after: VoxelMap, name: object) -> None:
 @click.option(
     "--check/--no-check", default=True, show_default=True, help="Compare every step with a full recompute."
 )
+@scoring_option
 @seed_option
 @config_option
 def command(
-    snapshots, synthetic, index, stages, write, profile, near, radius, check, seed, config_path
+    snapshots, synthetic, index, stages, write, profile, near, radius, check, scoring, seed, config_path
 ) -> None:
     """Per step: update time, the best pose near a point, and whether the scores equal a full recompute."""
     cfg = resolve_config(config_path, {"seed": seed, "query.radius_m": radius})
+    method = get_method(cfg.method if scoring is None else scoring)
     near_xy = parse_xy(near, "--near")
     if (snapshots is None) == (synthetic is None):
         raise ConfigError("give either --snapshots FOLDER or --synthetic PROFILE")
@@ -99,16 +110,17 @@ def command(
             stages_of = furnishing_stages(synthetic, index, cfg.seed, stages, ndt_cfg=cfg.ndt)
             maps = ((f"{synthetic} step {i}", vmap) for i, vmap in enumerate(stages_of))
     live = None
-    mismatches = 0
+    mismatches = incremental = steps = 0
     for step, (name, vmap) in enumerate(maps):
         t0 = time.perf_counter()
-        if live is not None:
+        if live is not None and snapshots is not None:  # the synthetic steps are one home by construction
             check_same_scene(live.vmap, vmap, name)
         if live is None:
-            live = LiveScene(vmap, cfg, alpha)
+            live = LiveScene(vmap, cfg, alpha, method=method)
             what = f"built ({len(live.walls.walls)} walls, {live.shape[0] * live.shape[1]} positions)"
         else:
             rep = live.update(diff_maps(live.vmap, vmap))
+            incremental += not rep.full_rescore
             what = (
                 f"{rep.cells} cells, {rep.positions_changed} positions changed, {rep.poses_rescored} poses "
                 f"rescored in full" + (f" (full rescore: {rep.reason})" if rep.full_rescore else "")
@@ -123,7 +135,7 @@ def command(
         )
         line = f"step {step:3d}: {seconds * 1000:8.1f} ms  {what}; {pose}"
         if check:
-            grid, table = recompute(live.vmap, cfg, alpha)
+            grid, table = recompute(live.vmap, cfg, alpha, method)
             got = live.score_grid()
             same = (
                 got.score.shape == grid.score.shape
@@ -133,7 +145,10 @@ def command(
             mismatches += not same
             line += f"; equals full recompute: {'yes' if same else 'NO'}"
         click.echo(line)
+        steps += 1
     if live is None:
         raise InputError("live: no map to replay")
+    if steps > 1:
+        click.echo(f"live: {incremental} of {steps - 1} updates incremental ({method.name})")
     if mismatches:
         raise SystemExit(1)

@@ -11,12 +11,21 @@ import numpy as np
 
 from ..errors import SceneError
 from ..io import dumps_json
-from ..pipeline.freshness import check_current
+from ..io.scene_folder import DEFAULT_METHOD
 from ..plan.best_pose import best_pose_near
 from ..plan.scene import scene_folder
 from ..query import QueryResult
-from ._common import RADIUS_M, config_option, parse_xy, run_config, seed_option
-from ._scene import scene_option
+from ._common import (
+    RADIUS_M,
+    config_option,
+    parse_xy,
+    renamed,
+    run_config,
+    scoring_option,
+    search_options,
+    seed_option,
+)
+from ._scene import check_method_current, scene_option, scoring_config
 
 MAX_PSO_EVALUATIONS = 100_000
 """Largest PSO budget ``--max-evals`` takes (about 20 s of scoring on a 90 m^2 home)."""
@@ -55,12 +64,8 @@ def describe(res: QueryResult, scene: str) -> str:
 @scene_option("DATASET/SCENE inside the run, e.g. scannet/scene0000_00.")
 @click.option("--near", required=True, help="Query point X,Y in metres (map frame).")
 @click.option("--radius", type=RADIUS_M, default=None, help="Search radius, metres [config: query.radius_m].")
-@click.option(
-    "--method",
-    type=click.Choice(["grid", "pso"]),
-    default=None,
-    help="grid = precomputed scores.npz; pso = live scoring [config: query.method].",
-)
+@search_options
+@scoring_option
 @click.option(
     "--user", default=None, help="User position X,Y in metres: keep the user in the robot camera's view."
 )
@@ -87,20 +92,23 @@ def describe(res: QueryResult, scene: str) -> str:
 @config_option
 @seed_option
 def command(
-    run_dir, scene, near, radius, method, user, max_evals, as_json, server, token_file, config_path, seed
-) -> None:
+    run_dir, scene, near, radius, search, old_search, scoring, user, max_evals, as_json, server, token_file,
+    config_path, seed,
+) -> None:  # fmt: skip
     """Print the best pose near a point: pose, score, surface corners, size and distance."""
+    method = renamed(search, old_search, "--method", "--search")
     near_xy = parse_xy(near, "--near")
     user_xy = parse_xy(user, "--user") if user else None
     if server is not None:
-        ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_evals, as_json)
+        ask_server(server, token_file, scene, near_xy, radius, method, scoring, user_xy, max_evals, as_json)
         return
     if run_dir is None:
         raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = scene_folder(run_dir, scene)
-    if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
-        check_current(run_dir, folder.dir, "score", cfg)
+    cfg = scoring_config(cfg, scoring)
+    folder = scene_folder(run_dir, scene, cfg.method)
+    # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
+    check_method_current(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
     if as_json:
         click.echo(dumps_json({"scene": scene, **res.to_dict()}).rstrip("\n"))
@@ -112,7 +120,9 @@ def command(
     click.echo(describe(res, scene))
 
 
-def ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_evals, as_json) -> None:
+def ask_server(
+    server, token_file, scene, near_xy, radius, method, scoring, user_xy, max_evals, as_json
+) -> None:
     """``projscore query --server URL``: the query asked of a running service, printed as in process."""
     from ..client import ServeClient, query_result
     from .serve import read_token
@@ -120,8 +130,9 @@ def ask_server(server, token_file, scene, near_xy, radius, method, user_xy, max_
     token = read_token(token_file) if token_file is not None else None
     with ServeClient(server, token) as client:
         answer = client.best_pose(
-            scene, near_xy, radius, user_xy=user_xy, search=method, max_evaluations=max_evals
-        )
+            scene, near_xy, radius, user_xy=user_xy, search=method, method=scoring or DEFAULT_METHOD,
+            max_evaluations=max_evals,
+        )  # fmt: skip
     res = query_result(answer)
     if as_json:
         click.echo(

@@ -16,6 +16,7 @@ from ._common import (
     FiniteFloat,
     config_option,
     parse_scenes,
+    renamed,
     run_config,
     run_scenes_options,
     write_run_config,
@@ -34,21 +35,25 @@ from ._common import (
     "--angles", type=click.IntRange(min=1), default=None, help="Yaws per position [config: score.angles, 36]."
 )
 @click.option(
-    "--method",
-    "method",
+    "--scoring",
     default=None,
+    metavar="NAME",
     help=f"Scoring method: {', '.join(METHODS)} "
     "[config: method, paper]; any but paper writes into RUN/<dataset>/<scene>/<method>/.",
 )
+@click.option("--method", "old_method", default=None, hidden=True)
 @config_option
 @batch_options
-def command(run_dir, step, angles, method, scenes, config_path, workers, scheduler, force) -> None:
+def command(
+    run_dir, step, angles, scoring, old_method, scenes, config_path, workers, scheduler, force
+) -> None:
     """Write scores.npz, surfaces.parquet, heatmap.png and timing.json for every scene of RUN.
 
     The walls and reach stages run first where their artifacts are missing or out of date.
     """
     overrides = {"score.step_m": step, "score.angles": angles, **batch_overrides(workers, scheduler)}
     cfg = run_config(run_dir, config_path, overrides)
+    method = renamed(scoring, old_method, "--method", "--scoring")
     chosen = get_method(
         cfg.method if method is None else method
     )  # the stage runs under chosen.configure(cfg)

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import click
 
-from ._common import config_option, run_config
+from ._common import config_option, run_config, scoring_option
+from ._scene import check_method_current, scoring_config
 
 
 @click.command("view")
@@ -25,16 +26,18 @@ from ._common import config_option, run_config
     default=None,
     help="Content image shown on the wall (default: the test pattern).",
 )
+@scoring_option
 @config_option
-def command(run_dir, scene, host, port, image_path, config_path) -> None:
+def command(run_dir, scene, host, port, image_path, scoring, config_path) -> None:
     """Serve an interactive 3D view of a scored scene; click the floor for the best pose near it."""
     from ..io.images import read_rgb
     from ..viewer.app import SceneViewer, start_server
     from ..viewer.content import load_scene_content, scene_folder_of
 
     t0 = time.perf_counter()
-    folder = scene_folder_of(run_dir, scene)
-    cfg = run_config(run_dir, config_path, {})
+    cfg = scoring_config(run_config(run_dir, config_path, {}), scoring)
+    folder = scene_folder_of(run_dir, scene, cfg.method)
+    check_method_current(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)
     image = read_rgb(image_path) if image_path else None
     server = start_server(host, port)

@@ -23,7 +23,6 @@ from pathlib import Path
 import click
 
 from ..io.images import read_image
-from ..pipeline.freshness import check_current
 from ..plan.outputs import WARP_FILES, write_warp_outputs
 from ..plan.scene import scene_folder
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
@@ -34,12 +33,15 @@ from ._common import (
     config_option,
     parse_numbers,
     parse_xy,
+    renamed,
     run_config,
+    scoring_option,
+    search_options,
     seed_option,
 )
-from ._scene import scene_option
+from ._scene import check_method_current, scene_option, scoring_config
 
-NEAR_ONLY = ("radius", "method", "user")
+NEAR_ONLY = ("radius", "search", "user")
 """Options that choose the pose near ``--near``; with ``--pose`` they would be ignored."""
 
 
@@ -49,7 +51,7 @@ def parse_pose(text: str) -> tuple[float, float, float]:
 
 
 def check_pose_or_near(pose: str | None, near: str | None, given: dict[str, object]) -> None:
-    """Exactly one of --pose and --near; --radius, --method and --user only with --near."""
+    """Exactly one of --pose and --near; --radius, --search and --user only with --near."""
     if (pose is None) == (near is None):
         raise click.UsageError("give exactly one of --pose X,Y,YAW or --near X,Y")
     stray = [f"--{name}" for name in NEAR_ONLY if given.get(name) is not None]
@@ -82,9 +84,8 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 @click.option(
     "--radius", type=RADIUS_M, default=None, help="With --near: search radius, m [config: query.radius_m]."
 )
-@click.option(
-    "--method", type=click.Choice(["grid", "pso"]), default=None, help="With --near [config: query.method]."
-)
+@search_options
+@scoring_option
 @click.option("--user", default=None, help="With --near: keep the user at X,Y in the robot camera's view.")
 @click.option(
     "--robot-heading",
@@ -110,17 +111,19 @@ def summary(result: WarpResult, out_dir: Path) -> str:
 @config_option
 @seed_option
 def command(
-    run_dir, scene, pose, near, radius, method, user, robot_heading, image_path, min_scale, out_dir,
-    config_path, seed,
+    run_dir, scene, pose, near, radius, search, old_search, scoring, user, robot_heading, image_path, min_scale,
+    out_dir, config_path, seed,
 ) -> None:  # fmt: skip
     """Plan pan/tilt and warp content onto the wall rectangle of a pose."""
-    check_pose_or_near(pose, near, {"radius": radius, "method": method, "user": user})
+    method = renamed(search, old_search, "--method", "--search")
+    check_pose_or_near(pose, near, {"radius": radius, "search": method, "user": user})
     check_writable(out_dir, "--out", is_dir=True)
     base_pose = parse_pose(pose) if pose is not None else None
     near_xy = parse_xy(near, "--near") if near is not None else None
     user_xy = parse_xy(user, "--user") if user else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = scene_folder(run_dir, scene)
+    cfg = scoring_config(cfg, scoring)
+    folder = scene_folder(run_dir, scene, cfg.method)
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
         "content": read_image(image_path) if image_path else None,
@@ -130,8 +133,8 @@ def command(
     if base_pose is not None:
         result = warp_for_pose(folder, cfg, base_pose, **shown)
     else:
-        if cfg.query.method == "grid":  # the grid answers from scores.npz: it must be the current config's
-            check_current(run_dir, folder.dir, "score", cfg)
+        # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
+        check_method_current(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
         result = warp_near(folder, cfg, near_xy, user_xy=user_xy, **shown)
     write_warp_outputs(result, out_dir)
     click.echo(summary(result, out_dir))

@@ -127,7 +127,12 @@ class LiveScene:
 
     @classmethod
     def from_map_file(
-        cls, path: str | Path, config: Config, alpha_m: float, score: bool = True, method: str | Method = "paper"
+        cls,
+        path: str | Path,
+        config: Config,
+        alpha_m: float,
+        score: bool = True,
+        method: str | Method = "paper",
     ) -> LiveScene:
         """A live scene of a ``map.npz``."""
         from ..io.maps import load_voxel_map
@@ -302,7 +307,12 @@ class LiveScene:
         )  # fmt: skip
         t0 = time.perf_counter()
         renumbered = not np.array_equal(old_of_new, np.arange(len(new_walls.walls)))
-        if changed_walls.size or renumbered or gone_walls.size or not _same_float(old_walls.floor_z, new_walls.floor_z):
+        if (
+            changed_walls.size
+            or renumbered
+            or gone_walls.size
+            or not _same_float(old_walls.floor_z, new_walls.floor_z)
+        ):
             new_scorer = PoseScorer(new_walls, new_reach, cfg.score, cfg.projector)
             reason = _scene_wide_change(old_scorer, new_scorer, old_of_new)
         else:
@@ -417,9 +427,10 @@ class LiveScene:
                 bits[kept] = np.packbits(moved, axis=1)
             for iy, ix in np.argwhere(kept):  # positions where a changed wall is a candidate, before or after
                 x, y = float(xs[iy, ix]), float(ys[iy, ix])
-                if np.isin(old_scorer.candidate_walls(x, y), gone_walls).any() or np.isin(
-                    scorer.candidate_walls(x, y), changed_walls
-                ).any():
+                if (
+                    np.isin(old_scorer.candidate_walls(x, y), gone_walls).any()
+                    or np.isin(scorer.candidate_walls(x, y), changed_walls).any()
+                ):
                     full[iy, ix] = True
         else:
             self.in_range[kept] = old_in_range[oy[kept], ox[kept]]
@@ -710,6 +721,8 @@ def _scene_wide_change(old: PoseScorer, new: PoseScorer, old_of_new: np.ndarray)
         return f"wall order changed ({len(old.walls.walls)} -> {len(new.walls.walls)} walls)"
     if old.optical_z != new.optical_z:
         return "floor height changed"
-    if len(old.sizes) != len(new.sizes) or any(not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)):
+    if len(old.sizes) != len(new.sizes) or any(
+        not np.array_equal(a, b) for a, b in zip(old.sizes, new.sizes)
+    ):
         return "image size table changed"
     return ""

@@ -8,7 +8,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..io.reach import load_reach
-from ..io.scene_folder import SceneFolder
+from ..io.scene_folder import DEFAULT_METHOD, SceneFolder
 from ..io.scores import load_score_grid, load_surfaces
 from ..io.walls import load_walls
 from ..types import ReachMap, ScoreGrid, WallSet
@@ -26,28 +26,30 @@ def split_scene_key(key: str) -> tuple[str, str]:
     return dataset, scene_id
 
 
-def scene_folder(run_dir: str | Path, key: str) -> SceneFolder:
-    """The folder of scene ``key`` (``DATASET/SCENE``) in a run; InputError if it is not there."""
+def scene_folder(run_dir: str | Path, key: str, method: str = DEFAULT_METHOD) -> SceneFolder:
+    """The folder of scene ``key`` (``DATASET/SCENE``) in a run, as scoring ``method`` sees it; InputError if
+    it is not there."""
     try:
         dataset, scene_id = split_scene_key(key)
     except ValueError as err:
         raise InputError(f"{run_dir}: {err}") from None
-    folder = SceneFolder(Path(run_dir), dataset, scene_id)
+    folder = SceneFolder(Path(run_dir), dataset, scene_id, method)
     if not folder.dir.is_dir():
         raise InputError(f"{folder.dir}: scene folder not found in the run")
     return folder
 
 
 def load_walls_reach(folder: SceneFolder) -> tuple[WallSet, ReachMap]:
-    """The scene's walls (walls.json + walls.npz) and reachability (reach.npz)."""
-    return load_walls(folder.dir), load_reach(folder.path("reach"))
+    """The scene's walls (the method's walls.json + walls.npz) and reachability (reach.npz)."""
+    return load_walls(folder.method_dir), load_reach(folder.path("reach"))
 
 
 def load_scores(folder: SceneFolder) -> tuple[ScoreGrid, pd.DataFrame | None]:
     """The scene's score grid and surfaces table (None when surfaces.parquet is absent)."""
     path = folder.path("scores")
     if not path.is_file():
-        raise InputError(f"{path}: not found (run `projscore score` first, or use --method pso)")
+        scoring = "" if folder.method == DEFAULT_METHOD else f" --scoring {folder.method}"
+        raise InputError(f"{path}: not found (run `projscore score{scoring}` first, or use --search pso)")
     surfaces = load_surfaces(folder.path("surfaces")) if folder.has("surfaces") else None
     return load_score_grid(path), surfaces
 

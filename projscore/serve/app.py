@@ -43,14 +43,13 @@ from .models import (
     pose_stamped,
 )
 from .state import (
-    SERVED_METHODS,
-    NotServable,
     PsoTimeout,
     SceneNotFound,
     SceneStore,
     SceneUnavailable,
     check_method,
     encode_png_base64,
+    served_methods,
 )
 
 MAX_BODY_BYTES = 8 << 20
@@ -59,7 +58,7 @@ _DRAIN_BYTES = 64 << 20
 """An over-long body announced by its Content-Length is read and dropped up to this many bytes, so the
 client sees the 413 rather than a reset connection."""
 
-_STATUS = {SceneNotFound: 404, SceneUnavailable: 409, PsoTimeout: 408, NotServable: 422}
+_STATUS = {SceneNotFound: 404, SceneUnavailable: 409, PsoTimeout: 408}
 
 
 def _error(status: int, message: str, headers: dict[str, str] | None = None) -> JSONResponse:
@@ -154,7 +153,7 @@ def _changes(req: CellUpdateRequest) -> CellChanges:
 
 def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int = MAX_BODY_BYTES) -> FastAPI:
     """The service over ``store``; ``token`` (when given) is required as ``Authorization: Bearer``."""
-    from ..plan.outputs import png_bytes
+    from ..io.images import png_bytes
 
     app = FastAPI(
         title="projscore pose service",
@@ -219,7 +218,7 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
             SceneInfo(scene=k, loaded=s.loaded, map_version=s.version if s.loaded else None)
             for k, s in store.scenes.items()
         ]
-        return ScenesResponse(scenes=infos, methods=list(SERVED_METHODS))
+        return ScenesResponse(scenes=infos, methods=list(served_methods()))
 
     @app.post("/scenes/{scene:path}/best-pose", response_model=BestPoseResponse)
     def best_pose(scene: str, req: BestPoseRequest) -> BestPoseResponse:
@@ -228,7 +227,9 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         radius = cfg.query.radius_m if req.radius_m is None else req.radius_m
         user = None if req.user is None else (req.user.x, req.user.y)
         search = req.search or cfg.query.method
-        version, res = served.best_pose((req.near.x, req.near.y), radius, user, search, req.max_evaluations)
+        version, res = served.best_pose(
+            (req.near.x, req.near.y), radius, user, search, req.max_evaluations, method=req.method
+        )
         pose = pose_stamped(res.x, res.y, res.robot_heading_rad) if res.found else None
         return BestPoseResponse(
             scene=scene, map_version=version, method=req.method, search=search, pose=pose,
@@ -241,8 +242,9 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         check_method(req.method)
         pose = (req.pose.x, req.pose.y, req.pose.yaw)
         ans = served.plan(
-            pose, req.robot_heading_rad, req.min_scale, req.warped_png, lambda im: png_bytes(im, "warped.png")
-        )
+            pose, req.robot_heading_rad, req.min_scale, req.warped_png, png_bytes,
+            method=req.method,
+        )  # fmt: skip
         p = ans.plan
         x, y, heading = p.robot_pose
         return PlanResponse(

@@ -54,7 +54,7 @@ class BestPoseRequest(_Strict):
     search: Literal["grid", "pso"] | None = None
     """``grid``: the live score grid; ``pso``: particle swarm on the live scorer (default: ``query.method``)."""
     method: str = "paper"
-    """Scoring method (``paper`` is the one served today)."""
+    """Scoring method (any of ``GET /scenes`` ``methods``; each is loaded as a live scene on first use)."""
     max_evaluations: Annotated[int, Field(ge=1, le=MAX_EVALUATIONS)] = 1000
     """PSO budget, score evaluations."""
 

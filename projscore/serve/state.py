@@ -1,7 +1,9 @@
-"""The scenes of a run as the service holds them: per scene, snapshots of a live scene, one per map version.
+"""The scenes of a run as the service holds them: per scene and scoring method, snapshots of a live scene,
+one per map version.
 
-A scene is loaded on first use: ``LiveScene.from_map_file`` on its ``map.npz``, then every entry of its
-update log (:mod:`.updates`) replayed in order, so that after a restart it serves the same map version and
+A scene is loaded for a method on first use: ``LiveScene.from_map_file`` on its ``map.npz`` under that
+method, then every entry of its update log (:mod:`.updates`, one log per scene whatever the method)
+replayed in order; an update goes to every loaded method's live scene, so that after a restart it serves the same map version and
 the same answers.  A query takes the current :class:`Snapshot` and answers from it alone; an update (one
 at a time per scene) is applied to a copy, logged durably, and only then swapped in as the next snapshot,
 so no query sees it half-applied or before it is durable, and queries never wait for updates.
@@ -28,20 +30,20 @@ from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
 from ..projector import plan_projection, test_pattern, warp_content
 from ..query import QueryResult, best_pose_grid, best_pose_pso
-from ..single_pose import SinglePoseScorer
+from ..score import SinglePoseScorer
 from ..types import ScoreGrid
 from .updates import UpdateLog, file_sha256
 
-SERVED_METHODS = ("paper",)
-"""Scoring methods a live scene can be built for today."""
+
+def served_methods() -> tuple[str, ...]:
+    """Scoring methods the service answers with: every registered one (a live scene takes any)."""
+    from ..methods import METHODS
+
+    return tuple(METHODS)
 
 
 class SceneNotFound(ProjscoreError):
     """The scene id names no scene of the run."""
-
-
-class NotServable(ProjscoreError):
-    """A request the service understands but cannot answer (a scoring method it does not serve)."""
 
 
 class SceneUnavailable(ProjscoreError):
@@ -75,16 +77,10 @@ class DeadlineScorer:
 
 
 def check_method(method: str) -> None:
-    """NotServable for a scoring method the live scene cannot be built for; InputError for an unknown one."""
-    from ..methods import METHODS
-
-    if method in SERVED_METHODS:
-        return
-    if method in METHODS:
-        raise NotServable(
-            f"scoring method {method!r} is not yet servable (served: {', '.join(SERVED_METHODS)})"
-        )
-    raise InputError(f"unknown scoring method {method!r} (known: {', '.join(METHODS)})")
+    """InputError for a scoring method the service does not know."""
+    served = served_methods()
+    if method not in served:
+        raise InputError(f"unknown scoring method {method!r} (known: {', '.join(served)})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,9 +113,9 @@ class ServedScene:
         self.config = config
         self.pso_time_limit_s = float(pso_time_limit_s)
         self.alpha_m = config.walls.alpha_for(folder.dataset)
-        self._load_lock = threading.Lock()
         self._update_lock = threading.Lock()
-        self.snapshot: Snapshot | None = None
+        self.snapshots: dict[str, Snapshot] = {}
+        """Method name -> its current snapshot (all at the same map version)."""
         self.log: UpdateLog | None = None
 
     @property
@@ -128,33 +124,40 @@ class ServedScene:
 
     @property
     def loaded(self) -> bool:
-        return self.snapshot is not None
+        return bool(self.snapshots)
 
     @property
     def version(self) -> int:
-        return -1 if self.snapshot is None else self.snapshot.version
+        return max((s.version for s in self.snapshots.values()), default=-1)
 
-    def ensure_loaded(self) -> Snapshot:
-        """The current snapshot; on first use the live scene of ``map.npz`` with the update log replayed
-        (once: concurrent callers wait for it)."""
-        snap = self.snapshot
+    @property
+    def snapshot(self) -> Snapshot | None:
+        """The default method's snapshot (None before it is loaded)."""
+        return self.snapshots.get(self.config.method)
+
+    def ensure_loaded(self, method: str | None = None) -> Snapshot:
+        """The current snapshot of ``method`` (default: the config's); on first use the live scene of
+        ``map.npz`` under that method with the update log replayed (once, and never during an update:
+        concurrent callers and updates wait for it)."""
+        method = self.config.method if method is None else method
+        snap = self.snapshots.get(method)
         if snap is not None:
             return snap
-        with self._load_lock:
-            if self.snapshot is not None:
-                return self.snapshot
+        with self._update_lock:
+            if method in self.snapshots:
+                return self.snapshots[method]
             path = self.folder.path("map")
-            log = UpdateLog(self.folder.dir, file_sha256(path))
+            log = UpdateLog(self.folder.dir, file_sha256(path)) if self.log is None else self.log
             try:
                 changes = [log.read(version) for version in log.versions()]
             except InputError as err:
                 raise SceneUnavailable(str(err)) from None
-            live = LiveScene.from_map_file(path, self.config, self.alpha_m)
+            live = LiveScene.from_map_file(path, self.config, self.alpha_m, method=method)
             for change in changes:
                 live.update(change)
             self.log = log
-            self.snapshot = Snapshot(len(changes), live, live.score_grid())
-            return self.snapshot
+            self.snapshots = {**self.snapshots, method: Snapshot(len(changes), live, live.score_grid())}
+            return self.snapshots[method]
 
     def best_pose(
         self,
@@ -163,10 +166,12 @@ class ServedScene:
         user_xy: tuple[float, float] | None,
         search: str,
         max_evaluations: int,
+        method: str | None = None,
     ) -> tuple[int, QueryResult]:
-        """(map version, result) of ``LiveScene.query``; PSO stops with PsoTimeout past the time limit."""
-        snap = self.ensure_loaded()
-        live, cfg = snap.live, self.config
+        """(map version, result) of ``LiveScene.query`` under scoring ``method``; PSO stops with PsoTimeout
+        past the time limit."""
+        snap = self.ensure_loaded(method)
+        live, cfg = snap.live, snap.live.config
         if search == "grid":
             return snap.version, self._grid_query(snap, near_xy, radius_m, user_xy)
         deadline = time.perf_counter() + self.pso_time_limit_s
@@ -184,7 +189,7 @@ class ServedScene:
         (without the table) and then answering with that one position's rows gives the same result, without
         the rectangles of every position in the disc.
         """
-        cfg = self.config
+        cfg = snap.live.config
         args = (near_xy, radius_m, snap.live.reach, user_xy, cfg.query, cfg.projector)
         pick = best_pose_grid(snap.grid, None, *args)
         if not pick.found:
@@ -198,10 +203,12 @@ class ServedScene:
         min_scale: float,
         warped_png: bool,
         png_encode: Callable[[np.ndarray], bytes],
+        method: str | None = None,
     ) -> PlanAnswer:
-        """Pan, tilt and homography for ``pose`` scored on the live scene (a test pattern as content)."""
-        snap = self.ensure_loaded()
-        live, cfg = snap.live, self.config
+        """Pan, tilt and homography for ``pose`` scored on the live scene of ``method`` (a test pattern as
+        content)."""
+        snap = self.ensure_loaded(method)
+        live, cfg = snap.live, snap.live.config
         x, y, yaw = (float(v) for v in pose)
         ps = live.scorer.score_pose(x, y, yaw)
         if ps.score <= 0 or ps.wall_id < 0:
@@ -221,7 +228,8 @@ class ServedScene:
         return PlanAnswer(snap.version, (x, y, yaw), float(ps.score), int(ps.wall_id), plan, png)
 
     def update(self, changes: CellChanges) -> tuple[int, UpdateReport]:
-        """Apply, then log (durably), one change; returns the new map version and the live scene's report."""
+        """Apply, then log (durably), one change; returns the new map version and the live scene's report
+        (the default method's, when it is loaded)."""
         return self._apply(lambda vmap: changes)
 
     def update_from_map(self, map_path: Path) -> tuple[int, UpdateReport]:
@@ -240,14 +248,19 @@ class ServedScene:
         """
         self.ensure_loaded()
         with self._update_lock:
-            snap = self.snapshot
-            changes = change_of(snap.live.vmap)
-            apply_changes(snap.live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
-            live = copy.copy(snap.live)
-            report = live.update(changes)
-            self.log.append(snap.version + 1, changes)
-            self.snapshot = Snapshot(snap.version + 1, live, live.score_grid())
-            return snap.version + 1, report
+            snaps = self.snapshots
+            first = snaps[self.config.method] if self.config.method in snaps else next(iter(snaps.values()))
+            changes = change_of(first.live.vmap)
+            apply_changes(first.live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
+            new: dict[str, Snapshot] = {}
+            reports: dict[str, UpdateReport] = {}
+            for name, snap in snaps.items():  # every loaded method's live scene follows the map
+                live = copy.copy(snap.live)
+                reports[name] = live.update(changes)
+                new[name] = Snapshot(snap.version + 1, live, live.score_grid())
+            self.log.append(first.version + 1, changes)
+            self.snapshots = new
+            return first.version + 1, reports[self.config.method if self.config.method in reports else name]
 
 
 class SceneStore:

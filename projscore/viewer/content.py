@@ -19,7 +19,7 @@ import pandas as pd
 from ..config import Config
 from ..errors import InputError
 from ..io.ground_truth import GroundTruth
-from ..io.scene_folder import SceneFolder
+from ..io.scene_folder import DEFAULT_METHOD, SceneFolder
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from . import colors
 
@@ -147,11 +147,12 @@ def load_scene_content(folder: SceneFolder, cfg: Config) -> SceneContent:
     return SceneContent(folder, cfg, vmap, wall_set, reach, scores, surfaces, floor_z, gt, doc, judged)
 
 
-def scene_folder_of(run_dir: str | Path, scene: str) -> SceneFolder:
-    """The :class:`SceneFolder` of ``DATASET/SCENE`` (the scene id may itself hold ``/``) in a run."""
+def scene_folder_of(run_dir: str | Path, scene: str, method: str = DEFAULT_METHOD) -> SceneFolder:
+    """The :class:`SceneFolder` of ``DATASET/SCENE`` (the scene id may itself hold ``/``) in a run, as scoring
+    ``method`` sees it."""
     dataset, _, scene_id = scene.strip("/").partition("/")
     if not dataset or not scene_id:
         raise InputError(f"--scene: expected DATASET/SCENE, got {scene!r}")
     if not Path(run_dir).is_dir():
         raise InputError(f"{run_dir}: run folder not found")
-    return SceneFolder(Path(run_dir), dataset, scene_id)
+    return SceneFolder(Path(run_dir), dataset, scene_id, method)
