@@ -204,7 +204,7 @@ def _run(args: list[str]):
         (["query", "--near", "1,1", "--radius", "1e308"], "must be at most 1000"),
         (["query", "--near", "1,1", "--radius", "nan"], "must be a finite number"),
         (["query", "--near", "1,1", "--radius", "-1"], "must be > 0"),
-        (["query", "--near", "1,1", "--method", "pso", "--max-evals", "100000000"], "--max-evals"),
+        (["query", "--near", "1,1", "--search", "pso", "--max-evals", "100000000"], "--max-evals"),
         (["query", "--near", "1,1", "--seed", "-1"], "--seed"),
         (["warp", "--pose", "nan,1,0", "--out", "OUT"], "expected X,Y,YAW (m, m, deg) as finite numbers"),
         (["warp", "--pose", "1,1,0", "--robot-heading", "inf", "--out", "OUT"], "must be a finite number"),

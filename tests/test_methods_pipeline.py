@@ -66,7 +66,7 @@ def test_methods_write_side_by_side_and_leave_paper_untouched(scored: Path):
     scene = SceneFolder.at(scored / "morphia" / "room")
     paper = _bytes(scene.dir)
     for method in ("no-occlusion", "2d-map", "no-angle"):
-        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method).output
+        out = _invoke("score", "--run", str(scored), *SMALL, "--scoring", method).output
         assert f"score/{method}: 1 done" in out
         assert _bytes(scene.dir) == paper  # paper's artifacts are not rewritten
     occ = SceneFolder.at(scene.dir, "no-occlusion")
@@ -84,19 +84,67 @@ def test_methods_write_side_by_side_and_leave_paper_untouched(scored: Path):
     assert timing["poses"] > 0 and timing["walls"] == len(m2d.load_walls().walls)
     # Each method is fresh by itself: rerunning any of them does nothing.
     for method in ("paper", "no-occlusion", "2d-map"):
-        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method).output
+        out = _invoke("score", "--run", str(scored), *SMALL, "--scoring", method).output
         name = "score" if method == "paper" else f"score/{method}"
         assert f"{name}: 0 done, 0 failed, 1 skipped" in out
     # A method's own config section decides its freshness and no other's.
     cfg = scored.parent / "lower.yaml"
     cfg.write_text("map2d:\n  nominal_height_m: 2.0\n")
     for method, runs in (("2d-map", True), ("no-occlusion", False), ("paper", False)):
-        out = _invoke("score", "--run", str(scored), *SMALL, "--method", method, "--config", str(cfg)).output
+        out = _invoke("score", "--run", str(scored), *SMALL, "--scoring", method, "--config", str(cfg)).output
         name = "score" if method == "paper" else f"score/{method}"
         assert (f"{name}: 1 done" in out) == runs, out
     assert _bytes(scene.dir) == paper
 
 
 def test_unknown_method_is_one_line_error(scored: Path):
-    res = _invoke("score", "--run", str(scored), "--method", "nope", code=1)
+    res = _invoke("score", "--run", str(scored), "--scoring", "nope", code=1)
     assert "unknown scoring method 'nope'" in res.output
+
+
+def _query(run: Path, *extra: str, code: int = 0):
+    args = (
+        "query",
+        "--run",
+        str(run),
+        "--scene",
+        "morphia/room",
+        "--near",
+        "1.5,1.5",
+        "--radius",
+        "3",
+        "--json",
+    )
+    return CliRunner().invoke(cli, [*args, *extra]), code
+
+
+def test_query_answers_with_the_methods_walls_and_scores_and_refuses_missing_ones(scored: Path):
+    from projscore.io.scene_folder import SceneFolder
+    from projscore.query import best_pose_grid
+
+    res, _ = _query(scored, "--scoring", "2d-map")
+    assert res.exit_code == 1 and res.output.count("\n") == 1
+    assert f"run projscore score --run {scored} --scoring 2d-map first" in res.output
+    _invoke("score", "--run", str(scored), *SMALL, "--scoring", "2d-map")
+    for method in ("paper", "2d-map"):
+        res, _ = _query(scored, "--scoring", method)
+        assert res.exit_code == 0, res.output
+        got = json.loads(res.output)
+        folder = SceneFolder.at(scored / "morphia" / "room", method)
+        from projscore.config import Config
+
+        cfg = Config()
+        want = best_pose_grid(
+            folder.load_scores(), folder.load_surfaces(), (1.5, 1.5), 3.0, folder.load_reach(), None, cfg.query,
+            cfg.projector,
+        )  # fmt: skip
+        assert got["score"] == pytest.approx(want.score, abs=0, rel=0) and got["wall_id"] == want.wall_id
+    paper, _ = _query(scored, "--scoring", "paper")
+    other, _ = _query(scored, "--scoring", "2d-map")
+    assert json.loads(paper.output) != json.loads(other.output)  # another method's walls, another answer
+    # The old spellings still work, with a one-line notice on stderr.
+    old = CliRunner().invoke(cli, ["query", "--run", str(scored), "--scene", "morphia/room", "--near", "1.5,1.5",
+                                   "--method", "grid", "--json"])  # fmt: skip
+    assert old.exit_code == 0 and "notice: --method is now --search" in old.output
+    out = _invoke("score", "--run", str(scored), *SMALL, "--method", "2d-map").output
+    assert "notice: --method is now --scoring" in out and "score/2d-map: 0 done, 0 failed, 1 skipped" in out

@@ -383,7 +383,7 @@ def test_a_non_loopback_bind_needs_a_token(run) -> None:
 
 
 def test_query_command_with_server_equals_in_process(server, run) -> None:
-    args = ["query", "--scene", SCENE, "--near", "2,1.5", "--radius", "2", "--method", "grid", "--json"]
+    args = ["query", "--scene", SCENE, "--near", "2,1.5", "--radius", "2", "--search", "grid", "--json"]
     cmd = [sys.executable, "-m", "projscore", *args, "--server", server.url]
     served = subprocess.run(cmd, capture_output=True, text=True, env={"PYTHONPATH": str(REPO)}, timeout=60)
     assert served.returncode == 0, served.stderr

@@ -244,7 +244,7 @@ def test_grid_answers_refuse_scores_of_another_score_config(mapped: Path, tmp_pa
         assert len(res.output.strip().splitlines()) == 1
     assert not (tmp_path / "warp").exists()
     # PSO scores live from walls and reach, so it still answers under the other config.
-    _invoke(*query, "--method", "pso", "--config", str(other))
+    _invoke(*query, "--search", "pso", "--config", str(other))
     # Inputs rewritten after scoring (here: the reach map) make the grid stale as well.
     reach = mapped / "morphia" / "room" / "reach.npz"
     reach.write_bytes(reach.read_bytes())  # same bytes: still current

@@ -113,7 +113,17 @@ def test_view_rejects_a_bad_run_or_scene_in_one_line(tmp_path: Path, room_run: P
     folder.dir.mkdir(parents=True)
     folder.path("map").write_bytes((room_run / "test" / "room" / "map.npz").read_bytes())
     res = CliRunner().invoke(cli, ["view", "--run", str(half), "--scene", SCENE, "--port", "0"])
-    assert res.exit_code == 1 and "walls.json: not found" in res.output, res.output
+    assert res.exit_code == 1 and len(res.output.strip().splitlines()) == 1, res.output
+    assert (
+        f"score artifacts are not current (no finished score stage recorded for this scene); run projscore score --run {half} first"
+        in res.output
+    )
+    res = CliRunner().invoke(
+        cli, ["view", "--run", str(half), "--scene", SCENE, "--port", "0", "--scoring", "whole-walls"]
+    )
+    assert (
+        res.exit_code == 1 and f"run projscore score --run {half} --scoring whole-walls first" in res.output
+    )
 
 
 # ------------------------------------------------------------------ in a real browser

@@ -126,8 +126,9 @@ def test_write_warp_outputs_writes_the_five_files_of_the_result(tmp_path: Path, 
     [
         (["--user", "1,1"], "--user"),
         (["--radius", "2"], "--radius"),
-        (["--method", "pso"], "--method"),
-        (["--method", "grid", "--radius", "1"], "--radius and --method"),
+        (["--search", "pso"], "--search"),
+        (["--method", "pso"], "--search"),  # the old spelling of --search
+        (["--search", "grid", "--radius", "1"], "--radius and --search"),
     ],
 )
 def test_warp_pose_refuses_the_options_of_near(tmp_path: Path, scored_room, extra, named) -> None:  # noqa: F811

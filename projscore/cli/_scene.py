@@ -10,7 +10,7 @@ import click
 
 from ..config import Config
 from ..errors import InputError
-from ..io.scene_folder import SceneFolder
+from ..io.scene_folder import DEFAULT_METHOD, SceneFolder
 from ..plan.scene import split_scene_key
 
 
@@ -27,27 +27,32 @@ def scene_option(help_text: str) -> Callable[[Callable], Callable]:
     return click.option("--scene", required=True, callback=_check_scene_key, help=help_text)
 
 
-def scoring_config(cfg: Config, scoring: str | None) -> Config:
-    """``cfg`` as the scoring method ``scoring`` (default: the config's ``method``) scores with."""
+def scoring_name(cfg: Config, scoring: str | None) -> str:
+    """The scoring method a command answers with: ``--scoring`` or the config's ``method`` (checked)."""
     from ..methods import get_method
 
-    return get_method(cfg.method if scoring is None else scoring).configure(cfg)
+    return get_method(cfg.method if scoring is None else scoring).name
 
 
-def check_method_current(run_dir: str | Path, folder: SceneFolder, cfg: Config, base: str) -> None:
-    """A one-line InputError naming the command to run when the method's ``base`` stage (walls or score) of
-    the scene is missing or not current for ``cfg`` (as :func:`scoring_config` gives it); ``projscore score``
-    runs the walls stage first, so it is the command named either way."""
+def method_config(run_dir: str | Path, folder: SceneFolder, cfg: Config, base: str) -> Config:
+    """``cfg`` (the run's) as the folder's scoring method scores with, after a one-line InputError naming the
+    command to run when the method's ``base`` stage (walls or score) of the scene is missing or not current
+    for ``cfg``; ``projscore score`` runs the walls stage first, so it is the command named either way."""
+    from ..methods import get_method
     from ..pipeline.freshness import stale_reason
     from ..pipeline.manifest import RunManifest
     from ..pipeline.stage import SceneTask, get_stage, stage_config_hash, stage_name
 
+    if not folder.dir.is_dir():
+        raise InputError(f"{folder.dir}: scene folder not found in the run")
     stage = get_stage(stage_name(base, folder.method))
     task = SceneTask(folder.dataset, folder.scene_id, folder.dir)
     why = stale_reason(RunManifest.load(run_dir), stage, task, stage_config_hash(stage, cfg))
     if why is not None:
-        scoring = "" if folder.method == "paper" else f" --scoring {folder.method}"
+        paper = folder.method == DEFAULT_METHOD
+        scoring, whose = ("", "") if paper else (f" --scoring {folder.method}", f"{folder.method} ")
         raise InputError(
-            f"{folder.method_dir}: the {folder.method} {base} artifacts are not current ({why}); "
+            f"{folder.method_dir}: the {whose}{base} artifacts are not current ({why}); "
             f"run projscore score --run {run_dir}{scoring} first"
         )
+    return get_method(folder.method).configure(cfg)

@@ -17,7 +17,7 @@ from ._common import (
     search_options,
     seed_option,
 )
-from ._scene import check_method_current, scoring_config
+from ._scene import method_config, scoring_name
 
 
 @click.command("export-scene")
@@ -68,9 +68,8 @@ def command(
     near_xy = parse_xy(near, "--near") if near else None
     check_writable(out_path, "--out", is_dir=False)
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    cfg = scoring_config(cfg, scoring)
-    folder = scene_folder_of(run_dir, scene, cfg.method)
-    check_method_current(run_dir, folder, cfg, "score")
+    folder = scene_folder_of(run_dir, scene, scoring_name(cfg, scoring))
+    cfg = method_config(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)
     pose = None
     if near_xy is not None:

@@ -25,7 +25,7 @@ from ._common import (
     search_options,
     seed_option,
 )
-from ._scene import check_method_current, scene_option, scoring_config
+from ._scene import method_config, scene_option, scoring_name
 
 MAX_PSO_EVALUATIONS = 100_000
 """Largest PSO budget ``--max-evals`` takes (about 20 s of scoring on a 90 m^2 home)."""
@@ -105,10 +105,9 @@ def command(
     if run_dir is None:
         raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    cfg = scoring_config(cfg, scoring)
-    folder = scene_folder(run_dir, scene, cfg.method)
+    folder = scene_folder(run_dir, scene, scoring_name(cfg, scoring))
     # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
-    check_method_current(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
+    cfg = method_config(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
     if as_json:
         click.echo(dumps_json({"scene": scene, **res.to_dict()}).rstrip("\n"))

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from ._common import config_option, run_config, scoring_option
-from ._scene import check_method_current, scoring_config
+from ._scene import method_config, scoring_name
 
 
 @click.command("view")
@@ -35,9 +35,9 @@ def command(run_dir, scene, host, port, image_path, scoring, config_path) -> Non
     from ..viewer.content import load_scene_content, scene_folder_of
 
     t0 = time.perf_counter()
-    cfg = scoring_config(run_config(run_dir, config_path, {}), scoring)
-    folder = scene_folder_of(run_dir, scene, cfg.method)
-    check_method_current(run_dir, folder, cfg, "score")
+    cfg = run_config(run_dir, config_path, {})
+    folder = scene_folder_of(run_dir, scene, scoring_name(cfg, scoring))
+    cfg = method_config(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)
     image = read_rgb(image_path) if image_path else None
     server = start_server(host, port)

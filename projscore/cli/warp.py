@@ -23,6 +23,7 @@ from pathlib import Path
 import click
 
 from ..io.images import read_image
+from ..io.scene_folder import DEFAULT_METHOD
 from ..plan.outputs import WARP_FILES, write_warp_outputs
 from ..plan.scene import scene_folder
 from ..plan.warp import WarpResult, warp_for_pose, warp_near
@@ -39,7 +40,7 @@ from ._common import (
     search_options,
     seed_option,
 )
-from ._scene import check_method_current, scene_option, scoring_config
+from ._scene import method_config, scene_option, scoring_name
 
 NEAR_ONLY = ("radius", "search", "user")
 """Options that choose the pose near ``--near``; with ``--pose`` they would be ignored."""
@@ -122,8 +123,7 @@ def command(
     near_xy = parse_xy(near, "--near") if near is not None else None
     user_xy = parse_xy(user, "--user") if user else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    cfg = scoring_config(cfg, scoring)
-    folder = scene_folder(run_dir, scene, cfg.method)
+    folder = scene_folder(run_dir, scene, scoring_name(cfg, scoring))
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
         "content": read_image(image_path) if image_path else None,
@@ -131,10 +131,12 @@ def command(
         "min_scale": min_scale,
     }
     if base_pose is not None:
+        if folder.method != DEFAULT_METHOD:  # scored on the method's walls: they must be the current config's
+            cfg = method_config(run_dir, folder, cfg, "walls")
         result = warp_for_pose(folder, cfg, base_pose, **shown)
     else:
         # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
-        check_method_current(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
+        cfg = method_config(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
         result = warp_near(folder, cfg, near_xy, user_xy=user_xy, **shown)
     write_warp_outputs(result, out_dir)
     click.echo(summary(result, out_dir))

@@ -18,6 +18,8 @@ import pandas as pd
 
 from ..config import Config
 from ..errors import ProjscoreError
+from ..methods import Method, get_method
+from ..methods.base import paper_walls
 from ..query import QueryResult, best_pose_grid, best_pose_pso
 from ..reach import build_reach
 from ..score import (
@@ -35,8 +37,6 @@ from ..score import (
 )
 from ..types import NYU40_CEILING, NYU40_FLOOR, ReachMap, ScoreGrid, VoxelMap, WallSet
 from ..visibility import build_plan_occluders
-from ..methods import Method, get_method
-from ..methods.base import paper_walls
 from ..walls import sorted_ijk
 from .changes import CellChanges, apply_changes, cell_keys
 from .raycast import plan_may_change, rays_through_boxes, updated_scene, visible_many
