@@ -148,3 +148,25 @@ def test_query_answers_with_the_methods_walls_and_scores_and_refuses_missing_one
     assert old.exit_code == 0 and "notice: --method is now --search" in old.output
     out = _invoke("score", "--run", str(scored), *SMALL, "--method", "2d-map").output
     assert "notice: --method is now --scoring" in out and "score/2d-map: 0 done, 0 failed, 1 skipped" in out
+
+
+def test_a_grid_query_imports_neither_numba_nor_open3d(scored: Path):
+    """The grid search only looks up scores.npz: the scorer's kernels and Open3D stay unloaded (PSO loads numba)."""
+    import subprocess
+    import sys
+
+    def heavy(search: str) -> str:
+        code = (
+            "import sys\n"
+            "from projscore.cli import cli\n"
+            "try:\n"
+            f"    cli.main(['query', '--run', {str(scored)!r}, '--scene', 'morphia/room', '--near', '1.5,1.5',"
+            f" '--search', {search!r}, '--max-evals', '20'], prog_name='projscore')\n"
+            "except SystemExit as e:\n"
+            "    assert not e.code, e.code\n"
+            "print('heavy:', sorted(m for m in ('numba', 'open3d') if m in sys.modules))\n"
+        )
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+
+    assert heavy("grid").strip().endswith("heavy: []")
+    assert "'numba'" in heavy("pso")
