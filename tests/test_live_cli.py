@@ -3,6 +3,8 @@ the synthetic furnishing stages add objects one step at a time."""
 
 from __future__ import annotations
 
+import pytest
+
 import numpy as np
 from click.testing import CliRunner
 from rooms import Box, box_room
@@ -16,7 +18,8 @@ from projscore.synth.generator import generate_scene, scene_seed
 from projscore.synth.snapshots import STRUCTURE_SHAPES, furnishing_stages
 
 
-def test_live_replays_a_snapshot_folder(tmp_path) -> None:
+@pytest.mark.parametrize("scoring", [None, "whole-walls"])
+def test_live_replays_a_snapshot_folder(tmp_path, scoring) -> None:
     base = build_voxel_map(
         box_room(size=(3.6, 3.0, 2.4), spacing=0.04, objects=[Box((0, 0, 0, 0.4, 1.0, 1.8), 10, 9)])
     )
@@ -38,6 +41,7 @@ def test_live_replays_a_snapshot_folder(tmp_path) -> None:
             "1.5",
             "--config",
             str(config),
+            *([] if scoring is None else ["--scoring", scoring]),
         ],
     )
     assert res.exit_code == 0, res.output
@@ -45,6 +49,9 @@ def test_live_replays_a_snapshot_folder(tmp_path) -> None:
     assert len(lines) == 2
     assert all(line.endswith("equals full recompute: yes") for line in lines)
     assert "built (4 walls" in lines[0] and "best (" in lines[1]
+    # A box in the middle of the room changes no wall: the update is incremental.
+    assert "0 walls changed" in lines[1] and "full rescore" not in lines[1]
+    assert f"1 of 1 updates incremental ({scoring or 'paper'})" in res.output
 
 
 def test_live_needs_one_source(tmp_path) -> None:

@@ -122,7 +122,8 @@ def command(
             rep = live.update(diff_maps(live.vmap, vmap))
             incremental += not rep.full_rescore
             what = (
-                f"{rep.cells} cells, {rep.positions_changed} positions changed, {rep.poses_rescored} poses "
+                f"{rep.cells} cells, {len(rep.walls_changed)} walls changed, {rep.positions_changed} positions "
+                f"changed, {rep.poses_rescored} poses "
                 f"rescored in full" + (f" (full rescore: {rep.reason})" if rep.full_rescore else "")
             )
         seconds = time.perf_counter() - t0
