@@ -3,9 +3,8 @@ the synthetic furnishing stages add objects one step at a time."""
 
 from __future__ import annotations
 
-import pytest
-
 import numpy as np
+import pytest
 from click.testing import CliRunner
 from rooms import Box, box_room
 
