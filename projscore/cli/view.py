@@ -9,7 +9,8 @@ from pathlib import Path
 import click
 
 from ..pipeline.freshness import check_intact
-from ._common import config_option, run_config
+from ._common import config_option, run_config, scoring_option
+from ._scene import method_config, scoring_name
 
 
 @click.command("view")
@@ -26,17 +27,19 @@ from ._common import config_option, run_config
     default=None,
     help="Content image shown on the wall (default: the test pattern).",
 )
+@scoring_option
 @config_option
-def command(run_dir, scene, host, port, image_path, config_path) -> None:
+def command(run_dir, scene, host, port, image_path, scoring, config_path) -> None:
     """Serve an interactive 3D view of a scored scene; click the floor for the best pose near it."""
     from ..io.images import read_rgb
     from ..viewer.app import SceneViewer, start_server
     from ..viewer.content import load_scene_content, scene_folder_of
 
     t0 = time.perf_counter()
-    folder = scene_folder_of(run_dir, scene)
-    check_intact(run_dir, folder.dir)
     cfg = run_config(run_dir, config_path, {})
+    folder = scene_folder_of(run_dir, scene, scoring_name(cfg, scoring))
+    check_intact(run_dir, folder.dir)
+    cfg = method_config(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)
     image = read_rgb(image_path) if image_path else None
     server = start_server(host, port)
