@@ -483,7 +483,7 @@ def test_scannet_export_bad_input(tmp_path: Path) -> None:
     )
     case("s_nosem", "missing semantic", lambda s: (tmp_path / f"{s}_sem_label.npy").unlink())
     raw = (tmp_path / "scene0000_00_vert.npy").read_bytes()
-    case("s_trunc", "not a readable .npy", lambda s: (tmp_path / f"{s}_vert.npy").write_bytes(raw[:-100]))
+    case("s_trunc", "truncated .npy file", lambda s: (tmp_path / f"{s}_vert.npy").write_bytes(raw[:-100]))
     case("s_junk", "not a readable", lambda s: (tmp_path / f"{s}_vert.npy").write_bytes(b"\x93NUMPY garbage"))
     for scene, pattern in cases.items():
         with pytest.raises(InputError, match=pattern) as err:

@@ -254,7 +254,13 @@ def test_a_ply_header_that_declares_fewer_vertices_than_the_file_holds_is_refuse
     (tmp_path / "ok.ply").write_bytes(data)
     assert len(read_ply(tmp_path / "ok.ply")["vertex"]["x"]) == 3000
     (tmp_path / "short.ply").write_bytes(data.replace(b"element vertex 3000", b"element vertex 2000", 1))
-    with pytest.raises(InputError, match=r"short\.ply: corrupt PLY file"):
+    # Faces then start inside the vertex data: their list lengths no longer agree.
+    refused = (
+        r"short\.ply: PLY element 'face' has lists of mixed"
+        if with_faces
+        else r"short\.ply: corrupt PLY file"
+    )
+    with pytest.raises(InputError, match=refused):
         read_ply(tmp_path / "short.ply")
 
 

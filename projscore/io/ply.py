@@ -90,8 +90,11 @@ def check_element_counts(path: Path, header: plyfile.PlyData, body_bytes: int) -
             )
 
 
-def _known_list_lengths(path: Path, header: plyfile.PlyData, fh: BinaryIO, start: int, size: int) -> dict:
-    """``{element: {list property: length}}`` read from each binary element's first record."""
+def _known_list_lengths(
+    path: Path, header: plyfile.PlyData, fh: BinaryIO, start: int, size: int
+) -> tuple[dict, int]:
+    """``{element: {list property: length}}`` read from each binary element's first record, and the byte
+    offset where the data ends if every list has that length."""
     order = header.byte_order
     known: dict[str, dict[str, int]] = {}
     offset = start
@@ -125,13 +128,7 @@ def _known_list_lengths(path: Path, header: plyfile.PlyData, fh: BinaryIO, start
                 f"truncated PLY file (element '{element.name}' needs {need} bytes, {size - offset} left)",
             )
         offset += need
-    if offset < size:
-        raise input_error(
-            path,
-            f"corrupt PLY file (the body holds {size - offset} bytes more than the header's element "
-            "counts declare: a wrong vertex or face count?)",
-        )
-    return known
+    return known, offset
 
 
 def _list_array(path: Path, element: str, prop: plyfile.PlyListProperty, column: np.ndarray) -> np.ndarray:
@@ -185,7 +182,9 @@ def read_ply(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
             header = _parse_header(path, header_bytes)
             _check_names(path, header)
             check_element_counts(path, header, size - len(header_bytes))
-            known = {} if header.text else _known_list_lengths(path, header, fh, len(header_bytes), size)
+            known, end = (
+                ({}, size) if header.text else _known_list_lengths(path, header, fh, len(header_bytes), size)
+            )
             fh.seek(0)
             try:
                 ply = plyfile.PlyData.read(fh, mmap="c", known_list_len=known)
@@ -200,6 +199,12 @@ def read_ply(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
             except (plyfile.PlyParseError, ValueError, OverflowError, TypeError, IndexError) as err:
                 msg = str(err).splitlines()[0] if str(err) else type(err).__name__
                 raise input_error(path, f"corrupt PLY file ({msg})") from None
+            if end < size:
+                raise input_error(
+                    path,
+                    f"corrupt PLY file (the body holds {size - end} bytes more than the header's element "
+                    "counts declare: a wrong vertex or face count?)",
+                )
             return _arrays(path, ply)
     except FileNotFoundError:
         raise input_error(path, "file not found") from None
