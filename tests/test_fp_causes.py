@@ -101,7 +101,12 @@ def test_every_generator_reason_has_a_cause(tmp_path):
 
     names = {
         i.name
-        for d in (generator._WALL_ITEMS, generator._MOUNTED_ITEMS, generator._FREE_ITEMS)
+        for d in (
+            generator._WALL_ITEMS,
+            generator._MOUNTED_ITEMS,
+            generator._FREE_ITEMS,
+            generator._FREE_TALL_ITEMS,
+        )
         for i in d.values()
     }
     kinds = {"door", "doorway", "window", *(k for k in DEFECT_KINDS if k != "floor_hole")}

@@ -49,7 +49,7 @@ _MOUNTED = ("picture", "poster", "whiteboard", "television", "mirror", "curtain"
 _STANDING = (
     "sofa", "sideboard", "cabinet", "dresser", "bed", "desk", "wardrobe", "bookshelf", "shelves",
     "night stand", "counter", "refrigerator", "armchair", "table", "coffee table", "chair", "plant",
-    "lamp", "box", "bag", "stack",
+    "lamp", "box", "bag", "stack", "tall stack", "shelving unit", "standing lamp", "tall plant",
 )  # fmt: skip
 REASON_CAUSES: dict[str, str] = {
     **dict.fromkeys(("door", "doorway", "door (open)", "door frame"), "door"),
