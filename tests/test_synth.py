@@ -206,7 +206,7 @@ def test_cli_writes_then_skips_and_rejects_bad_input(tmp_path: Path) -> None:
     bad = runner.invoke(cli, ["synth", "--out", str(tmp_path)])
     assert bad.exit_code == 1 and "give --profile" in bad.output
     zero = runner.invoke(cli, ["synth", "--profile", "morphia", "--scenes", "0", "--out", str(tmp_path)])
-    assert zero.exit_code == 1 and "--scenes must be at least 1" in zero.output
+    assert zero.exit_code == 2 and "'--scenes': 0 is not in the range 1<=x<=10000" in zero.output
 
 
 def test_scannet_files_are_in_a_raw_frame(tmp_path: Path) -> None:

@@ -29,7 +29,7 @@ HUGE_OK = {"--seed"}
 """Options for which a huge value is meaningful (any non-negative integer is a seed)."""
 SERVERS = {"serve", "view"}
 SKIPPED = {"report"}
-"""Commands left out: the report code is being reworked elsewhere."""
+"""Commands left out: the report has no numeric option."""
 
 
 def _values(option: click.Option) -> dict[str, str]:
@@ -59,6 +59,15 @@ def _required(run: Path, out: Path, homes: Path) -> dict[str, list[str]]:
         "query": ["--run", r, *scene, "--near", "2,2"],
         "reach": ["--run", r],
         "realism": ["--run", r],
+        # Every fuzzed value of reproduce's options is refused before the study starts.
+        "reproduce": [
+            "--synth",
+            str(out / "synth"),
+            "--run",
+            str(out / "study"),
+            "--out",
+            str(out / "results"),
+        ],
         "score": ["--run", r],
         "serve": ["--run", r],
         "status": ["--run", r],

@@ -60,10 +60,10 @@ def check_same_scene(before: VoxelMap, after: VoxelMap, name: object) -> None:
     help="Instead: a synthetic home of this profile, furnished one object per step.",
 )
 @click.option(
-    "--index", type=click.IntRange(min=0), default=0, show_default=True, help="Synthetic scene index."
+    "--index", type=click.IntRange(0, 10**6), default=0, show_default=True, help="Synthetic scene index."
 )
 @click.option(
-    "--stages", type=click.IntRange(min=1), default=None, help="Synthetic steps (default: one per object)."
+    "--stages", type=click.IntRange(1, 10000), default=None, help="Synthetic steps (default: one per object)."
 )
 @click.option(
     "--write",

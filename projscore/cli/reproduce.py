@@ -203,7 +203,7 @@ def _study_name(roots: list[tuple[str, Path]]) -> str:
     help='Real scans to compare the homes with in the realism table, "NAME=ROOT ..." (each gets its own '
     "run folder, runs/reference-NAME).",
 )
-@click.option("--workers", type=click.IntRange(min=1), default=2, help="Parallel worker processes.")
+@click.option("--workers", type=click.IntRange(1, 256), default=2, help="Parallel worker processes.")
 @click.option("--config", "config_path", default=None, help="Config YAML for every stage.")
 def command(
     run_dir: Path | None,
