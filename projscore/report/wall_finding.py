@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from ..methods import METHODS
 from ..studies.wall_finding import BAND_M, COVERED_SHARE, TOLERANCE_M
 from .tables import markdown_table
 
@@ -49,6 +50,10 @@ def wall_finding_markdown(table: pd.DataFrame, methods_table: pd.DataFrame | Non
         "`wall_finding_scenes.csv`).",
         "",
     ]
+    order = {m: i for i, m in enumerate(METHODS)}  # paper first, then the registry's order
+    table = table.sort_values(
+        ["source", "dataset", "method"], key=lambda c: c.map(order) if c.name == "method" else c
+    )
     run_rows = table[table["source"] == "run"]
     if methods_table is not None and len(methods_table) and len(run_rows):
         pr = methods_table[["dataset", "method", "precision_pct", "recall_pct", "f1_pct"]]
