@@ -99,6 +99,8 @@ def _shape_msg(name: str, arr: np.ndarray, want: str) -> str:
     return f"{name} must be {want}, got shape {arr.shape} dtype {arr.dtype}"
 
 
+MAX_SCORE_M2 = 1e4
+"""Largest pose score a score grid may hold, m^2: an image area no projector reaches (100 m x 100 m)."""
 UNIT_TOLERANCE = 1e-3
 """How far from 1 the length of a stored unit vector (a wall normal) may be."""
 
@@ -405,8 +407,8 @@ class ScoreGrid:
         score = np.asarray(self.score)
         _check(score.ndim == 3 and score.shape[2] == yaw.shape[0], _shape_msg("score", score, "(H, W, K)"))
         _check(
-            bool(np.isfinite(score).all()) and not (score < 0).any(),
-            "score must be finite and >= 0 m^2",
+            bool(np.isfinite(score).all()) and not (score < 0).any() and not (score > MAX_SCORE_M2).any(),
+            f"score must be finite and in [0, {MAX_SCORE_M2:g}] m^2",
         )
         wall_id = np.asarray(self.wall_id)
         _check(

@@ -72,7 +72,8 @@ def test_score_grid_and_wall_set_refuse_nan_and_nonpositive_steps() -> None:
         ({"step_m": 0.0}, "step_m must be finite and > 0"),
         ({"origin_xy": np.array([np.nan, 0.0])}, "origin_xy must be 2 finite numbers"),
         ({"score": np.full((2, 3, 2), np.nan, np.float32)}, "score must be finite"),
-        ({"score": np.full((2, 3, 2), -1.0, np.float32)}, "score must be finite and >= 0"),
+        ({"score": np.full((2, 3, 2), -1.0, np.float32)}, "score must be finite and in"),
+        ({"score": np.full((2, 3, 2), 1e30, np.float32)}, r"score must be finite and in \[0, 10000\] m\^2"),
         ({"score": np.zeros((2, 3, 5), np.float32)}, "score must be"),
     ]:
         with pytest.raises(ProjscoreError, match=message):
