@@ -75,7 +75,7 @@ class WholeWallsOptions:
     """Floor this far beyond the wall line inside a gap makes it a passage, metres."""
     front_depth_m: float = 0.6
     """Cells this far in front of a gap make it hidden by furniture, metres."""
-    thin_distance_m: float = 0.05
+    thin_distance_m: float = 0.1
     """Cells whose mean lies this close to the wall's line are its surface (thin) cells, metres."""
     hidden_depth_m: float = 0.3
     """Wall cells with an obstacle this close in front are not surface (furniture against the wall), metres."""
@@ -168,6 +168,7 @@ def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWalls
     normals = _cell_normals(vmap, cells)
     has = np.hypot(normals[:, 0], normals[:, 1]) > 0
     cos_max = np.cos(np.radians(opts.normal_angle_deg))
+    tight = 0.5 * thresh_m
     remaining = np.arange(cells.size)
     out = []
     while remaining.size >= opts.min_piece_cells:
@@ -179,15 +180,15 @@ def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWalls
         offsets = np.einsum("ij,ij->i", nrm[cand], xy[cand])
         dist = np.abs(xy @ nrm[cand].T - offsets)  # (n, h)
         agree = ~hs[:, None] | (np.abs(nrm @ nrm[cand].T) >= cos_max)
-        score = np.count_nonzero((dist < thresh_m) & agree, axis=0)
+        score = np.count_nonzero((dist < tight) & agree, axis=0)
         best = int(np.argmax(score))
         normal, offset = nrm[cand[best]], float(offsets[best])
-        inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
         for _ in range(2):
-            if np.count_nonzero(inl) < 2:
+            core = (np.abs(xy @ normal - offset) < tight) & (~hs | (np.abs(nrm @ normal) >= cos_max))
+            if np.count_nonzero(core) < 2:
                 break
-            normal, offset = fit_line_lsq(xy[inl])
-            inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
+            normal, offset = fit_line_lsq(xy[core])
+        inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
         if np.count_nonzero(inl) < opts.min_piece_cells:
             break
         out.append((normal, offset, cells[remaining[inl]]))
@@ -334,7 +335,19 @@ def _assemble(ctx: _Context, pieces: list[_Piece], floor_xy: np.ndarray, fallbac
             (*(float(v) for v in foot + lo * direction), *(float(v) for v in foot + h * direction))
             for lo, h in segs
         )
-        out.append((run_cells, seg_xy, gaps))
+        out.append((run_cells, seg_xy, gaps, _on_own_plane(ctx, [pieces[k] for k in members], run_cells)))
+    return out
+
+
+def _on_own_plane(ctx: _Context, pieces: list[_Piece], cells: np.ndarray) -> np.ndarray:
+    """(n,) bool: the cells ``cells`` (sorted) whose mean lies within ``thin_distance_m`` of their own
+    piece's plane: a wall with a step (a pillar face, a thicker stretch) keeps every piece's surface
+    although the joint line passes beside it."""
+    xy = ctx.vmap.mean[:, :2].astype(np.float64)
+    out = np.zeros(cells.size, dtype=bool)
+    for p in pieces:
+        near = np.abs(xy[p.cells] @ p.normal - p.offset) <= ctx.opts.thin_distance_m
+        out[np.searchsorted(cells, p.cells[near])] = True
     return out
 
 
@@ -345,32 +358,49 @@ def _tilt_deg(xyz: np.ndarray) -> float:
 
 
 def _hidden(
-    vmap: VoxelMap, cells: np.ndarray, normal, offset, obstacle: np.ndarray, depth_m: float
+    vmap: VoxelMap, cells: np.ndarray, normal, offset, obstacle: np.ndarray, band_m: float, depth_m: float
 ) -> np.ndarray:
-    """(n,) bool: the wall cells ``cells`` with an obstacle cell's mean in front of them (up to ``depth_m``
-    from the line, in the same column along the wall and the same layer)."""
+    """(n,) bool: the wall cells ``cells`` with an obstacle cell in front of them: its mean from ``band_m``
+    behind the line (a door, window or picture in the wall's own surface band) to ``depth_m`` in front of
+    it, in the same layer, its footprint along the wall overlapping theirs."""
     voxel = float(vmap.voxel_size)
     direction = np.array([normal[1], -normal[0]])
     s = vmap.mean[obstacle, :2].astype(np.float64) @ normal - offset
-    near = obstacle[(s >= -0.5 * voxel) & (s <= depth_m)]
+    near = obstacle[(s >= -band_m) & (s <= depth_m)]
+    out = np.zeros(cells.size, dtype=bool)
     if near.size == 0:
-        return np.zeros(cells.size, dtype=bool)
-    u_cell = np.floor(vmap.centers(vmap.ijk[cells])[:, :2] @ direction / voxel).astype(np.int64)
-    u_obst = np.floor(vmap.mean[near, :2].astype(np.float64) @ direction / voxel).astype(np.int64)
-    k_obst = np.floor((vmap.mean[near, 2] - vmap.origin[2]) / voxel).astype(np.int64)
-    key_cell = u_cell * 4096 + vmap.ijk[cells, 2].astype(np.int64)
-    return np.isin(key_cell, u_obst * 4096 + k_obst)
+        return out
+    reach = voxel * (abs(direction[0]) + abs(direction[1])) - 1e-9  # two cells' half footprints
+    u_cell = vmap.centers(vmap.ijk[cells])[:, :2] @ direction
+    u_obst = vmap.centers(vmap.ijk[near])[:, :2] @ direction
+    k_cell, k_obst = vmap.ijk[cells, 2], vmap.ijk[near, 2]
+    for k in np.unique(k_cell):
+        at, obst = k_cell == k, np.sort(u_obst[k_obst == k])
+        if obst.size == 0:
+            continue
+        u = u_cell[at]
+        i = np.clip(np.searchsorted(obst, u), 1, obst.size)
+        gap = np.minimum(np.abs(u - obst[i - 1]), np.abs(obst[np.minimum(i, obst.size - 1)] - u))
+        out[np.flatnonzero(at)[gap < reach]] = True
+    return out
 
 
 def _wall(
-    vmap: VoxelMap, cells: np.ndarray, thick: np.ndarray, opts, floor_xy, fallback_xy, obstacle: np.ndarray
+    vmap: VoxelMap,
+    cells: np.ndarray,
+    own: np.ndarray,
+    thick: np.ndarray,
+    opts,
+    floor_xy,
+    fallback_xy,
+    obstacle: np.ndarray,
 ) -> Wall | None:
     voxel = float(vmap.voxel_size)
     xy_all = vmap.mean[:, :2].astype(np.float64)
     normal, offset = fit_line_lsq(xy_all[cells])
     normal, offset = _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy)
     dist = xy_all[cells] @ normal - offset
-    on_line = np.abs(dist) <= opts.thin_distance_m
+    on_line = (np.abs(dist) <= opts.thin_distance_m) | own
     if np.count_nonzero(on_line) < opts.min_piece_cells:
         return None
     direction = np.array([normal[1], -normal[0]])
@@ -384,7 +414,9 @@ def _wall(
     if _tilt_deg(vmap.mean[cells[on_line]].astype(np.float64)) > opts.max_tilt_deg:
         return None
     surface = on_line.copy()
-    surface[on_line] = ~_hidden(vmap, cells[on_line], normal, offset, obstacle, opts.hidden_depth_m)
+    surface[on_line] = ~_hidden(
+        vmap, cells[on_line], normal, offset, obstacle, opts.thin_distance_m, opts.hidden_depth_m
+    )
     if not surface.any():
         return None
     foot = offset * normal
@@ -435,12 +467,12 @@ def whole_walls(
     for line in _lines(pieces, opts):
         built += _assemble(ctx, [pieces[k] for k in line], floor_xy, fallback_xy)
     claimed = np.zeros(len(vmap), dtype=bool)
-    for cells, _, _ in built:
+    for cells, *_ in built:
         claimed[cells] = True
     # Unclaimed wall cells join the thick set of the nearest wall line within alpha (inside its extent).
     loose = cand[~claimed[cand]]
     lines = []
-    for cells, _, _ in built:
+    for cells, *_ in built:
         n, c = fit_line_lsq(xy_all[cells])
         d = np.array([n[1], -n[0]])
         lo, hi = _extent(vmap, cells, d)
@@ -456,9 +488,9 @@ def whole_walls(
 
     made = []
     in_thick = np.zeros(len(vmap), dtype=bool)
-    for w, (cells, segs, gaps) in enumerate(built):
+    for w, (cells, segs, gaps, own) in enumerate(built):
         thick = np.union1d(cells, loose[best == w])
-        wall = _wall(vmap, cells, thick, opts, floor_xy, fallback_xy, obstacle)
+        wall = _wall(vmap, cells, own, thick, opts, floor_xy, fallback_xy, obstacle)
         if wall is not None:
             made.append((int(_packed(wall.thin_ijk).min()), wall, segs, gaps))
             in_thick[thick] = True
