@@ -362,7 +362,7 @@ def _hidden(
 ) -> np.ndarray:
     """(n,) bool: the wall cells ``cells`` with an obstacle cell in front of them: its mean from ``band_m``
     behind the line (a door, window or picture in the wall's own surface band) to ``depth_m`` in front of
-    it, in the same layer, its footprint along the wall overlapping theirs."""
+    it, in the same layer, its footprint along the wall overlapping theirs by more than half a cell."""
     voxel = float(vmap.voxel_size)
     direction = np.array([normal[1], -normal[0]])
     s = vmap.mean[obstacle, :2].astype(np.float64) @ normal - offset
@@ -370,7 +370,8 @@ def _hidden(
     out = np.zeros(cells.size, dtype=bool)
     if near.size == 0:
         return out
-    reach = voxel * (abs(direction[0]) + abs(direction[1])) - 1e-9  # two cells' half footprints
+    # footprints (a cell's extent along the wall) overlapping by more than half a cell
+    reach = voxel * (abs(direction[0]) + abs(direction[1])) - 0.5 * voxel
     u_cell = vmap.centers(vmap.ijk[cells])[:, :2] @ direction
     u_obst = vmap.centers(vmap.ijk[near])[:, :2] @ direction
     k_cell, k_obst = vmap.ijk[cells, 2], vmap.ijk[near, 2]
@@ -383,6 +384,26 @@ def _hidden(
         gap = np.minimum(np.abs(u - obst[i - 1]), np.abs(obst[np.minimum(i, obst.size - 1)] - u))
         out[np.flatnonzero(at)[gap < reach]] = True
     return out
+
+
+def _filled_ends(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
+    """(n,) bool: False for the top (bottom) cells of a column of surface cells ``cells`` whose points stay
+    in the cell's lower (upper) half, so that the surface ends where the wall does, not at the voxel's edge.
+
+    A cell's points span its mean z plus and minus sqrt(3) standard deviations (a uniform slab); cells
+    of fewer than 3 points tell nothing and stay.
+    """
+    voxel = float(vmap.voxel_size)
+    key = _packed(vmap.ijk[cells])
+    above = np.isin(key + 1, key)  # k is the lowest field of the packed key
+    below = np.isin(key - 1, key)
+    bottom = float(vmap.origin[2]) + vmap.ijk[cells, 2].astype(np.float64) * voxel
+    half = np.sqrt(3.0 * np.maximum(vmap.cov[cells, 5].astype(np.float64), 0.0))
+    z = vmap.mean[cells, 2].astype(np.float64)
+    sure = vmap.count[cells] >= 3
+    low_top = ~above & sure & (z + half < bottom + 0.5 * voxel)
+    high_bottom = ~below & sure & (z - half > bottom + 0.5 * voxel)
+    return ~(low_top | high_bottom)
 
 
 def _wall(
@@ -417,7 +438,8 @@ def _wall(
     surface[on_line] = ~_hidden(
         vmap, cells[on_line], normal, offset, obstacle, opts.thin_distance_m, opts.hidden_depth_m
     )
-    if not surface.any():
+    surface[surface] = _filled_ends(vmap, cells[surface])
+    if np.count_nonzero(surface) < 20:
         return None
     foot = offset * normal
     d_thin = dist[surface]
