@@ -229,3 +229,40 @@ map2d:
   min_wall_cells: 8
   # An occupied cell of the slice at most this far in front of a wall blocks its columns behind it, metres.
   obstacle_depth_m: 0.6
+
+# The ``whole-walls`` method's wall model (:mod:`projscore.wall_model`): one wall per physical wall, from
+# the map's wall instances, merged across explained gaps.
+whole_walls:
+  # A cell is an inlier of a plane of its group when its mean lies this close to it, metres (capped at
+  # alpha); the plane is chosen and refitted on the cells within half of it.
+  plane_distance_m: 0.1
+  # At most this many cells' own planes are tried per plane of a group.
+  max_hypotheses: 256
+  # A cell whose NDT normal is further than this from a plane's is no inlier of it, degrees.
+  normal_angle_deg: 30.0
+  # A plane's cells split into pieces where consecutive cells along it are further apart, metres.
+  split_gap_m: 0.35
+  # Fewest cells of a piece and of a wall's line.
+  min_piece_cells: 6
+  # Shortest piece and wall kept, metres.
+  min_length_m: 0.25
+  # Fewest surface (thin) cells of a wall; a smaller one's cells stay obstacles (B_other).
+  min_surface_cells: 20
+  # Pieces this close in direction may be one wall, degrees.
+  merge_angle_deg: 8.0
+  # Each piece's middle must lie this close to the other's line for them to be one wall, metres.
+  merge_offset_m: 0.12
+  # Longest gap bridged between two pieces of one wall, metres.
+  max_bridge_m: 3.0
+  # Floor this far beyond the wall line inside a gap makes it a passage (kept), metres.
+  passage_depth_m: 0.4
+  # Non-wall cells up to this far in front of a bridged gap name it ``furniture``, metres.
+  front_depth_m: 0.6
+  # A wall's surface (thin) cells lie this close to its line or to their own piece's plane, metres;
+  # non-wall cells this far behind its line are fixtures in it (doors, windows, pictures).
+  thin_distance_m: 0.1
+  # Wall cells with an obstacle cell this close in front (furniture standing against the wall) or a
+  # fixture in the wall's band are no surface, metres.
+  hidden_depth_m: 0.3
+  # A wall's 3D plane (of its surface cells' means) leans at most this far from vertical, degrees.
+  max_tilt_deg: 10.0

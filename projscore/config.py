@@ -412,6 +412,67 @@ class Map2dConfig:
 
 
 @dataclass(frozen=True)
+class WholeWallsConfig:
+    """The ``whole-walls`` method's wall model (:mod:`projscore.wall_model`): one wall per physical wall, from
+    the map's wall instances, merged across explained gaps."""
+
+    plane_distance_m: float = 0.1
+    """A cell is an inlier of a plane of its group when its mean lies this close to it, metres (capped at
+    alpha); the plane is chosen and refitted on the cells within half of it."""
+    max_hypotheses: int = 256
+    """At most this many cells' own planes are tried per plane of a group."""
+    normal_angle_deg: float = 30.0
+    """A cell whose NDT normal is further than this from a plane's is no inlier of it, degrees."""
+    split_gap_m: float = 0.35
+    """A plane's cells split into pieces where consecutive cells along it are further apart, metres."""
+    min_piece_cells: int = 6
+    """Fewest cells of a piece and of a wall's line."""
+    min_length_m: float = 0.25
+    """Shortest piece and wall kept, metres."""
+    min_surface_cells: int = 20
+    """Fewest surface (thin) cells of a wall; a smaller one's cells stay obstacles (B_other)."""
+    merge_angle_deg: float = 8.0
+    """Pieces this close in direction may be one wall, degrees."""
+    merge_offset_m: float = 0.12
+    """Each piece's middle must lie this close to the other's line for them to be one wall, metres."""
+    max_bridge_m: float = 3.0
+    """Longest gap bridged between two pieces of one wall, metres."""
+    passage_depth_m: float = 0.4
+    """Floor this far beyond the wall line inside a gap makes it a passage (kept), metres."""
+    front_depth_m: float = 0.6
+    """Non-wall cells up to this far in front of a bridged gap name it ``furniture``, metres."""
+    thin_distance_m: float = 0.1
+    """A wall's surface (thin) cells lie this close to its line or to their own piece's plane, metres;
+    non-wall cells this far behind its line are fixtures in it (doors, windows, pictures)."""
+    hidden_depth_m: float = 0.3
+    """Wall cells with an obstacle cell this close in front (furniture standing against the wall) or a
+    fixture in the wall's band are no surface, metres."""
+    max_tilt_deg: float = 10.0
+    """A wall's 3D plane (of its surface cells' means) leans at most this far from vertical, degrees."""
+
+    def __post_init__(self) -> None:
+        _positive(
+            "whole_walls",
+            self,
+            "plane_distance_m",
+            "max_hypotheses",
+            "normal_angle_deg",
+            "split_gap_m",
+            "min_piece_cells",
+            "min_length_m",
+            "min_surface_cells",
+            "merge_angle_deg",
+            "merge_offset_m",
+            "thin_distance_m",
+        )
+        for name in ("max_bridge_m", "passage_depth_m", "front_depth_m", "hidden_depth_m"):
+            _require(getattr(self, name) >= 0, f"whole_walls.{name}", ">= 0", getattr(self, name))
+        for name in ("normal_angle_deg", "merge_angle_deg", "max_tilt_deg"):
+            v = getattr(self, name)
+            _require(0 <= v <= 90, f"whole_walls.{name}", "in [0, 90]", v)
+
+
+@dataclass(frozen=True)
 class BatchConfig:
     """Running stages over scenes."""
 
@@ -448,6 +509,7 @@ class Config:
     """The scoring methods ``make reproduce`` scores and compares side by side (``paper`` always);
     empty: every method of :data:`projscore.methods.METHODS`."""
     map2d: Map2dConfig = _switch(Map2dConfig)
+    whole_walls: WholeWallsConfig = _switch(WholeWallsConfig)
 
     def __post_init__(self) -> None:
         _require(

@@ -40,6 +40,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .config import WholeWallsConfig
 from .errors import SceneError
 from .ndt import covariance_matrix
 from .types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
@@ -47,40 +48,6 @@ from .walls import fit_line_lsq, orient, other_cells, sorted_ijk
 
 _OPENING_LABELS = (8, 9)
 """NYU40 door and window: such cells in a gap of a wall explain it."""
-
-
-@dataclass(frozen=True)
-class WholeWallsOptions:
-    """The choices of :func:`whole_walls` (module doc)."""
-
-    plane_distance_m: float = 0.1
-    """Plane inlier distance inside a group, metres (capped at alpha)."""
-    max_hypotheses: int = 256
-    """At most this many cells' planes are tried per plane of a group."""
-    normal_angle_deg: float = 30.0
-    """A cell whose NDT normal is further from the plane's is no inlier of it, degrees."""
-    split_gap_m: float = 0.35
-    """A plane's cells split into pieces where consecutive cells along it are further apart, metres."""
-    min_piece_cells: int = 6
-    """Fewest cells of a piece and of a wall."""
-    min_length_m: float = 0.25
-    """Shortest piece and wall kept, metres."""
-    merge_angle_deg: float = 8.0
-    """Pieces this close in direction may be one wall, degrees."""
-    merge_offset_m: float = 0.12
-    """Each piece's middle must lie this close to the other's line, metres."""
-    max_bridge_m: float = 3.0
-    """Longest gap bridged between two pieces of one wall, metres."""
-    passage_depth_m: float = 0.4
-    """Floor this far beyond the wall line inside a gap makes it a passage, metres."""
-    front_depth_m: float = 0.6
-    """Cells this far in front of a gap make it hidden by furniture, metres."""
-    thin_distance_m: float = 0.1
-    """Cells whose mean lies this close to the wall's line are its surface (thin) cells, metres."""
-    hidden_depth_m: float = 0.3
-    """Wall cells with an obstacle this close in front are not surface (furniture against the wall), metres."""
-    max_tilt_deg: float = 10.0
-    """A wall's 3D plane (of its cells' means) leans at most this far from vertical, degrees."""
 
 
 @dataclass(frozen=True)
@@ -156,7 +123,7 @@ def _cell_normals(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
     return out
 
 
-def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsOptions):
+def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsConfig):
     """(normal, offset, cell indices) of the vertical planes of one group, largest first.
 
     Each hypothesis is the plane of one cell's NDT mean and normal (at most ``max_hypotheses`` cells, every
@@ -238,7 +205,7 @@ def _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy) -> list[_Piece]:
     return out
 
 
-def _compatible(a: _Piece, b: _Piece, opts: WholeWallsOptions) -> bool:
+def _compatible(a: _Piece, b: _Piece, opts: WholeWallsConfig) -> bool:
     if float(a.normal @ b.normal) < np.cos(np.radians(opts.merge_angle_deg)):
         return False
     mid_a = a.offset * a.normal + 0.5 * (a.u_lo + a.u_hi) * a.direction
@@ -248,7 +215,7 @@ def _compatible(a: _Piece, b: _Piece, opts: WholeWallsOptions) -> bool:
     )
 
 
-def _lines(pieces: list[_Piece], opts: WholeWallsOptions) -> list[list[int]]:
+def _lines(pieces: list[_Piece], opts: WholeWallsConfig) -> list[list[int]]:
     """Pieces on one line facing one way (connected components of :func:`_compatible`), by smallest key."""
     n = len(pieces)
     rows, cols = [], []
@@ -265,7 +232,7 @@ def _lines(pieces: list[_Piece], opts: WholeWallsOptions) -> list[list[int]]:
 @dataclass
 class _Context:
     vmap: VoxelMap
-    opts: WholeWallsOptions
+    opts: WholeWallsConfig
     floor_xy: np.ndarray
     opening_xy: np.ndarray
     other_xy: np.ndarray
@@ -439,7 +406,7 @@ def _wall(
         vmap, cells[on_line], normal, offset, obstacle, opts.thin_distance_m, opts.hidden_depth_m
     )
     surface[surface] = _filled_ends(vmap, cells[surface])
-    if np.count_nonzero(surface) < 20:
+    if np.count_nonzero(surface) < opts.min_surface_cells:
         return None
     foot = offset * normal
     d_thin = dist[surface]
@@ -460,14 +427,14 @@ def whole_walls(
     vmap: VoxelMap,
     alpha_m: float,
     surface_labels: tuple[int, ...] = (NYU40_WALL,),
-    options: WholeWallsOptions | None = None,
+    options: WholeWallsConfig | None = None,
 ) -> WholeWalls:
     """The whole walls of ``vmap`` (module doc), B_other as Algorithm 1's, and how they were merged.
 
     ``alpha_m`` bounds the plane fit and the thick sets; there is no random choice.
     Raises :class:`SceneError` if the map has no cell of ``surface_labels``.
     """
-    opts = options or WholeWallsOptions()
+    opts = options or WholeWallsConfig()
     if alpha_m <= 0:
         raise SceneError(f"scene {vmap.scene_id}: wall thick-set threshold alpha must be > 0, got {alpha_m}")
     cand = np.flatnonzero(np.isin(vmap.semantic, np.asarray(surface_labels)))

@@ -1,8 +1,8 @@
 """``whole-walls``: one segment per physical wall (:mod:`projscore.wall_model`), scored like ``paper``.
 
 The walls come from the map's wall instances, fitted as planes and merged
-across explained gaps; the score is the paper's, so the comparison isolates
-what whole walls add.
+across explained gaps, under the ``whole_walls`` config section; the score is
+the paper's, so the comparison isolates what whole walls add.
 """
 
 from __future__ import annotations
@@ -14,11 +14,11 @@ from .base import Method
 
 
 def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
-    return whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels)).walls
+    return whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels), config.whole_walls).walls
 
 
 def _diagnosed(vmap: VoxelMap, config: Config, alpha_m: float) -> tuple[WallSet, list[dict]]:
-    result = whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels))
+    result = whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels), config.whole_walls)
     return result.walls, merge_record(result)
 
 
@@ -26,5 +26,6 @@ WHOLE_WALLS = Method(
     "whole-walls",
     "one wall per physical wall: instance planes merged across explained gaps (furniture, door, unscanned)",
     walls=_walls,
+    config_sections=("whole_walls",),
     diagnosed=_diagnosed,
 )
