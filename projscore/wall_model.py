@@ -354,22 +354,23 @@ def _hidden(
 
 
 def _filled_ends(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
-    """(n,) bool: False for the top (bottom) cells of a column of surface cells ``cells`` whose points stay
-    in the cell's lower (upper) half, so that the surface ends where the wall does, not at the voxel's edge.
+    """(n,) bool: False for the cells of the top (bottom) layer of surface cells ``cells`` whose points stay
+    in the cell's lower (upper) half: the surface ends where the wall does, not at the voxel's edge.
 
     A cell's points span its mean z plus and minus sqrt(3) standard deviations (a uniform slab); cells
-    of fewer than 3 points tell nothing and stay.
+    of fewer than 3 points tell nothing and stay.  Only the wall's outer layers are cut: a missing cell
+    above one inside the wall is a gap of the scan, not the wall's end.
     """
+    if cells.size == 0:
+        return np.zeros(0, dtype=bool)
     voxel = float(vmap.voxel_size)
-    key = _packed(vmap.ijk[cells])
-    above = np.isin(key + 1, key)  # k is the lowest field of the packed key
-    below = np.isin(key - 1, key)
-    bottom = float(vmap.origin[2]) + vmap.ijk[cells, 2].astype(np.float64) * voxel
+    k = vmap.ijk[cells, 2]
+    bottom = float(vmap.origin[2]) + k.astype(np.float64) * voxel
     half = np.sqrt(3.0 * np.maximum(vmap.cov[cells, 5].astype(np.float64), 0.0))
     z = vmap.mean[cells, 2].astype(np.float64)
     sure = vmap.count[cells] >= 3
-    low_top = ~above & sure & (z + half < bottom + 0.5 * voxel)
-    high_bottom = ~below & sure & (z - half > bottom + 0.5 * voxel)
+    low_top = (k == k.max()) & sure & (z + half < bottom + 0.5 * voxel)
+    high_bottom = (k == k.min()) & sure & (z - half > bottom + 0.5 * voxel)
     return ~(low_top | high_bottom)
 
 
