@@ -1,34 +1,14 @@
 """Whole walls: one segment per physical wall, from the map's wall instances, merged across explained gaps.
 
-Algorithm 1 (:mod:`projscore.walls`) cuts a real wall into pieces.  This model
-builds each wall from what the panoptic map holds:
+Each instance's wall cells are cut into vertical planes by their own NDT planes (no random draw), planes
+facing the same way on one line merge into one wall across a gap unless floor passes through it, and a
+wall's surface (thin) cells are those on its line or on their own piece's plane, less those behind
+furniture against it or behind a fixture in it.  ``docs/wall_model.md`` has every step and its options
+(config section ``whole_walls``).
 
-1. **Groups**: the wall-labelled cells are grouped by their panoptic instance
-   id (``VoxelMap.instance``); cells without one (id 0) by 26-connected
-   components.
-2. **Planes**: inside each group, vertical planes (lines in the floor plane)
-   are taken one after another, the one with most inliers among the planes
-   of the group's own cells (each cell's NDT mean and normal: no random
-   draw), each refit by total least squares; each plane's cells
-   split into pieces where consecutive cells along it are more than
-   ``split_gap_m`` apart.  Pieces down to ``min_piece_cells`` cells and
-   ``min_length_m`` stay (short walls, returns, pillar faces).
-3. **Merging**: pieces facing the same way on one line (angle within
-   ``merge_angle_deg``, each one's middle within ``merge_offset_m`` of the
-   other's line) join into one wall, across a gap up to ``max_bridge_m``
-   unless observed floor passes through the gap to the far side (an open
-   passage).  Each bridged gap is named by what explains it: ``door/window``
-   (such cells in the gap), ``furniture`` (other cells in front of it) or
-   ``unscanned``; each kept gap by ``passage`` or ``too long``.
-4. **A wall**: its line refit to all its cells, its extent (ends, bottom,
-   top) from its cells, its normal towards the room (:func:`walls.orient` on
-   its whole extent, so all its pieces agree); thin cells within
-   ``thin_distance_m`` of the line, thick cells its cells plus the unclaimed
-   wall cells within alpha of it (each to its nearest wall).
-
-What a reader must know: every step is local.  A wall depends only on its own
-groups' cells and the floor cells beside it, and walls are ordered by their
-smallest cell, so a change of the map elsewhere changes no wall and no wall id.
+What a reader must know: every step is local.  A wall depends only on its own groups' cells and the cells
+beside it, and walls are ordered by their smallest cell, so a change of the map elsewhere changes no wall
+and no wall id.
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ def measured():
 def test_whole_walls_find_the_real_walls(measured) -> None:
     row = measured.loc["whole-walls"]
     assert row["instances"] == 42
-    # Measured 0.983, 1.0 (42 of 42), 0.929 (39 of 42), 1.21 on these scans; the targets are
+    # Measured 0.984, 0.976 (41 of 42), 0.905 (38 of 42), 1.19 on these scans; the targets are
     # 0.97, 0.92, 0.85 and 1.3.
     assert row["union_coverage"] >= 0.97
     assert row["instances_covered_share"] >= 0.95
