@@ -22,11 +22,14 @@ import viser.transforms as vtf
 from ..errors import ProjscoreError
 from ..io.scores import SURFACE_CORNER_COLUMNS
 from . import colors, geometry
-from .content import FloorImage, SceneContent
+from .content import FloorImage, SceneContent, merge_drawing
 from .export import HEATMAP_LIFT_M, OCCUPANCY_LIFT_M
 from .pose import PoseView, find_pose, pose_view
 
 HIDDEN_AT_START = ("Ceiling", "Floor cells", "B_other cells", "Ground truth labels")
+MERGE_LIFT_M = 0.05
+"""Height above the floor of the drawn wall pieces and gaps, metres."""
+PIECE_RGB, BRIDGED_RGB, KEPT_RGB = (40, 90, 200), (30, 160, 60), (210, 40, 40)
 """Layers switched off when the viewer opens (the ceiling hides the room, floor cells hide the heat map)."""
 
 TOP_VIEW_FOV_RAD = math.radians(60.0)
@@ -183,9 +186,32 @@ class SceneViewer:
             precision="float32",
             visible=False,
         )
+        self.merge_nodes = self._draw_merges()
         self.floor = self._add_floor_image("/floor/occupancy", c.floor_layer(), OCCUPANCY_LIFT_M)
         self.heat = self._add_floor_image("/floor/heatmap", c.heat_layer(), HEATMAP_LIFT_M)
         self.truth = self._draw_ground_truth()
+
+    def _draw_merges(self) -> list:
+        """Each wall's pieces (blue), its bridged gaps (green) and the gaps kept between walls (red), with
+        why, for a method that merges pieces (``wall_merges.json``)."""
+        c = self.content
+        if c.wall_merges is None:
+            return []
+        drawing, scene, nodes = merge_drawing(c.wall_merges, c.floor_z + MERGE_LIFT_M), self.server.scene, []
+        for name, segs, rgb in (
+            ("pieces", drawing.pieces, PIECE_RGB),
+            ("bridged", drawing.bridged, BRIDGED_RGB),
+            ("kept", drawing.kept, KEPT_RGB),
+        ):
+            if len(segs):
+                nodes.append(
+                    scene.add_line_segments(
+                        f"/merges/{name}", segs, rgb, thickness=0.04, thickness_units="world"
+                    )
+                )
+        for i, (text, middle) in enumerate(drawing.gap_labels):
+            nodes.append(scene.add_label(f"/merges/why/gap_{i:03d}", text, position=middle))
+        return nodes
 
     def _draw_ground_truth(self) -> list:
         """Free regions and blocked parts of every ground-truth wall, and the TP/FP surfaces."""
@@ -322,6 +348,8 @@ class SceneViewer:
                 "Occupancy / reachable": lambda: [self.floor],
                 "Heat map": lambda: [self.heat],
             }
+            if self.merge_nodes:
+                toggles["Wall merges"] = lambda: self.merge_nodes
             if self.truth:
                 toggles["Ground truth"] = lambda: self.truth
             if self.truth_labels:
@@ -332,6 +360,9 @@ class SceneViewer:
                     lambda ev, nodes=nodes: [setattr(n, "visible", ev.target.value) for n in nodes()]
                 )
                 self.layer_boxes[label] = box
+        if c.wall_merges is not None:
+            with gui.add_folder("Wall merges", expand_by_default=False):
+                gui.add_markdown(merge_drawing(c.wall_merges, c.floor_z).summary)
         with gui.add_folder("Heat map"):
             n_yaw = int(c.scores.score.shape[2])
             self.yaw = gui.add_slider(

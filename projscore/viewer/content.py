@@ -60,6 +60,8 @@ class SceneContent:
     ground_truth_doc: dict[str, Any] | None
     surface_judgement: pd.DataFrame | None
     """Merged surfaces with a ``label`` column (TP/FP) where the scene has ground truth, else None."""
+    wall_merges: list[dict] | None = None
+    """Per wall, its pieces and gaps (``wall_merges.json``) for a method that merges pieces, else None."""
 
     @property
     def key(self) -> str:
@@ -144,7 +146,62 @@ def load_scene_content(folder: SceneFolder, cfg: Config) -> SceneContent:
         gt = folder.load_ground_truth()
         doc, _ = folder.load_ground_truth_document()
         judged = _judge_surfaces(surfaces, gt, cfg, folder.scene_id)
-    return SceneContent(folder, cfg, vmap, wall_set, reach, scores, surfaces, floor_z, gt, doc, judged)
+    merges = folder.load_wall_merges()
+    return SceneContent(
+        folder, cfg, vmap, wall_set, reach, scores, surfaces, floor_z, gt, doc, judged, merges
+    )
+
+
+@dataclass(frozen=True)
+class MergeDrawing:
+    """How a method's walls were put together, as floor-plane segments lifted to ``z`` (metres)."""
+
+    pieces: np.ndarray
+    """(n, 2, 3) float64 the walls' pieces."""
+    bridged: np.ndarray
+    """(m, 2, 3) float64 the gaps joined into a wall."""
+    kept: np.ndarray
+    """(k, 2, 3) float64 the gaps that separate two walls."""
+    gap_labels: tuple[tuple[str, tuple[float, float, float]], ...]
+    """Per gap (bridged ones first, then kept), its text (``wall 3: 0.80 m, unscanned``) and middle."""
+    summary: str
+    """One markdown line per wall with a gap: its pieces and each gap, bridged or kept and why."""
+
+
+def merge_drawing(merges: list[dict], z_m: float) -> MergeDrawing:
+    """The segments and texts of ``wall_merges.json`` (:func:`projscore.wall_model.merge_record`) at height
+    ``z_m``."""
+
+    def seg(a, b) -> list[list[float]]:
+        return [[float(a[0]), float(a[1]), z_m], [float(b[0]), float(b[1]), z_m]]
+
+    pieces, gaps = [], {True: [], False: []}
+    lines = []
+    for wall in merges:
+        pieces += [seg(p[:2], p[2:]) for p in wall["pieces"]]
+        texts = []
+        for g in wall["gaps"]:
+            width = math.dist(g["a"], g["b"])
+            word = "bridged" if g["bridged"] else "kept"
+            text = f"wall {wall['id']}: {width:.2f} m, {g['reason']}"
+            gaps[bool(g["bridged"])].append((seg(g["a"], g["b"]), text))
+            texts.append(f"{width:.2f} m {word} ({g['reason']})")
+        if texts:
+            lines.append(f"- wall {wall['id']}: {len(wall['pieces'])} pieces; gaps " + ", ".join(texts))
+
+    def arr(rows: list) -> np.ndarray:
+        return np.asarray(rows, dtype=np.float64).reshape(-1, 2, 3)
+
+    labels = tuple(
+        (text, tuple(float(v) for v in np.mean(s, axis=0))) for s, text in gaps[True] + gaps[False]
+    )
+    return MergeDrawing(
+        pieces=arr(pieces),
+        bridged=arr([s for s, _ in gaps[True]]),
+        kept=arr([s for s, _ in gaps[False]]),
+        gap_labels=labels,
+        summary="\n".join(lines) if lines else "no gaps: every wall is one piece",
+    )
 
 
 def scene_folder_of(run_dir: str | Path, scene: str, method: str = DEFAULT_METHOD) -> SceneFolder:
