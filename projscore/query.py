@@ -36,16 +36,18 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
-import pandas as pd
-from scipy.ndimage import distance_transform_edt
 
 from .config import ProjectorConfig, QueryConfig
 from .errors import ProjscoreError
 from .types import OCCUPIED, ReachMap, ScoreGrid
+
+if TYPE_CHECKING:  # a grid lookup imports neither pandas nor scipy: a command line answers in a blink
+    import pandas as pd
 
 INCH_M = 0.0254
 
@@ -208,8 +210,18 @@ def user_rule(
 # ------------------------------------------------------------------ grid lookup
 
 
-def _surface_row(surfaces: pd.DataFrame | None, ix: int, iy: int, k: int) -> dict[str, Any] | None:
-    if surfaces is None or len(surfaces) == 0:
+SurfaceRows = Callable[[int, int, int], "dict[str, Any] | None"]
+"""A reader of the surfaces row at grid cell (ix, iy) and yaw k (:func:`projscore.io.scores.load_surface_row`)."""
+
+
+def _surface_row(
+    surfaces: pd.DataFrame | SurfaceRows | None, ix: int, iy: int, k: int
+) -> dict[str, Any] | None:
+    if surfaces is None:
+        return None
+    if callable(surfaces):
+        return surfaces(ix, iy, k)
+    if len(surfaces) == 0:
         return None
     sel = surfaces[(surfaces["ix"] == ix) & (surfaces["iy"] == iy) & (surfaces["k"] == k)]
     if len(sel) == 0:
@@ -223,7 +235,7 @@ def _corners_of(row: dict[str, Any]) -> np.ndarray:
 
 def best_pose_grid(
     score_grid: ScoreGrid,
-    surfaces: pd.DataFrame | None,
+    surfaces: pd.DataFrame | SurfaceRows | None,
     near_xy: tuple[float, float],
     radius_m: float,
     reach: ReachMap | None = None,
@@ -234,7 +246,7 @@ def best_pose_grid(
     """The highest precomputed score among grid poses within ``radius_m`` of ``near_xy``.
 
     Ties go to the first pose in (iy, ix, k) order.  ``surfaces`` (the
-    ``surfaces.parquet`` table) supplies the rectangle; without it the corners
+    ``surfaces.parquet`` table, or a reader of its rows) supplies the rectangle; without it the corners
     are None and the sizes NaN.  The configs (defaults when None) matter only
     with ``user_xy`` (:func:`user_rule`).
     """
@@ -385,6 +397,8 @@ def _reachable_snapper(reach: ReachMap, centre: tuple[float, float], radius: flo
     ok = reach.reachable() & (np.hypot(xs - centre[0], ys - centre[1]) <= radius)
     if not ok.any():
         return None
+    from scipy.ndimage import distance_transform_edt
+
     _, (near_r, near_c) = distance_transform_edt(~ok, return_indices=True)
 
     def snap(xy: np.ndarray) -> np.ndarray:

@@ -151,7 +151,8 @@ def test_query_answers_with_the_methods_walls_and_scores_and_refuses_missing_one
 
 
 def test_a_grid_query_imports_neither_numba_nor_open3d(scored: Path):
-    """The grid search only looks up scores.npz: the scorer's kernels and Open3D stay unloaded (PSO loads numba)."""
+    """The grid search only looks up scores.npz and one surfaces row: the scorer's kernels, Open3D, pandas and
+    scipy stay unloaded (PSO loads numba)."""
     import subprocess
     import sys
 
@@ -164,7 +165,7 @@ def test_a_grid_query_imports_neither_numba_nor_open3d(scored: Path):
             f" '--search', {search!r}, '--max-evals', '20'], prog_name='projscore')\n"
             "except SystemExit as e:\n"
             "    assert not e.code, e.code\n"
-            "print('heavy:', sorted(m for m in ('numba', 'open3d') if m in sys.modules))\n"
+            "print('heavy:', sorted(m for m in ('numba', 'open3d', 'pandas', 'scipy') if m in sys.modules))\n"
         )
         return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
 

@@ -14,15 +14,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..types import ReachMap, ScoreGrid, VoxelMap, WallSet
 from . import ground_truth, maps, reach, read_json_object, scores, walls, write_json_atomic
 from .artifact_names import ARTIFACTS, DEFAULT_METHOD, METHOD_ARTIFACTS, RUN_FILES, method_file
 from .ground_truth import GroundTruth
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "ARTIFACTS", "DEFAULT_METHOD", "METHOD_ARTIFACTS", "RUN_FILES", "SceneFolder", "folder_name", "method_dir",

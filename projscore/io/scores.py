@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ..errors import InputError
 from ..types import ScoreGrid
 from . import atomic_path, check_schema, read_npz, validated, write_npz_atomic
+
+if TYPE_CHECKING:  # pandas and pyarrow load with the first surfaces table, not with the score grid
+    import pandas as pd
+    import pyarrow as pa
 
 SCHEMA = "scores"
 VERSION = 1
@@ -80,33 +82,85 @@ def score_config_hash(path: str | Path) -> str | None:
 
 def save_surfaces(path: str | Path, table: pd.DataFrame) -> None:
     """Write the surfaces table as Parquet (rows in the given order, no index, fixed metadata)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     arrow = pa.Table.from_pandas(table.reset_index(drop=True), preserve_index=False)
     arrow = arrow.replace_schema_metadata(None)
     with atomic_path(path) as tmp:
         pq.write_table(arrow, tmp, compression="zstd")
 
 
-def load_surfaces(path: str | Path) -> pd.DataFrame:
-    """Read a ``surfaces.parquet`` as stored; every column of :data:`SURFACE_COLUMNS` must be there."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: file not found")
-    try:
-        table = pq.read_table(path).to_pandas()
-    except Exception as err:  # pyarrow raises several types for a corrupt file
-        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise InputError(f"{path}: not a readable Parquet file ({msg})") from None
-    missing = [c for c in SURFACE_COLUMNS if c not in table.columns]
+def _unreadable(path: Path, err: Exception) -> InputError:
+    msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return InputError(f"{path}: not a readable Parquet file ({msg})")
+
+
+def _numbers(column: pa.ChunkedArray) -> np.ndarray:
+    """A numeric Arrow column without nulls as numpy, read from its buffers (``to_numpy`` loads pandas)."""
+    dtype = np.dtype(column.type.to_pandas_dtype())
+    parts = [
+        np.frombuffer(ch.buffers()[1], dtype=dtype)[ch.offset : ch.offset + len(ch)]
+        for ch in column.chunks
+        if len(ch)
+    ]
+    return np.concatenate(parts) if parts else np.empty(0, dtype)
+
+
+def _check_surface_columns(path: Path, table: pa.Table) -> None:
+    """The column checks of a surfaces table, on its Arrow columns (the stored types, before any conversion)."""
+    import pyarrow.types as pat
+
+    names = set(table.column_names)
+    missing = [c for c in SURFACE_COLUMNS if c not in names]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
-    not_int = [c for c in SURFACE_INTEGER_COLUMNS if not pd.api.types.is_integer_dtype(table[c])]
+    col = table.column
+    not_int = [c for c in SURFACE_INTEGER_COLUMNS if not pat.is_integer(col(c).type) or col(c).null_count]
     if not_int:
         raise InputError(f"{path}: column(s) {', '.join(not_int)} must hold integers")
     real = [c for c in SURFACE_COLUMNS if c not in SURFACE_INTEGER_COLUMNS]
-    not_real = [c for c in real if not pd.api.types.is_float_dtype(table[c])]
+    not_real = [c for c in real if not pat.is_floating(col(c).type)]
     if not_real:
         raise InputError(f"{path}: column(s) {', '.join(not_real)} must hold real numbers")
-    bad = [c for c in real if not np.isfinite(table[c].to_numpy()).all()]
+    bad = [c for c in real if col(c).null_count or not np.isfinite(_numbers(col(c))).all()]
     if bad:
         raise InputError(f"{path}: column(s) {', '.join(bad)} hold NaN or infinite values")
-    return table
+
+
+def _read_surfaces_table(path: Path) -> pa.Table:
+    import pyarrow.parquet as pq
+
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        with pq.ParquetFile(path) as file:  # not pq.read_table, which loads pandas
+            return file.read()
+    except Exception as err:  # pyarrow raises several types for a corrupt file
+        raise _unreadable(path, err) from None
+
+
+def load_surfaces(path: str | Path) -> pd.DataFrame:
+    """Read a ``surfaces.parquet`` as stored; every column of :data:`SURFACE_COLUMNS` must be there."""
+    path = Path(path)
+    table = _read_surfaces_table(path)
+    _check_surface_columns(path, table)
+    return table.to_pandas()
+
+
+def load_surface_row(path: str | Path, ix: int, iy: int, k: int) -> dict[str, Any] | None:
+    """The first row of ``surfaces.parquet`` at grid cell (``ix``, ``iy``) and yaw ``k`` (None if none).
+
+    Reads the table with pyarrow alone (no pandas): a grid lookup needs one
+    row.  The row's columns are checked as :func:`load_surfaces` checks the table's.
+    """
+    path = Path(path)
+    table = _read_surfaces_table(path)
+    _check_surface_columns(path, table)
+    col = table.column
+    hit = np.flatnonzero(
+        (_numbers(col("ix")) == ix) & (_numbers(col("iy")) == iy) & (_numbers(col("k")) == k)
+    )
+    if len(hit) == 0:
+        return None
+    return table.slice(int(hit[0]), 1).to_pylist()[0]

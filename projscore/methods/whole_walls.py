@@ -9,15 +9,18 @@ from __future__ import annotations
 
 from ..config import Config
 from ..types import VoxelMap, WallSet
-from ..wall_model import merge_record, whole_walls
 from .base import Method
 
 
 def _walls(vmap: VoxelMap, config: Config, alpha_m: float) -> WallSet:
+    from ..wall_model import whole_walls  # scipy: loaded when walls are extracted, not by the registry
+
     return whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels)).walls
 
 
 def _diagnosed(vmap: VoxelMap, config: Config, alpha_m: float) -> tuple[WallSet, list[dict]]:
+    from ..wall_model import merge_record, whole_walls
+
     result = whole_walls(vmap, alpha_m, tuple(config.walls.surface_labels))
     return result.walls, merge_record(result)
 

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-
-import pandas as pd
+from typing import Any
 
 from ..errors import InputError
 from ..io.reach import load_reach
 from ..io.scene_folder import DEFAULT_METHOD, SceneFolder
-from ..io.scores import load_score_grid, load_surfaces
+from ..io.scores import load_score_grid, load_surface_row
 from ..io.walls import load_walls
 from ..types import ReachMap, ScoreGrid, WallSet
 
@@ -44,14 +44,21 @@ def load_walls_reach(folder: SceneFolder) -> tuple[WallSet, ReachMap]:
     return load_walls(folder.method_dir), load_reach(folder.path("reach"))
 
 
-def load_scores(folder: SceneFolder) -> tuple[ScoreGrid, pd.DataFrame | None]:
-    """The scene's score grid and surfaces table (None when surfaces.parquet is absent)."""
+def load_scores(
+    folder: SceneFolder,
+) -> tuple[ScoreGrid, Callable[[int, int, int], dict[str, Any] | None] | None]:
+    """The scene's score grid and a reader of its surfaces rows by (ix, iy, k) (None without surfaces.parquet).
+
+    The reader opens surfaces.parquet only when the lookup asks for the row of the pose it picked.
+    """
     path = folder.path("scores")
     if not path.is_file():
         scoring = "" if folder.method == DEFAULT_METHOD else f" --scoring {folder.method}"
         raise InputError(f"{path}: not found (run `projscore score{scoring}` first, or use --search pso)")
-    surfaces = load_surfaces(folder.path("surfaces")) if folder.has("surfaces") else None
-    return load_score_grid(path), surfaces
+    if not folder.has("surfaces"):
+        return load_score_grid(path), None
+    surfaces = folder.path("surfaces")
+    return load_score_grid(path), lambda ix, iy, k: load_surface_row(surfaces, ix, iy, k)
 
 
 def load_reach_if_present(folder: SceneFolder) -> ReachMap | None:
