@@ -171,3 +171,35 @@ def test_a_grid_query_imports_neither_numba_nor_open3d(scored: Path):
 
     assert heavy("grid").strip().endswith("heavy: []")
     assert "'numba'" in heavy("pso")
+
+
+def test_query_answers_with_whole_walls_where_the_run_scored_it_and_paper_where_not(scored: Path):
+    """The default answer of query/warp/view: whole-walls where scored; paper, with one notice line, where not."""
+
+    def answer(res) -> tuple:
+        doc = json.loads(res.stdout)
+        return (
+            doc["scoring"],
+            doc["x_m"],
+            doc["y_m"],
+            doc["yaw_rad"],
+            doc["score"],
+            doc["wall_id"],
+            doc["corners_m"],
+        )
+
+    unscored, _ = _query(scored)
+    assert unscored.exit_code == 0
+    assert (
+        unscored.stderr.count("\n") == 1
+        and "notice: query answers with paper: whole-walls" in unscored.stderr
+    )
+    assert f"projscore score --run {scored} --scoring whole-walls" in unscored.stderr
+    paper, _ = _query(scored, "--scoring", "paper")
+    assert answer(unscored) == answer(paper) and answer(paper)[0] == "paper"
+    _invoke("score", "--run", str(scored), *SMALL, "--scoring", "whole-walls")
+    default, _ = _query(scored)
+    whole, _ = _query(scored, "--scoring", "whole-walls")
+    assert default.exit_code == 0 and default.stderr == ""
+    assert answer(default) == answer(whole) and answer(whole)[0] == "whole-walls"
+    assert answer(default)[1:] != answer(paper)[1:]  # whole walls, another answer in this room

@@ -126,6 +126,17 @@ def scoring_option(fn: Callable) -> Callable:
     )(fn)
 
 
+def answer_scoring_option(fn: Callable) -> Callable:
+    """``--scoring NAME`` of ``query``, ``warp`` and ``view``, whose default answer is ``whole-walls``."""
+    return click.option(
+        "--scoring",
+        default=None,
+        metavar="NAME",
+        help="Scoring method (paper, whole-walls, the ablations, appearance, ...) [config: method; "
+        "else whole-walls where the run scored it, paper where not].",
+    )(fn)
+
+
 def search_options(fn: Callable) -> Callable:
     """``--search grid|pso``, and its old spelling ``--method grid|pso`` (hidden, with a notice)."""
     fn = click.option(

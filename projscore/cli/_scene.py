@@ -42,6 +42,27 @@ def scoring_name(cfg: Config, scoring: str | None) -> str:
     return get_method(cfg.method if scoring is None else scoring).name
 
 
+def answering_method(run_dir: str | Path, key: str, cfg: Config, scoring: str | None, command: str) -> str:
+    """The scoring method ``query``, ``warp`` and ``view`` answer with.
+
+    ``--scoring``, else a method the config names (key ``method`` other than ``paper``), else
+    :data:`~projscore.methods.ANSWER_METHOD` where the run has scored it for the scene, and ``paper`` with a
+    one-line notice where it has not.
+    """
+    from ..methods import ANSWER_METHOD
+
+    if scoring is not None or cfg.method != DEFAULT_METHOD:
+        return scoring_name(cfg, scoring)
+    if scene_folder(run_dir, key, ANSWER_METHOD).has("walls"):
+        return ANSWER_METHOD
+    click.echo(
+        f"notice: {command} answers with {DEFAULT_METHOD}: {ANSWER_METHOD}, the default answer, is not scored "
+        f"for {key} (projscore score --run {run_dir} --scoring {ANSWER_METHOD})",
+        err=True,
+    )
+    return DEFAULT_METHOD
+
+
 def method_config(run_dir: str | Path, folder: SceneFolder, cfg: Config, base: str) -> Config:
     """``cfg`` (the run's) as the folder's scoring method scores with, after a one-line InputError naming the
     command to run when the method's ``base`` stage (walls or score) of the scene is missing or not current

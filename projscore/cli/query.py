@@ -16,24 +16,24 @@ from ..plan.best_pose import best_pose_near
 from ..query import QueryResult
 from ._common import (
     RADIUS_M,
+    answer_scoring_option,
     config_option,
     parse_xy,
     renamed,
     run_config,
-    scoring_option,
     search_options,
     seed_option,
 )
-from ._scene import intact_scene_folder, method_config, scene_option, scoring_name
+from ._scene import answering_method, intact_scene_folder, method_config, scene_option
 
 MAX_PSO_EVALUATIONS = 100_000
 """Largest PSO budget ``--max-evals`` takes (about 20 s of scoring on a 90 m^2 home)."""
 
 
-def describe(res: QueryResult, scene: str) -> str:
-    """Human-readable lines for one result."""
+def describe(res: QueryResult, scene: str, scoring: str) -> str:
+    """Human-readable lines for one result (``scoring``: the scoring method that answered)."""
     lines = [
-        f"{scene}: best pose ({res.method}) x {res.x:.2f} m, y {res.y:.2f} m, "
+        f"{scene}: best pose ({res.method}, {scoring}) x {res.x:.2f} m, y {res.y:.2f} m, "
         f"yaw {math.degrees(res.yaw_rad):.1f} deg (robot heading {math.degrees(res.robot_heading_rad):.1f} deg)",
         f"  score {res.score:.3f} m^2 on wall {res.wall_id}",
     ]
@@ -64,7 +64,7 @@ def describe(res: QueryResult, scene: str) -> str:
 @click.option("--near", required=True, help="Query point X,Y in metres (map frame).")
 @click.option("--radius", type=RADIUS_M, default=None, help="Search radius, metres [config: query.radius_m].")
 @search_options
-@scoring_option
+@answer_scoring_option
 @click.option(
     "--user", default=None, help="User position X,Y in metres: keep the user in the robot camera's view."
 )
@@ -104,18 +104,18 @@ def command(
     if run_dir is None:
         raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = intact_scene_folder(run_dir, scene, scoring_name(cfg, scoring))
+    folder = intact_scene_folder(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "query"))
     # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
     cfg = method_config(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
     if as_json:
-        click.echo(dumps_json({"scene": scene, **res.to_dict()}).rstrip("\n"))
+        click.echo(dumps_json({"scene": scene, "scoring": folder.method, **res.to_dict()}).rstrip("\n"))
         if not res.found:
             sys.exit(1)
         return
     if not res.found:
         raise SceneError(f"{scene}: {res.message}")
-    click.echo(describe(res, scene))
+    click.echo(describe(res, scene, folder.method))
 
 
 def ask_server(
@@ -134,11 +134,18 @@ def ask_server(
     res = query_result(answer)
     if as_json:
         click.echo(
-            dumps_json({"scene": scene, "map_version": answer.map_version, **res.to_dict()}).rstrip("\n")
+            dumps_json(
+                {
+                    "scene": scene,
+                    "scoring": scoring or DEFAULT_METHOD,
+                    "map_version": answer.map_version,
+                    **res.to_dict(),
+                }
+            ).rstrip("\n")  # fmt: skip
         )
         if not res.found:
             sys.exit(1)
         return
     if not res.found:
         raise SceneError(f"{scene}: {res.message}")
-    click.echo(describe(res, scene) + f"\n  map version {answer.map_version} of {server}")
+    click.echo(describe(res, scene, scoring or DEFAULT_METHOD) + f"\n  map version {answer.map_version} of {server}")

@@ -9,8 +9,8 @@ from pathlib import Path
 import click
 
 from ..pipeline.freshness import check_intact
-from ._common import config_option, run_config, scoring_option
-from ._scene import method_config, scoring_name
+from ._common import answer_scoring_option, config_option, run_config
+from ._scene import answering_method, method_config
 
 
 @click.command("view")
@@ -27,7 +27,7 @@ from ._scene import method_config, scoring_name
     default=None,
     help="Content image shown on the wall (default: the test pattern).",
 )
-@scoring_option
+@answer_scoring_option
 @config_option
 def command(run_dir, scene, host, port, image_path, scoring, config_path) -> None:
     """Serve an interactive 3D view of a scored scene; click the floor for the best pose near it."""
@@ -37,7 +37,7 @@ def command(run_dir, scene, host, port, image_path, scoring, config_path) -> Non
 
     t0 = time.perf_counter()
     cfg = run_config(run_dir, config_path, {})
-    folder = scene_folder_of(run_dir, scene, scoring_name(cfg, scoring))
+    folder = scene_folder_of(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "view"))
     check_intact(run_dir, folder.dir)
     cfg = method_config(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)

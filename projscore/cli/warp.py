@@ -30,17 +30,17 @@ from ._common import (
     MAX_COORDINATE,
     RADIUS_M,
     FiniteFloat,
+    answer_scoring_option,
     check_writable,
     config_option,
     parse_numbers,
     parse_xy,
     renamed,
     run_config,
-    scoring_option,
     search_options,
     seed_option,
 )
-from ._scene import intact_scene_folder, method_config, scene_option, scoring_name
+from ._scene import answering_method, intact_scene_folder, method_config, scene_option
 
 NEAR_ONLY = ("radius", "search", "user")
 """Options that choose the pose near ``--near``; with ``--pose`` they would be ignored."""
@@ -86,7 +86,7 @@ def summary(result: WarpResult, out_dir: Path) -> str:
     "--radius", type=RADIUS_M, default=None, help="With --near: search radius, m [config: query.radius_m]."
 )
 @search_options
-@scoring_option
+@answer_scoring_option
 @click.option("--user", default=None, help="With --near: keep the user at X,Y in the robot camera's view.")
 @click.option(
     "--robot-heading",
@@ -123,7 +123,7 @@ def command(
     near_xy = parse_xy(near, "--near") if near is not None else None
     user_xy = parse_xy(user, "--user") if user is not None else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = intact_scene_folder(run_dir, scene, scoring_name(cfg, scoring))
+    folder = intact_scene_folder(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "warp"))
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
         "content": read_image(image_path) if image_path else None,

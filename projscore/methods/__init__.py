@@ -41,6 +41,10 @@ METHODS: dict[str, Method] = {
 """Every scoring method by name."""
 
 DEFAULT_METHOD = PAPER.name
+"""The study's reference method (config key ``method``)."""
+ANSWER_METHOD = WHOLE_WALLS.name
+"""The method ``query``, ``warp`` and ``view`` answer with when neither ``--scoring`` nor the config names
+one: it finds more of the free wall than ``paper`` on the real scans and loses nothing measured (README)."""
 
 
 def get_method(name: str) -> Method:
@@ -53,4 +57,4 @@ def get_method(name: str) -> Method:
         ) from None
 
 
-__all__ = ["DEFAULT_METHOD", "METHODS", "Method", "get_method"]
+__all__ = ["ANSWER_METHOD", "DEFAULT_METHOD", "METHODS", "Method", "get_method"]
