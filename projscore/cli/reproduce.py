@@ -31,12 +31,11 @@ from ..io.environment import read_environment
 from ..methods import DEFAULT_METHOD, METHODS, get_method
 from ..methods.whole_walls import WHOLE_WALLS
 from ..pipeline.engine import DaskSession, StageReport, run_stage
-from ..pipeline.graph import run_pipeline
 from ..pipeline.lock import run_lock
 from ..pipeline.run_config import write_run_config
-from ..pipeline.stage import stage_name
 from ..pipeline.stages import build_maps, find_scene_tasks
 from ..pipeline.stages.synth import run_synth
+from ..pipeline.study_scoring import score_methods
 from ..synth.suite import plan_suite
 
 SYNTH_PROFILES = ("hypersim", "scannet", "morphia")
@@ -137,17 +136,14 @@ def map_and_score(
             report = run_stage(build_maps.STAGE, tasks, config, run_dir=run_dir, session=session)
             _print(report)
             failures += not report.ok
-        for method in methods:
-            click.echo(f"\nreproduce: score --run {run_dir} --method {method} (walls and reach first)")
-            reports = run_pipeline(
-                [stage_name("score", method)],
-                find_scene_tasks(run_dir),
-                config,
-                run_dir=run_dir,
-                session=session,
-                on_report=_print,
-            )
-            failures += not reports[-1].ok
+        listed = " ".join(f"--method {m}" for m in methods)
+        click.echo(
+            f"\nreproduce: score --run {run_dir} {listed} (walls and reach first; methods on paper's walls in one pass)"
+        )
+        reports = score_methods(
+            methods, find_scene_tasks(run_dir), config, run_dir=run_dir, session=session, on_report=_print
+        )
+        failures += sum(not r.ok for r in reports[-len(methods) :])
     return failures
 
 

@@ -34,6 +34,18 @@ class Method:
     diagnosed: Callable[[VoxelMap, Config, float], tuple[WallSet, list[dict]]] | None = None
     """Optional: the same walls and, per wall, how it was put together (``wall_merges.json``)."""
 
+    @property
+    def scores_paper_walls(self) -> bool:
+        """True when its walls are ``paper``'s, byte for byte (a score-only change: no ``walls`` switch,
+        Algorithm 1 as the wall extraction, no config section of its own)."""
+        return (
+            self.walls is paper_walls
+            and self.diagnosed is None
+            and not self.config_sections
+            and "walls" not in self.switches
+            and "seed" not in self.switches
+        )
+
     def configure(self, config: Config) -> Config:
         """``config`` with this method's switches set and ``method`` naming it."""
         changes: dict[str, Any] = {"method": self.name}

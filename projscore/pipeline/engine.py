@@ -677,3 +677,131 @@ def run_stage(
                 run.flush()  # keep every scene finished so far; the unfinished ones stay "pending"
                 raise
     return run.report
+
+
+# ------------------------------------------------------------------ several stages in one job per scene
+
+
+class _SharedRecord:
+    """The bookkeeping of a shared stage (several member stages computed by one job per scene): each
+    finished job is recorded as each member's own entry, with that member's inputs and outputs."""
+
+    def __init__(self, runs: Mapping[str, _Run], manifest: RunManifest | None, bar: tqdm, param: str) -> None:
+        self.runs = runs
+        self.manifest = manifest
+        self.bar = bar
+        self.param = param
+        self.originals: dict[str, SceneTask] = {}
+        self.done: dict[str, dict[str, Any]] = {label: {} for label in runs}
+
+    def members(self, task: SceneTask) -> tuple[str, ...]:
+        return tuple(task.param(self.param, ()))
+
+    def start(self, tasks: Sequence[SceneTask]) -> None:
+        if self.manifest is None or not tasks:
+            return
+        for task in tasks:
+            original = self.originals[task.key]
+            for label in self.members(task):
+                run = self.runs[label]
+                entry = {"status": "pending", "started_at": utc_now(), **run._base(original)}
+                self.manifest.set(task.key, run.stage.name, entry)
+        self.manifest.save()
+
+    def finish(self, task: SceneTask, outcome: dict[str, Any], *, save: bool) -> None:
+        # A failed job records nothing: its members stay pending, and run alone they report their own error.
+        if outcome["ok"]:
+            original = self.originals[task.key]
+            for label in self.members(task):
+                run = self.runs[label]
+                own = {
+                    **outcome,
+                    "value": (outcome["value"] or {}).get(label, {}),
+                    "input_fingerprint": fingerprint_inputs(run.stage.input_paths(original)),
+                    "output_digests": output_digests(original.scene_dir, run.stage.output_files()),
+                }
+                run.finish(original, own, save=False)
+                self.done[label][task.key] = run.report.done[task.key]
+            if save and self.manifest is not None:
+                self.manifest.save()
+        self.bar.set_postfix_str(task.key, refresh=False)
+        self.bar.update(1)
+
+    def flush(self) -> None:
+        if self.manifest is not None:
+            self.manifest.save()
+
+
+def run_shared(
+    members: Mapping[str, Stage],
+    shared: Stage,
+    param: str,
+    tasks: Sequence[SceneTask],
+    config: Config,
+    *,
+    run_dir: str | Path | None = None,
+    force: bool = False,
+    progress: bool = True,
+    failed_needs: Mapping[str, Mapping[str, NeedFailure]] | None = None,
+    session: DaskSession,
+) -> dict[str, StageReport]:
+    """Run the member stages (label -> stage) of ``tasks``, the stale ones of a scene in one job of
+    ``shared`` (its task parameter ``param`` lists their labels, in the order of ``members``).
+
+    Each member's manifest entry, freshness and report are its own, as if it had run alone: a scene
+    is run for the members that are not up to date; a scene where a member's needed stage failed, and
+    a shared job that fails, are then run member by member (:func:`run_stage`), so every error is a
+    member's own.  ``failed_needs``: scene key -> needed stage name -> its failure in this run.
+    """
+    tasks = list(tasks)
+    given = failed_needs or {}
+    with run_lock(run_dir) if run_dir is not None else contextlib.nullcontext():
+        manifest = RunManifest.load(run_dir) if run_dir is not None else None
+        if manifest is not None:
+            manifest.clean_stale_temporaries()
+        for task in tasks:
+            clean_stale_temporaries(task.scene_dir)
+        quiet = tqdm(disable=True)
+        runs = {label: _Run(stage, config, manifest, quiet) for label, stage in members.items()}
+        given_by = {
+            label: {key: [f[n] for n in stage.needs if n in f] for key, f in given.items()}
+            for label, stage in members.items()
+        }
+        todo: list[SceneTask] = []
+        originals: dict[str, SceneTask] = {}
+        for task in tasks:
+            stale = []
+            for label, stage in members.items():
+                if _failed_needs(stage, task, given_by[label], manifest):
+                    stale = []
+                    break  # a needed stage failed: every member of this scene runs alone
+                if force or not runs[label].up_to_date(task):
+                    stale.append(label)
+            if stale:
+                fused = dataclasses.replace(task, params=(*task.params, (param, tuple(stale))))
+                todo.append(fused)
+                originals[task.key] = task
+        with tqdm(total=len(todo), desc=shared.name, unit="scene", disable=not progress, leave=False) as bar:
+            record = _SharedRecord(runs, manifest, bar, param)
+            record.originals = originals
+            try:
+                if not todo:
+                    record.flush()
+                elif session.serial:
+                    _run_serial(record, todo, shared, config)  # type: ignore[arg-type]
+                else:
+                    _run_dask(record, todo, shared, config, session.client())  # type: ignore[arg-type]
+            except KeyboardInterrupt:
+                record.flush()
+                raise
+        reports = {}
+        for label, stage in members.items():
+            rest = [t for t in tasks if t.key not in record.done[label]]
+            report = run_stage(
+                stage, rest, config, run_dir=run_dir, force=force, progress=progress,
+                failed_needs=given_by[label], session=session,
+            )  # fmt: skip
+            report.done.update(record.done[label])
+            report.stale.update(runs[label].report.stale)
+            reports[label] = report
+    return reports

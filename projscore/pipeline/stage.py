@@ -175,6 +175,10 @@ def method_stage(stage: Stage, method: str) -> Stage:
         return None if fn is None else functools.partial(fn, method=m.name)
 
     needs = tuple(f"{n}/{method}" if get_stage(n).per_method else n for n in stage.needs)
+    inputs = tuple(file(a) for a in stage.inputs)
+    if stage.name == "walls" and m.scores_paper_walls:  # its walls are a copy of paper's: they come first
+        needs = (*needs, stage.name)
+        inputs = (*inputs, *(a for a in stage.outputs))
     return dataclasses.replace(
         stage,
         name=f"{stage.name}/{method}",
@@ -184,7 +188,7 @@ def method_stage(stage: Stage, method: str) -> Stage:
         run_chunk=bound(stage.run_chunk),
         merge=bound(stage.merge),
         outputs=tuple(file(a) for a in stage.outputs),
-        inputs=tuple(file(a) for a in stage.inputs),
+        inputs=inputs,
         needs=needs,
         config_sections=(*stage.config_sections, *m.config_sections),
     )

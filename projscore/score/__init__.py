@@ -8,7 +8,7 @@ the tests hold the drivers to; it is not imported here.  What is scored and why:
 """
 
 from .cells import WallCells, WallGrid, wall_cells, wall_colour_grid, wall_grid
-from .grid import grid_spec, reachable_positions, score_grid, surface_record, surfaces_frame
+from .grid import grid_spec, reachable_positions, score_grid, score_grids, surface_record, surfaces_frame
 from .kernels import (
     ProjectorModel,
     ScoreRule,
@@ -21,7 +21,7 @@ from .kernels import (
     select_cells,
     wall_bounds,
 )
-from .scorer import PoseScore, PoseScorer, empty_pose
+from .scorer import PoseScore, PoseScorer, SharedWalls, empty_pose
 from .single_pose import LazyPoseScore, SinglePoseScorer
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "PoseScorer",
     "ProjectorModel",
     "ScoreRule",
+    "SharedWalls",
     "SinglePoseScorer",
     "WallBounds",
     "WallCells",
@@ -42,6 +43,7 @@ __all__ = [
     "new_wall_bounds",
     "reachable_positions",
     "score_grid",
+    "score_grids",
     "search_walls",
     "select_cells",
     "surface_record",

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -52,28 +53,65 @@ def score_grid(
     chunks combine by ``np.maximum`` and concatenation.  ``progress(n)`` is
     called with the number of positions finished since the last call.
     """
+    grid, table, _ = score_grids([scorer], score_cfg, progress, rows)[0]
+    return grid, table
+
+
+def score_grids(
+    scorers: Sequence[PoseScorer],
+    score_cfg: ScoreConfig,
+    progress: Callable[[int], None] | None = None,
+    rows: slice | None = None,
+) -> list[tuple[ScoreGrid, pd.DataFrame, float]]:
+    """:func:`score_grid` of several scorers of one reach map in one pass over the positions.
+
+    Per scorer: its grid, its surfaces table and the seconds spent in it.  Scorers on one
+    :class:`~projscore.score.scorer.SharedWalls` cast each ray once per position; each result is the one
+    :func:`score_grid` gives that scorer alone.  Every scorer's position grid and yaws must be
+    ``score_cfg``'s.
+    """
     sc = score_cfg
-    origin, (h, w) = grid_spec(scorer.reach, sc.step_m)
+    for scorer in scorers:
+        if scorer.reach is not scorers[0].reach:
+            raise ValueError("score_grids: the scorers score different reach maps")
+        if (float(scorer.score_cfg.step_m), int(scorer.score_cfg.angles)) != (
+            float(sc.step_m),
+            int(sc.angles),
+        ):
+            raise ValueError("score_grids: a scorer's position grid or yaws differ from score_cfg's")
+    origin, (h, w) = grid_spec(scorers[0].reach, sc.step_m)
     k = int(sc.angles)
     yaws = 2.0 * np.pi * np.arange(k) / k
-    score = np.zeros((h, w, k), dtype=np.float32)
-    wall_id = np.full((h, w, k), -1, dtype=np.int16)
-    records: list[dict[str, np.ndarray]] = []
+    n = len(scorers)
+    score = [np.zeros((h, w, k), dtype=np.float32) for _ in range(n)]
+    wall_id = [np.full((h, w, k), -1, dtype=np.int16) for _ in range(n)]
+    records: list[list[dict[str, np.ndarray]]] = [[] for _ in range(n)]
+    seconds = [0.0] * n
     row_range = range(h)[rows] if rows is not None else range(h)
     for iy in row_range:
         y = float(origin[1] + iy * sc.step_m)
         for ix in range(w):
             x = float(origin[0] + ix * sc.step_m)
-            best = scorer.best_per_yaw(x, y, yaws)
-            if not (best.wall >= 0).any():
-                continue
-            score[iy, ix] = best.score
-            wall_id[iy, ix] = best.wall
-            records.append(surface_record(scorer, ix, iy, x, y, yaws, best))
+            for j, scorer in enumerate(scorers):
+                t0 = time.perf_counter()
+                best = scorer.best_per_yaw(x, y, yaws)
+                if (best.wall >= 0).any():
+                    score[j][iy, ix] = best.score
+                    wall_id[j][iy, ix] = best.wall
+                    records[j].append(surface_record(scorer, ix, iy, x, y, yaws, best))
+                seconds[j] += time.perf_counter() - t0
         if progress is not None:
             progress(w)
-    grid = ScoreGrid(origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score, wall_id=wall_id)
-    return grid, surfaces_frame(records)
+    return [
+        (
+            ScoreGrid(
+                origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score[j], wall_id=wall_id[j]
+            ),
+            surfaces_frame(records[j]),
+            seconds[j],
+        )
+        for j in range(n)
+    ]
 
 
 def surface_record(

@@ -11,8 +11,14 @@ from ..appearance import Appearance, scene_appearance
 from ..config import ProjectorConfig, ScoreConfig
 from ..rectangle import Focus, fit_params, image_sizes
 from ..types import ReachMap, WallSet
-from ..visibility import PlanOccluders, build_obstacle_scene, build_plan_occluders, visible_cells
-from .cells import wall_cells, wall_colour_grid, wall_grid
+from ..visibility import (
+    ObstacleScene,
+    PlanOccluders,
+    build_obstacle_scene,
+    build_plan_occluders,
+    visible_cells,
+)
+from .cells import WallCells, WallGrid, wall_cells, wall_colour_grid, wall_grid
 from .kernels import (
     ProjectorModel,
     ScoreRule,
@@ -49,6 +55,69 @@ def empty_pose() -> PoseScore:
     return PoseScore(0.0, -1, np.full((4, 3), np.nan), 0.0, 0.0, math.nan, math.nan)
 
 
+class SharedWalls:
+    """What every scorer of one WallSet shares: its wall grids and cells, its obstacle scenes, its
+    floor-plan occluders, and the ray answers at the position being scored.
+
+    Scorers built on one ``SharedWalls`` (several score rules on the same walls, scored in one pass over
+    the positions by :func:`projscore.score.grid.score_grids`) cast each ray once per position:
+    :meth:`visible` keeps the answers of the last position it was asked about.  A ray's answer does not
+    depend on the other rays of its call, so every scorer gets the bytes it gets alone.
+    """
+
+    def __init__(self, walls: WallSet) -> None:
+        self.walls = walls
+        vs = float(walls.voxel_size)
+        self.grids: list[WallGrid] = [
+            wall_grid(w, np.asarray(walls.origin, dtype=np.float64), vs) for w in walls.walls
+        ]
+        self.cells: WallCells = wall_cells(self.grids)
+        self.scenes: dict[tuple[float, int], ObstacleScene] = {}
+        self.plans: dict[float, PlanOccluders] = {}
+        self.users = 0
+        """Scorers built on it; with one, :meth:`visible` keeps nothing."""
+        self.memo: dict[int, tuple[tuple[float, float, float], np.ndarray, np.ndarray]] = {}
+
+    def obstacle_scene(self, reach_m: float, threads: int) -> ObstacleScene:
+        """The obstacle scene of the walls for ``reach_m`` (built on first use)."""
+        key = (float(reach_m), int(threads))
+        if key not in self.scenes:
+            self.scenes[key] = build_obstacle_scene(self.walls, reach_m=reach_m, threads=threads)
+        return self.scenes[key]
+
+    def plan_occluders(self, z_m: float) -> PlanOccluders:
+        """The floor-plan occluders at height ``z_m`` (built on first use)."""
+        if float(z_m) not in self.plans:
+            self.plans[float(z_m)] = build_plan_occluders(self.walls, z_m)
+        return self.plans[float(z_m)]
+
+    def visible(
+        self,
+        scene: ObstacleScene,
+        origin: np.ndarray,
+        idx: np.ndarray,
+        targets: np.ndarray,
+        owner: np.ndarray,
+    ) -> np.ndarray:
+        """:func:`~projscore.visibility.visible_cells` of the cells ``idx`` (flat indices, their
+        ``targets`` and ``owner``) from ``origin``; rays already cast from there for ``scene`` are not cast again."""
+        if self.users < 2:
+            return visible_cells(origin, targets, scene, owner)
+        key = (float(origin[0]), float(origin[1]), float(origin[2]))
+        entry = self.memo.get(id(scene))
+        if entry is None or entry[0] != key:
+            n = self.cells.thin.shape[0]
+            entry = (key, np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+            self.memo[id(scene)] = entry
+        _, known, value = entry
+        todo = ~known[idx]
+        if todo.any():
+            new = idx[todo]
+            value[new] = visible_cells(origin, targets[todo], scene, owner[todo])
+            known[new] = True
+        return value[idx]
+
+
 class PoseScorer:
     """Scores poses of one scene; obstacle scenes and wall grids are built once here."""
 
@@ -59,8 +128,16 @@ class PoseScorer:
         score_cfg: ScoreConfig,
         projector_cfg: ProjectorConfig,
         plan_check: bool = True,
+        shared: SharedWalls | None = None,
     ) -> None:
-        """``plan_check=False`` turns off the floor-plan pre-check (same results, more rays; for benchmarks)."""
+        """``plan_check=False`` turns off the floor-plan pre-check (same results, more rays; for benchmarks).
+
+        ``shared``: the :class:`SharedWalls` of ``walls`` that other scorers use too (one is made if None).
+        """
+        if shared is not None and shared.walls is not walls:
+            raise ValueError("PoseScorer: shared is the SharedWalls of another WallSet")
+        self.shared = shared = shared if shared is not None else SharedWalls(walls)
+        shared.users += 1
         self.walls = walls
         self.reach = reach
         self.score_cfg, self.projector_cfg = score_cfg, projector_cfg
@@ -70,8 +147,8 @@ class PoseScorer:
         self.optical_z = floor_z + float(pc.height_m)
         self.d_opt, self.d_tol, self.autofocus = float(sc.d_opt_m), float(sc.d_tol_m), bool(sc.autofocus)
         self.aspect = (int(sc.aspect_w), int(sc.aspect_h))
-        self.grids = [wall_grid(w, np.asarray(walls.origin, dtype=np.float64), vs) for w in walls.walls]
-        self.cells = cells = wall_cells(self.grids)
+        self.grids = shared.grids
+        self.cells = cells = shared.cells
         n = len(self.grids)
         vlo, vhi = pc.vfov_bounds_rad
         self.projector = ProjectorModel(
@@ -116,10 +193,10 @@ class PoseScorer:
         else:
             self.cell_reach_m = self.d_opt + self.d_tol + half_diag
             reach_m = float(self.cell_reach_m.max()) if n else 0.0
-        self.scene = build_obstacle_scene(walls, reach_m=reach_m, threads=int(sc.raycast_threads))
         self.occlusion = bool(sc.occlusion)
         self.plan_check = bool(plan_check) and self.occlusion
-        self.plan: PlanOccluders = build_plan_occluders(walls, self.optical_z)
+        self.scene = shared.obstacle_scene(reach_m, int(sc.raycast_threads))
+        self.plan: PlanOccluders = shared.plan_occluders(self.optical_z)
         # Bounds of the cell centres per wall, for culling.
         self.u_lo = np.array([g.col_u[0] if g.col_u.size else 0.0 for g in self.grids])
         self.u_hi = np.array([g.col_u[-1] if g.col_u.size else -1.0 for g in self.grids])
@@ -155,11 +232,20 @@ class PoseScorer:
             usable[idx] = self.visible(x, y, targets, owner)
         return usable
 
-    def visible(self, x: float, y: float, targets: np.ndarray, owner: np.ndarray) -> np.ndarray:
-        """Visibility of ``targets`` from the optical centre above (x, y); all True without occlusion test."""
+    def visible(
+        self, x: float, y: float, targets: np.ndarray, owner: np.ndarray, idx: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Visibility of ``targets`` from the optical centre above (x, y); all True without occlusion test.
+
+        With ``idx`` (the targets' flat cell indices) rays another scorer of the same walls cast from
+        here already are not cast again (:meth:`SharedWalls.visible`).
+        """
         if not self.occlusion:
             return np.ones(targets.shape[0], dtype=bool)
-        return visible_cells(np.array([x, y, self.optical_z]), targets, self.scene, owner)
+        origin = np.array([x, y, self.optical_z])
+        if idx is None:
+            return visible_cells(origin, targets, self.scene, owner)
+        return self.shared.visible(self.scene, origin, idx, targets, owner)
 
     def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
         """Best wall and image per yaw (:class:`YawBest`, arrays (K,)).
@@ -199,7 +285,7 @@ class PoseScorer:
             walls = cand[js]
             sel = np.isin(owner, walls)
             if sel.any():
-                usable[idx[sel]] = self.visible(x, y, targets[sel], owner[sel])
+                usable[idx[sel]] = self.visible(x, y, targets[sel], owner[sel], idx[sel])
             search_walls(walls, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
         return out
 

@@ -82,10 +82,15 @@ def prepare(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> Pr
     t0 = time.perf_counter()
     walls, reach, messages = _walls_and_reach(task, config)
     times["walls_and_reach_s"] = time.perf_counter() - t0
+    return _prepared_scorer(config, walls, reach, messages, times)
+
+
+def _prepared_scorer(config, walls, reach, messages, times, shared=None) -> Prepared:
+    """The :class:`Prepared` of ``walls`` and ``reach`` under the (method's) ``config``."""
     from ...score import PoseScorer
 
     t0 = time.perf_counter()
-    scorer = PoseScorer(walls, reach, config.score, config.projector)
+    scorer = PoseScorer(walls, reach, config.score, config.projector, shared=shared)
     times["setup_s"] = time.perf_counter() - t0
     if not walls.walls and not messages:
         messages.append("no walls: every score is 0")
@@ -211,6 +216,119 @@ def merge(
     table = pd.concat([p["table"] for p in parts], ignore_index=True)
     times = {**prepared.times, "score_s": sum(p["score_s"] for p in parts)}
     return _write(task, config, grid, table, prepared.walls, prepared.reach, list(prepared.messages), times)
+
+
+# ------------------------------------------------ several methods in one pass
+
+
+def group_methods(task: SceneTask) -> tuple[str, ...]:
+    """The scoring methods a task of the shared score stage (:func:`shared_stage`) scores."""
+    return tuple(task.param(GROUP_PARAM, ()))
+
+
+GROUP_PARAM = "score_methods"
+"""Task parameter of the shared score stage: the methods it scores, first the one whose walls the others share."""
+
+
+def prepare_group(task: SceneTask, config: Config) -> dict[str, Prepared]:
+    """:func:`prepare` of every method of the task, the reach map loaded once; methods whose walls files
+    are byte-identical score one WallSet through one :class:`~projscore.score.SharedWalls`."""
+    from ...pipeline.manifest import fingerprint_inputs
+    from ...score import SharedWalls
+
+    if task.failed_needs:
+        raise ProjscoreError("the shared score stage runs only scenes whose walls and reach were built")
+    scene_dir = Path(task.scene_dir)
+    t0 = time.perf_counter()
+    reach = load_reach(scene_dir / ARTIFACTS["reach"])
+    reach_s = time.perf_counter() - t0
+    loaded: dict[str | None, tuple[WallSet, object]] = {}
+    out: dict[str, Prepared] = {}
+    for method in group_methods(task):
+        config_m = get_method(method).configure(config)
+        folder = method_dir(scene_dir, method)
+        times = {"walls_and_reach_s": reach_s}
+        t0 = time.perf_counter()
+        key = fingerprint_inputs([folder / ARTIFACTS["walls"], folder / ARTIFACTS["walls_cells"]])
+        if key is None or key not in loaded:
+            walls = load_walls(folder)
+            loaded[key] = (walls, SharedWalls(walls))
+        walls, shared = loaded[key]
+        times["walls_and_reach_s"] += time.perf_counter() - t0
+        out[method] = _prepared_scorer(config_m, walls, reach, [], times, shared=shared)
+    return out
+
+
+def _score_group_rows(task: SceneTask, config: Config, prepared: dict[str, Prepared], rows: slice | None):
+    from ...score import grid_spec, score_grids
+
+    first = next(iter(prepared.values()))
+    _, (h, w) = grid_spec(first.reach, config.score.step_m)
+    n = h * w if rows is None else len(range(h)[rows]) * w
+    show = bool(task.param("_progress", False))
+    bar = tqdm(total=n, desc=task.key, unit="pos", disable=not show, leave=False)
+    try:
+        results = score_grids(
+            [p.scorer for p in prepared.values()], config.score, progress=bar.update, rows=rows
+        )
+    finally:
+        bar.close()
+    return dict(zip(prepared, results))
+
+
+def run_group(task: SceneTask, config: Config, prepared: dict[str, Prepared]) -> dict:
+    """Score every method of the task in one pass and write each method's artifacts; facts per method."""
+    out = {}
+    for method, (grid, table, seconds) in _score_group_rows(task, config, prepared, None).items():
+        p = prepared[method]
+        times = {**p.times, "score_s": seconds}
+        config_m = get_method(method).configure(config)
+        out[method] = _write(task, config_m, grid, table, p.walls, p.reach, list(p.messages), times)
+    return out
+
+
+def chunks_group(task: SceneTask, config: Config, prepared: dict[str, Prepared]) -> list[tuple[int, int]]:
+    """:func:`chunks` of the scene (the methods of a group share the position grid)."""
+    method, first = next(iter(prepared.items()))
+    return chunks(task, config, first, method)
+
+
+def run_chunk_group(
+    task: SceneTask, config: Config, chunk: tuple[int, int], prepared: dict[str, Prepared]
+) -> dict:
+    """Grid rows ``chunk[0]:chunk[1]`` of every method of the task; writes nothing."""
+    return {
+        method: {"grid": grid, "table": table, "score_s": seconds}
+        for method, (grid, table, seconds) in _score_group_rows(task, config, prepared, slice(*chunk)).items()
+    }
+
+
+def merge_group(task: SceneTask, config: Config, parts: list[dict], prepared: dict[str, Prepared]) -> dict:
+    """:func:`merge` of every method of the task; facts per method."""
+    return {
+        method: merge(task, config, [p[method] for p in parts], prepared[method], method)
+        for method in prepared
+    }
+
+
+def shared_stage(stages: list[Stage]) -> Stage:
+    """One stage that scores the methods of ``stages`` (score stages, :func:`~projscore.pipeline.stage.method_stage`)
+    in one pass per scene: its tasks name their methods (:data:`GROUP_PARAM`), it reads and writes what
+    they do, and its result is a dict of facts per method.  The engine records each method's own entry
+    (:func:`projscore.pipeline.engine.run_shared`)."""
+    names = [st.name for st in stages]
+    return Stage(
+        name="+".join(names),
+        run=run_group,
+        inputs=tuple(dict.fromkeys(a for st in stages for a in st.inputs)),
+        outputs=tuple(dict.fromkeys(a for st in stages for a in st.outputs)),
+        config_sections=tuple(dict.fromkeys(c for st in stages for c in st.config_sections)),
+        needs=tuple(dict.fromkeys(n for st in stages for n in st.needs)),
+        prepare=prepare_group,
+        chunks=chunks_group,
+        run_chunk=run_chunk_group,
+        merge=merge_group,
+    )
 
 
 STAGE = Stage(

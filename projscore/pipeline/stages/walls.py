@@ -9,11 +9,11 @@ import time
 from pathlib import Path
 
 from ...config import Config, provenance_hash
-from ...io import read_json
+from ...io import read_json, write_bytes_atomic
 from ...io.maps import load_voxel_map
 from ...io.reach import load_reach
 from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
-from ...io.walls import load_walls, save_wall_merges, save_walls
+from ...io.walls import load_walls, save_wall_merges, save_walls, walls_config_hash
 from ...methods import get_method
 from ...types import VoxelMap, WallSet
 from ..stage import SceneTask, Stage
@@ -64,12 +64,34 @@ def compute_walls(scene_dir: Path, vmap: VoxelMap, config: Config, dataset: str)
     return load_walls(out), alpha
 
 
+def copy_paper_walls(scene_dir: Path, config: Config, dataset: str) -> tuple[WallSet, float] | None:
+    """For a method on ``paper``'s walls (:attr:`~projscore.methods.Method.scores_paper_walls`): ``paper``'s
+    walls files copied into the method's folder, when their provenance tag is the one this method's walls
+    would carry (then they are the same bytes); None otherwise (extract them)."""
+    method = get_method(config.method)
+    if method.name == DEFAULT_METHOD or not method.scores_paper_walls:
+        return None
+    alpha = config.walls.alpha_for(scene_profile(scene_dir, dataset))
+    if walls_config_hash(scene_dir) != walls_hash(config, alpha):
+        return None
+    out = method_dir(scene_dir, config.method)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in ("walls_cells", "walls"):
+        write_bytes_atomic(out / ARTIFACTS[name], (Path(scene_dir) / ARTIFACTS[name]).read_bytes())
+    return load_walls(out), alpha
+
+
 def run(task: SceneTask, config: Config, method: str = DEFAULT_METHOD) -> dict:
-    """Walls of one scene under ``method``: read ``map.npz``, write ``walls.json``/``walls.npz``."""
+    """Walls of one scene under ``method``: read ``map.npz``, write ``walls.json``/``walls.npz`` (for a
+    method on ``paper``'s walls: copy ``paper``'s, :func:`copy_paper_walls`)."""
     config = get_method(method).configure(config)
     t0 = time.perf_counter()
-    vmap = load_voxel_map(Path(task.scene_dir) / ARTIFACTS["map"])
-    walls, alpha = compute_walls(Path(task.scene_dir), vmap, config, task.dataset)
+    copied = copy_paper_walls(Path(task.scene_dir), config, task.dataset)
+    if copied is None:
+        vmap = load_voxel_map(Path(task.scene_dir) / ARTIFACTS["map"])
+        walls, alpha = compute_walls(Path(task.scene_dir), vmap, config, task.dataset)
+    else:
+        walls, alpha = copied
     return {
         "walls": len(walls.walls),
         "alpha_m": alpha,
