@@ -221,10 +221,18 @@ def segment_distance(xy: np.ndarray, walls: WallSet) -> tuple[np.ndarray, np.nda
     p0 = np.array([w.p0 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
     p1 = np.array([w.p1 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
     ab = p1 - p0
-    t = np.einsum("nsk,sk->ns", xy[:, None, :] - p0[None], ab) / np.maximum((ab * ab).sum(1), 1e-12)
-    t = np.clip(t, 0.0, 1.0)
-    closest = p0[None] + t[..., None] * ab[None]
-    return np.linalg.norm(xy[:, None, :] - closest, axis=2), t
+    # Per coordinate on (n, S) arrays: the same operations, in the same order, as the (n, S, 2) form.
+    x = np.asarray(xy[:, 0], dtype=np.float64)[:, None]
+    y = np.asarray(xy[:, 1], dtype=np.float64)[:, None]
+    t = (x - p0[:, 0]) * ab[:, 0] + (y - p0[:, 1]) * ab[:, 1]
+    t /= np.maximum(ab[:, 0] * ab[:, 0] + ab[:, 1] * ab[:, 1], 1e-12)
+    np.clip(t, 0.0, 1.0, out=t)
+    dx = x - (p0[:, 0] + t * ab[:, 0])
+    dy = y - (p0[:, 1] + t * ab[:, 1])
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return np.sqrt(dx, out=dx), t
 
 
 def wall_detection(
