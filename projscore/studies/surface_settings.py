@@ -340,12 +340,17 @@ def object_surface_truth(
             cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             cand = cand[kinds[cand["wall_id"].to_numpy(np.int64)] != "wall"]
             found = np.zeros(len(fronts), dtype=bool)
-            for corners in cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3):
-                acc["candidates_off_walls"] += 1
-                if not fronts:
-                    continue
-                # The front whose plane is nearest (a door leaf has one on each side).
-                j = int(np.argmin([np.abs((corners[:, :2] - f[0]) @ f[2]).max() for f in fronts]))
+            all_corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
+            acc["candidates_off_walls"] += len(all_corners)
+            if not fronts:
+                continue
+            # The front whose plane is nearest (a door leaf has one on each side), for every candidate.
+            offset = np.stack(
+                [np.abs((all_corners[:, :, :2].reshape(-1, 2) - f[0]) @ f[2]) for f in fronts],
+                axis=1,
+            ).reshape(len(all_corners), 4, len(fronts))
+            nearest = np.argmin(offset.max(axis=1), axis=1)
+            for corners, j in zip(all_corners, nearest.tolist()):
                 blocked = unsuitable_fraction(corners, [fronts[j]], res)
                 if np.isfinite(blocked) and blocked <= limit:
                     acc["on_free_front"] += 1

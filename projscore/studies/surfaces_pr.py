@@ -176,11 +176,13 @@ def merge_surfaces(candidates: pd.DataFrame, iou_threshold: float) -> pd.DataFra
         for i in range(rows.size):
             if not alive[i]:
                 continue
-            absorb = alive & (box_iou(boxes[i], boxes) > iou_threshold + IOU_TOL)
-            absorb[i] = True
-            alive &= ~absorb
+            # Every row before i is absorbed already: only the live rows from i on can be.
+            rest = i + np.flatnonzero(alive[i:])
+            absorb = rest[box_iou(boxes[i], boxes[rest]) > iou_threshold + IOU_TOL]
+            alive[absorb] = False
+            alive[i] = False
             kept.append(int(rows[i]))
-            n_merged.append(int(absorb.sum()))
+            n_merged.append(int(absorb.size) + int(absorb.size == 0 or absorb[0] != i))
     at = np.asarray(kept, dtype=np.int64)
     df = pd.DataFrame(
         {
