@@ -5,7 +5,8 @@ labelled points, as ``check_reference.py`` does) the voxel map and the
 reachability map are built once; then, per method of
 :data:`projscore.methods.METHODS`: its walls (``Method.extract``), its scorer
 (``PoseScorer`` under ``Method.configure``) and the full grid (0.2 m,
-36 yaws).  The methods run in alternating order over ``--rounds`` rounds, so
+36 yaws); then ``paper`` and the methods on its walls scored in one pass against each alone (walls
+extracted once, scorers set up and grids scored both ways; ``alone_over_shared``).  The methods run in alternating order over ``--rounds`` rounds, so
 each ratio to ``paper`` is taken within one round on the same machine load;
 the median over rounds is reported.  Open3D ray casting runs on one thread.
 
@@ -33,7 +34,7 @@ from projscore.config import Config, ScoreConfig
 from projscore.methods import DEFAULT_METHOD, METHODS, get_method
 from projscore.ndt import build_voxel_map
 from projscore.reach import build_reach
-from projscore.score import PoseScorer, grid_spec, reachable_positions, score_grid
+from projscore.score import PoseScorer, SharedWalls, grid_spec, reachable_positions, score_grid, score_grids
 
 PROFILES = ("scannet", "hypersim", "morphia")
 
@@ -65,6 +66,29 @@ def time_method(method: str, vmap, reach, cfg: Config, profile: str) -> dict:
     }
 
 
+def time_shared(group: list[str], vmap, reach, cfg: Config, profile: str) -> dict:
+    """The methods of ``group`` (paper and the methods on its walls) scored in one pass
+    (:func:`score_grids` over scorers on one :class:`SharedWalls`) and each alone, from the walls on;
+    seconds of each way and whether every grid is the same."""
+    configs = [get_method(m).configure(cfg) for m in group]
+    walls = get_method(DEFAULT_METHOD).extract(vmap, configs[0], configs[0].walls.alpha_for(profile))
+    t0 = time.perf_counter()
+    alone = []
+    for c in configs:
+        alone.append(score_grid(PoseScorer(walls, reach, c.score, c.projector), c.score)[0])
+    alone_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    shared = SharedWalls(walls)
+    scorers = [PoseScorer(walls, reach, c.score, c.projector, shared=shared) for c in configs]
+    together = score_grids(scorers, cfg.score)
+    shared_s = time.perf_counter() - t0
+    same = all(
+        a.score.tobytes() == b.score.tobytes() and a.wall_id.tobytes() == b.wall_id.tobytes()
+        for a, (b, _, _) in zip(alone, together)
+    )
+    return {"alone_s": alone_s, "shared_s": shared_s, "same_grids": same}
+
+
 def run(out_dir: Path | None = None, methods=tuple(METHODS), rounds: int = 3) -> dict:
     cfg = dataclasses.replace(Config(), score=ScoreConfig(raycast_threads=1))
     methods = [DEFAULT_METHOD, *[m for m in methods if m != DEFAULT_METHOD]]
@@ -79,6 +103,16 @@ def run(out_dir: Path | None = None, methods=tuple(METHODS), rounds: int = 3) ->
             for m in order:
                 runs[m].append(time_method(m, vmap, reach, cfg, profile))
         home = {"profile": profile, "grid_positions": h * w, "methods": {}}
+        group = [m for m in methods if m == DEFAULT_METHOD or get_method(m).scores_paper_walls]
+        if len(group) > 1:
+            shared = [time_shared(group, vmap, reach, cfg, profile) for _ in range(rounds)]
+            home["shared_pass"] = {
+                "methods": group,
+                "alone_s": statistics.median(x["alone_s"] for x in shared),
+                "shared_s": statistics.median(x["shared_s"] for x in shared),
+                "alone_over_shared": statistics.median(x["alone_s"] / x["shared_s"] for x in shared),
+                "same_grids": all(x["same_grids"] for x in shared),
+            }
         for m in methods:
             per_round = [x["ms_per_reachable_pose"] for x in runs[m]]
             ratios = [a["grid_s"] / max(b["grid_s"], 1e-12) for a, b in zip(runs[m], runs[DEFAULT_METHOD])]
@@ -106,6 +140,12 @@ def format_result(result: dict) -> str:
             lines.append(
                 f"  {m:13s} {f['walls']:3d} walls  walls {f['walls_s']:.3f} s  setup {f['setup_s']:.3f} s  "
                 f"{f['ms_per_reachable_pose']:.4f} ms/reachable pose  x{f['grid_time_over_paper']:.2f} of paper"
+            )
+        if "shared_pass" in home:
+            sp = home["shared_pass"]
+            lines.append(
+                f"  one pass of {', '.join(sp['methods'])}: {sp['shared_s']:.2f} s against {sp['alone_s']:.2f} s "
+                f"alone (x{sp['alone_over_shared']:.2f}), grids {'identical' if sp['same_grids'] else 'DIFFER'}"
             )
     return "\n".join(lines)
 

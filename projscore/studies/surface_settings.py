@@ -139,10 +139,15 @@ class SceneSettings:
 
 
 def scene_settings(
-    run_dir: str | Path, dataset: str, scene_id: str, methods: Sequence[str] = SETTINGS
+    run_dir: str | Path,
+    dataset: str,
+    scene_id: str,
+    methods: Sequence[str] = SETTINGS,
+    best: pd.DataFrame | None = None,
 ) -> SceneSettings:
-    """The walls and best surfaces of one scene under every scored method."""
-    best = best_surfaces(run_dir, methods)
+    """The walls and best surfaces of one scene under every scored method (``best``: the run's
+    :func:`best_surfaces` of ``methods``, when made already)."""
+    best = best_surfaces(run_dir, methods) if best is None else best
     best = best[(best["dataset"] == dataset) & (best["scene_id"] == scene_id)].reset_index(drop=True)
     walls = {}
     for method in best["method"]:
@@ -424,7 +429,7 @@ def surface_settings_study(run_dir: str | Path, config: Config) -> SurfaceSettin
     if best.empty or set(best["method"]) <= {"paper"}:
         return None
     at = _figure_scene(run_dir, best)
-    scene = scene_settings(run_dir, *at) if at else None
+    scene = scene_settings(run_dir, *at, best=best) if at else None
     maps: list[Appearance] = []
     if at is not None:
         folder = SceneFolder(Path(run_dir), at[0], at[1], "appearance")
