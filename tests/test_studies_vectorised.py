@@ -322,3 +322,33 @@ def test_unsuitable_fractions_of_many_rectangles_equal_one_at_a_time():
     slow = np.array([unsuitable_fraction(c, faces, 0.05) for c in corners])
     np.testing.assert_array_equal(fast, slow)
     assert np.isfinite(fast).any() and np.isnan(fast).any()
+
+
+# ----------------------------------------------------------------- distance to wall segments
+
+
+def test_segment_distance_equals_one_point_and_segment_at_a_time():
+    from projscore.studies.realism import segment_distance
+    from projscore.types import Wall, WallSet
+
+    rng = np.random.default_rng(3)
+    segs = rng.uniform(0.0, 6.0, (7, 2, 2))
+    segs[3, 1] = segs[3, 0]  # a segment of length 0: every point's nearest point is its end
+    empty = np.zeros((0, 3), np.int32)
+    walls = WallSet(
+        tuple(
+            Wall(p0=s[0], p1=s[1], normal=np.array([0.0, 1.0]), z_min=0.0, z_max=2.5, thin_ijk=empty,
+                 thick_ijk=empty, rms_m=0.0, inliers=0)
+            for s in segs
+        ),
+        empty, 0.1, np.zeros(3), 0.0,
+    )  # fmt: skip
+    xy = rng.uniform(-1.0, 7.0, (300, 2))
+    dist, t = segment_distance(xy, walls)
+    for i, (x, y) in enumerate(xy):
+        for j, (a, b) in enumerate(segs):
+            abx, aby = b[0] - a[0], b[1] - a[1]
+            tt = ((x - a[0]) * abx + (y - a[1]) * aby) / max(abx * abx + aby * aby, 1e-12)
+            tt = min(max(tt, 0.0), 1.0)
+            dx, dy = x - (a[0] + tt * abx), y - (a[1] + tt * aby)
+            assert t[i, j] == tt and dist[i, j] == math.sqrt(dx * dx + dy * dy)
