@@ -351,15 +351,15 @@ def object_surface_truth(
                 continue
             # The front whose plane is nearest (a door leaf has one on each side), for every candidate.
             offset = np.stack(
-                [np.abs((all_corners[:, :, :2].reshape(-1, 2) - f[0]) @ f[2]) for f in fronts],
-                axis=1,
-            ).reshape(len(all_corners), 4, len(fronts))
-            nearest = np.argmin(offset.max(axis=1), axis=1)
-            for corners, j in zip(all_corners, nearest.tolist()):
-                blocked = unsuitable_fraction(corners, [fronts[j]], res)
-                if np.isfinite(blocked) and blocked <= limit:
-                    acc["on_free_front"] += 1
-                    found[j] = True
+                [np.abs(np.matmul(all_corners[:, :, :2] - f[0], f[2])).max(axis=1) for f in fronts], axis=1
+            )
+            nearest = np.argmin(offset, axis=1)
+            for j in np.unique(nearest):
+                on = nearest == j
+                blocked = unsuitable_fractions(all_corners[on], [fronts[j]], res)
+                free = np.isfinite(blocked) & (blocked <= limit)
+                acc["on_free_front"] += int(free.sum())
+                found[j] |= bool(free.any())
             acc["fronts_found"] += int((found & np.array(big, dtype=bool)).sum())
         for dataset, acc in sorted(per.items()):
             prec = (
