@@ -178,3 +178,30 @@ def test_pipeline_one_pass_writes_what_each_method_writes_alone_and_resumes(tmp_
         assert _bytes(shared_run / "morphia" / "room" / "eye-height") == _bytes(
             alone_run / "morphia" / "room" / "eye-height"
         )
+
+
+def test_a_failing_shared_job_leaves_each_method_to_run_alone(tmp_path: Path, monkeypatch):
+    import projscore.pipeline.stages.score as score_stage
+    from projscore.errors import ProjscoreError
+
+    calls = []
+
+    def broken(*args, **kwargs):
+        calls.append(args[0].key)
+        raise ProjscoreError("shared pass broke")
+
+    cfg = _small(Config())
+    methods = ("paper", "no-angle")
+    run, alone_run = _run(tmp_path, "shared"), _run(tmp_path, "alone")
+    with DaskSession(1, "") as session:
+        for m in methods:
+            run_pipeline(
+                [stage_name("score", m)], find_scene_tasks(alone_run), cfg, run_dir=alone_run, session=session
+            )
+        monkeypatch.setattr(score_stage, "run_group", broken)
+        reports = score_methods(methods, find_scene_tasks(run), cfg, run_dir=run, session=session)
+    assert calls == ["morphia/room"]  # the shared job ran, and failed
+    scores = {r.stage: r for r in reports if r.stage.startswith("score")}
+    assert all(len(r.done) == 1 and not r.failed for r in scores.values()), [r.summary() for r in reports]
+    for sub in ("", "no-angle"):
+        assert _bytes(run / "morphia" / "room" / sub) == _bytes(alone_run / "morphia" / "room" / sub)
