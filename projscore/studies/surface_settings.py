@@ -139,10 +139,15 @@ class SceneSettings:
 
 
 def scene_settings(
-    run_dir: str | Path, dataset: str, scene_id: str, methods: Sequence[str] = SETTINGS
+    run_dir: str | Path,
+    dataset: str,
+    scene_id: str,
+    methods: Sequence[str] = SETTINGS,
+    best: pd.DataFrame | None = None,
 ) -> SceneSettings:
-    """The walls and best surfaces of one scene under every scored method."""
-    best = best_surfaces(run_dir, methods)
+    """The walls and best surfaces of one scene under every scored method (``best``: the run's
+    :func:`best_surfaces` of ``methods``, when made already)."""
+    best = best_surfaces(run_dir, methods) if best is None else best
     best = best[(best["dataset"] == dataset) & (best["scene_id"] == scene_id)].reset_index(drop=True)
     walls = {}
     for method in best["method"]:
@@ -340,16 +345,21 @@ def object_surface_truth(
             cand = table[above(score, np.median(score[score > 0]))] if (score > 0).sum() > 1 else table
             cand = cand[kinds[cand["wall_id"].to_numpy(np.int64)] != "wall"]
             found = np.zeros(len(fronts), dtype=bool)
-            for corners in cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3):
-                acc["candidates_off_walls"] += 1
-                if not fronts:
-                    continue
-                # The front whose plane is nearest (a door leaf has one on each side).
-                j = int(np.argmin([np.abs((corners[:, :2] - f[0]) @ f[2]).max() for f in fronts]))
-                blocked = unsuitable_fraction(corners, [fronts[j]], res)
-                if np.isfinite(blocked) and blocked <= limit:
-                    acc["on_free_front"] += 1
-                    found[j] = True
+            all_corners = cand[CORNERS].to_numpy(np.float64).reshape(-1, 4, 3)
+            acc["candidates_off_walls"] += len(all_corners)
+            if not fronts:
+                continue
+            # The front whose plane is nearest (a door leaf has one on each side), for every candidate.
+            offset = np.stack(
+                [np.abs(np.matmul(all_corners[:, :, :2] - f[0], f[2])).max(axis=1) for f in fronts], axis=1
+            )
+            nearest = np.argmin(offset, axis=1)
+            for j in np.unique(nearest):
+                on = nearest == j
+                blocked = unsuitable_fractions(all_corners[on], [fronts[j]], res)
+                free = np.isfinite(blocked) & (blocked <= limit)
+                acc["on_free_front"] += int(free.sum())
+                found[j] |= bool(free.any())
             acc["fronts_found"] += int((found & np.array(big, dtype=bool)).sum())
         for dataset, acc in sorted(per.items()):
             prec = (
@@ -419,7 +429,7 @@ def surface_settings_study(run_dir: str | Path, config: Config) -> SurfaceSettin
     if best.empty or set(best["method"]) <= {"paper"}:
         return None
     at = _figure_scene(run_dir, best)
-    scene = scene_settings(run_dir, *at) if at else None
+    scene = scene_settings(run_dir, *at, best=best) if at else None
     maps: list[Appearance] = []
     if at is not None:
         folder = SceneFolder(Path(run_dir), at[0], at[1], "appearance")
