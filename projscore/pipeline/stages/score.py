@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from tqdm import tqdm
 
 from ...config import Config
 from ...errors import ProjscoreError
@@ -28,7 +27,6 @@ from ...io.scene_folder import ARTIFACTS, DEFAULT_METHOD, method_dir
 from ...io.walls import load_walls
 from ...methods import get_method
 from ...types import UNKNOWN, Grid2D, ReachMap, WallSet
-from ..engine import results_config_hash
 from ..stage import SceneTask, Stage
 
 if TYPE_CHECKING:
@@ -102,6 +100,8 @@ def _prepared_scorer(config, walls, reach, messages, times, shared=None) -> Prep
 
 
 def _score_rows(task: SceneTask, config: Config, scorer: PoseScorer, reach: ReachMap, rows: slice | None):
+    from tqdm import tqdm  # imported here, as the scorer is: `query` reads this stage's record without them
+
     from ...score import grid_spec, score_grid
 
     _, (h, w) = grid_spec(reach, config.score.step_m)
@@ -119,6 +119,7 @@ def _write(task, config, grid, table, walls, reach, messages, times) -> dict:
     from ...io.scores import save_score_grid, save_surfaces
     from ...report.heatmap import write_heatmap
     from ...score import reachable_positions
+    from ..engine import results_config_hash
 
     scene_dir = method_dir(task.scene_dir, config.method)
     if grid.score.max(initial=0.0) <= 0 and not messages:
@@ -266,6 +267,8 @@ def _score_group_rows(task: SceneTask, config: Config, prepared: dict[str, Prepa
     _, (h, w) = grid_spec(first.reach, config.score.step_m)
     n = h * w if rows is None else len(range(h)[rows]) * w
     show = bool(task.param("_progress", False))
+    from tqdm import tqdm
+
     bar = tqdm(total=n, desc=task.key, unit="pos", disable=not show, leave=False)
     try:
         results = score_grids(
