@@ -40,8 +40,13 @@ lock: $(STAMP) ## regenerate requirements.lock (+ the bootstrap lock of uv) from
 configs: $(STAMP) ## regenerate configs/default.yaml from the config dataclasses (every key, its doc as a comment)
 	$(BIN)/projscore config --defaults --out configs/default.yaml
 
-test: $(STAMP) ## run the test suite
-	$(BIN)/python -m pytest tests
+# Test processes (pytest-xdist; each test file stays in one process, so its fixtures are built once).
+TEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+test: $(STAMP) ## run the test suite on every core (make test-fast: without the tests marked slow)
+	$(BIN)/python -m pytest tests -n $(TEST_WORKERS) --dist loadfile
+
+test-fast: $(STAMP) ## the fast subset of the test suite (-m "not slow")
+	$(BIN)/python -m pytest tests -n $(TEST_WORKERS) --dist loadfile -m "not slow"
 
 check: $(STAMP) ## what CI runs: ruff lint + format check, the import contracts (lint-imports), then make test
 	$(BIN)/ruff check projscore tests benchmarks
@@ -62,4 +67,4 @@ bench: $(STAMP) ## speed benchmarks (see benchmarks/)
 clean: ## remove the venv, runs and generated data
 	rm -rf $(VENV) runs $(SYNTH)
 
-.PHONY: help setup lock configs test check synth reproduce bench clean
+.PHONY: help setup lock configs test test-fast check synth reproduce bench clean
