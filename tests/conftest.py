@@ -4,6 +4,7 @@ the shared helpers (``helpers/``, ``rooms.py``)."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -28,3 +29,10 @@ def realdata_scannet() -> Path:
     if not (root / "scene0000_00_vert_all.npy").exists():
         pytest.skip(f"real ScanNet scans not present at {root}")
     return root
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # pytest-xdist's workers ignore SIGINT, and a child process inherits an ignored signal: the tests that
+    # stop a command with Ctrl-C (SIGINT) need it to reach the command.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -190,10 +190,7 @@ def test_query_answers_with_whole_walls_where_the_run_scored_it_and_paper_where_
 
     unscored, _ = _query(scored)
     assert unscored.exit_code == 0
-    assert (
-        unscored.stderr.count("\n") == 1
-        and "notice: query answers with paper: whole-walls" in unscored.stderr
-    )
+    assert unscored.stderr.count("\n") == 1 and "notice: query uses paper: whole-walls" in unscored.stderr
     assert f"projscore score --run {scored} --scoring whole-walls" in unscored.stderr
     paper, _ = _query(scored, "--scoring", "paper")
     assert answer(unscored) == answer(paper) and answer(paper)[0] == "paper"

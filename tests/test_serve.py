@@ -393,7 +393,7 @@ def test_query_command_with_server_equals_in_process(server, run) -> None:
     log = UpdateLog(scene_dir, file_sha256(scene_dir / "map.npz"))
     for version in log.versions():  # what the earlier tests sent
         live.update(log.read(version))
-    assert got.pop("map_version") == len(log.versions())
+    assert got.pop("map_version") == len(log.versions()) and got.pop("scoring") == "paper"
     want = {"scene": SCENE, **live.query((2.0, 1.5), 2.0).to_dict()}
     got.pop("seconds"), want.pop("seconds")
     assert json.loads(json.dumps(want)) == got

@@ -42,25 +42,30 @@ def scoring_name(cfg: Config, scoring: str | None) -> str:
     return get_method(cfg.method if scoring is None else scoring).name
 
 
-def answering_method(run_dir: str | Path, key: str, cfg: Config, scoring: str | None, command: str) -> str:
-    """The scoring method ``query``, ``warp`` and ``view`` answer with.
+def answering_method(
+    run_dir: str | Path, key: str, cfg: Config, scoring: str | None, command: str
+) -> tuple[str, str | None]:
+    """The scoring method ``query``, ``warp`` and ``view`` answer with, and the notice to print after the answer.
 
     ``--scoring``, else a method the config names (key ``method`` other than ``paper``), else
-    :data:`~projscore.methods.ANSWER_METHOD` where the run has scored it for the scene, and ``paper`` with a
-    one-line notice where it has not.
+    :data:`~projscore.methods.ANSWER_METHOD` where the run has scored it for the scene, and ``paper`` where
+    it has not, with a one-line notice naming the command that scores it (None otherwise).  A scene that is
+    not there is left to the caller's own check, which names the problem.
     """
     from ..methods import ANSWER_METHOD
 
     if scoring is not None or cfg.method != DEFAULT_METHOD:
-        return scoring_name(cfg, scoring)
-    if scene_folder(run_dir, key, ANSWER_METHOD).has("walls"):
-        return ANSWER_METHOD
-    click.echo(
-        f"notice: {command} answers with {DEFAULT_METHOD}: {ANSWER_METHOD}, the default answer, is not scored "
-        f"for {key} (projscore score --run {run_dir} --scoring {ANSWER_METHOD})",
-        err=True,
+        return scoring_name(cfg, scoring), None
+    try:
+        scored = scene_folder(run_dir, key, ANSWER_METHOD).has("walls")
+    except InputError:
+        return DEFAULT_METHOD, None
+    if scored:
+        return ANSWER_METHOD, None
+    return DEFAULT_METHOD, (
+        f"notice: {command} uses {DEFAULT_METHOD}: {ANSWER_METHOD}, the default answer, is not scored "
+        f"for {key} (projscore score --run {run_dir} --scoring {ANSWER_METHOD})"
     )
-    return DEFAULT_METHOD
 
 
 def method_config(run_dir: str | Path, folder: SceneFolder, cfg: Config, base: str) -> Config:

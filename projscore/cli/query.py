@@ -104,7 +104,8 @@ def command(
     if run_dir is None:
         raise click.UsageError("give --run RUN (or --server URL)")
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = intact_scene_folder(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "query"))
+    scoring, notice = answering_method(run_dir, scene, cfg, scoring, "query")
+    folder = intact_scene_folder(run_dir, scene, scoring)
     # The grid answers from scores.npz, PSO from the walls: they must be the current config's.
     cfg = method_config(run_dir, folder, cfg, "score" if cfg.query.method == "grid" else "walls")
     res = best_pose_near(folder, cfg, near_xy, user_xy=user_xy, max_evaluations=max_evals)
@@ -112,10 +113,12 @@ def command(
         click.echo(dumps_json({"scene": scene, "scoring": folder.method, **res.to_dict()}).rstrip("\n"))
         if not res.found:
             sys.exit(1)
-        return
-    if not res.found:
+    elif not res.found:
         raise SceneError(f"{scene}: {res.message}")
-    click.echo(describe(res, scene, folder.method))
+    else:
+        click.echo(describe(res, scene, folder.method))
+    if notice:
+        click.echo(notice, err=True)
 
 
 def ask_server(
@@ -148,4 +151,6 @@ def ask_server(
         return
     if not res.found:
         raise SceneError(f"{scene}: {res.message}")
-    click.echo(describe(res, scene, scoring or DEFAULT_METHOD) + f"\n  map version {answer.map_version} of {server}")
+    click.echo(
+        describe(res, scene, scoring or DEFAULT_METHOD) + f"\n  map version {answer.map_version} of {server}"
+    )

@@ -37,7 +37,8 @@ def command(run_dir, scene, host, port, image_path, scoring, config_path) -> Non
 
     t0 = time.perf_counter()
     cfg = run_config(run_dir, config_path, {})
-    folder = scene_folder_of(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "view"))
+    scoring, notice = answering_method(run_dir, scene, cfg, scoring, "view")
+    folder = scene_folder_of(run_dir, scene, scoring)
     check_intact(run_dir, folder.dir)
     cfg = method_config(run_dir, folder, cfg, "score")
     content = load_scene_content(folder, cfg)
@@ -49,6 +50,8 @@ def command(run_dir, scene, host, port, image_path, scoring, config_path) -> Non
         click.echo(
             f"{content.key}: viewer at {url} (loaded in {time.perf_counter() - t0:.2f} s; Ctrl-C stops)"
         )
+        if notice:
+            click.echo(notice, err=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:

@@ -123,7 +123,8 @@ def command(
     near_xy = parse_xy(near, "--near") if near is not None else None
     user_xy = parse_xy(user, "--user") if user is not None else None
     cfg = run_config(run_dir, config_path, {"seed": seed, "query.radius_m": radius, "query.method": method})
-    folder = intact_scene_folder(run_dir, scene, answering_method(run_dir, scene, cfg, scoring, "warp"))
+    scoring, notice = answering_method(run_dir, scene, cfg, scoring, "warp")
+    folder = intact_scene_folder(run_dir, scene, scoring)
     shown = {
         "robot_heading_rad": None if robot_heading is None else math.radians(robot_heading),
         "content": read_image(image_path) if image_path else None,
@@ -140,3 +141,5 @@ def command(
         result = warp_near(folder, cfg, near_xy, user_xy=user_xy, **shown)
     write_warp_outputs(result, out_dir)
     click.echo(summary(result, out_dir))
+    if notice:
+        click.echo(notice, err=True)
