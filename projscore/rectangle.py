@@ -171,7 +171,7 @@ def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int, cell
     return ImageSizes(rows, cols, width, area)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _summed_area(usable: np.ndarray) -> np.ndarray:
     nv, nu = usable.shape
     sat = np.zeros((nv + 1, nu + 1), dtype=np.int32)
@@ -183,7 +183,7 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
     return sat
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _factors(uc, zc, view, focus):
     """(angle x distance (x viewing-height) factor, the smaller of the distance and viewing-height factors)
     of an image centred at wall coordinates (uc, zc)."""
@@ -210,7 +210,7 @@ def _factors(uc, zc, view, focus):
     return cos_inc * dist_f, dist_f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def image_fits(u_a, u_b, z_a, z_b, view, cos_yaw, sin_yaw, fit):
     """Whether the wall rectangle ``u in [u_a, u_b]``, ``z in [z_a, z_b]`` fits one projector frame.
 
@@ -271,7 +271,7 @@ def image_fits(u_a, u_b, z_a, z_b, view, cos_yaw, sin_yaw, fit):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _base(sat, patch, r0, c0, h, w, view, focus):
     """(every cell usable and centre in focus?, factor) of the block ``(r0, c0, h, w)``; no fit test."""
     r1 = r0 + h - 1
@@ -287,7 +287,7 @@ def _base(sat, patch, r0, c0, h, w, view, focus):
     return True, f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit):
     """:func:`image_fits` of the image (half sizes ``half_w, half_h``) centred in the block."""
     uc = 0.5 * (patch.col_u[c0] + patch.col_u[c0 + w - 1])
@@ -295,7 +295,7 @@ def _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit
     return image_fits(uc - half_w, uc + half_w, zc - half_h, zc + half_h, view, cos_yaw, sin_yaw, fit)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _feasible(sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit, focus):
     """(candidate?, factor) of the block ``(r0, c0, h, w)`` whose image has half sizes ``half_w, half_h``."""
     # Usable cells (O(1)) and the fit test (mostly its trig-free part) before the factor: while the sizes
@@ -310,7 +310,7 @@ def _feasible(sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, 
     return _base(sat, patch, r0, c0, h, w, view, focus)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search_wall(patch, win_lo, win_hi, yaws, sizes, view, fit, focus, out):
     """Best image per yaw on one wall (rule in the module doc); results go into ``out`` (:class:`Placement`).
 
@@ -325,7 +325,7 @@ def search_wall(patch, win_lo, win_hi, yaws, sizes, view, fit, focus, out):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound,
                          score_floor, out):  # fmt: skip
     """Per yaw, the first (largest) size with a candidate into ``out.size``; a yaw whose bound falls below
@@ -413,7 +413,7 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
             break
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, focus, out):
     """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``."""
     # The factor is cheap and the fit test is not, so a block is fit-tested only when its factor would matter.
@@ -451,7 +451,7 @@ def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, fo
                 return
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search_wall_bounded(
     patch, win_lo_in, win_hi_in, yaws, sizes, view, fit, focus, factor_bound, score_floor, out
 ):

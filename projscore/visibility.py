@@ -39,6 +39,9 @@ END_GAP_M = 1e-4
 """Length before the target that is not tested, metres (the target may sit on a box face)."""
 SLAB_MARGIN_M = 1e-3
 """Margin added to the slab half-width of a wall, metres."""
+FOOTPRINT_MARGIN_M = 1e-3
+"""How far (in u, z or across the wall) an inner segment part must stay from every near box to go uncast,
+metres (far above the float32 rounding of the rays)."""
 
 _OFFSET = 1 << 20
 # Each face: axis, side (0 = low, 1 = high) and the 4 corner offsets in cell units (counter-clockwise).
@@ -116,6 +119,36 @@ class WallSlabs(NamedTuple):
     """(n_walls,) float64 slab half-width s_i, metres."""
 
 
+class NearFootprints(NamedTuple):
+    """Per wall: where its near scene's boxes on the lit side lie in wall coordinates (u along the wall,
+    z), as counts on a raster of voxel-sized bins.  Inner segment parts end on the wall line; one whose
+    (u, z) box meets no counted bin, and that stays on the lit side, misses every box of the near scene.
+
+    Wall ``i``'s summed-area table is ``sat[off[i]:off[i + 1]]``, row-major ``(nz[i] + 1, nu[i] + 1)``;
+    bin ``(a, b)`` covers ``u in u0[i] + [b, b + 1] * bin_m``, ``z in z0[i] + [a, a + 1] * bin_m``.
+    """
+
+    p0: np.ndarray
+    """(n_walls, 2) float64 origin of u, metres."""
+    tangent: np.ndarray
+    """(n_walls, 2) float64 unit direction of u."""
+    normal: np.ndarray
+    """(n_walls, 2) float64 unit normal towards the lit side."""
+    u0: np.ndarray
+    """(n_walls,) float64."""
+    z0: np.ndarray
+    """(n_walls,) float64."""
+    nu: np.ndarray
+    """(n_walls,) int64 bins along u (0: the near scene is empty)."""
+    nz: np.ndarray
+    """(n_walls,) int64 bins along z."""
+    off: np.ndarray
+    """(n_walls + 1,) int64."""
+    sat: np.ndarray
+    """int32 summed-area tables of the box counts."""
+    bin_m: float
+
+
 @dataclass
 class ObstacleScene:
     """Ray-casting scenes of one WallSet, built once and used for every position."""
@@ -128,6 +161,48 @@ class ObstacleScene:
     n_boxes: int
     threads: int = 0
     """Open3D threads per call (0 = all cores)."""
+    footprints: NearFootprints | None = None
+    """The near scenes' boxes in wall coordinates (None: every inner segment part is cast)."""
+
+
+def near_footprints(
+    p0: np.ndarray,
+    tangent: np.ndarray,
+    normal: np.ndarray,
+    boxes: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    vs: float,
+) -> NearFootprints:
+    """The :class:`NearFootprints` of each wall's near boxes ``(u_lo, u_hi, z_lo)`` (per box; ``z_lo`` on
+    the voxel grid, the box ``vs`` high; only boxes reaching to ``delta >= -FOOTPRINT_MARGIN_M``), for
+    walls with line origins ``p0``, unit ``tangent`` and ``normal``."""
+    n = len(boxes)
+    u0 = np.zeros(n)
+    z0 = np.zeros(n)
+    nu = np.zeros(n, dtype=np.int64)
+    nz = np.zeros(n, dtype=np.int64)
+    tables = []
+    for i, (u_lo, u_hi, z_lo) in enumerate(boxes):
+        if u_lo.size == 0:
+            tables.append(np.zeros(1, np.int32))
+            continue
+        u0[i], z0[i] = float(u_lo.min()), float(z_lo.min())
+        b_lo = np.floor((u_lo - u0[i]) / vs).astype(np.int64)
+        b_hi = np.floor((u_hi - u0[i]) / vs).astype(np.int64)
+        a = np.rint((z_lo - z0[i]) / vs).astype(np.int64)
+        nu[i], nz[i] = int(b_hi.max()) + 1, int(a.max()) + 1
+        diff = np.zeros((nz[i] + 1, nu[i] + 1), dtype=np.int64)
+        np.add.at(diff, (a, b_lo), 1)
+        np.add.at(diff, (a, b_hi + 1), -1)
+        np.add.at(diff, (a + 1, b_lo), -1)
+        np.add.at(diff, (a + 1, b_hi + 1), 1)
+        count = diff.cumsum(0).cumsum(1)[: nz[i], : nu[i]]
+        sat = np.zeros((nz[i] + 1, nu[i] + 1), dtype=np.int64)
+        sat[1:, 1:] = count.cumsum(0).cumsum(1)
+        tables.append(sat.astype(np.int32).ravel())
+    off = np.concatenate([[0], np.cumsum([t.size for t in tables])]).astype(np.int64)
+    return NearFootprints(
+        *(np.ascontiguousarray(a, dtype=np.float64).reshape(n, 2) for a in (p0, tangent, normal)), u0, z0, nu, nz, off, np.concatenate(tables + [np.zeros(0, np.int32)]), float(vs),
+    )  # fmt: skip
 
 
 def obstacle_cells(walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
@@ -153,6 +228,8 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
     normal = np.zeros((n_walls, 2))
     slab = np.zeros(n_walls)
     near: list[o3d.t.geometry.RaycastingScene | None] = []
+    tangents = np.zeros((n_walls, 2))
+    boxes = []
     for i, w in enumerate(walls.walls):
         p0[i] = w.p0
         normal[i] = w.normal
@@ -178,8 +255,12 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
             & (u.min(1) <= hi)
         )
         near.append(raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
+        tangents[i] = tvec
+        lit = keep & (delta.max(1) >= -FOOTPRINT_MARGIN_M)
+        boxes.append((u[lit].min(1), u[lit].max(1), origin[2] + all_ijk[lit, 2] * vs))
     slabs = WallSlabs(p0, normal, slab)
-    return ObstacleScene(full, near, slabs, int(all_ijk.shape[0]), threads or default_threads())
+    footprints = near_footprints(p0, tangents, normal, boxes, vs)
+    return ObstacleScene(full, near, slabs, int(all_ijk.shape[0]), threads or default_threads(), footprints)
 
 
 def default_threads() -> int:
@@ -200,7 +281,7 @@ def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, th
     return hit.numpy().astype(bool)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_rays(origin, targets, owner, slabs, end_gap):
     """Rays (origin, direction; t in [0, 1]) of the part outside and the part inside each target's slab."""
     p0, normal, slab = slabs.p0, slabs.normal, slabs.slab_m
@@ -272,31 +353,107 @@ def occluded_rays(
     owner: np.ndarray,
 ) -> np.ndarray:
     """(N,) bool: the segments whose outer ray part (``need_out``) hits the whole scene or whose inner
-    part (``need_in``, inside the target wall's slab) hits that wall's near scene, grouped by wall."""
+    part (``need_in``, inside the target wall's slab) hits that wall's near scene, grouped by wall.
+
+    An inner part that :func:`inner_parts_to_cast` shows clear of every near box is not cast."""
     blocked = np.zeros(need_out.shape[0], dtype=bool)
     idx = np.flatnonzero(need_out)
     if idx.size:
         blocked[idx] = _occluded(scene.full, rays_out[idx], scene.threads)
-    need_in = need_in & ~blocked
-    if need_in.any():
-        idx = np.flatnonzero(need_in)
-        own = owner[idx]
-        if own[0] == own[-1] and (own == own[0]).all():  # one wall (a single pose's images): one call
-            near = scene.near[int(own[0])]
-            if near is not None:
-                blocked[idx] = _occluded(near, rays_in[idx], scene.threads)
-            return blocked
-        if own.size > 1 and np.any(own[1:] < own[:-1]):
-            order = np.argsort(own, kind="stable")
-            idx, own = idx[order], own[order]
-        walls, first = np.unique(own, return_index=True)
-        bounds = np.append(first, own.size)
-        for i, a, b in zip(walls, bounds[:-1], bounds[1:]):
-            near = scene.near[int(i)]
-            if near is not None:
-                sel = idx[a:b]
-                blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
+    idx, walls, bounds = inner_parts_to_cast(rays_in, need_in, blocked, owner, scene.footprints)
+    for q in range(walls.size):
+        near = scene.near[int(walls[q])]
+        if near is not None:
+            sel = idx[bounds[q] : bounds[q + 1]]
+            blocked[sel] = _occluded(near, rays_in[sel], scene.threads)
     return blocked
+
+
+@njit(cache=True, nogil=True)
+def inner_parts_to_cast(rays_in, need_in, blocked, owner, footprints):
+    """The inner segment parts to cast, grouped by wall: ``(idx, walls, bounds)``, wall ``walls[q]``'s
+    parts are ``idx[bounds[q]:bounds[q + 1]]`` (ascending).
+
+    Left out: parts not needed (``need_in`` False), segments already ``blocked``, and (with
+    ``footprints``, a :class:`NearFootprints`) parts that stay at ``delta >= -FOOTPRINT_MARGIN_M / 2``
+    and whose (u, z) box, dilated by FOOTPRINT_MARGIN_M, meets no bin holding a lit-side box of the
+    wall's near scene (a segment part lies inside its endpoints' box, so it then misses every near box:
+    the others lie at ``delta < -FOOTPRINT_MARGIN_M``).
+    """
+    n = need_in.shape[0]
+    n_walls = 0
+    for j in range(n):
+        n_walls = max(n_walls, owner[j] + 1)
+    counts = np.zeros(n_walls + 1, dtype=np.int64)
+    cast = np.zeros(n, dtype=np.bool_)
+    m = FOOTPRINT_MARGIN_M
+    for j in range(n):
+        if not need_in[j] or blocked[j] or owner[j] < 0:
+            continue
+        i = owner[j]
+        if footprints is not None:
+            nu = footprints.nu[i]
+            if nu == 0:
+                continue
+            nz = footprints.nz[i]
+            bin_m = footprints.bin_m
+            ax = np.float64(rays_in[j, 0])
+            ay = np.float64(rays_in[j, 1])
+            az = np.float64(rays_in[j, 2])
+            bx = ax + np.float64(rays_in[j, 3])
+            by = ay + np.float64(rays_in[j, 4])
+            bz = az + np.float64(rays_in[j, 5])
+            px = footprints.p0[i, 0]
+            py = footprints.p0[i, 1]
+            tx = footprints.tangent[i, 0]
+            ty = footprints.tangent[i, 1]
+            nx = footprints.normal[i, 0]
+            ny = footprints.normal[i, 1]
+            if min((ax - px) * nx + (ay - py) * ny, (bx - px) * nx + (by - py) * ny) < -0.5 * m:
+                cast[j] = True
+                counts[i + 1] += 1
+                continue
+            ua = (ax - px) * tx + (ay - py) * ty
+            ub = (bx - px) * tx + (by - py) * ty
+            c_lo = max(0.0, math.floor((min(ua, ub) - m - footprints.u0[i]) / bin_m))
+            c_hi = min(nu - 1.0, math.floor((max(ua, ub) + m - footprints.u0[i]) / bin_m))
+            r_lo = max(0.0, math.floor((min(az, bz) - m - footprints.z0[i]) / bin_m))
+            r_hi = min(nz - 1.0, math.floor((max(az, bz) + m - footprints.z0[i]) / bin_m))
+            if c_lo > c_hi or r_lo > r_hi:
+                continue
+            a0 = int(r_lo)
+            a1 = int(r_hi) + 1
+            b0 = int(c_lo)
+            b1 = int(c_hi) + 1
+            sat = footprints.sat
+            o = footprints.off[i]
+            w = nu + 1
+            if sat[o + a1 * w + b1] - sat[o + a0 * w + b1] - sat[o + a1 * w + b0] + sat[o + a0 * w + b0] == 0:
+                continue
+        cast[j] = True
+        counts[i + 1] += 1
+    for i in range(n_walls):
+        counts[i + 1] += counts[i]
+    fill = counts[:-1].copy()
+    idx = np.empty(counts[n_walls], dtype=np.int64)
+    for j in range(n):
+        if cast[j]:
+            idx[fill[owner[j]]] = j
+            fill[owner[j]] += 1
+    n_runs = 0
+    for i in range(n_walls):
+        if counts[i + 1] > counts[i]:
+            n_runs += 1
+    walls = np.empty(n_runs, dtype=np.int64)
+    bounds = np.empty(n_runs + 1, dtype=np.int64)
+    q = 0
+    for i in range(n_walls):
+        if counts[i + 1] > counts[i]:
+            walls[q] = i
+            bounds[q] = counts[i]
+            q += 1
+    bounds[n_runs] = counts[n_walls]
+    return idx, walls, bounds
 
 
 # ------------------------------------------------------------ floor-plan pre-check
@@ -367,7 +524,7 @@ def build_plan_occluders(walls: WallSet, z_m: float) -> PlanOccluders:
     return PlanOccluders(origin[:2] + lo_ij * vs, vs, lo_z, hi_z, float(z_m))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan_blocked_heights(plan, slabs, i, px, py, zo, tx, ty, z_need_lo, z_need_hi):
     """Target heights ``[lo, hi]`` whose segment from ``(px, py, zo)`` to ``(tx, ty, z)`` is surely blocked.
 

@@ -65,7 +65,7 @@ class WallBounds(NamedTuple):
     """(m, K) float64 upper bound of the score (0: nothing can fit)."""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def new_wall_bounds(m, n_yaw):
     """An uninitialised :class:`WallBounds` for ``m`` walls and ``n_yaw`` yaws."""
     return WallBounds(
@@ -100,7 +100,7 @@ def empty_yaw_best(k: int) -> YawBest:
 # ---------------------------------------------------------------- kernels
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub):
     """Crop box of wall ``i``'s usable cells, each yaw's window in it and a bound of the factor there.
 
@@ -113,7 +113,7 @@ def wall_bounds(i, usable_flat, cells, px, py, proj, yaws, focus, win_lo, win_hi
     return _crop_bounds(i, r_lo, r_hi, c_lo, c_hi, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def usable_crop(i, usable_flat, cells):
     """``(r_lo, r_hi, c_lo, c_hi)``: the box of wall ``i``'s usable cells (``r_hi < 0``: none)."""
     nv = cells.nv[i]
@@ -130,7 +130,7 @@ def usable_crop(i, usable_flat, cells):
     return r_lo, r_hi, c_lo, c_hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _crop_bounds(i, r_lo, r_hi, c_lo, c_hi, cells, px, py, proj, yaws, focus, win_lo, win_hi, fub):
     """:func:`wall_bounds` of the usable cells' box ``(r_lo, r_hi, c_lo, c_hi)`` (given)."""
     n_yaw = yaws.shape[0]
@@ -215,7 +215,7 @@ def _crop_bounds(i, r_lo, r_hi, c_lo, c_hi, cells, px, py, proj, yaws, focus, wi
     return r_lo, r_hi, c_lo, c_hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds):
     """Per wall of ``cand``: crop box, windows, factor bounds (:func:`wall_bounds`) and score bounds.
 
@@ -229,7 +229,7 @@ def score_bounds(cand, usable_flat, cells, px, py, proj, yaws, rule, bounds):
     crops_bounds(cand, crops, cells, px, py, proj, yaws, rule, bounds)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def crops_bounds(cand, crops, cells, px, py, proj, yaws, rule, bounds):
     """:func:`score_bounds` with each wall's box of usable cells given (``crops (m, 4)``)."""
     n_yaw = yaws.shape[0]
@@ -252,7 +252,7 @@ def crops_bounds(cand, crops, cells, px, py, proj, yaws, rule, bounds):
             ub[j, k] = width * width / rule.aspect_wh * rule.cell_area_m2 * fub[j, k] * (1.0 + 1e-9)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def wall_order(ub):
     """Walls (rows of ``ub (m, K)``) by their largest score bound, highest first (ties: row order); walls
     whose bound is 0 at every yaw are left out."""
@@ -268,7 +268,7 @@ def wall_order(ub):
     return order[:n].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def new_placement(n_yaw):
     """An uninitialised :class:`~projscore.rectangle.Placement` of ``n_yaw`` yaws."""
     return Placement(
@@ -277,7 +277,7 @@ def new_placement(n_yaw):
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
     """Best wall and image per yaw over the walls ``cand`` and the ``best`` (:class:`YawBest`) found before
     (ties: lowest id); ``best`` (wall -1 and score 0 at the start) is updated.
@@ -299,7 +299,7 @@ def search_walls(cand, usable_flat, cells, px, py, proj, yaws, rule, best):
             merge_images(cand[j], found, score, best)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def wall_images(j, cand, bounds, usable_flat, cells, px, py, proj, yaws, rule, floor, found, score):
     """The image per yaw (``found``, block row and column in the wall's grid; ``score``) of wall ``cand[j]``
     at the yaws where its bound (``bounds`` of :func:`score_bounds`) reaches ``floor``; it gives a yaw up
@@ -342,7 +342,7 @@ def wall_images(j, cand, bounds, usable_flat, cells, px, py, proj, yaws, rule, f
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def merge_images(i, found, score, best):
     """Wall ``i``'s images (:func:`wall_images`) into ``best`` where they score more (ties: lowest id)."""
     for k in range(score.shape[0]):
@@ -357,7 +357,7 @@ def merge_images(i, found, score, best):
             best.score[k] = score[k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _block_mean(values_flat, cells, i, r0, c0, h, w):
     """Mean of wall ``i``'s per-cell ``values_flat`` over the block of ``h x w`` cells at ``(r0, c0)``."""
     nu = cells.nu[i]
@@ -369,7 +369,7 @@ def _block_mean(values_flat, cells, i, r0, c0, h, w):
     return acc / (h * w)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi):
     """The :class:`WallPatch` of wall ``i``'s rows ``r_lo..r_hi`` and columns ``c_lo..c_hi`` (copies)."""
     nv = cells.nv[i]
@@ -385,7 +385,7 @@ def _crop_patch(cells, usable_flat, i, r_lo, r_hi, c_lo, c_hi):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
     """Flat indices, target points and owners of the thin cells of ``cand`` that may be usable.
 
@@ -397,7 +397,7 @@ def select_cells(cand, cells, px, py, proj, reach_m, slabs, plan, use_plan):
     return select_cells_in(cand, col_lo, col_hi, cells, px, py, proj, reach_m, slabs, plan, use_plan)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def select_cells_in(cand, col_lo, col_hi, cells, px, py, proj, reach_m, slabs, plan, use_plan):
     """:func:`select_cells` on the columns ``col_lo[j]..col_hi[j]`` of each wall ``cand[j]`` only."""
     grid_off, cell_xy, cell_z, thin_flat = cells.grid_off, cells.cell_xy, cells.cell_z, cells.thin
@@ -471,7 +471,7 @@ def select_cells_in(cand, col_lo, col_hi, cells, px, py, proj, reach_m, slabs, p
     return idx, targets, owner
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def candidate_walls(line, nv, u_lo, u_hi, z_lo, z_hi, zo, d_opt, d_tol, autofocus, x, y):
     """Walls that can score from (x, y) (:meth:`PoseScorer.candidate_walls`): on the lit side, with cells,
     and (without auto-focus) some cell centre closer than ``d_opt + d_tol`` and one farther than

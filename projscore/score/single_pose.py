@@ -63,7 +63,7 @@ class LazyPoseScore:
         return getattr(self.full(), name)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _window_columns(bounds, keep):
     """Per kept wall: the first and last column (of the whole wall) of the union of its yaw windows."""
     m = keep.shape[0]
@@ -83,7 +83,7 @@ def _window_columns(bounds, keep):
     return lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _block_cells(i, best, ks, cells, sizes, px, py, proj, slabs, plan, use_plan):
     """Flat indices, targets and owners of the cells of wall ``i``'s images ``best`` (a Placement) at the
     yaws ``ks``, and whether the floor-plan test finds a cell surely hidden (its ray would be blocked)."""
@@ -125,7 +125,7 @@ def _block_cells(i, best, ks, cells, sizes, px, py, proj, slabs, plan, use_plan)
     return idx, targets, owner, hidden
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _plan_hidden(idx, i, cells, px, py, proj, slabs, plan):
     """Per cell ``idx`` of wall ``i``: the floor-plan test finds it surely hidden (one walk per column run)."""
     n = idx.shape[0]
@@ -165,7 +165,7 @@ _PENDING, _ATTEMPT, _EXACT = 0, 1, 2
 _NOTHING, _BLOCKS, _WHOLE_WALL = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _thin_crops(cells):
     """(n_walls, 4) the box of each wall's thin cells (:func:`~projscore.score.usable_crop`)."""
     n = cells.nv.shape[0]
@@ -175,7 +175,7 @@ def _thin_crops(cells):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _prepare(
     x, y, yaws, cells, proj, rule, line_box, thin_crops, cell_reach_m, slabs, plan, usable, known, visible
 ):
@@ -214,7 +214,7 @@ def _prepare(
     return cand, off, idx, owner, ub, wall_order(ub)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rays_to(cells_idx, owner, cells, x, y, proj, slabs, end_gap):
     """The segment parts (:func:`~projscore.visibility.segment_rays`) from the optical centre to cells."""
     n = cells_idx.shape[0]
@@ -228,7 +228,7 @@ def _rays_to(cells_idx, owner, cells, x, y, proj, slabs, end_gap):
     return cells_idx, owner, rays_out, need_out, rays_in, need_in
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap):
     """What :func:`_run` returns when it needs the rays to the cells ``ask`` of wall ``wall``."""
     owner = np.full(ask.shape[0], wall, dtype=np.int64)
@@ -236,7 +236,7 @@ def _asked(pos, ask, wall, cells, x, y, proj, slabs, end_gap):
     return pos, c, owner, rays_out, need_out, rays_in, need_in
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use_plan, usable, known, visible,
                     state):  # fmt: skip
     """The usable cells of wall ``cand[j]`` whose visibility is unknown (the floor-plan test marks the
@@ -254,7 +254,7 @@ def _ask_whole_wall(j, wall, cand, off, idx, x, y, cells, proj, slabs, plan, use
     return ask
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _run(pos, state, cand, off, idx, order, ub, x, y, yaws, cells, proj, rule, sizes, slabs, plan, use_plan,
          usable, known, visible, out, found, score, verify_rounds, exact_all, keep, end_gap, stats):  # fmt: skip
     """Search the walls ``cand[order[pos:]]`` into ``out`` until one needs rays (see the class doc);
@@ -384,7 +384,7 @@ _WORKSPACE_FIELDS = [
 structref.define_proxy(_Workspace, _WorkspaceType, _WORKSPACE_FIELDS)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _new_workspace(cells, proj, rule, slabs, plan, use_plan, line_box, thin_crops, cell_reach_m, verify_rounds,
                    end_gap, stats, usable, known, visible, at_x, at_y, memo, n_memo, x, y, yaws, cand, off, idx,
                    owner, ub, order, out, found, score, state, exact_all, keep, pos):  # fmt: skip
@@ -412,7 +412,7 @@ def _workspace(sc: PoseScorer, stats: np.ndarray, known: np.ndarray, visible: np
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ws_begin(ws, x, y, yaws, floor, exact_all, keep):
     """Start an evaluation (:meth:`SinglePoseScorer.best_per_yaw`); returns the number of walls to search."""
     if x != ws.at_x or y != ws.at_y:
@@ -460,7 +460,7 @@ def _ws_begin(ws, x, y, yaws, floor, exact_all, keep):
     return order.shape[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ws_step(ws):
     """:func:`_run` on the evaluation in progress."""
     r = _run(
@@ -472,7 +472,7 @@ def _ws_step(ws):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ws_end(ws):
     """The result of the evaluation (yaws without an image above the floor: score 0); clears ``usable``."""
     for c in ws.idx:
