@@ -342,7 +342,6 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
                 max_width = width
     if unresolved == 0 or sat[nv, nu] == 0:
         return
-    feas = np.zeros(nu + 1, dtype=np.int64)
     for s in range(sizes.rows.shape[0]):
         for k in range(n_yaw):
             if (
@@ -362,24 +361,14 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
             continue
         half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
         half_h = half_w * fit.aspect_hw
-        # Prefix counts of the c0 with some fully usable block (yaw-independent): a yaw whose window
-        # holds none needs no fit test at this size.  Only the windows' columns are read.
+        # The size's usable, in-focus blocks do not depend on the yaw: found once for the windows' columns.
         c_from = nu
         c_to = -1
         for k in range(n_yaw):
             if out.size[k] < 0 and win_hi[k] >= win_lo[k]:
                 c_from = min(c_from, win_lo[k])
                 c_to = max(c_to, win_hi[k])
-        c_to = min(c_to, nu - w)
-        feas[0] = 0
-        for c0 in range(nu):
-            ok = 0
-            if c_from <= c0 <= c_to:
-                for r0 in range(nv - h + 1):
-                    if sat[r0 + h, c0 + w] - sat[r0, c0 + w] - sat[r0 + h, c0] + sat[r0, c0] == h * w:
-                        ok = 1
-                        break
-            feas[c0 + 1] = feas[c0] + ok
+        r0s, c0s, _fs = _size_blocks(sat, patch, s, c_from, min(c_to, nu - w), sizes, view, focus)
         max_width = 0
         for k in range(n_yaw):
             if out.size[k] >= 0:
@@ -390,20 +379,14 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
             if width <= 0:
                 continue
             found = False
-            if last < lo or feas[last + 1] == feas[lo]:
-                last = lo - 1
-            for c0 in range(lo, last + 1):
-                if feas[c0 + 1] == feas[c0]:
-                    continue
-                for r0 in range(nv - h + 1):
-                    good, _f = _feasible(
-                        sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw[k], sin_yaw[k], fit, focus
-                    )
-                    if good:
+            if last >= lo:
+                for q in range(r0s.shape[0]):
+                    c0 = c0s[q]
+                    if lo <= c0 <= last and _fits_block(
+                        patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw[k], sin_yaw[k], fit
+                    ):
                         found = True
                         break
-                if found:
-                    break
             if found:
                 out.size[k] = s
                 unresolved -= 1
@@ -414,10 +397,36 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
 
 
 @njit(cache=True, nogil=True)
-def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, focus, out):
-    """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``."""
-    # The factor is cheap and the fit test is not, so a block is fit-tested only when its factor would matter.
+def _size_blocks(sat, patch, s, c_first, c_last, sizes, view, focus):
+    """The blocks of size ``s`` with every cell usable and the centre in focus, whose column lies in
+    ``c_first..c_last``: ``(r0, c0, factor)`` in row-major order (they do not depend on the yaw)."""
     nv = patch.usable.shape[0]
+    h = sizes.rows[s]
+    w = sizes.cols[s]
+    n_max = max(0, nv - h + 1) * max(0, c_last - c_first + 1)
+    r0s = np.empty(n_max, dtype=np.int64)
+    c0s = np.empty(n_max, dtype=np.int64)
+    fs = np.empty(n_max)
+    n = 0
+    for r0 in range(nv - h + 1):
+        for c0 in range(c_first, c_last + 1):
+            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
+            if good:
+                r0s[n] = r0
+                c0s[n] = c0
+                fs[n] = f
+                n += 1
+    return r0s[:n], c0s[:n], fs[:n]
+
+
+@njit(cache=True, nogil=True)
+def _place(blocks, order, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, out):
+    """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``.
+
+    ``blocks`` are the size's usable, in-focus blocks (:func:`_size_blocks`, row-major) and ``order``
+    their indices by factor, highest first: the first of them in the window that fits has the best
+    factor, then the first (row-major) within FACTOR_TIE_REL of it that fits is the one placed."""
+    r0s, c0s, fs = blocks
     s = out.size[k]
     h = sizes.rows[s]
     w = sizes.cols[s]
@@ -426,29 +435,26 @@ def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, fo
     lo = win_lo[k]
     last = win_hi[k] - w + 1
     best = -1.0
-    for r0 in range(nv - h + 1):
-        for c0 in range(lo, last + 1):
-            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
-            if (
-                good
-                and f > best
-                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
-            ):
-                best = f
+    for q in order:
+        c0 = c0s[q]
+        if lo <= c0 <= last and _fits_block(
+            patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit
+        ):
+            best = fs[q]
+            break
     out.factor_max[k] = best
     thresh = best * (1.0 - FACTOR_TIE_REL)
-    for r0 in range(nv - h + 1):
-        for c0 in range(lo, last + 1):
-            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
-            if (
-                good
-                and f >= thresh
-                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
-            ):
-                out.r0[k] = r0
-                out.c0[k] = c0
-                out.factor[k] = f
-                return
+    for q in range(fs.shape[0]):
+        c0 = c0s[q]
+        if (
+            lo <= c0 <= last
+            and fs[q] >= thresh
+            and _fits_block(patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
+        ):
+            out.r0[k] = r0s[q]
+            out.c0[k] = c0
+            out.factor[k] = fs[q]
+            return
 
 
 @njit(cache=True, nogil=True)
@@ -481,9 +487,24 @@ def search_wall_bounded(
     _first_fitting_sizes(
         sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound, score_floor, out
     )
+    # The yaws of one winning size share its blocks and their factors.
+    placed = np.zeros(n_yaw, dtype=np.bool_)
     for k in range(n_yaw):
-        if out.size[k] >= 0:
-            _place(sat, patch, win_lo, win_hi, k, cos_yaw[k], sin_yaw[k], sizes, view, fit, focus, out)
+        if out.size[k] < 0 or placed[k]:
+            continue
+        s = out.size[k]
+        c_first = nu
+        c_last = -1
+        for q in range(k, n_yaw):
+            if out.size[q] == s:
+                c_first = min(c_first, win_lo[q])
+                c_last = max(c_last, win_hi[q] - sizes.cols[s] + 1)
+        blocks = _size_blocks(sat, patch, s, c_first, c_last, sizes, view, focus)
+        order = np.argsort(-blocks[2], kind="mergesort")
+        for q in range(k, n_yaw):
+            if out.size[q] == s:
+                _place(blocks, order, patch, win_lo, win_hi, q, cos_yaw[q], sin_yaw[q], sizes, view, fit, out)
+                placed[q] = True
 
 
 def fit_params(projector, cell_m: float, aspect_w: int, aspect_h: int) -> FrameFit:
