@@ -184,6 +184,28 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def _tallest_blocks(usable: np.ndarray) -> np.ndarray:
+    """(nu + 1,) int64: entry ``w`` is the most rows of a block of ``w`` or more columns whose every cell
+    is usable (0: none)."""
+    nv, nu = usable.shape
+    up = np.zeros(nu, dtype=np.int64)
+    tallest = np.zeros(nu + 2, dtype=np.int64)
+    for r in range(nv):
+        for c in range(nu):
+            up[c] = up[c] + 1 if usable[r, c] else 0
+        for a in range(nu):
+            low = up[a]
+            for b in range(a, nu):
+                low = min(low, up[b])
+                if low == 0:
+                    break
+                tallest[b - a + 1] = max(tallest[b - a + 1], low)
+    for w in range(nu - 1, 0, -1):
+        tallest[w] = max(tallest[w], tallest[w + 1])
+    return tallest[: nu + 1].copy()
+
+
+@njit(cache=True, nogil=True)
 def _factors(uc, zc, view, focus):
     """(angle x distance (x viewing-height) factor, the smaller of the distance and viewing-height factors)
     of an image centred at wall coordinates (uc, zc)."""
@@ -342,6 +364,7 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
                 max_width = width
     if unresolved == 0 or sat[nv, nu] == 0:
         return
+    tallest = _tallest_blocks(patch.usable)
     for s in range(sizes.rows.shape[0]):
         for k in range(n_yaw):
             if (
@@ -357,7 +380,7 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
         w = sizes.cols[s]
         if h > nv or w > nu or w > max_width:
             continue
-        if sat[nv, nu] < h * w:
+        if tallest[w] < h:  # no block of this size has every cell usable
             continue
         half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
         half_h = half_w * fit.aspect_hw
