@@ -4,7 +4,10 @@ Loads the scene's ``walls.npz``/``walls.json`` and ``reach.npz`` (the ``paper`` 
 scorer with Open3D on one thread (``score.raycast_threads = 1``) and times :func:`score_grid` over the
 whole grid (0.2 m, 36 yaws).  With ``--other DIR`` (another checkout of projscore, e.g. today's main)
 the two codes are timed alternately, each in its own process pinned to the same core (``taskset``), for
-``--rounds`` rounds; the ratio per round is reported, with both grids checked equal.
+``--rounds`` rounds; the ratio per round is reported (of wall-clock seconds, and of the process's CPU
+seconds, which other load on the machine disturbs less), with both grids checked equal.  Each code
+compiles into its own fresh numba cache in an untimed first run (a cache left by older sources of an
+imported module would otherwise be used: numba checks only the file that defines a function).
 
 Run: ``python benchmarks/bench_grid.py --scene runs/synthetic/morphia/apartment_03 --other ../main``.
 """
@@ -20,6 +23,7 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,17 +44,18 @@ def time_grid(scene: Path) -> dict:
     walls, reach = load_walls(scene), load_reach(scene / "reach.npz")
     scorer = PoseScorer(walls, reach, score_cfg, cfg.projector)
     scorer.best_per_yaw(*reach.start_xy, np.zeros(1))  # compile / warm up
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     grid, table = score_grid(scorer, score_cfg)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     poses = int(reachable_positions(grid, reach).sum()) * grid.yaw_rad.size
     digest = hashlib.sha256(grid.score.tobytes() + grid.wall_id.tobytes()).hexdigest()[:16]
-    return {"seconds": seconds, "reachable_poses": poses, "ms_per_reachable_pose": 1000 * seconds / poses,
+    return {"seconds": seconds, "cpu_seconds": cpu, "reachable_poses": poses,
+            "ms_per_reachable_pose": 1000 * seconds / poses, "cpu_ms_per_reachable_pose": 1000 * cpu / poses,
             "surfaces": len(table), "digest": digest}  # fmt: skip
 
 
-def _child(code_dir: Path, scene: Path, core: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(code_dir))
+def _child(code_dir: Path, scene: Path, core: int, cache: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(code_dir), NUMBA_CACHE_DIR=str(cache))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--scene", str(scene), "--child"]
     if shutil.which("taskset"):
         cmd = ["taskset", "-c", str(core), *cmd]
@@ -73,22 +78,35 @@ def main() -> None:
         return
     codes = {"this": REPO} | ({"other": args.other.resolve()} if args.other else {})
     rounds = []
-    for r in range(args.rounds):
-        order = list(codes) if r % 2 == 0 else list(codes)[::-1]
-        res = {name: _child(codes[name], scene, args.core) for name in order}
-        rounds.append(res)
-        line = "  ".join(f"{n} {res[n]['ms_per_reachable_pose']:.4f} ms" for n in codes)
-        if "other" in res:
-            if res["this"]["digest"] != res["other"]["digest"]:
-                raise SystemExit(f"round {r}: the two codes give different grids")
-            line += f"  ratio other/this {res['other']['seconds'] / res['this']['seconds']:.2f}"
-        print(f"round {r}: {line}", flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-grid-") as tmp:
+        caches = {name: Path(tmp) / name for name in codes}
+        for name in codes:  # compile into the fresh caches, untimed
+            _child(codes[name], scene, args.core, caches[name])
+        for r in range(args.rounds):
+            order = list(codes) if r % 2 == 0 else list(codes)[::-1]
+            res = {name: _child(codes[name], scene, args.core, caches[name]) for name in order}
+            rounds.append(res)
+            line = "  ".join(
+                f"{n} {res[n]['ms_per_reachable_pose']:.4f} ms ({res[n]['cpu_ms_per_reachable_pose']:.4f} cpu)"
+                for n in codes
+            )
+            if "other" in res:
+                if res["this"]["digest"] != res["other"]["digest"]:
+                    raise SystemExit(f"round {r}: the two codes give different grids")
+                line += f"  ratio other/this {res['other']['seconds'] / res['this']['seconds']:.2f}"
+                line += f" ({res['other']['cpu_seconds'] / res['this']['cpu_seconds']:.2f} cpu)"
+            print(f"round {r}: {line}", flush=True)
     result = {"scene": str(scene), "rounds": rounds}
     if args.other:
-        result["median_ratio_other_over_this"] = statistics.median(
-            x["other"]["seconds"] / x["this"]["seconds"] for x in rounds
+        for key, name in (
+            ("seconds", "median_ratio_other_over_this"),
+            ("cpu_seconds", "median_cpu_ratio_other_over_this"),
+        ):
+            result[name] = statistics.median(x["other"][key] / x["this"][key] for x in rounds)
+        print(
+            f"median ratio other/this: {result['median_ratio_other_over_this']:.2f} "
+            f"({result['median_cpu_ratio_other_over_this']:.2f} cpu)"
         )
-        print(f"median ratio other/this: {result['median_ratio_other_over_this']:.2f}")
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "bench_grid.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")

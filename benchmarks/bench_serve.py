@@ -11,7 +11,9 @@ request (send to parsed answer) gives p50 / p99, for the grid lookup and for PSO
 alone and once with map updates interleaved (a 1 x 1 x 0.8 m box put down and taken away again in the
 most open spot, one update per second from one more client, each acknowledged only once logged).
 Targets (issue 24, 2 cores): grid p99 <= 20 ms at 4 clients; PSO p99 <= 0.4 s at 4 clients, <= 0.25 s
-at 1 client.
+at 1 client.  Also measured: the same PSO requests in this process from 1 and from 2 threads (the
+speed-up shows how much of a query runs outside the GIL), and, in a fresh process with an empty numba
+cache, the scene's set-up and its first PSO query (target <= 5 s).
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_serve.py [--work DIR] [--json OUT] [--quick]
 
@@ -64,14 +66,20 @@ def build_run(run: Path, cfg: Config) -> tuple[list[tuple[float, float]], tuple[
     save_voxel_map(run / PROFILE / f"home_{INDEX:03d}" / "map.npz", vmap)
     reach = build_reach(vmap, cfg.reach)
     free = reach.traversable & np.isfinite(reach.cost_m)
+    dist = ndimage.distance_transform_edt(free)
+    r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    spot = reach.grid.origin_xy + (np.array([c, r]) + 0.5) * reach.grid.resolution
+    return query_points(reach, cfg), (float(spot[0]), float(spot[1])), vmap
+
+
+def query_points(reach, cfg: Config) -> list[tuple[float, float]]:
+    """64 seeded query points on reachable cells of ``reach``."""
+    free = reach.traversable & np.isfinite(reach.cost_m)
     rows, cols = np.nonzero(free)
     rng = np.random.default_rng(cfg.seed)
     pick = rng.choice(len(rows), size=64, replace=False)
     xy = reach.grid.origin_xy + (np.stack([cols[pick], rows[pick]], 1) + 0.5) * reach.grid.resolution
-    dist = ndimage.distance_transform_edt(free)
-    r, c = np.unravel_index(int(np.argmax(dist)), dist.shape)
-    spot = reach.grid.origin_xy + (np.array([c, r]) + 0.5) * reach.grid.resolution
-    return [tuple(map(float, p)) for p in xy], (float(spot[0]), float(spot[1])), vmap
+    return [tuple(map(float, p)) for p in xy]
 
 
 def free_port() -> int:
@@ -179,12 +187,69 @@ def in_process(run: Path, cfg: Config, points, per: dict) -> dict:
     return out
 
 
+def threads_speedup(run: Path, cfg: Config, points, n: int) -> dict:
+    """Wall seconds of ``n`` PSO requests (1000 evaluations) answered in this process by one thread and by
+    two threads sharing them out; ``speedup`` = one thread's time over two threads' (2 on two free cores
+    when the queries run entirely outside the GIL, 1 when they serialise)."""
+    from projscore.serve.state import SceneStore
+
+    served = SceneStore(run, cfg).get(SCENE)
+    served.best_pose(points[0], RADIUS_M, None, "pso", 1000)  # load and warm
+
+    def answer(ks) -> None:
+        for i in ks:
+            served.best_pose(points[i % len(points)], RADIUS_M, None, "pso", 1000)
+
+    t0 = time.perf_counter()
+    answer(range(n))
+    one = time.perf_counter() - t0
+    threads = [threading.Thread(target=answer, args=(range(k, n, 2),)) for k in range(2)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    two = time.perf_counter() - t0
+    return {"requests": n, "one_thread_s": one, "two_threads_s": two, "speedup": one / two}
+
+
+def first_query(run: Path) -> dict:
+    """A fresh process with an empty numba cache: seconds to set the scene up (its grid scored, the grid
+    kernels compiled) and to answer the first PSO request (the single-pose kernels compiled)."""
+    with tempfile.TemporaryDirectory(prefix="bench-serve-numba-") as cache:
+        env = dict(os.environ, PYTHONPATH=str(REPO), NUMBA_CACHE_DIR=cache)
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--first-query", str(run)]
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _first_query_child(run: Path) -> None:
+    from projscore.io.maps import load_voxel_map
+    from projscore.serve.state import SceneStore
+
+    cfg = Config()
+    points = query_points(build_reach(load_voxel_map(run / SCENE / "map.npz"), cfg.reach), cfg)
+    t0 = time.perf_counter()
+    served = SceneStore(run, cfg).get(SCENE)
+    served.ensure_loaded()
+    t1 = time.perf_counter()
+    served.best_pose(points[0], RADIUS_M, None, "pso", 1000)
+    t2 = time.perf_counter()
+    served.best_pose(points[1], RADIUS_M, None, "pso", 1000)
+    t3 = time.perf_counter()
+    print(json.dumps({"setup_s": t1 - t0, "first_pso_s": t2 - t1, "second_pso_s": t3 - t2}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--work", type=Path, default=None, help="Folder for the run (default: a temporary one).")
     ap.add_argument("--json", type=Path, default=None, help="Write every figure here.")
     ap.add_argument("--quick", action="store_true", help="Fewer requests.")
+    ap.add_argument("--first-query", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.first_query is not None:
+        _first_query_child(args.first_query)
+        return
     cfg = Config()
     work = args.work or Path(tempfile.mkdtemp(prefix="bench-serve-"))
     run = work / "run"
@@ -203,9 +268,16 @@ def main() -> None:
     print(f"in process: grid p50 {base['grid']['p50_ms']:.1f} ms p99 {base['grid']['p99_ms']:.1f} ms; "
           f"pso p50 {base['pso']['p50_ms']:.1f} ms p99 {base['pso']['p99_ms']:.1f} ms; "
           f"LiveScene.query grid p50 {base['live_scene_query_grid']['p50_ms']:.1f} ms", flush=True)  # fmt: skip
+    first = first_query(run)
+    print(f"fresh process, empty numba cache: set-up {first['setup_s']:.1f} s, first PSO {first['first_pso_s']:.2f} s, "
+          f"second PSO {first['second_pso_s']:.2f} s", flush=True)  # fmt: skip
+    par = threads_speedup(run, cfg, points, per["pso"] // 2)
+    print(f"in process, {par['requests']} PSO requests: one thread {par['one_thread_s']:.2f} s, two threads "
+          f"{par['two_threads_s']:.2f} s, speed-up {par['speedup']:.2f}", flush=True)  # fmt: skip
     proc, url, ready_s = start(run)
     result: dict = {"home": f"{PROFILE} {INDEX}", "cells": len(vmap), "radius_m": RADIUS_M,
-                    "serve_ready_s": ready_s, "cpus": os.cpu_count(), "in_process": base, "runs": []}  # fmt: skip
+                    "serve_ready_s": ready_s, "cpus": os.cpu_count(), "in_process": base, "first_query": first,
+                    "threads": par, "runs": []}  # fmt: skip
     try:
         with ServeClient(url) as c:  # warm both paths once
             c.best_pose(SCENE, points[0], RADIUS_M, search="grid")
