@@ -117,6 +117,51 @@ def test_search_wall_matches_brute_force(seed):
         assert out[3][j] == pytest.approx(expect[1], rel=1e-12)
 
 
+@pytest.mark.parametrize("seed", range(16))
+def test_search_wall_matches_brute_force_on_patchy_walls(seed):
+    # Usable cells as a union of random rectangles (wide short strips, tall narrow ones): the largest block
+    # that fits is often far smaller than the patch, many yaws share a winning size, and a centred
+    # position gives factor ties.
+    rng = np.random.default_rng(100 + seed)
+    nv, nu = int(rng.integers(4, 12)), int(rng.integers(6, 22))
+    usable = np.zeros((nv, nu), bool)
+    for _ in range(int(rng.integers(1, 5))):
+        r0, c0 = int(rng.integers(0, nv)), int(rng.integers(0, nu))
+        usable[r0 : r0 + int(rng.integers(1, nv + 1)), c0 : c0 + int(rng.integers(1, nu + 1))] = True
+    row_z, col_u = _geometry(nv, nu)
+    px = nu * 0.05 if seed % 2 else rng.uniform(-0.5, nu * 0.1 + 0.5)
+    py, zo = rng.uniform(0.4, 2.5), rng.uniform(0.0, nv * 0.1)
+    pc = ProjectorConfig(throw_ratio=float(rng.uniform(0.4, 1.2)), tilt_min_deg=-30.0, tilt_max_deg=60.0)
+    k = 10
+    yaws = -math.pi / 2 + np.round(rng.uniform(-0.6, 0.6, k), 1)  # repeated yaws share their blocks
+    lo = rng.integers(0, max(1, nu // 3), k).astype(np.int64)
+    hi = (nu - 1 - rng.integers(0, max(1, nu // 3), k)).astype(np.int64)
+    sizes = image_sizes(nv, nu, 16, 9, 0.1)
+    out = Placement(
+        np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k), np.zeros(k)
+    )
+    view = WallView(px, py, zo, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)
+    fit = fit_params(pc, 0.1, 16, 9)
+    search_wall(WallPatch(usable, row_z, col_u), lo, hi, yaws, sizes, view, fit, Focus(1.5, 2.0, False), out)
+    found = 0
+    for j in range(k):
+        expect = _brute(usable, row_z, col_u, (lo[j], hi[j]), yaws[j], pc, px, py, zo, 1.5, 2.0)
+        if expect is None:
+            assert out.size[j] == -1
+            continue
+        found += 1
+        s = out.size[j]
+        assert sizes.width_cells[s] == pytest.approx(expect[0])
+        assert (out.r0[j], out.c0[j], sizes.rows[s], sizes.cols[s]) == (
+            expect[2],
+            expect[3],
+            expect[4],
+            expect[5],
+        )
+        assert out.factor[j] == pytest.approx(expect[1], rel=1e-12)
+    assert found > 0
+
+
 def _inside(rect, eye, yaw, tilt, pc):
     """Smallest margin (px) of the 3D points ``rect`` in the image of projscore.projector at (yaw, tilt)."""
     pose = projector_to_map((eye[0], eye[1], yaw), 0.0, tilt, pc, eye[2] - pc.height_m)

@@ -166,3 +166,29 @@ def test_a_floor_above_every_score_leaves_nothing(occlusion: bool) -> None:
     assert _same(want, fast.best_per_yaw(2.0, 1.0, np.array([math.pi / 2])))
     high = fast.score_pose_above(2.0, 1.0, math.pi / 2, floor=float(want.score[0]) * 1.01)
     assert high.score == 0.0 and high.wall_id == -1
+
+
+def test_reachability_is_the_reach_maps_at_cell_edges_and_outside() -> None:
+    # Points on the edges of reach cells (either side of the reachable border), outside the grid and not
+    # finite: a point scores exactly where the reach map calls it reachable, as on the grid scorer.
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    vmap = build_voxel_map(box_room(size=(4.0, 3.5, 2.5), spacing=0.03), cfg.ndt)
+    walls = extract_walls(vmap, cfg.walls, 0.3, cfg.seed)
+    reach = build_reach(vmap, cfg.reach)
+    scorer = PoseScorer(walls, reach, cfg.score, cfg.projector)
+    fast = SinglePoseScorer(scorer)
+    g = reach.grid
+    rows, cols = np.nonzero(reach.reachable())
+    edge = [(int(cols.min()), int(rows.min())), (int(cols.max()) + 1, int(rows.max()) + 1)]
+    points = [(g.origin_xy[0] + c * g.resolution, g.origin_xy[1] + r * g.resolution) for c, r in edge]
+    points += [(x + d, y) for x, y in points for d in (-1e-12, 1e-12)]
+    points += [(-1e6, 1.0), (1e300, 1.0), (math.nan, 1.0), (1.0, math.inf)]
+    n_reachable = 0
+    for x, y in points:
+        got = fast.best_per_yaw(x, y, np.array([math.pi / 2, 0.0]))
+        if not reach.reachable_point(x, y):
+            assert (got.wall == -1).all() and (got.score == 0.0).all(), (x, y)
+            continue
+        n_reachable += 1
+        assert _same(scorer.best_per_yaw(x, y, np.array([math.pi / 2, 0.0])), got), (x, y)
+    assert 0 < n_reachable < len(points)

@@ -493,6 +493,9 @@ class SinglePoseScorer:
     def __init__(self, scorer: PoseScorer) -> None:
         self.scorer = scorer
         self.reach = scorer.reach
+        grid = scorer.reach.grid
+        self._reach_ok = scorer.reach.reachable()
+        self._reach_at = (float(grid.origin_xy[0]), float(grid.origin_xy[1]), float(grid.resolution))
         self.rays_cast = 0
         """Cells whose segment was cast so far (for benchmarks)."""
         self.stats = np.zeros(2, dtype=np.int64)
@@ -526,7 +529,7 @@ class SinglePoseScorer:
         x, y = float(x), float(y)
         yaws = np.ascontiguousarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
-        if k == 0 or not self.scorer.reachable(x, y):
+        if k == 0 or not self._reachable(x, y):
             return empty_yaw_best(k)
         ws = self._ws
         n_walls = _ws_begin(ws, x, y, yaws, float(floor), k > EXACT_FROM_YAWS, int(keep))
@@ -539,6 +542,17 @@ class SinglePoseScorer:
         finally:
             out = _ws_end(ws)
         return out
+
+    def _reachable(self, x: float, y: float) -> bool:
+        """``scorer.reachable(x, y)`` (:meth:`~projscore.types.ReachMap.reachable_at`: the same floats) without
+        its array set-up, which costs more than a whole evaluation's kernels."""
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False
+        ox, oy, res = self._reach_at
+        col = math.floor((x - ox) / res)
+        row = math.floor((y - oy) / res)
+        h, w = self._reach_ok.shape
+        return 0 <= row < h and 0 <= col < w and bool(self._reach_ok[row, col])
 
     def _write(self, cells_idx, owner, rays_out, need_out, rays_in, need_in) -> None:
         """The outcome of the segments (:func:`_rays_to`) to the cells ``cells_idx`` into the memo."""
