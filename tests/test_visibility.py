@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from helpers.hand_room import hand_reach, hand_walls
 from rooms import Box
@@ -10,7 +12,14 @@ from projscore.config import Config
 from projscore.score import PoseScorer, wall_grid
 from projscore.score.reference import segments_hit_boxes
 from projscore.types import Wall, WallSet
-from projscore.visibility import build_obstacle_scene, visible_cells, voxel_boundary_mesh
+from projscore.visibility import (
+    END_GAP_M,
+    build_obstacle_scene,
+    inner_parts_to_cast,
+    segment_rays,
+    visible_cells,
+    voxel_boundary_mesh,
+)
 
 
 def test_boundary_mesh_drops_shared_faces():
@@ -82,3 +91,35 @@ def test_scorer_usable_cells_visible_subset():
     # All four walls face into the room: each has lit cells from its centre.
     per_wall = [usable[scorer.cells.grid_off[i] : scorer.cells.grid_off[i + 1]].sum() for i in range(4)]
     assert all(n > 0 for n in per_wall)
+
+
+def test_inner_parts_left_uncast_change_no_outcome():
+    # A cabinet against a wall and one beside it: the near scenes hold boxes, but most inner segment parts
+    # stay clear of them.  Leaving those uncast gives the outcome of casting every one.
+    objs = [
+        Box((2.0, 0.0, 0.0, 2.6, 0.4, 1.2), label=3, instance=20),
+        Box((0.0, 1.5, 0.0, 0.3, 2.2, 1.8), label=10, instance=21),
+    ]
+    walls = hand_walls(objects=objs)
+    scene = build_obstacle_scene(walls)
+    every = dataclasses.replace(scene, footprints=None)
+    origin_w = np.asarray(walls.origin)
+    rng = np.random.default_rng(8)
+    cast = cast_all = hidden = 0
+    for _ in range(8):
+        o = np.array([rng.uniform(0.3, 4.7), rng.uniform(0.3, 3.7), rng.uniform(0.5, 2.0)])
+        for i, w in enumerate(walls.walls):
+            g = wall_grid(w, origin_w, 0.1)
+            rr, cc = np.nonzero(g.thin)
+            xy = g.p0 + g.tangent * g.col_u[cc][:, None]
+            targets = np.column_stack([xy, g.row_z[rr]])
+            owner = np.full(len(targets), i)
+            got = visible_cells(o, targets, scene, owner)
+            assert np.array_equal(got, visible_cells(o, targets, every, owner))
+            hidden += int((~got).sum())
+            _ro, _no, rays_in, need_in = segment_rays(o, targets, owner, scene.slabs, END_GAP_M)
+            blocked = np.zeros(len(targets), bool)
+            cast += inner_parts_to_cast(rays_in, need_in, blocked, owner, scene.footprints)[0].size
+            cast_all += inner_parts_to_cast(rays_in, need_in, blocked, owner, None)[0].size
+    assert hidden > 0 and cast_all > 0
+    assert cast < cast_all
