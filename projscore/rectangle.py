@@ -186,20 +186,36 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
 @njit(cache=True, nogil=True)
 def _tallest_blocks(usable: np.ndarray) -> np.ndarray:
     """(nu + 1,) int64: entry ``w`` is the most rows of a block of ``w`` or more columns whose every cell
-    is usable (0: none)."""
+    is usable (0: none).
+
+    Per row, ``up[c]`` usable cells end there in column ``c``; every largest block with its bottom on that
+    row is as tall as some ``up[c]`` and as wide as the run of columns around ``c`` with ``up`` at
+    least that (found with a stack, left and right), so those (width, height) pairs hold every answer."""
     nv, nu = usable.shape
     up = np.zeros(nu, dtype=np.int64)
+    left = np.empty(nu, dtype=np.int64)
+    stack = np.empty(nu, dtype=np.int64)
     tallest = np.zeros(nu + 2, dtype=np.int64)
     for r in range(nv):
         for c in range(nu):
             up[c] = up[c] + 1 if usable[r, c] else 0
-        for a in range(nu):
-            low = up[a]
-            for b in range(a, nu):
-                low = min(low, up[b])
-                if low == 0:
-                    break
-                tallest[b - a + 1] = max(tallest[b - a + 1], low)
+        n = 0
+        for c in range(nu):  # left[c]: the nearest column to the left lower than up[c]
+            while n > 0 and up[stack[n - 1]] >= up[c]:
+                n -= 1
+            left[c] = stack[n - 1] if n > 0 else -1
+            stack[n] = c
+            n += 1
+        n = 0
+        for c in range(nu - 1, -1, -1):  # and to the right
+            while n > 0 and up[stack[n - 1]] >= up[c]:
+                n -= 1
+            right = stack[n - 1] if n > 0 else nu
+            stack[n] = c
+            n += 1
+            if up[c] > 0:
+                w = right - left[c] - 1
+                tallest[w] = max(tallest[w], up[c])
     for w in range(nu - 1, 0, -1):
         tallest[w] = max(tallest[w], tallest[w + 1])
     return tallest[: nu + 1].copy()
