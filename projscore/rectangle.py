@@ -171,7 +171,7 @@ def image_sizes(max_rows: int, max_cols: int, aspect_w: int, aspect_h: int, cell
     return ImageSizes(rows, cols, width, area)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _summed_area(usable: np.ndarray) -> np.ndarray:
     nv, nu = usable.shape
     sat = np.zeros((nv + 1, nu + 1), dtype=np.int32)
@@ -183,7 +183,45 @@ def _summed_area(usable: np.ndarray) -> np.ndarray:
     return sat
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def _tallest_blocks(usable: np.ndarray) -> np.ndarray:
+    """(nu + 1,) int64: entry ``w`` is the most rows of a block of ``w`` or more columns whose every cell
+    is usable (0: none).
+
+    Per row, ``up[c]`` usable cells end there in column ``c``; every largest block with its bottom on that
+    row is as tall as some ``up[c]`` and as wide as the run of columns around ``c`` with ``up`` at
+    least that (found with a stack, left and right), so those (width, height) pairs hold every answer."""
+    nv, nu = usable.shape
+    up = np.zeros(nu, dtype=np.int64)
+    left = np.empty(nu, dtype=np.int64)
+    stack = np.empty(nu, dtype=np.int64)
+    tallest = np.zeros(nu + 2, dtype=np.int64)
+    for r in range(nv):
+        for c in range(nu):
+            up[c] = up[c] + 1 if usable[r, c] else 0
+        n = 0
+        for c in range(nu):  # left[c]: the nearest column to the left lower than up[c]
+            while n > 0 and up[stack[n - 1]] >= up[c]:
+                n -= 1
+            left[c] = stack[n - 1] if n > 0 else -1
+            stack[n] = c
+            n += 1
+        n = 0
+        for c in range(nu - 1, -1, -1):  # and to the right
+            while n > 0 and up[stack[n - 1]] >= up[c]:
+                n -= 1
+            right = stack[n - 1] if n > 0 else nu
+            stack[n] = c
+            n += 1
+            if up[c] > 0:
+                w = right - left[c] - 1
+                tallest[w] = max(tallest[w], up[c])
+    for w in range(nu - 1, 0, -1):
+        tallest[w] = max(tallest[w], tallest[w + 1])
+    return tallest[: nu + 1].copy()
+
+
+@njit(cache=True, nogil=True)
 def _factors(uc, zc, view, focus):
     """(angle x distance (x viewing-height) factor, the smaller of the distance and viewing-height factors)
     of an image centred at wall coordinates (uc, zc)."""
@@ -210,7 +248,7 @@ def _factors(uc, zc, view, focus):
     return cos_inc * dist_f, dist_f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def image_fits(u_a, u_b, z_a, z_b, view, cos_yaw, sin_yaw, fit):
     """Whether the wall rectangle ``u in [u_a, u_b]``, ``z in [z_a, z_b]`` fits one projector frame.
 
@@ -271,7 +309,7 @@ def image_fits(u_a, u_b, z_a, z_b, view, cos_yaw, sin_yaw, fit):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _base(sat, patch, r0, c0, h, w, view, focus):
     """(every cell usable and centre in focus?, factor) of the block ``(r0, c0, h, w)``; no fit test."""
     r1 = r0 + h - 1
@@ -287,7 +325,7 @@ def _base(sat, patch, r0, c0, h, w, view, focus):
     return True, f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit):
     """:func:`image_fits` of the image (half sizes ``half_w, half_h``) centred in the block."""
     uc = 0.5 * (patch.col_u[c0] + patch.col_u[c0 + w - 1])
@@ -295,7 +333,7 @@ def _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit
     return image_fits(uc - half_w, uc + half_w, zc - half_h, zc + half_h, view, cos_yaw, sin_yaw, fit)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _feasible(sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit, focus):
     """(candidate?, factor) of the block ``(r0, c0, h, w)`` whose image has half sizes ``half_w, half_h``."""
     # Usable cells (O(1)) and the fit test (mostly its trig-free part) before the factor: while the sizes
@@ -310,7 +348,7 @@ def _feasible(sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, 
     return _base(sat, patch, r0, c0, h, w, view, focus)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search_wall(patch, win_lo, win_hi, yaws, sizes, view, fit, focus, out):
     """Best image per yaw on one wall (rule in the module doc); results go into ``out`` (:class:`Placement`).
 
@@ -325,7 +363,7 @@ def search_wall(patch, win_lo, win_hi, yaws, sizes, view, fit, focus, out):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound,
                          score_floor, out):  # fmt: skip
     """Per yaw, the first (largest) size with a candidate into ``out.size``; a yaw whose bound falls below
@@ -342,7 +380,7 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
                 max_width = width
     if unresolved == 0 or sat[nv, nu] == 0:
         return
-    feas = np.zeros(nu + 1, dtype=np.int64)
+    tallest = _tallest_blocks(patch.usable)
     for s in range(sizes.rows.shape[0]):
         for k in range(n_yaw):
             if (
@@ -358,28 +396,18 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
         w = sizes.cols[s]
         if h > nv or w > nu or w > max_width:
             continue
-        if sat[nv, nu] < h * w:
+        if tallest[w] < h:  # no block of this size has every cell usable
             continue
         half_w = 0.5 * sizes.width_cells[s] * fit.cell_m
         half_h = half_w * fit.aspect_hw
-        # Prefix counts of the c0 with some fully usable block (yaw-independent): a yaw whose window
-        # holds none needs no fit test at this size.  Only the windows' columns are read.
+        # The size's usable, in-focus blocks do not depend on the yaw: found once for the windows' columns.
         c_from = nu
         c_to = -1
         for k in range(n_yaw):
             if out.size[k] < 0 and win_hi[k] >= win_lo[k]:
                 c_from = min(c_from, win_lo[k])
                 c_to = max(c_to, win_hi[k])
-        c_to = min(c_to, nu - w)
-        feas[0] = 0
-        for c0 in range(nu):
-            ok = 0
-            if c_from <= c0 <= c_to:
-                for r0 in range(nv - h + 1):
-                    if sat[r0 + h, c0 + w] - sat[r0, c0 + w] - sat[r0 + h, c0] + sat[r0, c0] == h * w:
-                        ok = 1
-                        break
-            feas[c0 + 1] = feas[c0] + ok
+        r0s, c0s, _fs = _size_blocks(sat, patch, s, c_from, min(c_to, nu - w), sizes, view, focus)
         max_width = 0
         for k in range(n_yaw):
             if out.size[k] >= 0:
@@ -390,20 +418,14 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
             if width <= 0:
                 continue
             found = False
-            if last < lo or feas[last + 1] == feas[lo]:
-                last = lo - 1
-            for c0 in range(lo, last + 1):
-                if feas[c0 + 1] == feas[c0]:
-                    continue
-                for r0 in range(nv - h + 1):
-                    good, _f = _feasible(
-                        sat, patch, r0, c0, h, w, half_w, half_h, view, cos_yaw[k], sin_yaw[k], fit, focus
-                    )
-                    if good:
+            if last >= lo:
+                for q in range(r0s.shape[0]):
+                    c0 = c0s[q]
+                    if lo <= c0 <= last and _fits_block(
+                        patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw[k], sin_yaw[k], fit
+                    ):
                         found = True
                         break
-                if found:
-                    break
             if found:
                 out.size[k] = s
                 unresolved -= 1
@@ -413,11 +435,37 @@ def _first_fitting_sizes(sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, vi
             break
 
 
-@njit(cache=True)
-def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, focus, out):
-    """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``."""
-    # The factor is cheap and the fit test is not, so a block is fit-tested only when its factor would matter.
+@njit(cache=True, nogil=True)
+def _size_blocks(sat, patch, s, c_first, c_last, sizes, view, focus):
+    """The blocks of size ``s`` with every cell usable and the centre in focus, whose column lies in
+    ``c_first..c_last``: ``(r0, c0, factor)`` in row-major order (they do not depend on the yaw)."""
     nv = patch.usable.shape[0]
+    h = sizes.rows[s]
+    w = sizes.cols[s]
+    n_max = max(0, nv - h + 1) * max(0, c_last - c_first + 1)
+    r0s = np.empty(n_max, dtype=np.int64)
+    c0s = np.empty(n_max, dtype=np.int64)
+    fs = np.empty(n_max)
+    n = 0
+    for r0 in range(nv - h + 1):
+        for c0 in range(c_first, c_last + 1):
+            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
+            if good:
+                r0s[n] = r0
+                c0s[n] = c0
+                fs[n] = f
+                n += 1
+    return r0s[:n], c0s[:n], fs[:n]
+
+
+@njit(cache=True, nogil=True)
+def _place(blocks, order, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, out):
+    """The best factor among the candidates of yaw ``k``'s winning size inside its window into ``out``.
+
+    ``blocks`` are the size's usable, in-focus blocks (:func:`_size_blocks`, row-major) and ``order``
+    their indices by factor, highest first: the first of them in the window that fits has the best
+    factor, then the first (row-major) within FACTOR_TIE_REL of it that fits is the one placed."""
+    r0s, c0s, fs = blocks
     s = out.size[k]
     h = sizes.rows[s]
     w = sizes.cols[s]
@@ -426,32 +474,29 @@ def _place(sat, patch, win_lo, win_hi, k, cos_yaw, sin_yaw, sizes, view, fit, fo
     lo = win_lo[k]
     last = win_hi[k] - w + 1
     best = -1.0
-    for r0 in range(nv - h + 1):
-        for c0 in range(lo, last + 1):
-            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
-            if (
-                good
-                and f > best
-                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
-            ):
-                best = f
+    for q in order:
+        c0 = c0s[q]
+        if lo <= c0 <= last and _fits_block(
+            patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit
+        ):
+            best = fs[q]
+            break
     out.factor_max[k] = best
     thresh = best * (1.0 - FACTOR_TIE_REL)
-    for r0 in range(nv - h + 1):
-        for c0 in range(lo, last + 1):
-            good, f = _base(sat, patch, r0, c0, h, w, view, focus)
-            if (
-                good
-                and f >= thresh
-                and _fits_block(patch, r0, c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
-            ):
-                out.r0[k] = r0
-                out.c0[k] = c0
-                out.factor[k] = f
-                return
+    for q in range(fs.shape[0]):
+        c0 = c0s[q]
+        if (
+            lo <= c0 <= last
+            and fs[q] >= thresh
+            and _fits_block(patch, r0s[q], c0, h, w, half_w, half_h, view, cos_yaw, sin_yaw, fit)
+        ):
+            out.r0[k] = r0s[q]
+            out.c0[k] = c0
+            out.factor[k] = fs[q]
+            return
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def search_wall_bounded(
     patch, win_lo_in, win_hi_in, yaws, sizes, view, fit, focus, factor_bound, score_floor, out
 ):
@@ -481,9 +526,24 @@ def search_wall_bounded(
     _first_fitting_sizes(
         sat, patch, win_lo, win_hi, cos_yaw, sin_yaw, sizes, view, fit, focus, factor_bound, score_floor, out
     )
+    # The yaws of one winning size share its blocks and their factors.
+    placed = np.zeros(n_yaw, dtype=np.bool_)
     for k in range(n_yaw):
-        if out.size[k] >= 0:
-            _place(sat, patch, win_lo, win_hi, k, cos_yaw[k], sin_yaw[k], sizes, view, fit, focus, out)
+        if out.size[k] < 0 or placed[k]:
+            continue
+        s = out.size[k]
+        c_first = nu
+        c_last = -1
+        for q in range(k, n_yaw):
+            if out.size[q] == s:
+                c_first = min(c_first, win_lo[q])
+                c_last = max(c_last, win_hi[q] - sizes.cols[s] + 1)
+        blocks = _size_blocks(sat, patch, s, c_first, c_last, sizes, view, focus)
+        order = np.argsort(-blocks[2], kind="mergesort")
+        for q in range(k, n_yaw):
+            if out.size[q] == s:
+                _place(blocks, order, patch, win_lo, win_hi, q, cos_yaw[q], sin_yaw[q], sizes, view, fit, out)
+                placed[q] = True
 
 
 def fit_params(projector, cell_m: float, aspect_w: int, aspect_h: int) -> FrameFit:
