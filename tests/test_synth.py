@@ -167,6 +167,7 @@ def test_scan_round_trip_walls_present_and_noise_visible(tmp_path: Path, profile
     assert noisy["free_coverage"] < clean["free_coverage"]
 
 
+@pytest.mark.slow
 def test_hypersim_round_trip_walls_on_planes_and_cells_agree(tmp_path: Path) -> None:
     from projscore.synth.mesh import voxel_label_agreement
 

@@ -55,7 +55,14 @@ def _required(run: Path, out: Path, homes: Path) -> dict[str, list[str]]:
     return {
         "build-maps": ["--dataset", "morphia", "--root", str(homes), "--out", str(out / "maps")],
         "export-scene": ["--run", r, *scene, "--out", str(out / "scene.glb")],
-        "live": ["--synthetic", "scannet", "--near", "1,1"],
+        "live": [
+            "--synthetic",
+            "scannet",
+            "--near",
+            "1,1",
+            "--stages",
+            "2",
+        ],  # an accepted value replays 2 steps
         "query": ["--run", r, *scene, "--near", "2,2"],
         "reach": ["--run", r],
         "realism": ["--run", r],
