@@ -44,3 +44,7 @@ echo "setup: installing the locked packages (requirements.lock) and projscore in
 "$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --no-deps --no-build-isolation -e .
 "$VENV/bin/python" -c "import open3d, cv2, trimesh, h5py" || {
     echo "setup: open3d/cv2/trimesh/h5py failed to import" >&2; exit 1; }
+# numba compiles the scoring kernels on first use and caches them beside their source: compile them now,
+# so that the first query after set-up answers in seconds (about a minute of compiling, once).
+echo "setup: compiling the scoring kernels (projscore warmup)"
+"$VENV/bin/python" -m projscore warmup

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import click
+import pytest
 from click.testing import CliRunner
 
 import projscore.cli as cli_package
@@ -50,3 +51,10 @@ def test_a_command_imports_only_its_own_module() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().endswith("heavy: []"), out
+
+
+@pytest.mark.slow
+def test_warmup_compiles_the_kernels_and_answers_a_pso_query() -> None:
+    res = CliRunner().invoke(cli, ["warmup"])
+    assert res.exit_code == 0, res.output
+    assert "warmup: scoring kernels compiled and cached in" in res.output and "50 evaluations" in res.output

@@ -1,0 +1,36 @@
+"""``projscore warmup``: compile the scoring kernels once and keep them in numba's cache (``make setup`` runs it).
+
+numba compiles a kernel on its first use and caches the machine code beside its source.  Without this
+step the first PSO query after a fresh set-up waits about a minute for the compiler; after it, seconds.
+"""
+
+from __future__ import annotations
+
+import time
+
+import click
+import numpy as np
+
+WARMUP_PROFILE = "scannet"
+"""The smallest synthetic home profile: its empty room is scored in a few seconds."""
+
+
+@click.command("warmup")
+def command() -> None:
+    """Compile and cache the scoring kernels (grid, single pose, PSO) on an empty synthetic room."""
+    from ..config import Config
+    from ..live.scene import LiveScene
+    from ..synth.snapshots import furnishing_stages
+
+    t0 = time.perf_counter()
+    cfg = Config()
+    vmap = next(furnishing_stages(WARMUP_PROFILE, 0, cfg.seed, 1, ndt_cfg=cfg.ndt))
+    live = LiveScene(vmap, cfg, cfg.walls.alpha_for(WARMUP_PROFILE))  # the grid and one single pose
+    free = np.argwhere(np.isfinite(live.reach.cost_m))
+    row, col = free[len(free) // 2]
+    x, y = live.reach.grid.origin_xy + (np.array([col, row]) + 0.5) * live.reach.grid.resolution
+    res = live.query((float(x), float(y)), 1.0, method="pso", max_evaluations=50)
+    click.echo(
+        f"warmup: scoring kernels compiled and cached in {time.perf_counter() - t0:.1f} s "
+        f"(a PSO query on {vmap.scene_id}: {res.evaluations} evaluations, score {res.score:.2f} m^2)"
+    )
