@@ -380,6 +380,15 @@ class ReachMap:
         """:meth:`reachable_at` of one point."""
         return bool(self.reachable_at(x, y))
 
+    def middle_reachable_xy(self) -> tuple[float, float] | None:
+        """The centre of the middle reachable cell in row-major order (a reachable probe point); None if none."""
+        free = np.argwhere(self.reachable())
+        if not len(free):
+            return None
+        row, col = free[len(free) // 2]
+        x, y = self.grid.origin_xy + (np.array([col, row]) + 0.5) * self.grid.resolution
+        return float(x), float(y)
+
 
 @dataclass(frozen=True)
 class ScoreGrid:

@@ -9,7 +9,8 @@ from __future__ import annotations
 import time
 
 import click
-import numpy as np
+
+from ..errors import SceneError
 
 WARMUP_PROFILE = "scannet"
 """The smallest synthetic home profile: its empty room is scored in a few seconds."""
@@ -26,10 +27,10 @@ def command() -> None:
     cfg = Config()
     vmap = next(furnishing_stages(WARMUP_PROFILE, 0, cfg.seed, 1, ndt_cfg=cfg.ndt))
     live = LiveScene(vmap, cfg, cfg.walls.alpha_for(WARMUP_PROFILE))  # the grid and one single pose
-    free = np.argwhere(np.isfinite(live.reach.cost_m))
-    row, col = free[len(free) // 2]
-    x, y = live.reach.grid.origin_xy + (np.array([col, row]) + 0.5) * live.reach.grid.resolution
-    res = live.query((float(x), float(y)), 1.0, method="pso", max_evaluations=50)
+    probe = live.reach.middle_reachable_xy()
+    if probe is None:  # the generator's first scannet room always has floor; a change there would land here
+        raise SceneError(f"{vmap.scene_id}: no reachable cell to warm the PSO kernels on")
+    res = live.query(probe, 1.0, method="pso", max_evaluations=50)
     click.echo(
         f"warmup: scoring kernels compiled and cached in {time.perf_counter() - t0:.1f} s "
         f"(a PSO query on {vmap.scene_id}: {res.evaluations} evaluations, score {res.score:.2f} m^2)"

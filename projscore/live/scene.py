@@ -117,11 +117,9 @@ class LiveScene:
     def _load_query_kernels(self) -> None:
         """Score one pose with the single-pose scorer, so that the first PSO query does not wait for its
         compiled kernels to load (about 50 ms from numba's cache; a robot asks right after start-up)."""
-        free = np.argwhere(np.isfinite(self.reach.cost_m))
-        if len(free):
-            row, col = free[len(free) // 2]
-            x, y = self.reach.grid.origin_xy + (np.array([col, row]) + 0.5) * self.reach.grid.resolution
-            SinglePoseScorer(self.scorer).best_per_yaw(float(x), float(y), self.yaws[:1])
+        probe = self.reach.middle_reachable_xy()
+        if probe is not None:
+            SinglePoseScorer(self.scorer).best_per_yaw(*probe, self.yaws[:1])
 
     # ------------------------------------------------------------ construction
 

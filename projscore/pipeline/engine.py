@@ -320,12 +320,15 @@ class _Run:
         if self.manifest is None or not tasks:
             return
         for task in tasks:
-            self.manifest.set(
-                task.key,
-                self.stage.name,
-                {"status": "pending", "started_at": utc_now(), **self._base(task)},
-            )
+            self.mark_pending(task)
         self.manifest.save()
+
+    def mark_pending(self, task: SceneTask) -> None:
+        """The manifest entry of ``task`` set to pending (not saved); needs a manifest."""
+        assert self.manifest is not None
+        self.manifest.set(
+            task.key, self.stage.name, {"status": "pending", "started_at": utc_now(), **self._base(task)}
+        )
 
     def finish(self, task: SceneTask, outcome: dict[str, Any], *, save: bool) -> None:
         seconds = round(float(outcome.get("seconds") or 0.0), 3)
@@ -703,9 +706,7 @@ class _SharedRecord:
         for task in tasks:
             original = self.originals[task.key]
             for label in self.members(task):
-                run = self.runs[label]
-                entry = {"status": "pending", "started_at": utc_now(), **run._base(original)}
-                self.manifest.set(task.key, run.stage.name, entry)
+                self.runs[label].mark_pending(original)
         self.manifest.save()
 
     def finish(self, task: SceneTask, outcome: dict[str, Any], *, save: bool) -> None:
