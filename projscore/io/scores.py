@@ -91,11 +91,6 @@ def save_surfaces(path: str | Path, table: pd.DataFrame) -> None:
         pq.write_table(arrow, tmp, compression="zstd")
 
 
-def _unreadable(path: Path, err: Exception) -> InputError:
-    msg = str(err).splitlines()[0] if str(err) else type(err).__name__
-    return InputError(f"{path}: not a readable Parquet file ({msg})")
-
-
 def _numbers(column: pa.ChunkedArray) -> np.ndarray:
     """A numeric Arrow column without nulls as numpy, read from its buffers (``to_numpy`` loads pandas)."""
     dtype = np.dtype(column.type.to_pandas_dtype())
@@ -137,7 +132,8 @@ def _read_surfaces_table(path: Path) -> pa.Table:
         with pq.ParquetFile(path) as file:  # not pq.read_table, which loads pandas
             return file.read()
     except Exception as err:  # pyarrow raises several types for a corrupt file
-        raise _unreadable(path, err) from None
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError(f"{path}: not a readable Parquet file ({msg})") from None
 
 
 def load_surfaces(path: str | Path) -> pd.DataFrame:
@@ -152,7 +148,7 @@ def load_surface_row(path: str | Path, ix: int, iy: int, k: int) -> dict[str, An
     """The first row of ``surfaces.parquet`` at grid cell (``ix``, ``iy``) and yaw ``k`` (None if none).
 
     Reads the table with pyarrow alone (no pandas): a grid lookup needs one
-    row.  The row's columns are checked as :func:`load_surfaces` checks the table's.
+    row.  The whole table is checked as :func:`load_surfaces` checks it.
     """
     path = Path(path)
     table = _read_surfaces_table(path)
