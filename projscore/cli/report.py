@@ -16,6 +16,7 @@ import click
 
 from ..environment import collect_environment
 from ..errors import SceneError
+from ..io.read_once import read_once
 from ..report.render import write_report
 from ..studies.dataset_points import real_scan_truths, scan_points_reader
 from ..studies.loader import load_run
@@ -67,22 +68,23 @@ def command(
     t0 = time.perf_counter()
     check_writable(out_dir, "--out", is_dir=True)
     roots = _roots(points)
-    run = load_run(run_dir)
-    if run.skipped:
-        if not skip_broken:
-            key, reason = sorted(run.skipped.items())[0]
-            raise SceneError(
-                f"{len(run.skipped)} scene(s) of {run_dir} cannot be read, first {key}: {reason} "
-                "(--skip-broken reports the others)"
-            )
-        for key, reason in sorted(run.skipped.items()):
-            click.echo(f"report: skipping {key}: {reason}", err=True)
-    truths = real_scan_truths(run, roots) if roots else None
-    results = compute_studies(
-        run,
-        truths=truths,
-        read_points=scan_points_reader(run.config, roots),
-        reference_runs=list(references),
-    )
-    paths = write_report(results, out_dir, collect_environment())
+    with read_once():  # the studies share the artifacts they read
+        run = load_run(run_dir)
+        if run.skipped:
+            if not skip_broken:
+                key, reason = sorted(run.skipped.items())[0]
+                raise SceneError(
+                    f"{len(run.skipped)} scene(s) of {run_dir} cannot be read, first {key}: {reason} "
+                    "(--skip-broken reports the others)"
+                )
+            for key, reason in sorted(run.skipped.items()):
+                click.echo(f"report: skipping {key}: {reason}", err=True)
+        truths = real_scan_truths(run, roots) if roots else None
+        results = compute_studies(
+            run,
+            truths=truths,
+            read_points=scan_points_reader(run.config, roots),
+            reference_runs=list(references),
+        )
+        paths = write_report(results, out_dir, collect_environment())
     click.echo(f"report: {paths[-1]} ({time.perf_counter() - t0:.1f} s)")

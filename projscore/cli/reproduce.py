@@ -28,6 +28,7 @@ from ..config import Config, load_config
 from ..environment import collect_environment, environment_note
 from ..errors import ProjscoreError
 from ..io.environment import read_environment
+from ..io.read_once import read_once
 from ..methods import DEFAULT_METHOD, METHODS, get_method
 from ..methods.whole_walls import WHOLE_WALLS
 from ..pipeline.engine import DaskSession, StageReport, run_stage
@@ -158,7 +159,7 @@ def write_study_report(
     from ..studies.run_studies import compute_studies
 
     click.echo("\nreproduce: report")
-    with run_lock(run_dir):
+    with run_lock(run_dir), read_once():  # the studies share the artifacts they read
         run = load_run(run_dir)
         truths = real_scan_truths(run, points) if points else None
         results = compute_studies(

@@ -124,17 +124,21 @@ def write_npz_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def read_npz(path: str | Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """Load every array of an ``.npz`` (no pickles); check that ``required`` keys exist."""
+    """Load every array of an ``.npz`` (no pickles); check that ``required`` keys exist.
+
+    Each member is decompressed once and read whole, so that zipfile checks its CRC-32
+    (``np.load`` reads the arrays without checking it).
+    """
     path = Path(path)
     if path.is_file() and not zipfile.is_zipfile(path):
         raise input_error(path, "not a readable .npz archive (no zip archive inside)")
+    out: dict[str, np.ndarray] = {}
     try:
-        with zipfile.ZipFile(path) as archive:  # np.load reads the arrays without checking their CRC-32
-            bad = archive.testzip()
-        if bad is not None:
-            raise input_error(path, f"not a readable .npz archive (bad CRC-32 of {bad})")
-        with np.load(path, allow_pickle=False) as data:
-            out = {k: data[k] for k in data.files}
+        with zipfile.ZipFile(path) as archive:
+            for name in archive.namelist():
+                key = name[: -len(".npy")] if name.endswith(".npy") else name
+                member = io.BytesIO(archive.read(name))
+                out[key] = np.lib.format.read_array(member, allow_pickle=False)
     except FileNotFoundError:
         raise input_error(path, "file not found") from None
     except (ValueError, OSError, zipfile.BadZipFile, EOFError, zlib.error) as err:

@@ -12,6 +12,7 @@ validates the artifact's schema and shapes and raises a one-line
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,6 +23,7 @@ from ..types import ReachMap, ScoreGrid, VoxelMap, WallSet
 from . import ground_truth, maps, reach, read_json_object, scores, walls, write_json_atomic
 from .artifact_names import ARTIFACTS, DEFAULT_METHOD, METHOD_ARTIFACTS, RUN_FILES, method_file
 from .ground_truth import GroundTruth
+from .read_once import kept
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -113,7 +115,8 @@ class SceneFolder:
 
     # -- walls.json + walls.npz (walls/1)
     def load_walls(self) -> WallSet:
-        return walls.load_walls(self.method_dir)
+        paths = (self.path("walls"), self.path("walls_cells"))
+        return kept("walls", paths, lambda: walls.load_walls(self.method_dir))
 
     def load_wall_lines(self) -> np.ndarray:
         """(n, 2, 2) wall end points from walls.json alone."""
@@ -134,7 +137,7 @@ class SceneFolder:
 
     # -- reach.npz (reach/1) and the map_server pair
     def load_reach(self) -> ReachMap:
-        return reach.load_reach(self.path("reach"))
+        return kept("reach", (self.path("reach"),), lambda: reach.load_reach(self.path("reach")))
 
     def save_reach(self, reach_map: ReachMap, config_hash: str = "") -> None:
         reach.save_reach(self.path("reach"), reach_map, config_hash)
@@ -152,7 +155,7 @@ class SceneFolder:
 
     # -- scores.npz (scores/1) and surfaces.parquet
     def load_scores(self) -> ScoreGrid:
-        return scores.load_score_grid(self.path("scores"))
+        return kept("scores", (self.path("scores"),), lambda: scores.load_score_grid(self.path("scores")))
 
     def save_scores(self, grid: ScoreGrid, config_hash: str = "") -> None:
         scores.save_score_grid(self.path("scores"), grid, config_hash)
@@ -161,7 +164,8 @@ class SceneFolder:
         return scores.score_config_hash(self.path("scores"))
 
     def load_surfaces(self) -> pd.DataFrame:
-        return scores.load_surfaces(self.path("surfaces"))
+        path = self.path("surfaces")
+        return kept("surfaces", (path,), lambda: scores.load_surfaces(path), lambda t: t.copy())
 
     def save_surfaces(self, table: pd.DataFrame) -> None:
         scores.save_surfaces(self.path("surfaces"), table)
@@ -171,10 +175,17 @@ class SceneFolder:
         return self.has("ground_truth", "ground_truth_masks")
 
     def load_ground_truth(self) -> GroundTruth:
-        return ground_truth.load_ground_truth(self.dir)
+        paths = (self.path("ground_truth"), self.path("ground_truth_masks"))
+        return kept("ground_truth", paths, lambda: ground_truth.load_ground_truth(self.dir))
 
     def load_ground_truth_document(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-        return ground_truth.read_ground_truth_document(self.dir)
+        paths = (self.path("ground_truth"), self.path("ground_truth_masks"))
+        return kept(
+            "ground_truth_document",
+            paths,
+            lambda: ground_truth.read_ground_truth_document(self.dir),
+            lambda doc: (copy.deepcopy(doc[0]), dict(doc[1])),
+        )
 
     def save_ground_truth(self, doc: dict[str, Any], masks: dict[str, np.ndarray]) -> None:
         ground_truth.save_ground_truth(self.dir, doc, masks)

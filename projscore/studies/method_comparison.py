@@ -46,6 +46,7 @@ from ..io.scene_folder import DEFAULT_METHOD
 from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
+from .parallel import in_processes
 from .search_radius import success_table
 from .surfaces_pr import Judge, ScenePR, fp_causes, free_in_truth, pr_tables
 
@@ -236,8 +237,8 @@ def compare_methods(
     truth = {s.key: s.ground_truth for s in paper.scenes if s.ground_truth is not None} | dict(truth or {})
     finish = finish_truths(truth)
     methods = run_methods(paper.run_dir, list(METHODS)) or [DEFAULT_METHOD]
-    tables, curves, causes = [], [], []
-    for m in methods:
+
+    def rows_of(m: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
         if m == DEFAULT_METHOD:
             run, sel, pr = paper, paper_selections, list(paper_pr)
         else:
@@ -245,9 +246,9 @@ def compare_methods(
             sel, pr = selections_of(run), pr_of(run)
         table, curve = method_rows(m, run, sel, pr, truth, judge, finish)
         judge.release_surfaces()  # this method's tables are done with: let them go
-        tables.append(table)
-        curves.append(curve)
-        causes.append(fp_causes(pr).assign(method=m))
+        return table, curve, fp_causes(pr).assign(method=m)
+
+    tables, curves, causes = (list(c) for c in zip(*in_processes(rows_of, methods)))
     order = {m: i for i, m in enumerate(methods)}
     table = pd.concat(tables, ignore_index=True)
     table = table.sort_values(["dataset", "method"], key=lambda c: c.map(order) if c.name == "method" else c)

@@ -60,7 +60,6 @@ from scipy.spatial import cKDTree
 from ..config import StudyConfig
 from ..io.maps import load_voxel_map
 from ..io.scene_folder import SceneFolder
-from ..io.walls import load_walls
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, WallSet
 from .loader import RunData, SceneData, load_run
 from .search_radius import (
@@ -352,7 +351,7 @@ def realism_tables(
         if not folder.has("map", "walls", "walls_cells"):
             continue
         vmap = load_voxel_map(folder.path("map"))
-        walls = load_walls(folder.dir)
+        walls = folder.load_walls()
         row, best = scene_realism(scene, vmap, walls, study)
         rows.append(row)
         pooled.setdefault(scene.dataset, []).append(best)

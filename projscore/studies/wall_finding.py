@@ -36,6 +36,7 @@ import pandas as pd
 from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, scene_folders
 from ..types import NYU40_WALL, LabelledPoints, WallSet
 from .loader import GroundTruth
+from .parallel import in_processes
 from .realism import segment_distance
 
 BAND_M = (0.3, 2.5)
@@ -214,24 +215,34 @@ def wall_finding_tables(
     """(per-dataset table, per-scene table) of the four measures for every method's walls in a run.
 
     Scenes of a method without ``walls.json`` and ``walls.npz`` are left out; real scans need ``read_points``
-    (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once.
+    (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once; the scenes
+    are judged in parallel processes (:func:`.parallel.in_processes`).
     """
-    rows = []
-    truths: dict[str, WallPoints | None] = {}
-    for method in methods:
-        for folder in scene_folders(run_dir, having="walls", method=method):
-            if (datasets is not None and folder.dataset not in datasets) or not folder.has("walls_cells"):
-                continue
-            if folder.key not in truths:
-                truths[folder.key] = scene_truth(folder, read_points)
-            truth = truths[folder.key]
-            if truth is None:
-                continue
+    wanted = [
+        (method, folder)
+        for method in methods
+        for folder in scene_folders(run_dir, having="walls", method=method)
+        if (datasets is None or folder.dataset in datasets) and folder.has("walls_cells")
+    ]
+    scenes = list(dict.fromkeys(folder.key for _, folder in wanted))
+
+    def scene_rows(key: str) -> dict[str, dict]:
+        here = [(m, f) for m, f in wanted if f.key == key]
+        truth = scene_truth(here[0][1], read_points)
+        if truth is None:
+            return {}
+        out = {}
+        for method, folder in here:
             walls = folder.load_walls()
-            rows.append(
-                {"dataset": folder.dataset, "scene_id": folder.scene_id, "method": method}
-                | wall_finding(truth, walls, walls.floor_z)
-            )
+            out[method] = {
+                "dataset": folder.dataset,
+                "scene_id": folder.scene_id,
+                "method": method,
+            } | wall_finding(truth, walls, walls.floor_z)
+        return out
+
+    found = dict(zip(scenes, in_processes(scene_rows, scenes)))
+    rows = [found[folder.key][method] for method, folder in wanted if method in found[folder.key]]
     per_scene = pd.DataFrame(rows, columns=list(SCENE_COLUMNS))
     return dataset_table(per_scene), per_scene
 
