@@ -21,11 +21,14 @@ output folder::
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from ..environment import Environment
 from ..io import write_text_atomic
 from ..io.environment import write_environment
+from ..studies.parallel import in_processes
 from ..studies.run_studies import StudyResults
 from . import plots
 from .markdown import render_markdown
@@ -67,33 +70,51 @@ def write_report(
         paths.append(write_csv(res.methods.table, out / "methods.csv"))
         paths.append(write_csv(res.methods.success, out / "methods_success.csv"))
         paths.append(write_csv(res.methods.fp_causes, out / "fp_causes.csv"))
-        paths += plot_methods(res.methods, out)
     settings = res.surface_settings
     if settings is not None:
         paths.append(write_csv(settings.changes, out / "surface_settings.csv"))
         for name, frame in (("appearance_truth", settings.appearance), ("object_fronts", settings.objects)):
             if not frame.empty:
                 paths.append(write_csv(frame, out / f"{name}.csv"))
-        if settings.scene is not None:
-            paths += plot_best_surfaces(settings.scene, out / "surface_settings")
-        if settings.appearance_maps:
-            sc = res.run.config.score
-            title = f"{settings.scene.dataset}/{settings.scene.scene_id}: wall appearance"
-            paths += plot_appearance_maps(
+    for drawn in in_processes(_draw, _figures(res, out)):
+        paths += drawn
+    if environment is not None:
+        paths.append(write_environment(out, environment))
+    write_text_atomic(out / "report.md", render_markdown(res, environment) + "\n")
+    paths.append(out / "report.md")
+    return paths
+
+
+def _figures(res: StudyResults, out: Path) -> list[Callable[[], list[Path]]]:
+    """Every figure of ``res`` as a call that draws and writes it (independent of each other)."""
+    figures: list[Callable[[], list[Path]]] = []
+    if res.methods is not None and len(res.methods.methods) > 1:
+        figures.append(partial(plot_methods, res.methods, out))
+    settings = res.surface_settings
+    if settings is not None and settings.scene is not None:
+        figures.append(partial(plot_best_surfaces, settings.scene, out / "surface_settings"))
+    if settings is not None and settings.appearance_maps:
+        sc = res.run.config.score
+        title = f"{settings.scene.dataset}/{settings.scene.scene_id}: wall appearance"
+        figures.append(
+            partial(
+                plot_appearance_maps,
                 settings.appearance_maps,
                 out / "appearance_maps",
                 title,
                 sc.luminance_floor,
                 sc.texture_ceiling,
             )
-    paths += plots.plot_success(res.success, res.profiles, out / "fig3a_success", res.reference_success)
-    paths += plots.plot_distance(res.distance, res.profiles, out / "fig3b_distance")
-    paths += plots.plot_pr(res.pr_datasets, out / "pr")
-    paths += plots.plot_gallery(
-        list(res.run.scenes), {f"{ds}/{r.scene_id}": r for ds, r in res.pr}, out / "gallery"
-    )
-    if environment is not None:
-        paths.append(write_environment(out, environment))
-    write_text_atomic(out / "report.md", render_markdown(res, environment) + "\n")
-    paths.append(out / "report.md")
-    return paths
+        )
+    judged = {f"{ds}/{r.scene_id}": r for ds, r in res.pr}
+    figures += [
+        partial(plots.plot_success, res.success, res.profiles, out / "fig3a_success", res.reference_success),
+        partial(plots.plot_distance, res.distance, res.profiles, out / "fig3b_distance"),
+        partial(plots.plot_pr, res.pr_datasets, out / "pr"),
+        partial(plots.plot_gallery, list(res.run.scenes), judged, out / "gallery"),
+    ]
+    return figures
+
+
+def _draw(figure: Callable[[], list[Path]]) -> list[Path]:
+    return figure()
