@@ -61,9 +61,15 @@ def test_save_load_round_trip_and_stale_temporaries(tmp_path: Path) -> None:
     m.save()
     stale = tmp_path / f".manifest{TMP_MARK}0123abcd.json"
     stale.write_text("{")
+    stale_config = tmp_path / f".config{TMP_MARK}89abcdef.yaml"  # a run killed while writing config.yaml
+    stale_config.write_text("seed: 0\n")
+    kept = tmp_path / "scene" / f".scores{TMP_MARK}00000000.npz"  # a scene's: the scene's stage cleans it
+    kept.parent.mkdir()
+    kept.write_bytes(b"")
     back = RunManifest.load(tmp_path)
     assert back.get("d/s1", "score")["error"] == "d/s1: no walls"
-    assert back.clean_stale_temporaries() == 1 and not stale.exists()
+    assert back.clean_stale_temporaries() == 2 and not stale.exists() and not stale_config.exists()
+    assert kept.exists() and (tmp_path / MANIFEST_NAME).exists()
     assert RunManifest.load(tmp_path / "nothing").scenes == {}
     with pytest.raises(InputError, match="no run manifest"):
         RunManifest.load(tmp_path / "nothing", must_exist=True)

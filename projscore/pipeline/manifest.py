@@ -51,6 +51,7 @@ from typing import Any
 
 from ..errors import input_error
 from ..io import TMP_MARK, read_json, write_json_atomic
+from ..io.artifact_names import RUN_FILES
 
 MANIFEST_NAME = "manifest.json"
 SCHEMA = "manifest/1"
@@ -180,11 +181,13 @@ class RunManifest:
         write_json_atomic(self.path, {"schema": SCHEMA, "scenes": self.scenes})
 
     def clean_stale_temporaries(self) -> int:
-        """Delete manifest temporaries a killed run left in the run folder (not recursive)."""
+        """Delete the temporaries of run files (manifest, config) a killed run left in the run folder
+        (not recursive)."""
         n = 0
-        for p in self.run_dir.glob(f".{Path(MANIFEST_NAME).stem}{TMP_MARK}*"):
-            p.unlink(missing_ok=True)
-            n += 1
+        for name in RUN_FILES.values():
+            for p in self.run_dir.glob(f".{Path(name).stem}{TMP_MARK}*"):
+                p.unlink(missing_ok=True)
+                n += 1
         return n
 
     def get(self, key: str, stage: str) -> dict[str, Any] | None:

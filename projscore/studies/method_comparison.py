@@ -126,14 +126,17 @@ def true_success(
     scenes = {(s.dataset, s.scene_id): s for s in run.scenes}
     pose = ["dataset", "scene_id", "x", "y", "k"]
     won = selections[selections["success"]]
+    judged = []
     for (ds, scene_id), rows in won.drop_duplicates(pose).groupby(["dataset", "scene_id"]):
         gt = truth.get(f"{ds}/{scene_id}")
         if gt is None:
             continue
         corners = _selected_corners(scenes[ds, scene_id], rows)
         free = free_in_truth(corners, judge.walls(gt), obstructed_fraction)
-        judged = rows[pose].assign(_free=[bool(f) for f in free])
-        at = won.reset_index().merge(judged, on=pose, how="inner").set_index("index")["_free"]
+        judged.append(rows[pose].assign(_free=np.asarray(free, dtype=bool)))
+    if judged:
+        poses = pd.concat(judged, ignore_index=True)
+        at = won.reset_index().merge(poses, on=pose, how="inner").set_index("index")["_free"]
         out.loc[at.index] = at.to_numpy(bool)
     return out
 
