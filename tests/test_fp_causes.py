@@ -93,6 +93,7 @@ def test_unknown_reason_is_an_error():
         judged([rect_row(3.6, 4.4, 1.2, 1.65, 0)], gt)
 
 
+@pytest.mark.slow
 def test_every_generator_reason_has_a_cause(tmp_path):
     """The catalogue's object names, opening and defect kinds; and every reason of a home of each profile."""
     from projscore.synth import generator

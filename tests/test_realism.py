@@ -188,6 +188,7 @@ def test_success_gain_is_the_difference_of_the_two_radii() -> None:
 
 
 @pytest.mark.realdata
+@pytest.mark.slow
 def test_real_scans_give_the_measured_curve(realdata_scannet: Path, tmp_path: Path) -> None:
     runner = CliRunner()
     for args in (

@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import pandas as pd
+import pytest
 from click.testing import CliRunner
 
 from projscore.cli.reproduce import command as reproduce
@@ -21,6 +22,7 @@ def _two_scans(realdata_scannet: Path, root: Path) -> Path:
     return root
 
 
+@pytest.mark.slow
 def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
     realdata_scannet: Path, tmp_path: Path, monkeypatch
 ) -> None:

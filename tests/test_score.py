@@ -306,7 +306,9 @@ def _assert_agree(res):
     assert res["mismatches"] == [] and res["agree"] == res["poses"]
 
 
-@pytest.mark.parametrize("profile", [pytest.param("hypersim", marks=pytest.mark.slow), "scannet", "morphia"])
+@pytest.mark.parametrize(
+    "profile", [pytest.param(p, marks=pytest.mark.slow) for p in ("hypersim", "morphia")] + ["scannet"]
+)
 def test_fast_equals_reference_on_synthetic_homes(profile):
     # A seeded synthetic home of each profile through the real pipeline; one position x 24 random yaws
     # (benchmarks/check_reference.py runs 540+ poses).

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 from helpers.synth_scene import SMALL
 
 from projscore.config import Config
@@ -16,6 +17,7 @@ from projscore.synth.generator import generate_scene
 from projscore.synth.suite import make_scene, plan
 
 
+@pytest.mark.slow
 def test_one_scene_per_profile_with_the_scan_the_adapter_reads(tmp_path: Path) -> None:
     root = tmp_path / "synth"
     jobs = plan("morphia", 2, 5) + plan("scannet", 1, 5)

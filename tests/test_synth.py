@@ -90,7 +90,9 @@ def test_description_json_round_trip_and_mesh_labels() -> None:
     assert np.percentile(lengths, 90) <= 0.1 * math.sqrt(2) + 1e-9
 
 
-@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize(
+    "profile", [p if p == "scannet" else pytest.param(p, marks=pytest.mark.slow) for p in PROFILES]
+)
 def test_layouts_are_valid_homes(profile: str) -> None:
     slanted = short = niches = 0
     for seed in range(6):
@@ -125,6 +127,7 @@ def _all_bytes(root: Path) -> dict[str, bytes]:
     }
 
 
+@pytest.mark.slow
 def test_same_seed_same_bytes_whatever_the_workers(tmp_path: Path) -> None:
     jobs = plan("scannet", 2, 7) + plan("morphia", 1, 7) + plan("hypersim", 1, 7)
     a = run(jobs, tmp_path / "a", SMALL, workers=1)

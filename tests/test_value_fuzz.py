@@ -133,13 +133,20 @@ def test_the_fuzz_covers_every_numeric_option() -> None:
     assert len(CASES) == 4 * len(options)
 
 
+def _meaningful(option: str, kind: str) -> bool:
+    """A value the option accepts (a negative coordinate, a huge seed): the command may run with it."""
+    return (kind == "negative" and option in SIGNED) or (kind == "huge" and option in HUGE_OK)
+
+
 @pytest.mark.parametrize(
-    ("command", "option", "kind", "value"), CASES, ids=[f"{c}{o}={k}" for c, o, k, _ in CASES]
+    ("command", "option", "kind", "value"),
+    [pytest.param(*case, marks=pytest.mark.slow if _meaningful(case[1], case[2]) else ()) for case in CASES],
+    ids=[f"{c}{o}={k}" for c, o, k, _ in CASES],
 )
 def test_bad_number_is_refused_in_one_line(
     fuzz_run: Path, tmp_path: Path, command, option, kind, value
 ) -> None:
-    meaningful = (kind == "negative" and option in SIGNED) or (kind == "huge" and option in HUGE_OK)
+    meaningful = _meaningful(option, kind)
     if meaningful and command in SERVERS:
         pytest.skip("an accepted value would start a server that runs until stopped")
     homes = tmp_path / "homes"

@@ -191,6 +191,7 @@ def _near_fraction(image: np.ndarray, colours: np.ndarray, tol: float = 12.0) ->
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_viewer_in_a_browser_shows_the_heat_map_and_the_pose_of_a_click(
     viewer, room_run, room_content
 ) -> None:
