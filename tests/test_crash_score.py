@@ -56,10 +56,8 @@ def mapped_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run
 
 
-@pytest.mark.parametrize(
-    ("after_scored", "delay_s"),
-    [*(pytest.param(*c, marks=pytest.mark.slow) for c in [(0, 0.8), (1, 0.0), (1, 0.3)]), (2, 0.1)],
-)
+@pytest.mark.slow
+@pytest.mark.parametrize(("after_scored", "delay_s"), [(0, 0.8), (1, 0.0), (1, 0.3), (2, 0.1)])
 def test_killed_score_resumes_to_identical_artifacts(
     mapped_run: Path, tmp_path: Path, after_scored: int, delay_s: float
 ) -> None:

@@ -121,6 +121,7 @@ def _largest_free_fits(mask: np.ndarray, h_cells: int, w_cells: int) -> bool:
     return bool(ndimage.binary_erosion(mask, np.ones((h_cells, w_cells), bool), border_value=0).any())
 
 
+@pytest.mark.slow
 def test_glazed_rooms_offer_no_usable_surface_and_others_do() -> None:
     glazed = other = 0
     for index in range(40):
@@ -136,6 +137,7 @@ def test_glazed_rooms_offer_no_usable_surface_and_others_do() -> None:
     assert glazed >= 2 and other >= 25
 
 
+@pytest.mark.slow
 def test_rates_of_the_scannet_profile() -> None:
     real = REALISM["scannet"]
     wall_m = pictures = windows = outer_m = cut = faces = 0.0

@@ -33,7 +33,7 @@ def mapped(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run
 
 
-@pytest.mark.parametrize("workers", ["1", "2"])
+@pytest.mark.parametrize("workers", ["1", pytest.param("2", marks=pytest.mark.slow)])
 def test_chunked_scoring_equals_whole(mapped: Path, tmp_path: Path, workers: str) -> None:
     whole, chunked = tmp_path / "whole", tmp_path / "chunked"
     shutil.copytree(mapped, whole)
