@@ -446,6 +446,15 @@ class _Evaluator:
             self.score, self.pose, self.result, self.heading = s, (x, y, yaw), res, heading
         return s
 
+    def _admit(self, x: float, y: float, yaw: float) -> float | None:
+        """The robot heading at an admissible pose (reachable, and the user rule), None elsewhere."""
+        if self.user is None:  # admissible() without the arrays: reachable, heading = yaw
+            if self.reach is not None and not self.reach.reachable_point(x, y):
+                return None
+            return yaw
+        ok, heading = self.admissible(x, y, np.array([yaw]))
+        return float(heading[0]) if ok[0] else None
+
     def pose_score(self, pose: np.ndarray, floor: float = 0.0) -> float:
         """Score of one pose, or 0 without a call where it is inadmissible or over budget.
 
@@ -456,14 +465,9 @@ class _Evaluator:
         x, y, yaw = float(pose[0]), float(pose[1]), float(_wrap(pose[2]))
         if self.evals >= self.max_evaluations:
             return 0.0
-        if self.user is None:  # admissible() without the arrays: reachable, heading = yaw
-            if self.reach is not None and not self.reach.reachable_point(x, y):
-                return 0.0
-            heading = (yaw,)
-        else:
-            ok, heading = self.admissible(x, y, np.array([yaw]))
-            if not ok[0]:
-                return 0.0
+        heading = self._admit(x, y, yaw)
+        if heading is None:
+            return 0.0
         self.evals += 1
         above = getattr(self.scorer, "score_pose_above", None)
         res = (
@@ -471,30 +475,114 @@ class _Evaluator:
             if above is not None and floor > 0.0
             else self.scorer.score_pose(x, y, yaw)
         )
-        return self._record(x, y, yaw, res, float(heading[0]))
+        return self._record(x, y, yaw, res, heading)
 
-    def yaw_scores(self, x: float, y: float, yaws: np.ndarray, keep: int = 0) -> np.ndarray:
-        """Scores of several yaws at one position (one visibility pass when the scorer allows).
+    def pose_scores(self, poses: np.ndarray, floors: np.ndarray, limit: int) -> np.ndarray:
+        """:meth:`pose_score` of each pose (floor ``floors[i]``) in order, until ``limit`` evaluations are
+        spent; the rest score 0.
 
-        ``keep > 0``: the caller reads only the ``keep`` highest scores (ties: lowest index); a
-        ``score_position(x, y, yaws, keep=...)`` that takes it may score the other yaws lower than exact.
+        A scorer with ``score_poses_above(xs, ys, yaws, floors, slots=...)`` evaluates the admissible poses
+        together (``slots``: the pose's index, so that each keeps its workspace); no evaluation depends on
+        another's, so the scores, the count and the best pose recorded are those of one at a time.
         """
-        ok, heading = self.admissible(x, y, yaws)
-        out = np.zeros(len(yaws))
-        idx = np.flatnonzero(ok)[: max(0, self.max_evaluations - self.evals)]
-        if idx.size == 0:
+        out = np.zeros(len(poses))
+        many = getattr(self.scorer, "score_poses_above", None)
+        if many is None:
+            for i in range(len(poses)):
+                if self.evals >= limit:
+                    break
+                out[i] = self.pose_score(poses[i], floor=float(floors[i]))
             return out
+        limit = min(limit, self.max_evaluations)
+        jobs: list[tuple[int, float, float, float, float]] = []
+        for i in range(len(poses)):
+            if self.evals >= limit:
+                break
+            x, y, yaw = float(poses[i, 0]), float(poses[i, 1]), float(_wrap(poses[i, 2]))
+            heading = self._admit(x, y, yaw)
+            if heading is not None:
+                self.evals += 1
+                jobs.append((i, x, y, yaw, heading))
+        if not jobs:
+            return out
+        idx, xs, ys, yaws, _headings = (np.array(col) for col in zip(*jobs))
+        results = many(xs, ys, yaws, np.maximum(np.asarray(floors, dtype=np.float64)[idx], 0.0), slots=idx)
+        for (i, x, y, yaw, heading), res in zip(jobs, results):
+            out[i] = self._record(x, y, yaw, res, heading)
+        return out
+
+    def first_better(self, poses: np.ndarray, floor: float) -> tuple[int, float]:
+        """The index and score of the first pose that scores more than ``floor`` ((-1, 0.0) if none):
+        :meth:`pose_score` of each in order until one does.
+
+        A scorer with ``score_poses_above`` evaluates them all together beforehand; only those that one at
+        a time would have reached are counted and recorded.
+        """
+        many = getattr(self.scorer, "score_poses_above", None)
+        if many is None:
+            for i in range(len(poses)):
+                f = self.pose_score(poses[i], floor=floor)
+                if f > floor:
+                    return i, f
+            return -1, 0.0
+        jobs: list[tuple[int, float, float, float, float]] = []
+        for i in range(len(poses)):
+            if len(jobs) >= self.max_evaluations - self.evals:
+                break
+            x, y, yaw = float(poses[i, 0]), float(poses[i, 1]), float(_wrap(poses[i, 2]))
+            heading = self._admit(x, y, yaw)
+            if heading is not None:
+                jobs.append((i, x, y, yaw, heading))
+        if not jobs:
+            return -1, 0.0
+        _idx, xs, ys, yaws, _headings = (np.array(col) for col in zip(*jobs))
+        results = many(xs, ys, yaws, np.full(len(jobs), max(0.0, float(floor))))
+        for (i, x, y, yaw, heading), res in zip(jobs, results):
+            self.evals += 1
+            f = self._record(x, y, yaw, res, heading)
+            if f > floor:
+                return i, f
+        return -1, 0.0
+
+    def yaw_scores(self, xy: np.ndarray, yaws: np.ndarray, keep: int = 0) -> np.ndarray:
+        """(m, len(yaws)) scores of several yaws at each position ``xy[j]``, in order (one visibility pass per
+        position when the scorer allows).
+
+        ``keep > 0``: the caller reads only the ``keep`` highest scores of a position (ties: lowest index); a
+        ``score_position(x, y, yaws, keep=...)`` that takes it may score the other yaws lower than exact.
+        A scorer with ``score_positions(xs, ys, yaws_each, keep=...)`` evaluates the positions together
+        (the same scores, count and best pose as one at a time).
+        """
+        out = np.zeros((len(xy), len(yaws)))
+        keep = keep if getattr(self.scorer, "scores_top_yaws", False) else 0
+        many = getattr(self.scorer, "score_positions", None)
         batch = getattr(self.scorer, "score_position", None)
-        if batch is None:
-            results = [self.scorer.score_pose(x, y, yaws[i]) for i in idx]
-        elif keep > 0 and getattr(self.scorer, "scores_top_yaws", False):
-            results = batch(x, y, yaws[idx], keep=keep)
-        else:
-            results = batch(x, y, yaws[idx])
-        self.evals += idx.size
+        jobs = []
+        for j in range(len(xy)):
+            x, y = float(xy[j][0]), float(xy[j][1])
+            ok, heading = self.admissible(x, y, yaws)
+            idx = np.flatnonzero(ok)[: max(0, self.max_evaluations - self.evals)]
+            if idx.size == 0:
+                continue
+            if many is None:
+                if batch is None:
+                    results = [self.scorer.score_pose(x, y, yaws[i]) for i in idx]
+                else:
+                    results = batch(x, y, yaws[idx], keep=keep) if keep > 0 else batch(x, y, yaws[idx])
+                self._record_yaws(out[j], x, y, yaws, idx, heading, results)
+            jobs.append((j, x, y, idx, heading))
+            self.evals += idx.size
+        if many is not None and jobs:
+            xs = np.array([job[1] for job in jobs])
+            ys = np.array([job[2] for job in jobs])
+            each = many(xs, ys, [yaws[job[3]] for job in jobs], keep=keep)
+            for (j, x, y, idx, heading), results in zip(jobs, each):
+                self._record_yaws(out[j], x, y, yaws, idx, heading, results)
+        return out
+
+    def _record_yaws(self, out, x: float, y: float, yaws, idx, heading, results) -> None:
         for i, res in zip(idx, results):
             out[i] = self._record(x, y, float(yaws[i]), res, float(heading[i]))
-        return out
 
 
 def _seed_poses(ev: _Evaluator, rng, centre, radius_m: float, reach) -> tuple[np.ndarray, np.ndarray] | None:
@@ -506,8 +594,7 @@ def _seed_poses(ev: _Evaluator, rng, centre, radius_m: float, reach) -> tuple[np
     yaw_offset = rng.uniform(0, 2 * math.pi / SEED_YAWS)
     seed_yaws = _wrap(yaw_offset + 2 * math.pi * np.arange(SEED_YAWS) / SEED_YAWS)
     seed_pose, seed_fit = [], []
-    for sx, sy in seeds_xy:
-        fits = ev.yaw_scores(float(sx), float(sy), seed_yaws, keep=2)
+    for (sx, sy), fits in zip(seeds_xy, ev.yaw_scores(seeds_xy, seed_yaws, keep=2)):
         for j in np.argsort(-fits, kind="stable")[:2]:  # the two best directions of each position
             seed_pose.append((sx, sy, seed_yaws[j]))
             seed_fit.append(fits[j])
@@ -541,12 +628,10 @@ def _swarm(ev: _Evaluator, rng, seed_pose, seed_fit, centre, radius_m: float, re
             pos[:, :2] = snap(pos[:, :2])
         pos[:, 2] = _wrap(pos[:, 2])
         before = ev.evals
+        fits = ev.pose_scores(pos, pbest_fit, swarm_end)
         for i in range(n):
-            if ev.evals >= swarm_end:
-                break
-            f = ev.pose_score(pos[i], floor=pbest_fit[i])
-            if f > pbest_fit[i]:
-                pbest[i], pbest_fit[i] = pos[i].copy(), f
+            if fits[i] > pbest_fit[i]:
+                pbest[i], pbest_fit[i] = pos[i].copy(), fits[i]
         stall = stall + 1 if ev.evals == before else 0
         it += 1
     return pbest, pbest_fit
@@ -577,18 +662,22 @@ def _pattern_search(ev: _Evaluator, pbest, pbest_fit, centre, radius_m: float) -
         step = np.array([0.2, 0.2, math.radians(10.0)])
         min_step = np.array([0.01, 0.01, math.radians(0.5)])
         while ev.evals < ev.max_evaluations and np.any(step >= min_step):
-            improved = False
-            for axis in range(3):
-                if step[axis] < min_step[axis]:
-                    continue
-                for sign in (1.0, -1.0):
-                    cand = cur.copy()
-                    cand[axis] += sign * step[axis]
-                    cand[:2] = _into_disc(cand[None, :2], centre, radius_m)[0]
-                    f = ev.pose_score(cand, floor=cur_fit)
-                    if f > cur_fit:
-                        cur, cur_fit, improved = cand, f, True
-                        break
+            # One pass: each axis in turn, + then -, keeping the first move that improves; the moves left
+            # in the pass are tried together from the current pose (ev.first_better).
+            improved, axis = False, 0
+            while True:
+                moves = [(a, sign) for a in range(axis, 3) if step[a] >= min_step[a] for sign in (1.0, -1.0)]
+                if not moves:
+                    break
+                cands = np.repeat(cur[None, :], len(moves), axis=0)
+                for q, (a, sign) in enumerate(moves):
+                    cands[q, a] += sign * step[a]
+                cands[:, :2] = _into_disc(cands[:, :2], centre, radius_m)
+                q, f = ev.first_better(cands, cur_fit)
+                if q < 0:
+                    break
+                cur, cur_fit, improved = cands[q].copy(), f, True
+                axis = moves[q][0] + 1
             if not improved:
                 step = step * 0.5
 

@@ -377,8 +377,18 @@ class ReachMap:
         return out
 
     def reachable_point(self, x: float, y: float) -> bool:
-        """:meth:`reachable_at` of one point."""
-        return bool(self.reachable_at(x, y))
+        """:meth:`reachable_at` of one point (the same floats, without the arrays: PSO asks it per pose)."""
+        x, y = float(x), float(y)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False
+        res = float(self.grid.resolution)
+        u = (x - float(self.grid.origin_xy[0])) / res
+        v = (y - float(self.grid.origin_xy[1])) / res
+        if not (math.isfinite(u) and math.isfinite(v)):  # past the float range: far outside the grid
+            return False
+        col, row = math.floor(u), math.floor(v)
+        h, w = self.grid.shape
+        return 0 <= row < h and 0 <= col < w and math.isfinite(self.cost_m[row, col])
 
     def middle_reachable_xy(self) -> tuple[float, float] | None:
         """The centre of the middle reachable cell in row-major order (a reachable probe point); None if none."""

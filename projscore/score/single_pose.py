@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 from numba.experimental import structref
+from numba.typed import List
 
 from ..rectangle import Placement
 from ..visibility import END_GAP_M, occluded_rays, plan_blocked_heights, segment_rays
@@ -484,6 +485,112 @@ def _ws_end(ws):
     return out
 
 
+# ---------------------------------------------------------------- many evaluations at once
+
+
+@njit(cache=True, nogil=True)
+def _clone_workspace(ws):
+    """A workspace of the same scorer with its own cells' state and memo (no evaluation in progress)."""
+    n = ws.usable.shape[0]
+    return _Workspace(
+        ws.cells, ws.proj, ws.rule, ws.slabs, ws.plan, ws.use_plan, ws.line_box, ws.thin_crops, ws.cell_reach_m,
+        ws.verify_rounds, ws.end_gap, ws.stats, np.zeros(n, np.bool_), np.zeros(n, np.bool_),
+        np.zeros(n, np.bool_), math.nan, math.nan, np.zeros(1024, np.int64), 0, ws.x, ws.y, ws.yaws, ws.cand,
+        ws.off, ws.idx, ws.owner, ws.ub, ws.order, ws.out, ws.found, ws.score, ws.state, ws.exact_all, ws.keep,
+        ws.pos,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _new_pool(ws, n):
+    """``n`` workspaces like ``ws`` (a typed list, made here so that nothing is compiled at run time)."""
+    pool = List()
+    for _ in range(n):
+        pool.append(_clone_workspace(ws))
+    return pool
+
+
+@njit(cache=True, nogil=True)
+def _grow_pool(pool, n):
+    """Workspaces appended to ``pool`` until it holds ``n``."""
+    while len(pool) < n:
+        pool.append(_clone_workspace(pool[0]))
+
+
+@njit(cache=True, nogil=True)
+def _batch_begin(pool, slots, xs, ys, yaws, yaw_lo, yaw_hi, floors, keep):
+    """:func:`_ws_begin` of evaluation ``j`` (position ``xs[j], ys[j]``, yaws ``yaws[yaw_lo[j]:yaw_hi[j]]``,
+    floor ``floors[j]``) on workspace ``pool[slots[j]]``."""
+    for j in range(slots.shape[0]):
+        a, b = yaw_lo[j], yaw_hi[j]
+        _ws_begin(pool[slots[j]], xs[j], ys[j], yaws[a:b].copy(), floors[j], b - a > EXACT_FROM_YAWS, keep)
+
+
+@njit(cache=True, nogil=True)
+def _batch_step(pool, slots, running, cells_idx, job_off, blocked):
+    """The ray outcomes of the last round (``blocked`` of ``cells_idx``, evaluation ``j``'s at
+    ``job_off[j]:job_off[j+1]``) into each memo, then :func:`_ws_step` of every running evaluation.
+
+    Returns the rays the evaluations still running need, in one set (:func:`_rays_to`'s arrays, evaluation
+    ``j``'s at ``off[j]:off[j+1]`` of the returned ``off``), and how many still run (``running`` is updated).
+    """
+    n = slots.shape[0]
+    for j in range(n):
+        ws = pool[slots[j]]
+        for q in range(job_off[j], job_off[j + 1]):
+            c = cells_idx[q]
+            ws.visible[c] = not blocked[q]
+            ws.known[c] = True
+    asks = List()
+    off = np.zeros(n + 1, dtype=np.int64)
+    n_running = 0
+    for j in range(n):
+        if running[j]:
+            ws = pool[slots[j]]
+            r = _ws_step(ws)
+            if r[0] >= ws.order.shape[0]:
+                running[j] = False
+            else:
+                n_running += 1
+                asks.append(r)
+                off[j + 1] = r[1].shape[0]
+    for j in range(n):
+        off[j + 1] += off[j]
+    total = off[n]
+    c_all = np.empty(total, dtype=np.int64)
+    o_all = np.empty(total, dtype=np.int64)
+    ro_all = np.empty((total, 6), dtype=np.float32)
+    no_all = np.empty(total, dtype=np.bool_)
+    ri_all = np.empty((total, 6), dtype=np.float32)
+    ni_all = np.empty(total, dtype=np.bool_)
+    q = 0
+    for r in asks:
+        m = r[1].shape[0]
+        c_all[q : q + m] = r[1]
+        o_all[q : q + m] = r[2]
+        ro_all[q : q + m] = r[3]
+        no_all[q : q + m] = r[4]
+        ri_all[q : q + m] = r[5]
+        ni_all[q : q + m] = r[6]
+        q += m
+    return c_all, o_all, ro_all, no_all, ri_all, ni_all, off, n_running
+
+
+@njit(cache=True, nogil=True)
+def _batch_end(pool, slots, yaw_lo, out):
+    """:func:`_ws_end` of every evaluation into ``out`` (evaluation ``j``'s from ``out[yaw_lo[j]]`` on)."""
+    for j in range(slots.shape[0]):
+        best = _ws_end(pool[slots[j]])
+        a = yaw_lo[j]
+        for q in range(best.wall.shape[0]):
+            out.wall[a + q] = best.wall[q]
+            out.size[a + q] = best.size[q]
+            out.r0[a + q] = best.r0[q]
+            out.c0[a + q] = best.c0[q]
+            out.factor[a + q] = best.factor[q]
+            out.score[a + q] = best.score[q]
+
+
 class SinglePoseScorer:
     """``score_pose`` / ``score_position`` of a :class:`PoseScorer` for live queries (see the module doc)."""
 
@@ -493,9 +600,6 @@ class SinglePoseScorer:
     def __init__(self, scorer: PoseScorer) -> None:
         self.scorer = scorer
         self.reach = scorer.reach
-        grid = scorer.reach.grid
-        self._reach_ok = scorer.reach.reachable()
-        self._reach_at = (float(grid.origin_xy[0]), float(grid.origin_xy[1]), float(grid.resolution))
         self.rays_cast = 0
         """Cells whose segment was cast so far (for benchmarks)."""
         self.stats = np.zeros(2, dtype=np.int64)
@@ -505,6 +609,11 @@ class SinglePoseScorer:
         self._known = np.zeros(n, dtype=bool)
         self._visible = np.zeros(n, dtype=bool)
         self._ws = _workspace(scorer, self.stats, self._known, self._visible)
+        self._pool = None
+        """Workspaces of :meth:`best_per_yaw_many` (made on first use)."""
+        self._pool_size = 0
+        self._slot_xy: dict[int, tuple[float, float]] = {}
+        """Workspace -> the position its memo holds."""
 
     def best_per_yaw(
         self, x: float, y: float, yaw_rad: np.ndarray, floor: float = 0.0, keep: int = 0
@@ -529,7 +638,7 @@ class SinglePoseScorer:
         x, y = float(x), float(y)
         yaws = np.ascontiguousarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
-        if k == 0 or not self._reachable(x, y):
+        if k == 0 or not self.reach.reachable_point(x, y):
             return empty_yaw_best(k)
         ws = self._ws
         n_walls = _ws_begin(ws, x, y, yaws, float(floor), k > EXACT_FROM_YAWS, int(keep))
@@ -543,16 +652,92 @@ class SinglePoseScorer:
             out = _ws_end(ws)
         return out
 
-    def _reachable(self, x: float, y: float) -> bool:
-        """``scorer.reachable(x, y)`` (:meth:`~projscore.types.ReachMap.reachable_at`: the same floats) without
-        its array set-up, which costs more than a whole evaluation's kernels."""
-        if not (math.isfinite(x) and math.isfinite(y)):
-            return False
-        ox, oy, res = self._reach_at
-        col = math.floor((x - ox) / res)
-        row = math.floor((y - oy) / res)
-        h, w = self._reach_ok.shape
-        return 0 <= row < h and 0 <= col < w and bool(self._reach_ok[row, col])
+    def best_per_yaw_many(
+        self,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        yaws: np.ndarray,
+        yaw_off: np.ndarray,
+        floors: np.ndarray,
+        keep: int = 0,
+        slots: np.ndarray | None = None,
+    ) -> YawBest:
+        """:meth:`best_per_yaw` of several evaluations at once, each result bit for bit the one alone.
+
+        Evaluation ``j`` is at ``(xs[j], ys[j])`` for the yaws ``yaws[yaw_off[j]:yaw_off[j+1]]`` with floor
+        ``floors[j]``; the result holds every evaluation's yaws in the same places.  The evaluations run side
+        by side, each in a workspace of its own (``slots[j]``, distinct; default ``j``: a workspace keeps the
+        visibility of its last position), and the rays they all wait for are cast together, one set per
+        round, so that a swarm iteration costs a few calls rather than a few per particle.
+        """
+        xs = np.ascontiguousarray(xs, dtype=np.float64).reshape(-1)
+        ys = np.ascontiguousarray(ys, dtype=np.float64).reshape(-1)
+        yaws = np.ascontiguousarray(yaws, dtype=np.float64).reshape(-1)
+        yaw_off = np.asarray(yaw_off, dtype=np.int64)
+        floors = np.asarray(floors, dtype=np.float64).reshape(-1)
+        out = empty_yaw_best(yaws.size)
+        n = xs.size
+        run = np.array(
+            [j for j in range(n) if yaw_off[j + 1] > yaw_off[j] and self.reach.reachable_point(xs[j], ys[j])],
+            dtype=np.int64,
+        )
+        if run.size == 0:
+            return out
+        slots_run = (
+            self._slots_for(xs[run], ys[run]) if slots is None else np.asarray(slots, dtype=np.int64)[run]
+        )
+        for s, x, y in zip(slots_run.tolist(), xs[run].tolist(), ys[run].tolist()):
+            self._slot_xy[s] = (x, y)
+        need = int(slots_run.max()) + 1
+        if self._pool is None:
+            self._pool = _new_pool(self._ws, need)
+            self._pool_size = need
+        elif need > self._pool_size:
+            _grow_pool(self._pool, need)
+            self._pool_size = need
+        pool = self._pool
+        lo = np.ascontiguousarray(yaw_off[run])
+        hi = np.ascontiguousarray(yaw_off[run + 1])
+        _batch_begin(
+            pool, slots_run, xs[run], ys[run], yaws, lo, hi, np.ascontiguousarray(floors[run]), int(keep)
+        )
+        running = np.ones(run.size, dtype=bool)
+        cells_idx = np.zeros(0, dtype=np.int64)
+        job_off = np.zeros(run.size + 1, dtype=np.int64)
+        blocked = np.zeros(0, dtype=bool)
+        sc = self.scorer
+        try:
+            while True:
+                cells_idx, owner, rays_out, need_out, rays_in, need_in, job_off, n_running = _batch_step(
+                    pool, slots_run, running, cells_idx, job_off, blocked
+                )
+                if n_running == 0:
+                    break
+                if sc.occlusion:
+                    blocked = occluded_rays(sc.scene, rays_out, need_out, rays_in, need_in, owner)
+                    self.rays_cast += cells_idx.size
+                else:
+                    blocked = np.zeros(cells_idx.size, dtype=bool)
+        finally:
+            _batch_end(pool, slots_run, lo, out)
+        return out
+
+    def _slots_for(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Distinct workspaces for evaluations at ``(xs[j], ys[j])``: one whose memo holds that position
+        when there is one, else one whose position no evaluation here wants."""
+        wanted = set(zip(xs.tolist(), ys.tolist()))
+        where = {xy: s for s, xy in self._slot_xy.items()}
+        taken: set[int] = set()
+        out = []
+        for xy in zip(xs.tolist(), ys.tolist()):
+            s = where.get(xy)
+            if s is None or s in taken:
+                s = 0
+                while s in taken or self._slot_xy.get(s) in wanted:
+                    s += 1
+            taken.add(s)
+            out.append(s)
+        return np.array(out, dtype=np.int64)
 
     def _write(self, cells_idx, owner, rays_out, need_out, rays_in, need_in) -> None:
         """The outcome of the segments (:func:`_rays_to`) to the cells ``cells_idx`` into the memo."""
@@ -578,3 +763,36 @@ class SinglePoseScorer:
         """:meth:`score_pose` if the pose scores more than ``floor``, else a score of 0 (wall -1)."""
         best = self.best_per_yaw(x, y, np.array([yaw_rad], dtype=np.float64), floor)
         return LazyPoseScore(self.scorer, (x, y, float(yaw_rad)), best, 0)
+
+    def score_poses_above(
+        self,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        yaws: np.ndarray,
+        floors: np.ndarray,
+        slots: np.ndarray | None = None,
+    ) -> list[LazyPoseScore]:
+        """:meth:`score_pose_above` of the poses ``(xs[j], ys[j], yaws[j])`` with floors ``floors[j]``, evaluated
+        together (:meth:`best_per_yaw_many`; ``slots``: the workspace of each)."""
+        n = len(xs)
+        best = self.best_per_yaw_many(xs, ys, yaws, np.arange(n + 1), floors, slots=slots)
+        return [
+            LazyPoseScore(self.scorer, (float(xs[j]), float(ys[j]), float(yaws[j])), best, j)
+            for j in range(n)
+        ]
+
+    def score_positions(
+        self, xs: np.ndarray, ys: np.ndarray, yaws_each: list[np.ndarray], keep: int = 0
+    ) -> list[list[LazyPoseScore]]:
+        """:meth:`score_position` of the positions ``(xs[j], ys[j])`` at the yaws ``yaws_each[j]``, evaluated
+        together (:meth:`best_per_yaw_many`)."""
+        yaws_each = [np.asarray(y, dtype=np.float64).reshape(-1) for y in yaws_each]
+        off = np.zeros(len(yaws_each) + 1, dtype=np.int64)
+        off[1:] = np.cumsum([y.size for y in yaws_each])
+        flat = np.concatenate(yaws_each) if yaws_each else np.zeros(0)
+        best = self.best_per_yaw_many(xs, ys, flat, off, np.zeros(len(yaws_each)), keep=keep)
+        return [
+            [LazyPoseScore(self.scorer, (float(xs[j]), float(ys[j]), float(flat[q])), best, q)
+             for q in range(off[j], off[j + 1])]
+            for j in range(len(yaws_each))
+        ]  # fmt: skip
