@@ -114,7 +114,9 @@ class ServeClient:
             body["radius_m"] = float(radius_m)
         if user_xy is not None:
             body["user"] = {"x": float(user_xy[0]), "y": float(user_xy[1])}
-        return BestPoseResponse.model_validate(self._call("POST", f"/scenes/{scene}/best-pose", json=body))
+        return BestPoseResponse.model_validate_json(
+            self._send("POST", f"/scenes/{scene}/best-pose", json=body).content
+        )
 
     def plan(
         self,

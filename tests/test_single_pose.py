@@ -192,3 +192,74 @@ def test_reachability_is_the_reach_maps_at_cell_edges_and_outside() -> None:
         n_reachable += 1
         assert _same(scorer.best_per_yaw(x, y, np.array([math.pi / 2, 0.0])), got), (x, y)
     assert 0 < n_reachable < len(points)
+
+
+def _morphia_scorer() -> PoseScorer:
+    mod = check_reference_module()
+    cfg = Config(score=ScoreConfig(raycast_threads=1))
+    walls, reach = mod.prepare(mod.synthetic_points("morphia", 0, 11), cfg, "morphia")
+    return PoseScorer(walls, reach, cfg.score, cfg.projector)
+
+
+def test_many_evaluations_at_once_equal_each_alone() -> None:
+    """``best_per_yaw_many``: evaluations of 0, 1 and 8 yaws, with floors, at repeated and unreachable
+    positions, batch after batch on one scorer (its workspaces keep their memos): each result is the one
+    the evaluation gives alone on a fresh scorer, and at floor 0 the grid scorer's."""
+    scorer = _morphia_scorer()
+    fast = SinglePoseScorer(scorer)
+    rng = np.random.default_rng(21)
+    positions = _positions(scorer.reach, rng, 30) + [(-50.0, -50.0), (math.nan, 1.0)]
+    scored = 0
+    for round_ in range(6):
+        n = int(rng.integers(5, 14))
+        picks = rng.integers(len(positions), size=n)
+        xs = np.array([positions[p][0] for p in picks])
+        ys = np.array([positions[p][1] for p in picks])
+        counts = rng.choice([0, 1, 1, 8], size=n)
+        off = np.concatenate([[0], np.cumsum(counts)])
+        yaws = rng.uniform(-math.pi, math.pi, int(off[-1]))
+        floors = np.where(rng.uniform(size=n) < 0.5, 0.0, rng.uniform(0.0, 3.0, n))
+        keep = 2 if round_ % 3 == 2 else 0
+        slots = rng.permutation(16)[:n] if round_ % 2 else None
+        got = fast.best_per_yaw_many(xs, ys, yaws, off, floors, keep=keep, slots=slots)
+        for j in range(n):
+            part = slice(off[j], off[j + 1])
+            alone = SinglePoseScorer(scorer).best_per_yaw(xs[j], ys[j], yaws[part], floors[j], keep=keep)
+            assert all(np.array_equal(getattr(got, f)[part], getattr(alone, f)) for f in FIELDS), (round_, j)
+            if floors[j] == 0.0 and keep == 0 and counts[j]:
+                assert _same(scorer.best_per_yaw(xs[j], ys[j], yaws[part]), alone)
+            scored += int((alone.wall >= 0).sum())
+    assert scored > 20
+
+
+def test_pso_answers_as_one_evaluation_at_a_time() -> None:
+    """The swarm, the seeding and the pattern search evaluated together give the pose, score, rectangle
+    and count of the same scorer asked one pose at a time, with and without a user to keep in view."""
+    scorer = _morphia_scorer()
+    cfg = Config()
+
+    class OneAtATime:
+        """The single-pose scorer without its many-at-once calls."""
+
+        def __init__(self) -> None:
+            self.fast = SinglePoseScorer(scorer)
+            self.reach = scorer.reach
+            self.scores_top_yaws = True
+            self.score_pose = self.fast.score_pose
+            self.score_pose_above = self.fast.score_pose_above
+            self.score_position = self.fast.score_position
+
+    x, y = _positions(scorer.reach, np.random.default_rng(4), 1)[0]
+    for user in (None, (x + 0.5, y - 0.3)):
+        for seed in (0, 5):
+            a, b = (
+                best_pose_pso(
+                    s, (x, y), 2.0, cfg.query, cfg.projector, seed=seed, user_xy=user, reach=scorer.reach
+                )
+                for s in (OneAtATime(), SinglePoseScorer(scorer))
+            )
+            assert a.found and b.found
+            assert (a.x, a.y, a.yaw_rad, a.robot_heading_rad, a.score, a.wall_id, a.evaluations) == (
+                b.x, b.y, b.yaw_rad, b.robot_heading_rad, b.score, b.wall_id, b.evaluations,
+            )  # fmt: skip
+            assert np.array_equal(a.corners, b.corners) and a.distance_m == b.distance_m

@@ -1,8 +1,8 @@
 """The FastAPI application of ``projscore serve``: routes, the token and body-size guard, errors as one line.
 
 Every error is answered ``{"error": "<one line>"}`` with a 4xx status (a 500 only for a fault of the
-service itself), and the service goes on answering.  Query routes are plain functions, so uvicorn runs them
-in its thread pool, concurrently, each on one snapshot of its scene (:mod:`.state`).
+service itself), and the service goes on answering.  Queries run concurrently in the thread pool (a grid
+lookup on a loaded scene on the event loop), each on one snapshot of its scene (:mod:`.state`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
@@ -120,6 +120,33 @@ class Guard:
         await self.app(scope, limited, send)
 
 
+class Observe:
+    """ASGI middleware: each request's route template, status and seconds into the metrics (a plain ASGI
+    wrapper: Starlette's ``BaseHTTPMiddleware`` costs about a millisecond per request)."""
+
+    def __init__(self, app: Any, metrics: Metrics) -> None:
+        self.app, self.metrics = app, metrics
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.perf_counter()
+        status = 500
+
+        async def sent(message: dict) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = int(message["status"])
+            await send(message)
+
+        try:
+            await self.app(scope, receive, sent)
+        finally:
+            route = getattr(scope.get("route"), "path", "unmatched")
+            self.metrics.observe_request(route, scope.get("method", "?"), status, time.perf_counter() - t0)
+
+
 async def _drain(receive: Any, cap: int) -> None:
     """Read and drop the request body (at most ``cap`` bytes)."""
     seen = 0
@@ -169,14 +196,7 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
     cfg = store.config
 
     app.add_middleware(Guard, token=token, max_body_bytes=max_body_bytes)
-
-    @app.middleware("http")
-    async def observe(request: Request, call_next):
-        t0 = time.perf_counter()
-        response = await call_next(request)
-        route = getattr(request.scope.get("route"), "path", "unmatched")
-        metrics.observe_request(route, request.method, response.status_code, time.perf_counter() - t0)
-        return response
+    app.add_middleware(Observe, metrics=metrics)
 
     @app.exception_handler(RequestValidationError)
     async def invalid(_request: Request, err: RequestValidationError):
@@ -221,20 +241,26 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         return ScenesResponse(scenes=infos, methods=list(served_methods()))
 
     @app.post("/scenes/{scene:path}/best-pose", response_model=BestPoseResponse)
-    def best_pose(scene: str, req: BestPoseRequest) -> BestPoseResponse:
+    async def best_pose(scene: str, req: BestPoseRequest) -> Response:
+        """A grid lookup on a loaded scene (about a millisecond) is answered on the event loop: no thread
+        hand-over, no wait for a pool thread behind PSO queries; anything else runs in the thread pool."""
         served = store.get(scene)
         check_method(req.method)
         radius = cfg.query.radius_m if req.radius_m is None else req.radius_m
         user = None if req.user is None else (req.user.x, req.user.y)
         search = req.search or cfg.query.method
-        version, res = served.best_pose(
-            (req.near.x, req.near.y), radius, user, search, req.max_evaluations, method=req.method
-        )
+        args = ((req.near.x, req.near.y), radius, user, search, req.max_evaluations, req.method)
+        if search == "grid" and served.is_loaded(req.method):
+            version, res = served.best_pose(*args)
+        else:
+            version, res = await run_in_threadpool(served.best_pose, *args)
         pose = pose_stamped(res.x, res.y, res.robot_heading_rad) if res.found else None
-        return BestPoseResponse(
+        answer = BestPoseResponse(
             scene=scene, map_version=version, method=req.method, search=search, pose=pose,
             projector_yaw_rad=res.yaw_rad if res.found else None, result=query_answer(res),
         )  # fmt: skip
+        # Already a checked model: its JSON as it is (FastAPI would validate and encode it once more).
+        return Response(answer.model_dump_json(), media_type="application/json")
 
     @app.post("/scenes/{scene:path}/plan", response_model=PlanResponse)
     def plan(scene: str, req: PlanRequest) -> PlanResponse:

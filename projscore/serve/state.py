@@ -30,7 +30,7 @@ from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
 from ..projector import plan_projection, test_pattern, warp_content
 from ..query import QueryResult, best_pose_grid, best_pose_pso
-from ..score import SinglePoseScorer
+from ..score import SinglePoseScorer, YawBest
 from ..types import ScoreGrid
 from .updates import UpdateLog, file_sha256
 
@@ -135,6 +135,10 @@ class ServedScene:
         """The default method's snapshot (None before it is loaded)."""
         return self.snapshots.get(self.config.method)
 
+    def is_loaded(self, method: str | None = None) -> bool:
+        """Whether ``method`` (default: the config's) has a snapshot, so that a query will not load it."""
+        return (self.config.method if method is None else method) in self.snapshots
+
     def ensure_loaded(self, method: str | None = None) -> Snapshot:
         """The current snapshot of ``method`` (default: the config's); on first use the live scene of
         ``map.npz`` under that method with the update log replayed (once, and never during an update:
@@ -183,18 +187,17 @@ class ServedScene:
         return snap.version, res
 
     def _grid_query(self, snap: Snapshot, near_xy, radius_m, user_xy) -> QueryResult:
-        """``live.query(..., "grid")``, with the surfaces of the winning position only.
+        """``live.query(..., "grid")``, with the surfaces row of the winning pose only.
 
-        ``best_pose_grid`` reads the surfaces row of the pose it picks and no other, so picking first
-        (without the table) and then answering with that one position's rows gives the same result, without
-        the rectangles of every position in the disc.
+        ``best_pose_grid`` reads the surfaces row of the pose it picks and no other; the row is made here
+        the way ``LiveScene.surfaces_near`` makes it (the rectangles of every yaw of that position, one of
+        them taken), without a table of every position in the disc.
         """
         cfg = snap.live.config
-        args = (near_xy, radius_m, snap.live.reach, user_xy, cfg.query, cfg.projector)
-        pick = best_pose_grid(snap.grid, None, *args)
-        if not pick.found:
-            return pick
-        return best_pose_grid(snap.grid, snap.live.surfaces_near((pick.x, pick.y), 0.0), *args)
+        return best_pose_grid(
+            snap.grid, lambda ix, iy, k: _surface_row(snap.live, ix, iy, k), near_xy, radius_m, snap.live.reach,
+            user_xy, cfg.query, cfg.projector,
+        )  # fmt: skip
 
     def plan(
         self,
@@ -261,6 +264,22 @@ class ServedScene:
             self.log.append(first.version + 1, changes)
             self.snapshots = new
             return first.version + 1, reports[self.config.method if self.config.method in reports else name]
+
+
+def _surface_row(live: LiveScene, ix: int, iy: int, k: int) -> dict[str, Any] | None:
+    """The surfaces-table row of grid pose (ix, iy, k) of ``live`` (None: no wall there), as
+    ``live.surfaces_near`` computes it."""
+    best = YawBest(*(live.best[name][iy, ix] for name in YawBest._fields))
+    if best.wall[k] < 0:
+        return None
+    surf = live.scorer.surfaces(float(live.xs[iy, ix]), float(live.ys[iy, ix]), best)
+    corners = surf["corners"][k].reshape(12)
+    row: dict[str, Any] = {
+        f"c{i}{a}": float(corners[3 * i + j]) for i in range(4) for j, a in enumerate("xyz")
+    }
+    row.update({name: float(surf[name][k]) for name in ("area_m2", "diagonal_m", "distance_m")})
+    row["wall_id"] = int(best.wall[k])
+    return row
 
 
 class SceneStore:
