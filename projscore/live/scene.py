@@ -115,11 +115,15 @@ class LiveScene:
             self.score_all()
 
     def _load_query_kernels(self) -> None:
-        """Score one pose with the single-pose scorer, so that the first PSO query does not wait for its
-        compiled kernels to load (about 50 ms from numba's cache; a robot asks right after start-up)."""
+        """Score one pose with the single-pose scorer, alone and in batches (a workspace pool made, then
+        grown), so that the first PSO query does not wait for its compiled kernels to load (about 50 ms
+        from numba's cache; a robot asks right after start-up)."""
         probe = self.reach.middle_reachable_xy()
         if probe is not None:
-            SinglePoseScorer(self.scorer).best_per_yaw(*probe, self.yaws[:1])
+            fast = SinglePoseScorer(self.scorer)
+            fast.best_per_yaw(*probe, self.yaws[:1])
+            for slot in (0, 1):
+                fast.best_per_yaw_many([probe[0]], [probe[1]], self.yaws[:1], [0, 1], [0.0], slots=[slot])
 
     # ------------------------------------------------------------ construction
 
