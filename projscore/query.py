@@ -715,6 +715,10 @@ def best_pose_pso(
     reach map defaults to ``scorer.reach`` when the scorer has one.  A scorer
     with ``score_position(x, y, yaws)`` (all yaws of one position at once)
     is used for the seeding; each yaw still counts as one evaluation.  A
+    scorer with ``score_positions`` and ``score_poses_above`` (many
+    evaluations at once) gets the seeding, each swarm iteration and each
+    pattern-search pass in one call: no evaluation depends on another of the
+    same call, so the answer is the one of one evaluation at a time.  A
     :class:`~projscore.score.PoseScorer` is wrapped in a
     :class:`~projscore.score.single_pose.SinglePoseScorer` (a new one per query, so
     its visibility memo never outlives a change of the scorer's scenes).

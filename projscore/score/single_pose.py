@@ -156,9 +156,8 @@ def _plan_hidden(idx, i, cells, px, py, proj, slabs, plan):
 
 EXACT_FROM_YAWS = 1
 """Calls with more yaws than this cast every cell of a wall before searching it (measured: for the swarm's
-eight seeding yaws that is faster than checking the images found, which then fail often)."""
-EXACT_FROM_YAWS_MANY = 1
-"""EXACT_FROM_YAWS of :meth:`SinglePoseScorer.best_per_yaw_many`."""
+eight seeding yaws that is faster than checking the images found, which then fail often; evaluated many
+at once, both ways cost the same)."""
 VERIFY_ROUNDS = 2
 """Images of a wall found hidden in part before all of that wall's cells are cast."""
 
@@ -520,12 +519,12 @@ def _grow_pool(pool, n):
 
 
 @njit(cache=True, nogil=True)
-def _batch_begin(pool, slots, xs, ys, yaws, yaw_lo, yaw_hi, floors, keep, exact_from):
+def _batch_begin(pool, slots, xs, ys, yaws, yaw_lo, yaw_hi, floors, keep):
     """:func:`_ws_begin` of evaluation ``j`` (position ``xs[j], ys[j]``, yaws ``yaws[yaw_lo[j]:yaw_hi[j]]``,
     floor ``floors[j]``) on workspace ``pool[slots[j]]``."""
     for j in range(slots.shape[0]):
         a, b = yaw_lo[j], yaw_hi[j]
-        _ws_begin(pool[slots[j]], xs[j], ys[j], yaws[a:b].copy(), floors[j], b - a > exact_from, keep)
+        _ws_begin(pool[slots[j]], xs[j], ys[j], yaws[a:b].copy(), floors[j], b - a > EXACT_FROM_YAWS, keep)
 
 
 @njit(cache=True, nogil=True)
@@ -700,9 +699,8 @@ class SinglePoseScorer:
         pool = self._pool
         lo = np.ascontiguousarray(yaw_off[run])
         hi = np.ascontiguousarray(yaw_off[run + 1])
-        floors_run = np.ascontiguousarray(floors[run])
         _batch_begin(
-            pool, slots_run, xs[run], ys[run], yaws, lo, hi, floors_run, int(keep), EXACT_FROM_YAWS_MANY
+            pool, slots_run, xs[run], ys[run], yaws, lo, hi, np.ascontiguousarray(floors[run]), int(keep)
         )
         running = np.ones(run.size, dtype=bool)
         cells_idx = np.zeros(0, dtype=np.int64)
