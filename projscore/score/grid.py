@@ -85,33 +85,65 @@ def score_grids(
     n = len(scorers)
     score = [np.zeros((h, w, k), dtype=np.float32) for _ in range(n)]
     wall_id = [np.full((h, w, k), -1, dtype=np.int16) for _ in range(n)]
-    records: list[list[dict[str, np.ndarray]]] = [[] for _ in range(n)]
+    hits: list[list[tuple[int, int, float, float, YawBest]]] = [[] for _ in range(n)]
     seconds = [0.0] * n
+    xs = origin[0] + np.arange(w) * sc.step_m
+    ys = origin[1] + np.arange(h) * sc.step_m
+    reachable = scorers[0].reach.reachable_at(*np.meshgrid(xs, ys))
     row_range = range(h)[rows] if rows is not None else range(h)
     for iy in row_range:
-        y = float(origin[1] + iy * sc.step_m)
-        for ix in range(w):
-            x = float(origin[0] + ix * sc.step_m)
+        y = float(ys[iy])
+        for ix in np.flatnonzero(reachable[iy]).tolist():
+            x = float(xs[ix])
             for j, scorer in enumerate(scorers):
                 t0 = time.perf_counter()
-                best = scorer.best_per_yaw(x, y, yaws)
+                best = scorer.best_per_yaw_reachable(x, y, yaws)
                 if (best.wall >= 0).any():
                     score[j][iy, ix] = best.score
                     wall_id[j][iy, ix] = best.wall
-                    records[j].append(surface_record(scorer, ix, iy, x, y, yaws, best))
+                    hits[j].append((ix, iy, x, y, best))
                 seconds[j] += time.perf_counter() - t0
         if progress is not None:
             progress(w)
-    return [
-        (
-            ScoreGrid(
-                origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score[j], wall_id=wall_id[j]
-            ),
-            surfaces_frame(records[j]),
-            seconds[j],
+    out = []
+    for j in range(n):
+        t0 = time.perf_counter()
+        table = surfaces_table(scorers[j], hits[j], yaws)
+        seconds[j] += time.perf_counter() - t0
+        grid = ScoreGrid(
+            origin_xy=origin, step_m=float(sc.step_m), yaw_rad=yaws, score=score[j], wall_id=wall_id[j]
         )
-        for j in range(n)
-    ]
+        out.append((grid, table, seconds[j]))
+    return out
+
+
+def surfaces_table(
+    scorer: PoseScorer, hits: Sequence[tuple[int, int, float, float, YawBest]], yaws: np.ndarray
+) -> pd.DataFrame:
+    """The surfaces table of the positions ``hits`` (ix, iy, x, y and the position's :class:`YawBest`, in
+    table order): :func:`surfaces_frame` of their :func:`surface_record` rows, computed in one call."""
+    if not hits:
+        return surfaces_frame([])
+    k = yaws.size
+    best = YawBest(*(np.concatenate(parts) for parts in zip(*(h[4] for h in hits))))
+    grid_ix = np.repeat([h[0] for h in hits], k)
+    grid_iy = np.repeat([h[1] for h in hits], k)
+    xy = np.repeat(np.array([(h[2], h[3]) for h in hits], dtype=np.float64), k, axis=0)
+    surf = scorer.surfaces_at(xy, best)
+    sel = np.flatnonzero(best.wall >= 0)
+    record = {
+        "ix": grid_ix[sel],
+        "iy": grid_iy[sel],
+        "k": sel % k,
+        "x": xy[sel, 0],
+        "y": xy[sel, 1],
+        "yaw_rad": np.tile(yaws, len(hits))[sel],
+        "wall_id": best.wall[sel],
+        "corners": surf["corners"][sel].reshape(sel.size, 12),
+        **{name: surf[name][sel] for name in ("area_m2", "diagonal_m", "distance_m", "incidence_rad")},
+        "score": best.score[sel],
+    }
+    return surfaces_frame([record])
 
 
 def surface_record(

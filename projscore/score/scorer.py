@@ -254,10 +254,16 @@ class PoseScorer:
         from the cells that may be usable), then to the walls whose bound still reaches the best score of
         some yaw.  Every other wall provably scores less than the best, so it needs no rays.
         """
+        if not self.reachable(x, y):
+            return empty_yaw_best(np.asarray(yaw_rad).size)
+        return self.best_per_yaw_reachable(x, y, yaw_rad)
+
+    def best_per_yaw_reachable(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
+        """:meth:`best_per_yaw` of a position known to be reachable (the grid tests all its positions at once)."""
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
         out = empty_yaw_best(k)
-        if k == 0 or not self.reachable(x, y):
+        if k == 0:
             return out
         cand = self.candidate_walls(x, y)
         if cand.size == 0:
@@ -291,6 +297,13 @@ class PoseScorer:
 
     def surfaces(self, x: float, y: float, best: YawBest) -> dict[str, np.ndarray]:
         """Corners (K, 4, 3), area, diagonal, distance, incidence for the yaws of ``best`` with a wall."""
+        return self.surfaces_at(
+            np.broadcast_to(np.array([x, y], dtype=np.float64), (best.wall.size, 2)), best
+        )
+
+    def surfaces_at(self, xy: np.ndarray, best: YawBest) -> dict[str, np.ndarray]:
+        """:meth:`surfaces` of poses at positions ``xy (K, 2)``, one per entry of ``best`` (several
+        positions' results in one call give each the values it gets alone)."""
         wall = best.wall
         k = wall.size
         corners = np.full((k, 4, 3), np.nan)
@@ -319,7 +332,7 @@ class PoseScorer:
             for ci, (uu, zz) in enumerate(((u_left, z_b), (u_right, z_b), (u_right, z_t), (u_left, z_t))):
                 corners[sel, ci, :2] = p0 + tan * uu[:, None]
                 corners[sel, ci, 2] = zz
-            ray = p0 + tan * uc[:, None] - np.array([x, y])
+            ray = p0 + tan * uc[:, None] - xy[sel]
             rho = np.hypot(ray[:, 0], ray[:, 1])
             area[sel] = width * height
             diag[sel] = np.hypot(width, height)
