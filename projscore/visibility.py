@@ -149,6 +149,36 @@ class NearFootprints(NamedTuple):
     bin_m: float
 
 
+class ObstacleColumns(NamedTuple):
+    """Every obstacle box (B_other and each wall's thick cells) by floor-plan column, as vertical runs of
+    boxes of one owner (:func:`obstacle_columns`), for :func:`sure_visibility`.
+
+    Column ``(ix, iy)`` covers ``x in origin_x + [ix, ix + 1] * voxel_size`` (and y alike); the raster has an
+    empty column on every side.  Its runs are ``off[c]:off[c + 1]`` with ``c = ix * ny + iy``.
+    """
+
+    origin_xy: np.ndarray
+    """(2,) float64 corner of column (0, 0), metres."""
+    voxel_size: float
+    nx: int
+    ny: int
+    off: np.ndarray
+    """(nx * ny + 1,) int64."""
+    z_lo: np.ndarray
+    """(R,) float64 bottom of each run, metres."""
+    z_hi: np.ndarray
+    """(R,) float64 top of each run, metres."""
+    owner: np.ndarray
+    """(R,) int64 the wall whose thick cells the run is (-1: B_other)."""
+    near: np.ndarray
+    """(nx * ny,) bool: the column or one of its eight neighbours has a run."""
+    tangent: np.ndarray
+    """(n_walls, 2) float64 unit direction of each wall's u (from its p0, the slabs')."""
+    near_u: np.ndarray
+    """(n_walls, 2) float64 the u range a box of another owner inside a wall's slab must reach into to be in
+    its near scene (:func:`build_obstacle_scene`); empty: no sure answer for an inner segment part."""
+
+
 @dataclass
 class ObstacleScene:
     """Ray-casting scenes of one WallSet, built once and used for every position."""
@@ -163,6 +193,9 @@ class ObstacleScene:
     """Open3D threads per call (0 = all cores)."""
     footprints: NearFootprints | None = None
     """The near scenes' boxes in wall coordinates (None: every inner segment part is cast)."""
+    columns: ObstacleColumns | None = None
+    """The boxes by floor-plan column, for the sure answers of :func:`sure_visibility` (None: every
+    segment is cast)."""
 
 
 def near_footprints(
@@ -260,7 +293,64 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
         boxes.append((u[lit].min(1), u[lit].max(1), origin[2] + all_ijk[lit, 2] * vs))
     slabs = WallSlabs(p0, normal, slab)
     footprints = near_footprints(p0, tangents, normal, boxes, vs)
-    return ObstacleScene(full, near, slabs, int(all_ijk.shape[0]), threads or default_threads(), footprints)
+    near_u = np.array([(-reach_m, w.length_m + reach_m) for w in walls.walls], dtype=np.float64).reshape(
+        -1, 2
+    )
+    columns = obstacle_columns(all_ijk, all_owner, origin, vs, tangents, near_u)
+    return ObstacleScene(
+        full, near, slabs, int(all_ijk.shape[0]), threads or default_threads(), footprints, columns
+    )
+
+
+def obstacle_columns(
+    ijk: np.ndarray,
+    owner: np.ndarray,
+    origin: np.ndarray,
+    vs: float,
+    tangent: np.ndarray | None = None,
+    near_u: np.ndarray | None = None,
+) -> ObstacleColumns:
+    """The :class:`ObstacleColumns` of obstacle cells ``ijk (n, 3)`` with owners ``owner (n,)``; the walls'
+    unit ``tangent (n_walls, 2)`` and near-scene ``near_u (n_walls, 2)`` (None: no sure inner answers)."""
+    tangent = (
+        np.zeros((0, 2))
+        if tangent is None
+        else np.ascontiguousarray(tangent, dtype=np.float64).reshape(-1, 2)
+    )
+    near_u = (
+        np.zeros((0, 2)) if near_u is None else np.ascontiguousarray(near_u, dtype=np.float64).reshape(-1, 2)
+    )
+    cells = np.unique(
+        np.column_stack([np.asarray(ijk, np.int64).reshape(-1, 3), np.asarray(owner, np.int64)]), axis=0
+    )
+    if cells.shape[0] == 0:
+        return ObstacleColumns(np.asarray(origin[:2], np.float64).copy(), float(vs), 0, 0, np.zeros(1, np.int64),
+                               np.zeros(0), np.zeros(0), np.zeros(0, np.int64), np.zeros(0, bool), tangent,
+                               near_u)  # fmt: skip
+    lo = cells[:, :2].min(0) - 1
+    nx, ny = (cells[:, :2].max(0) - lo + 2).tolist()
+    col = (cells[:, 0] - lo[0]) * ny + (cells[:, 1] - lo[1])
+    order = np.lexsort((cells[:, 2], cells[:, 3], col))
+    col, k, own = col[order], cells[order, 2], cells[order, 3]
+    start = np.ones(col.size, dtype=bool)
+    start[1:] = (col[1:] != col[:-1]) | (own[1:] != own[:-1]) | (k[1:] != k[:-1] + 1)
+    first = np.flatnonzero(start)
+    last = np.append(first[1:], col.size) - 1
+    run_col = col[first]
+    off = np.searchsorted(run_col, np.arange(nx * ny + 1)).astype(np.int64)
+    z0 = float(origin[2])
+    filled = np.zeros((nx, ny), dtype=bool)
+    filled.ravel()[run_col] = True
+    near = np.zeros((nx, ny), dtype=bool)
+    for a in (-1, 0, 1):
+        for b in (-1, 0, 1):
+            near[max(0, a) : nx + min(0, a), max(0, b) : ny + min(0, b)] |= filled[
+                max(0, -a) : nx + min(0, -a), max(0, -b) : ny + min(0, -b)
+            ]
+    return ObstacleColumns(
+        np.asarray(origin[:2], np.float64) + lo * vs, float(vs), int(nx), int(ny), off,
+        z0 + k[first] * vs, z0 + (k[last] + 1) * vs, own[first].astype(np.int64), near.ravel(), tangent, near_u,
+    )  # fmt: skip
 
 
 def default_threads() -> int:
@@ -325,6 +415,249 @@ def segment_rays(origin, targets, owner, slabs, end_gap):
     return rays_out, need_out, rays_in, need_in
 
 
+SURE_MARGIN_M = 1e-4
+"""How far a segment must stay from every box it is tested against, or pass inside one, for
+:func:`sure_visibility` to answer it without a ray cast, metres (far above the float32 rounding of rays)."""
+
+
+@njit(cache=True, nogil=True)
+def _segment_box(ox, oy, dx, dy, x0, y0, x1, y1, t_max):
+    """``(t_a, t_b)``: the part of ``(ox, oy) + t (dx, dy)``, ``t in [0, t_max]``, inside the box
+    ``[x0, x1] x [y0, y1]`` (``t_a > t_b``: none)."""
+    ta = 0.0
+    tb = t_max
+    for a in range(2):
+        p = ox if a == 0 else oy
+        d = dx if a == 0 else dy
+        lo = x0 if a == 0 else y0
+        hi = x1 if a == 0 else y1
+        if d == 0.0:
+            if p < lo or p > hi:
+                return 1.0, 0.0
+        else:
+            t0 = (lo - p) / d
+            t1 = (hi - p) / d
+            if t0 > t1:
+                t0, t1 = t1, t0
+            ta = max(ta, t0)
+            tb = min(tb, t1)
+    return ta, tb
+
+
+@njit(cache=True, nogil=True)
+def _linear_range(a, b, lo, hi, t0, t1):
+    """``(t_a, t_b)``: the ``t in [t0, t1]`` where ``a + b t`` lies in ``[lo, hi]`` (``t_a > t_b``: none)."""
+    if b == 0.0:
+        if lo <= a <= hi:
+            return t0, t1
+        return 1.0, 0.0
+    ta = (lo - a) / b
+    tb = (hi - a) / b
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@njit(cache=True, nogil=True)
+def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
+    """(N,) int8 per segment of :func:`visible_cells`: 1 if it is surely visible, 0 if surely blocked,
+    -1 if only a ray cast can tell.
+
+    The segment's parts are those of :func:`segment_rays`: the outer part (to ``t_split``) is tested
+    against every box, the inner part (to ``t_end``) against boxes of other owners only (the near scene).
+    Visible: each part stays ``margin`` away from every box it is tested against (``columns``, an
+    :class:`ObstacleColumns`), so no cast can hit.  Blocked: a point of the outer part lies ``margin``
+    inside a box while the optical centre is ``margin`` outside every box, so the part crosses the
+    boundary of the boxes' union (the scenes' triangles; Embree's robust test does not miss it); or a point
+    of the inner part lies ``margin`` inside a box of the near scene (another owner's, the point inside
+    the slab and the near scene's u range) while the inner part's start is ``margin`` outside every box
+    of another owner.
+    Consecutive targets with the same floor-plan point and owner (a column of wall cells) share one walk
+    over the plan columns.
+    """
+    n = targets.shape[0]
+    out = np.full(n, -1, dtype=np.int8)
+    nx = columns.nx
+    ny = columns.ny
+    if n == 0:
+        return out
+    if nx == 0:
+        out[:] = 1
+        return out
+    vs = columns.voxel_size
+    gx = columns.origin_xy[0]
+    gy = columns.origin_xy[1]
+    off, z_lo, z_hi, run_owner, near = columns.off, columns.z_lo, columns.z_hi, columns.owner, columns.near
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    m = margin
+    # The optical centre must be clear of every box.
+    cx = int(math.floor((ox - gx) / vs))
+    cy = int(math.floor((oy - gy) / vs))
+    for a in range(cx - 1, cx + 2):
+        for b in range(cy - 1, cy + 2):
+            if a < 0 or a >= nx or b < 0 or b >= ny:
+                continue
+            c = a * ny + b
+            x0 = gx + a * vs
+            y0 = gy + b * vs
+            if not (x0 - m <= ox <= x0 + vs + m and y0 - m <= oy <= y0 + vs + m):
+                continue
+            for q in range(off[c], off[c + 1]):
+                if z_lo[q] - m <= oz <= z_hi[q] + m:
+                    return out
+    maybe = np.zeros(n, dtype=np.bool_)
+    deep = np.zeros(n, dtype=np.bool_)
+    deep_in = np.zeros(n, dtype=np.bool_)
+    start_touch = np.zeros(n, dtype=np.bool_)
+    n_inner = columns.near_u.shape[0]
+    t_end = np.empty(n)
+    t_split = np.empty(n)
+    seen = np.full(nx * ny, -1, dtype=np.int64)
+    raster_x1 = gx + nx * vs
+    raster_y1 = gy + ny * vs
+    g = 0
+    while g < n:
+        e = g + 1
+        while (
+            e < n
+            and targets[e, 0] == targets[g, 0]
+            and targets[e, 1] == targets[g, 1]
+            and owner[e] == owner[g]
+        ):
+            e += 1
+        i = owner[g]
+        dx = targets[g, 0] - ox
+        dy = targets[g, 1] - oy
+        ts = 2.0
+        if i >= 0:
+            d0 = (ox - slabs.p0[i, 0]) * slabs.normal[i, 0] + (oy - slabs.p0[i, 1]) * slabs.normal[i, 1]
+            s = slabs.slab_m[i]
+            ts = 1.0 - s / d0 if d0 > s else 0.0
+        end_max = 0.0
+        end_min = 2.0
+        split_max = 0.0
+        split_min = 2.0
+        for r in range(g, e):
+            vz = targets[r, 2] - oz
+            length = math.sqrt(dx * dx + dy * dy + vz * vz)
+            te = 1.0 - end_gap / max(length, 1e-12)
+            if te < 0.0:
+                te = 0.0
+            t_end[r] = te
+            t_split[r] = min(te, ts)
+            end_max = max(end_max, te)
+            end_min = min(end_min, te)
+            split_max = max(split_max, t_split[r])
+            split_min = min(split_min, t_split[r])
+        # Where the inner part may be surely blocked: inside the slab (|delta| <= s) and the near scene's
+        # u range, within [split_max, end_min] (every target's inner part holds it).
+        in_lo = 1.0
+        in_hi = 0.0
+        if 0 <= i < n_inner and split_max < end_min:
+            s = slabs.slab_m[i]
+            nxw = slabs.normal[i, 0]
+            nyw = slabs.normal[i, 1]
+            txw = columns.tangent[i, 0]
+            tyw = columns.tangent[i, 1]
+            rx = ox - slabs.p0[i, 0]
+            ry = oy - slabs.p0[i, 1]
+            in_lo, in_hi = _linear_range(
+                rx * nxw + ry * nyw, dx * nxw + dy * nyw, -s + m, s - m, split_max, end_min
+            )
+            in_lo, in_hi = _linear_range(rx * txw + ry * tyw, dx * txw + dy * tyw, columns.near_u[i, 0] + m,
+                                         columns.near_u[i, 1] - m, in_lo, in_hi)  # fmt: skip
+        # Walk the plan columns the segment's floor-plan line crosses (clipped to the raster); every
+        # column within the margin of it is one of their eight neighbours or themselves.
+        ta, tb = _segment_box(ox, oy, dx, dy, gx, gy, raster_x1, raster_y1, end_max)
+        if ta <= tb:
+            xs = ox + dx * ta
+            ys = oy + dy * ta
+            ix = min(max(int(math.floor((xs - gx) / vs)), 0), nx - 1)
+            iy = min(max(int(math.floor((ys - gy) / vs)), 0), ny - 1)
+            step_x = 1 if dx > 0 else -1
+            step_y = 1 if dy > 0 else -1
+            if dx != 0.0:
+                tmax_x = (gx + (ix + (1 if dx > 0 else 0)) * vs - ox) / dx
+                tdelta_x = vs / abs(dx)
+            else:
+                tmax_x = math.inf
+                tdelta_x = math.inf
+            if dy != 0.0:
+                tmax_y = (gy + (iy + (1 if dy > 0 else 0)) * vs - oy) / dy
+                tdelta_y = vs / abs(dy)
+            else:
+                tmax_y = math.inf
+                tdelta_y = math.inf
+            while True:
+                if near[ix * ny + iy]:
+                    for a in range(max(0, ix - 1), min(nx, ix + 2)):
+                        for b in range(max(0, iy - 1), min(ny, iy + 2)):
+                            c = a * ny + b
+                            if off[c] == off[c + 1] or seen[c] == g:
+                                continue
+                            seen[c] = g
+                            x0 = gx + a * vs
+                            y0 = gy + b * vs
+                            wa, wb = _segment_box(
+                                ox, oy, dx, dy, x0 - m, y0 - m, x0 + vs + m, y0 + vs + m, end_max
+                            )
+                            if wa > wb:
+                                continue
+                            da, db = _segment_box(
+                                ox, oy, dx, dy, x0 + m, y0 + m, x0 + vs - m, y0 + vs - m, end_min
+                            )
+                            ia = max(da, in_lo)
+                            ib = min(db, in_hi)
+                            db = min(db, split_min)
+                            for q in range(off[c], off[c + 1]):
+                                own = i >= 0 and run_owner[q] == i
+                                # Own boxes are tested by the outer part only.
+                                mb = min(wb, split_max) if own else wb
+                                lo_z = z_lo[q]
+                                hi_z = z_hi[q]
+                                for r in range(g, e):
+                                    vz = targets[r, 2] - oz
+                                    if not maybe[r] and wa <= mb:
+                                        za = oz + wa * vz
+                                        zb = oz + mb * vz
+                                        if max(za, zb) >= lo_z - m and min(za, zb) <= hi_z + m:
+                                            maybe[r] = True
+                                    if not deep[r] and da <= db:
+                                        za = oz + da * vz
+                                        zb = oz + db * vz
+                                        if max(za, zb) >= lo_z + m and min(za, zb) <= hi_z - m:
+                                            deep[r] = True
+                                    if own:
+                                        continue
+                                    if not deep_in[r] and ia <= ib:
+                                        za, zb = _linear_range(oz, vz, lo_z + m, hi_z - m, ia, ib)
+                                        if za <= zb:
+                                            deep_in[r] = True
+                                    if not start_touch[r] and wa <= t_split[r] <= wb:
+                                        zs = oz + t_split[r] * vz
+                                        if lo_z - m <= zs <= hi_z + m:
+                                            start_touch[r] = True
+                if tmax_x >= tb and tmax_y >= tb:
+                    break
+                if tmax_x < tmax_y:
+                    ix += step_x
+                    tmax_x += tdelta_x
+                    if ix < 0 or ix >= nx:
+                        break
+                else:
+                    iy += step_y
+                    tmax_y += tdelta_y
+                    if iy < 0 or iy >= ny:
+                        break
+        for r in range(g, e):
+            if deep[r] or (deep_in[r] and not start_touch[r]):
+                out[r] = 0
+            elif not maybe[r]:
+                out[r] = 1
+        g = e
+    return out
+
+
 def visible_cells(
     origin_xyz: np.ndarray, targets_xyz: np.ndarray, scene: ObstacleScene, owner: np.ndarray | None = None
 ) -> np.ndarray:
@@ -340,6 +673,20 @@ def visible_cells(
     owner = np.full(n, -1, dtype=np.int64) if owner is None else np.asarray(owner, dtype=np.int64).reshape(n)
     if n == 0:
         return np.zeros(0, dtype=bool)
+    if scene.columns is not None:
+        sure = sure_visibility(origin, targets, owner, scene.columns, scene.slabs, END_GAP_M, SURE_MARGIN_M)
+        cast = np.flatnonzero(sure < 0)
+        visible = sure > 0
+        if cast.size:
+            visible[cast] = cast_visible(origin, targets[cast], scene, owner[cast])
+        return visible
+    return cast_visible(origin, targets, scene, owner)
+
+
+def cast_visible(
+    origin: np.ndarray, targets: np.ndarray, scene: ObstacleScene, owner: np.ndarray
+) -> np.ndarray:
+    """:func:`visible_cells` by ray casts alone (``origin (3,)``, ``targets (N, 3)``, ``owner (N,)`` int64)."""
     rays_out, need_out, rays_in, need_in = segment_rays(origin, targets, owner, scene.slabs, END_GAP_M)
     return ~occluded_rays(scene, rays_out, need_out, rays_in, need_in, owner)
 
