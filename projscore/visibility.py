@@ -459,6 +459,23 @@ def _linear_range(a, b, lo, hi, t0, t1):
 
 
 @njit(cache=True, nogil=True)
+def _slope_range(a, b, t0, t1):
+    """``(lo, hi)``: the slopes ``v`` for which ``a <= t v <= b`` at some ``t in [t0, t1]`` (``0 <= t0 <= t1``,
+    ``a <= b``; ``lo > hi``: none)."""
+    if t1 <= 0.0:
+        return (-math.inf, math.inf) if a <= 0.0 <= b else (1.0, 0.0)
+    if a >= 0.0:
+        lo = a / t1
+    else:
+        lo = a / t0 if t0 > 0.0 else -math.inf
+    if b >= 0.0:
+        hi = b / t0 if t0 > 0.0 else math.inf
+    else:
+        hi = b / t1
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
 def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
     """(N,) int8 per segment of :func:`visible_cells`: 1 if it is surely visible, 0 if surely blocked,
     -1 if only a ray cast can tell.
@@ -511,6 +528,7 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
     start_touch = np.zeros(n, dtype=np.bool_)
     n_inner = columns.near_u.shape[0]
     t_end = np.empty(n)
+    vz_of = np.empty(n)
     t_split = np.empty(n)
     seen = np.full(nx * ny, -1, dtype=np.int64)
     raster_x1 = gx + nx * vs
@@ -535,10 +553,14 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
             ts = 1.0 - s / d0 if d0 > s else 0.0
         end_max = 0.0
         end_min = 2.0
+        vz_min = math.inf
+        vz_max = -math.inf
+        left = e - g
         split_max = 0.0
         split_min = 2.0
         for r in range(g, e):
             vz = targets[r, 2] - oz
+            vz_of[r] = vz
             length = math.sqrt(dx * dx + dy * dy + vz * vz)
             te = 1.0 - end_gap / max(length, 1e-12)
             if te < 0.0:
@@ -547,6 +569,8 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
             t_split[r] = min(te, ts)
             end_max = max(end_max, te)
             end_min = min(end_min, te)
+            vz_min = min(vz_min, vz)
+            vz_max = max(vz_max, vz)
             split_max = max(split_max, t_split[r])
             split_min = min(split_min, t_split[r])
         # Where the inner part may be surely blocked: inside the slab (|delta| <= s) and the near scene's
@@ -613,32 +637,39 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
                                 own = i >= 0 and run_owner[q] == i
                                 # Own boxes are tested by the outer part only.
                                 mb = min(wb, split_max) if own else wb
+                                if wa > mb:
+                                    continue  # and the outer deep range [da, db] is empty too
                                 lo_z = z_lo[q]
                                 hi_z = z_hi[q]
+                                # Every test below needs a ray height within the run at a t in [wa, mb].
+                                z_min = oz + min(wa * vz_min, wa * vz_max, mb * vz_min, mb * vz_max)
+                                z_max = oz + max(wa * vz_min, wa * vz_max, mb * vz_min, mb * vz_max)
+                                if z_max < lo_z - m or z_min > hi_z + m:
+                                    continue
+                                # Each test as the range of the segments' vz = z_target - zo it holds for.
+                                m_lo, m_hi = _slope_range(lo_z - m - oz, hi_z + m - oz, wa, mb)
+                                solid = lo_z + m <= hi_z - m
+                                d_lo, d_hi = _slope_range(lo_z + m - oz, hi_z - m - oz, da, db)
+                                if not solid or da > db:
+                                    d_lo, d_hi = 1.0, 0.0
+                                i_lo, i_hi = _slope_range(lo_z + m - oz, hi_z - m - oz, ia, ib)
+                                if own or not solid or ia > ib:
+                                    i_lo, i_hi = 1.0, 0.0
                                 for r in range(g, e):
-                                    vz = targets[r, 2] - oz
-                                    if not maybe[r] and wa <= mb:
-                                        za = oz + wa * vz
-                                        zb = oz + mb * vz
-                                        if max(za, zb) >= lo_z - m and min(za, zb) <= hi_z + m:
-                                            maybe[r] = True
-                                    if not deep[r] and da <= db:
-                                        za = oz + da * vz
-                                        zb = oz + db * vz
-                                        if max(za, zb) >= lo_z + m and min(za, zb) <= hi_z - m:
-                                            deep[r] = True
-                                    if own:
-                                        continue
-                                    if not deep_in[r] and ia <= ib:
-                                        za, zb = _linear_range(oz, vz, lo_z + m, hi_z - m, ia, ib)
-                                        if za <= zb:
-                                            deep_in[r] = True
-                                    if not start_touch[r] and wa <= t_split[r] <= wb:
+                                    vz = vz_of[r]
+                                    if m_lo <= vz <= m_hi:
+                                        maybe[r] = True
+                                    if d_lo <= vz <= d_hi and not deep[r]:
+                                        deep[r] = True
+                                        left -= 1
+                                    if i_lo <= vz <= i_hi:
+                                        deep_in[r] = True
+                                    if not own and wa <= t_split[r] <= wb:
                                         zs = oz + t_split[r] * vz
                                         if lo_z - m <= zs <= hi_z + m:
                                             start_touch[r] = True
-                if tmax_x >= tb and tmax_y >= tb:
-                    break
+                if left == 0 or (tmax_x >= tb and tmax_y >= tb):
+                    break  # every segment of the group is surely blocked, or the walk is done
                 if tmax_x < tmax_y:
                     ix += step_x
                     tmax_x += tdelta_x
