@@ -64,10 +64,12 @@ def voxel_boundary_mesh(
     ijk: np.ndarray, origin: np.ndarray, voxel_size: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of the boundary of the union of voxels ``ijk``: vertices (V, 3) float32, triangles (T, 3) uint32."""
-    ijk = np.unique(np.asarray(ijk, dtype=np.int64).reshape(-1, 3), axis=0)
-    if ijk.shape[0] == 0:
+    # Unique packed keys: sorted as the rows' lexicographic order (np.unique(axis=0)), much faster.
+    keys = np.unique(_pack(np.asarray(ijk, dtype=np.int64).reshape(-1, 3)))
+    if keys.shape[0] == 0:
         return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint32)
-    keys = np.sort(_pack(ijk))
+    mask = (1 << 21) - 1
+    ijk = np.column_stack([keys >> 42, (keys >> 21) & mask, keys & mask]) - _OFFSET
     verts = []
     for (axis, side), corners in _FACE_CORNERS.items():
         step = np.zeros(3, dtype=np.int64)

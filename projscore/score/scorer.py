@@ -25,8 +25,6 @@ from .kernels import (
     YawBest,
     candidate_walls,
     empty_yaw_best,
-    new_wall_bounds,
-    score_bounds,
     search_walls,
     select_cells,
 )
@@ -250,9 +248,9 @@ class PoseScorer:
     def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
         """Best wall and image per yaw (:class:`YawBest`, arrays (K,)).
 
-        Rays are cast in two rounds: first to the walls with the highest score bound of some yaw (bounds
-        from the cells that may be usable), then to the walls whose bound still reaches the best score of
-        some yaw.  Every other wall provably scores less than the best, so it needs no rays.
+        The visibility of every cell that may be usable is found first (:func:`~projscore.visibility.visible_cells`:
+        most segments are answered without a ray cast), then the walls are searched in order of their
+        score bounds (:func:`~projscore.score.kernels.search_walls`).
         """
         if not self.reachable(x, y):
             return empty_yaw_best(np.asarray(yaw_rad).size)
@@ -271,28 +269,9 @@ class PoseScorer:
         idx, targets, owner = self.candidate_cells(x, y, cand)
         if idx.size == 0:
             return out
-        maybe = np.zeros(self.cells.thin.shape[0], dtype=bool)
-        maybe[idx] = True
-        m = cand.size
-        bounds = new_wall_bounds(m, k)
-        score_bounds(cand, maybe, self.cells, float(x), float(y), self.projector, yaws, self.rule, bounds)
-        ub = bounds.score_ub
         usable = np.zeros(self.cells.thin.shape[0], dtype=bool)
-        done = np.zeros(m, dtype=bool)
-        first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
-        for round_ in range(2):
-            if round_ == 0:
-                js = first
-            else:
-                js = np.flatnonzero(((ub > 0) & (ub >= out.score[None, :])).any(axis=1) & ~done)
-            if js.size == 0:
-                continue
-            done[js] = True
-            walls = cand[js]
-            sel = np.isin(owner, walls)
-            if sel.any():
-                usable[idx[sel]] = self.visible(x, y, targets[sel], owner[sel], idx[sel])
-            search_walls(walls, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
+        usable[idx] = self.visible(x, y, targets, owner, idx)
+        search_walls(cand, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
         return out
 
     def surfaces(self, x: float, y: float, best: YawBest) -> dict[str, np.ndarray]:
