@@ -14,9 +14,13 @@ from projscore.score.reference import segments_hit_boxes
 from projscore.types import Wall, WallSet
 from projscore.visibility import (
     END_GAP_M,
+    SURE_MARGIN_M,
     build_obstacle_scene,
+    cast_visible,
     inner_parts_to_cast,
+    occluded_rays,
     segment_rays,
+    sure_visibility,
     visible_cells,
     voxel_boundary_mesh,
 )
@@ -114,8 +118,8 @@ def test_inner_parts_left_uncast_change_no_outcome():
             xy = g.p0 + g.tangent * g.col_u[cc][:, None]
             targets = np.column_stack([xy, g.row_z[rr]])
             owner = np.full(len(targets), i)
-            got = visible_cells(o, targets, scene, owner)
-            assert np.array_equal(got, visible_cells(o, targets, every, owner))
+            got = cast_visible(o, targets, scene, owner)
+            assert np.array_equal(got, cast_visible(o, targets, every, owner))
             hidden += int((~got).sum())
             _ro, _no, rays_in, need_in = segment_rays(o, targets, owner, scene.slabs, END_GAP_M)
             blocked = np.zeros(len(targets), bool)
@@ -123,3 +127,70 @@ def test_inner_parts_left_uncast_change_no_outcome():
             cast_all += inner_parts_to_cast(rays_in, need_in, blocked, owner, None)[0].size
     assert hidden > 0 and cast_all > 0
     assert cast < cast_all
+
+
+def _wall_targets(walls, i):
+    """Every thin cell centre of wall ``i`` (column by column, rows up: the order the scorer asks in)."""
+    g = wall_grid(walls.walls[i], np.asarray(walls.origin), float(walls.voxel_size))
+    cc, rr = np.nonzero(g.thin.T)
+    return np.column_stack([g.p0 + g.tangent * g.col_u[cc][:, None], g.row_z[rr]])
+
+
+def test_sure_answers_are_the_ray_casts_answers():
+    # Furniture against walls (inside their slabs), free-standing, and in a corner; origins on the
+    # 0.2 m grid (segments then run along voxel faces and through edges) and at random.
+    objs = [
+        Box((2.0, 0.0, 0.0, 2.6, 0.4, 1.2), label=3, instance=20),
+        Box((0.0, 1.5, 0.0, 0.3, 2.2, 1.8), label=10, instance=21),
+        Box((1.2, 1.6, 0.0, 2.0, 2.4, 0.8), label=7, instance=22),
+        Box((4.5, 3.5, 0.0, 5.0, 4.0, 2.2), label=10, instance=23),
+    ]
+    walls = hand_walls(objects=objs)
+    scene = build_obstacle_scene(walls)
+    rng = np.random.default_rng(11)
+    origins = [np.array([x, y, 1.2]) for x in (0.6, 1.0, 2.4, 3.6, 4.2) for y in (0.6, 1.4, 3.0)]
+    origins += [
+        np.array([rng.uniform(0.3, 4.7), rng.uniform(0.3, 3.7), rng.uniform(0.5, 2.0)]) for _ in range(10)
+    ]
+    counts = {1: 0, 0: 0, -1: 0}
+    inner_only = 0
+    for o in origins:
+        for i in range(len(walls.walls)):
+            targets = _wall_targets(walls, i)
+            owner = np.full(len(targets), i, dtype=np.int64)
+            sure = sure_visibility(o, targets, owner, scene.columns, scene.slabs, END_GAP_M, SURE_MARGIN_M)
+            cast = cast_visible(o, targets, scene, owner)
+            decided = sure >= 0
+            assert np.array_equal(sure[decided] == 1, cast[decided]), (o, i)
+            assert np.array_equal(visible_cells(o, targets, scene, owner), cast)
+            for v in counts:
+                counts[v] += int((sure == v).sum())
+            # Blocked in the inner part only (the cabinets against the walls): the outer parts are clear.
+            rays_out, need_out, rays_in, need_in = segment_rays(o, targets, owner, scene.slabs, END_GAP_M)
+            outer = occluded_rays(scene, rays_out, need_out, rays_in, np.zeros_like(need_in), owner)
+            inner_only += int(((sure == 0) & ~outer).sum())
+        # Targets of no wall (owner -1: every box counts).
+        pts = np.column_stack(
+            [rng.uniform(-0.2, 5.2, 200), rng.uniform(-0.2, 4.2, 200), rng.uniform(0, 2.6, 200)]
+        )
+        none = np.full(200, -1, dtype=np.int64)
+        sure = sure_visibility(o, pts, none, scene.columns, scene.slabs, END_GAP_M, SURE_MARGIN_M)
+        cast = cast_visible(o, pts, scene, none)
+        assert np.array_equal(sure[sure >= 0] == 1, cast[sure >= 0])
+    assert counts[1] > 1000 and counts[0] > 1000 and inner_only > 100
+    assert counts[-1] < 0.1 * sum(counts.values())  # 4 % here, 0.1 % on the synthetic homes
+
+
+def test_sure_answers_need_the_optical_centre_outside_every_box():
+    walls = hand_walls(objects=[Box((2.0, 1.5, 0.0, 3.0, 2.5, 1.5), label=7, instance=20)])
+    scene = build_obstacle_scene(walls)
+    targets = _wall_targets(walls, 0)
+    owner = np.zeros(len(targets), dtype=np.int64)
+    top = walls.other_ijk[np.argmax(walls.other_ijk[:, 2])]  # a voxel of the table's top
+    for o in (
+        np.asarray(walls.origin) + (top + 0.5) * walls.voxel_size,
+        np.asarray(walls.origin) + top * walls.voxel_size,
+    ):
+        sure = sure_visibility(o, targets, owner, scene.columns, scene.slabs, END_GAP_M, SURE_MARGIN_M)
+        assert (sure == -1).all()
+        assert np.array_equal(visible_cells(o, targets, scene, owner), cast_visible(o, targets, scene, owner))
