@@ -60,16 +60,22 @@ def _pack(ijk: np.ndarray) -> np.ndarray:
     return (s[:, 0] << 42) | (s[:, 1] << 21) | s[:, 2]
 
 
+def unique_cells(ijk: np.ndarray) -> np.ndarray:
+    """``np.unique(ijk, axis=0)`` of voxel indices ``(n, 3)`` (int64; the same rows in the same order), from
+    packed keys: their order is the rows' lexicographic order, and sorting them is much faster."""
+    keys = np.unique(_pack(np.asarray(ijk, dtype=np.int64).reshape(-1, 3)))
+    mask = (1 << 21) - 1
+    return np.column_stack([keys >> 42, (keys >> 21) & mask, keys & mask]) - _OFFSET
+
+
 def voxel_boundary_mesh(
     ijk: np.ndarray, origin: np.ndarray, voxel_size: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of the boundary of the union of voxels ``ijk``: vertices (V, 3) float32, triangles (T, 3) uint32."""
-    # Unique packed keys: sorted as the rows' lexicographic order (np.unique(axis=0)), much faster.
-    keys = np.unique(_pack(np.asarray(ijk, dtype=np.int64).reshape(-1, 3)))
-    if keys.shape[0] == 0:
+    ijk = unique_cells(ijk)
+    if ijk.shape[0] == 0:
         return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint32)
-    mask = (1 << 21) - 1
-    ijk = np.column_stack([keys >> 42, (keys >> 21) & mask, keys & mask]) - _OFFSET
+    keys = _pack(ijk)
     verts = []
     for (axis, side), corners in _FACE_CORNERS.items():
         step = np.zeros(3, dtype=np.int64)
@@ -270,8 +276,10 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
         normal[i] = w.normal
         tvec = np.asarray(w.p1, dtype=np.float64) - np.asarray(w.p0, dtype=np.float64)
         tvec = tvec / max(np.linalg.norm(tvec), 1e-12)
-        delta = (corners - p0[i]) @ normal[i]  # (n, 4)
-        u = (corners - p0[i]) @ tvec
+        rel = corners - p0[i]
+        delta = rel @ normal[i]  # (n, 4)
+        u = rel @ tvec
+        delta_lo, delta_hi, u_lo, u_hi = _corner_range(delta) + _corner_range(u)
         own = all_owner == i
         s = float(np.abs(delta[own]).max()) if own.any() else 0.0
         # Thin cells (the targets) count too: the target point must lie inside the slab.
@@ -284,15 +292,15 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
         hi = w.length_m + reach_m
         keep = (
             ~own
-            & (delta.min(1) <= s + SLAB_MARGIN_M)
-            & (delta.max(1) >= -s - SLAB_MARGIN_M)
-            & (u.max(1) >= lo)
-            & (u.min(1) <= hi)
+            & (delta_lo <= s + SLAB_MARGIN_M)
+            & (delta_hi >= -s - SLAB_MARGIN_M)
+            & (u_hi >= lo)
+            & (u_lo <= hi)
         )
         near.append(raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
         tangents[i] = tvec
-        lit = keep & (delta.max(1) >= -FOOTPRINT_MARGIN_M)
-        boxes.append((u[lit].min(1), u[lit].max(1), origin[2] + all_ijk[lit, 2] * vs))
+        lit = keep & (delta_hi >= -FOOTPRINT_MARGIN_M)
+        boxes.append((u_lo[lit], u_hi[lit], origin[2] + all_ijk[lit, 2] * vs))
     slabs = WallSlabs(p0, normal, slab)
     footprints = near_footprints(p0, tangents, normal, boxes, vs)
     near_u = np.array([(-reach_m, w.length_m + reach_m) for w in walls.walls], dtype=np.float64).reshape(
@@ -301,6 +309,14 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
     columns = obstacle_columns(all_ijk, all_owner, origin, vs, tangents, near_u)
     return ObstacleScene(
         full, near, slabs, int(all_ijk.shape[0]), threads or default_threads(), footprints, columns
+    )
+
+
+def _corner_range(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row minimum and maximum of ``values (n, 4)`` (the values of ``min(1)``/``max(1)``, faster)."""
+    v = values.T
+    return np.minimum(np.minimum(v[0], v[1]), np.minimum(v[2], v[3])), np.maximum(
+        np.maximum(v[0], v[1]), np.maximum(v[2], v[3])
     )
 
 
@@ -322,8 +338,11 @@ def obstacle_columns(
     near_u = (
         np.zeros((0, 2)) if near_u is None else np.ascontiguousarray(near_u, dtype=np.float64).reshape(-1, 2)
     )
-    cells = np.unique(
-        np.column_stack([np.asarray(ijk, np.int64).reshape(-1, 3), np.asarray(owner, np.int64)]), axis=0
+    cells = np.column_stack([np.asarray(ijk, np.int64).reshape(-1, 3), np.asarray(owner, np.int64)])
+    # Rows sorted by (ix, iy, owner, k), repeats dropped.
+    cells = cells[np.lexsort((cells[:, 2], cells[:, 3], cells[:, 1], cells[:, 0]))]
+    cells = (
+        cells[np.concatenate([[True], (cells[1:] != cells[:-1]).any(axis=1)])] if cells.shape[0] else cells
     )
     if cells.shape[0] == 0:
         return ObstacleColumns(np.asarray(origin[:2], np.float64).copy(), float(vs), 0, 0, np.zeros(1, np.int64),
@@ -869,7 +888,7 @@ def build_plan_occluders(walls: WallSet, z_m: float) -> PlanOccluders:
     origin = np.asarray(walls.origin, dtype=np.float64)
     parts = [np.asarray(walls.other_ijk, dtype=np.int64).reshape(-1, 3)]
     parts += [np.asarray(w.thick_ijk, dtype=np.int64).reshape(-1, 3) for w in walls.walls]
-    ijk = np.unique(np.concatenate(parts), axis=0)
+    ijk = unique_cells(np.concatenate(parts))
     if ijk.shape[0] == 0:
         empty = np.zeros((0, 0))
         return PlanOccluders(origin[:2].copy(), vs, empty, empty.copy(), float(z_m))
