@@ -19,7 +19,9 @@ thick cells plus a margin):
 
 Both scenes are triangle meshes of the boundary of the union of their voxels
 (faces shared by two voxels of the same set are dropped: a segment that
-crosses the union crosses its boundary).
+crosses the union crosses its boundary).  Most segments never reach them:
+:func:`sure_visibility` answers those that stay clear of every box, or pass
+well inside one, from the boxes by floor-plan column (docs/scoring.md).
 """
 
 from __future__ import annotations
