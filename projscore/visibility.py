@@ -578,12 +578,14 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
         end_min = 2.0
         vz_min = math.inf
         vz_max = -math.inf
+        ascending = True
         left = e - g
         split_max = 0.0
         split_min = 2.0
         for r in range(g, e):
             vz = targets[r, 2] - oz
             vz_of[r] = vz
+            ascending = ascending and (r == g or vz >= vz_of[r - 1])
             length = math.sqrt(dx * dx + dy * dy + vz * vz)
             te = 1.0 - end_gap / max(length, 1e-12)
             if te < 0.0:
@@ -678,7 +680,29 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
                                 i_lo, i_hi = _slope_range(lo_z + m - oz, hi_z - m - oz, ia, ib)
                                 if own or not solid or ia > ib:
                                     i_lo, i_hi = 1.0, 0.0
-                                for r in range(g, e):
+                                r_a = g
+                                r_b = e
+                                if ascending:
+                                    # Only the targets whose vz lies in the hull of the tests' ranges can pass one.
+                                    v_lo = m_lo if wa <= mb else math.inf
+                                    v_hi = m_hi if wa <= mb else -math.inf
+                                    if d_lo <= d_hi:
+                                        v_lo = min(v_lo, d_lo)
+                                        v_hi = max(v_hi, d_hi)
+                                    if i_lo <= i_hi:
+                                        v_lo = min(v_lo, i_lo)
+                                        v_hi = max(v_hi, i_hi)
+                                    if not own and wa <= split_max and split_min <= wb:
+                                        s_lo, s_hi = _slope_range(
+                                            lo_z - m - oz, hi_z + m - oz, split_min, split_max
+                                        )
+                                        v_lo = min(v_lo, s_lo)
+                                        v_hi = max(v_hi, s_hi)
+                                    while r_a < e and vz_of[r_a] < v_lo:
+                                        r_a += 1
+                                    while r_b > r_a and vz_of[r_b - 1] > v_hi:
+                                        r_b -= 1
+                                for r in range(r_a, r_b):
                                     vz = vz_of[r]
                                     if m_lo <= vz <= m_hi:
                                         maybe[r] = True
