@@ -25,8 +25,6 @@ from .kernels import (
     YawBest,
     candidate_walls,
     empty_yaw_best,
-    new_wall_bounds,
-    score_bounds,
     search_walls,
     select_cells,
 )
@@ -250,14 +248,20 @@ class PoseScorer:
     def best_per_yaw(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
         """Best wall and image per yaw (:class:`YawBest`, arrays (K,)).
 
-        Rays are cast in two rounds: first to the walls with the highest score bound of some yaw (bounds
-        from the cells that may be usable), then to the walls whose bound still reaches the best score of
-        some yaw.  Every other wall provably scores less than the best, so it needs no rays.
+        The visibility of every cell that may be usable is found first (:func:`~projscore.visibility.visible_cells`:
+        most segments are answered without a ray cast), then the walls are searched in order of their
+        score bounds (:func:`~projscore.score.kernels.search_walls`).
         """
+        if not self.reachable(x, y):
+            return empty_yaw_best(np.asarray(yaw_rad).size)
+        return self.best_per_yaw_reachable(x, y, yaw_rad)
+
+    def best_per_yaw_reachable(self, x: float, y: float, yaw_rad: np.ndarray) -> YawBest:
+        """:meth:`best_per_yaw` of a position known to be reachable (the grid tests all its positions at once)."""
         yaws = np.asarray(yaw_rad, dtype=np.float64).reshape(-1)
         k = yaws.size
         out = empty_yaw_best(k)
-        if k == 0 or not self.reachable(x, y):
+        if k == 0:
             return out
         cand = self.candidate_walls(x, y)
         if cand.size == 0:
@@ -265,32 +269,20 @@ class PoseScorer:
         idx, targets, owner = self.candidate_cells(x, y, cand)
         if idx.size == 0:
             return out
-        maybe = np.zeros(self.cells.thin.shape[0], dtype=bool)
-        maybe[idx] = True
-        m = cand.size
-        bounds = new_wall_bounds(m, k)
-        score_bounds(cand, maybe, self.cells, float(x), float(y), self.projector, yaws, self.rule, bounds)
-        ub = bounds.score_ub
         usable = np.zeros(self.cells.thin.shape[0], dtype=bool)
-        done = np.zeros(m, dtype=bool)
-        first = np.unique(np.argmax(ub, axis=0)[ub.max(axis=0) > 0])
-        for round_ in range(2):
-            if round_ == 0:
-                js = first
-            else:
-                js = np.flatnonzero(((ub > 0) & (ub >= out.score[None, :])).any(axis=1) & ~done)
-            if js.size == 0:
-                continue
-            done[js] = True
-            walls = cand[js]
-            sel = np.isin(owner, walls)
-            if sel.any():
-                usable[idx[sel]] = self.visible(x, y, targets[sel], owner[sel], idx[sel])
-            search_walls(walls, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
+        usable[idx] = self.visible(x, y, targets, owner, idx)
+        search_walls(cand, usable, self.cells, float(x), float(y), self.projector, yaws, self.rule, out)
         return out
 
     def surfaces(self, x: float, y: float, best: YawBest) -> dict[str, np.ndarray]:
         """Corners (K, 4, 3), area, diagonal, distance, incidence for the yaws of ``best`` with a wall."""
+        return self.surfaces_at(
+            np.broadcast_to(np.array([x, y], dtype=np.float64), (best.wall.size, 2)), best
+        )
+
+    def surfaces_at(self, xy: np.ndarray, best: YawBest) -> dict[str, np.ndarray]:
+        """:meth:`surfaces` of poses at positions ``xy (K, 2)``, one per entry of ``best`` (several
+        positions' results in one call give each the values it gets alone)."""
         wall = best.wall
         k = wall.size
         corners = np.full((k, 4, 3), np.nan)
@@ -319,7 +311,7 @@ class PoseScorer:
             for ci, (uu, zz) in enumerate(((u_left, z_b), (u_right, z_b), (u_right, z_t), (u_left, z_t))):
                 corners[sel, ci, :2] = p0 + tan * uu[:, None]
                 corners[sel, ci, 2] = zz
-            ray = p0 + tan * uc[:, None] - np.array([x, y])
+            ray = p0 + tan * uc[:, None] - xy[sel]
             rho = np.hypot(ray[:, 0], ray[:, 1])
             area[sel] = width * height
             diag[sel] = np.hypot(width, height)
