@@ -261,8 +261,9 @@ whole_walls:
   # A wall's surface (thin) cells lie this close to its line or to their own piece's plane, metres;
   # non-wall cells this far behind its line are fixtures in it (doors, windows, pictures).
   thin_distance_m: 0.1
-  # Wall cells with an obstacle cell this close in front (furniture standing against the wall) or a
-  # fixture in the wall's band are no surface, metres.
-  hidden_depth_m: 0.3
+  # Wall cells with an obstacle cell this close in front or a fixture in the wall's band are no surface,
+  # metres: furniture up to 0.6 m before a wall (a chair back, a bed's edge, a shelf) stands between the
+  # image and anyone looking at it, and a cell's mean lies up to half a cell inside the object's face.
+  hidden_depth_m: 0.65
   # A wall's 3D plane (of its surface cells' means) leans at most this far from vertical, degrees.
   max_tilt_deg: 10.0

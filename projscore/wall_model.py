@@ -69,6 +69,26 @@ class _Piece:
         return np.array([self.normal[1], -self.normal[0]])
 
 
+@dataclass
+class _Context:
+    """What every step reads: the map, the options and arrays over the map's cells made once."""
+
+    vmap: VoxelMap
+    opts: WholeWallsConfig
+    xy: np.ndarray
+    """(M, 2) float64 cell means on the floor plane."""
+    center_xy: np.ndarray
+    """(M, 2) float64 cell centres on the floor plane."""
+    normals: np.ndarray
+    """(M, 2) :func:`_cell_normals` of the candidate cells (zero elsewhere)."""
+    floor_xy: np.ndarray
+    fallback_xy: np.ndarray
+    opening_xy: np.ndarray
+    other_xy: np.ndarray
+    obstacle: np.ndarray
+    """Indices of the obstacle cells (not wall, floor, ceiling or unlabelled)."""
+
+
 def _packed(ijk: np.ndarray) -> np.ndarray:
     shifted = np.asarray(ijk, dtype=np.int64).reshape(-1, 3) + (1 << 20)
     return (shifted[:, 0] << 42) | (shifted[:, 1] << 21) | shifted[:, 2]
@@ -103,16 +123,16 @@ def _cell_normals(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
     return out
 
 
-def _planes(vmap: VoxelMap, cells: np.ndarray, thresh_m: float, opts: WholeWallsConfig):
+def _planes(ctx: _Context, cells: np.ndarray, thresh_m: float):
     """(normal, offset, cell indices) of the vertical planes of one group, largest first.
 
     Each hypothesis is the plane of one cell's NDT mean and normal (at most ``max_hypotheses`` cells, every
     k-th by cell key), so there is no random draw; a cell is an inlier when its mean lies within ``thresh_m``
     of the plane and its own normal (where it has one) is within ``normal_angle_deg`` of the plane's.
     """
-    xy_all = vmap.mean[:, :2].astype(np.float64)
+    vmap, opts, xy_all = ctx.vmap, ctx.opts, ctx.xy
     cells = cells[np.argsort(_packed(vmap.ijk[cells]), kind="stable")]
-    normals = _cell_normals(vmap, cells)
+    normals = ctx.normals[cells]
     has = np.hypot(normals[:, 0], normals[:, 1]) > 0
     cos_max = np.cos(np.radians(opts.normal_angle_deg))
     tight = 0.5 * thresh_m
@@ -149,35 +169,35 @@ def _split(u: np.ndarray, gap_m: float) -> list[np.ndarray]:
     return np.split(order, cuts)
 
 
-def _extent(vmap: VoxelMap, cells: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
-    half = 0.5 * float(vmap.voxel_size) * (abs(direction[0]) + abs(direction[1]))
-    u = vmap.centers(vmap.ijk[cells])[:, :2] @ direction
+def _extent(ctx: _Context, cells: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+    half = 0.5 * float(ctx.vmap.voxel_size) * (abs(direction[0]) + abs(direction[1]))
+    u = ctx.center_xy[cells] @ direction
     return float(u.min()) - half, float(u.max()) + half
 
 
-def _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy) -> tuple[np.ndarray, float]:
+def _oriented(ctx: _Context, normal, offset, cells) -> tuple[np.ndarray, float]:
     direction = np.array([normal[1], -normal[0]])
-    u_lo, u_hi = _extent(vmap, cells, direction)
-    if orient(normal, offset, u_lo, u_hi, floor_xy, fallback_xy) < 0:
+    u_lo, u_hi = _extent(ctx, cells, direction)
+    if orient(normal, offset, u_lo, u_hi, ctx.floor_xy, ctx.fallback_xy) < 0:
         return -normal, -offset
     return normal, offset
 
 
-def _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy) -> list[_Piece]:
+def _pieces(ctx: _Context, cand: np.ndarray, alpha_m: float) -> list[_Piece]:
+    vmap, opts = ctx.vmap, ctx.opts
     voxel = float(vmap.voxel_size)
     thresh = max(0.5 * voxel, min(opts.plane_distance_m, alpha_m))
-    centers = vmap.centers()[:, :2]
     out = []
     for group in _groups(vmap, cand):
-        for normal, offset, cells in _planes(vmap, group, thresh, opts):
+        for normal, offset, cells in _planes(ctx, group, thresh):
             direction = np.array([normal[1], -normal[0]])
-            for run in _split(centers[cells] @ direction, opts.split_gap_m):
+            for run in _split(ctx.center_xy[cells] @ direction, opts.split_gap_m):
                 part = cells[run]
                 if part.size < opts.min_piece_cells:
                     continue
-                n, c = _oriented(vmap, normal, offset, part, floor_xy, fallback_xy)
+                n, c = _oriented(ctx, normal, offset, part)
                 d = np.array([n[1], -n[0]])
-                lo, hi = _extent(vmap, part, d)
+                lo, hi = _extent(ctx, part, d)
                 if hi - lo < opts.min_length_m:
                     continue
                 out.append(_Piece(np.sort(part), n, c, lo, hi, int(_packed(vmap.ijk[part]).min())))
@@ -185,37 +205,40 @@ def _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy) -> list[_Piece]:
     return out
 
 
-def _compatible(a: _Piece, b: _Piece, opts: WholeWallsConfig) -> bool:
-    if float(a.normal @ b.normal) < np.cos(np.radians(opts.merge_angle_deg)):
-        return False
-    mid_a = a.offset * a.normal + 0.5 * (a.u_lo + a.u_hi) * a.direction
-    mid_b = b.offset * b.normal + 0.5 * (b.u_lo + b.u_hi) * b.direction
-    return abs(mid_a @ b.normal - b.offset) <= opts.merge_offset_m and (
-        abs(mid_b @ a.normal - a.offset) <= opts.merge_offset_m
-    )
-
-
 def _lines(pieces: list[_Piece], opts: WholeWallsConfig) -> list[list[int]]:
-    """Pieces on one line facing one way (connected components of :func:`_compatible`), by smallest key."""
+    """Pieces on one line facing one way, by smallest key: connected components of the pairs whose
+    directions lie within ``merge_angle_deg`` and whose middles each lie within ``merge_offset_m`` of the
+    other's line."""
     n = len(pieces)
-    rows, cols = [], []
+    normal = np.array([p.normal for p in pieces]).reshape(n, 2)
+    offset = np.array([p.offset for p in pieces])
+    direction = np.stack([normal[:, 1], -normal[:, 0]], axis=1)
+    mid = offset[:, None] * normal + (0.5 * np.array([p.u_lo + p.u_hi for p in pieces]))[:, None] * direction
+    facing = normal @ normal.T >= np.cos(np.radians(opts.merge_angle_deg))
+    off = np.abs(mid @ normal.T - offset[None, :]) <= opts.merge_offset_m  # [a, b]: a's middle on b's line
+    rows, cols = np.nonzero(np.triu(facing & off & off.T, k=1))
+    return _components(n, rows, cols)
+
+
+def _components(n: int, rows: np.ndarray, cols: np.ndarray) -> list[list[int]]:
+    """Connected components of the graph on nodes 0..n-1 with edges (rows[i], cols[i]), each sorted, in the
+    order of their smallest node (union-find: a line holds a few pieces, a sparse graph costs more)."""
+    parent = list(range(n))
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in zip(rows.tolist(), cols.tolist(), strict=True):
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    groups: dict[int, list[int]] = {}
     for i in range(n):
-        for j in range(i + 1, n):
-            if _compatible(pieces[i], pieces[j], opts):
-                rows.append(i)
-                cols.append(j)
-    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    _, label = connected_components(graph, directed=False)
-    return [list(np.flatnonzero(label == c)) for c in np.unique(label)]
-
-
-@dataclass
-class _Context:
-    vmap: VoxelMap
-    opts: WholeWallsConfig
-    floor_xy: np.ndarray
-    opening_xy: np.ndarray
-    other_xy: np.ndarray
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
 
 
 def _gap_reason(ctx: _Context, normal, offset, direction, u0: float, u1: float) -> tuple[bool, str]:
@@ -240,21 +263,18 @@ def _gap_reason(ctx: _Context, normal, offset, direction, u0: float, u1: float) 
     return True, "unscanned"
 
 
-def _assemble(ctx: _Context, pieces: list[_Piece], floor_xy: np.ndarray, fallback_xy: np.ndarray):
+def _assemble(ctx: _Context, pieces: list[_Piece]):
     """Runs of one line's pieces (bridged gaps joined), each as (cells, piece segments, gaps (a, b, bridged,
     reason)); the line is the pieces' joint fit."""
-    vmap = ctx.vmap
-    xy_all = vmap.mean[:, :2].astype(np.float64)
-    cells = np.concatenate([p.cells for p in pieces])
     if len(pieces) == 1:
         normal, offset = pieces[0].normal, pieces[0].offset
     else:
-        normal, offset = fit_line_lsq(xy_all[cells])
+        normal, offset = fit_line_lsq(ctx.xy[np.concatenate([p.cells for p in pieces])])
         if float(normal @ pieces[0].normal) < 0:
             normal, offset = -normal, -offset
     direction = np.array([normal[1], -normal[0]])
     foot = offset * normal
-    spans = sorted(((*_extent(vmap, p.cells, direction), k) for k, p in enumerate(pieces)), key=lambda t: t)
+    spans = sorted(((*_extent(ctx, p.cells, direction), k) for k, p in enumerate(pieces)), key=lambda t: t)
     runs: list[tuple[list[int], list[tuple[float, float]], list]] = []
     hi = -np.inf
     for lo, p_hi, k in spans:
@@ -290,10 +310,9 @@ def _on_own_plane(ctx: _Context, pieces: list[_Piece], cells: np.ndarray) -> np.
     """(n,) bool: the cells ``cells`` (sorted) whose mean lies within ``thin_distance_m`` of their own
     piece's plane: a wall with a step (a pillar face, a thicker stretch) keeps every piece's surface
     although the joint line passes beside it."""
-    xy = ctx.vmap.mean[:, :2].astype(np.float64)
     out = np.zeros(cells.size, dtype=bool)
     for p in pieces:
-        near = np.abs(xy[p.cells] @ p.normal - p.offset) <= ctx.opts.thin_distance_m
+        near = np.abs(ctx.xy[p.cells] @ p.normal - p.offset) <= ctx.opts.thin_distance_m
         out[np.searchsorted(cells, p.cells[near])] = True
     return out
 
@@ -304,33 +323,59 @@ def _tilt_deg(xyz: np.ndarray) -> float:
     return float(np.degrees(np.arcsin(min(1.0, abs(vecs[2, 0])))))
 
 
-def _hidden(
-    vmap: VoxelMap, cells: np.ndarray, normal, offset, obstacle: np.ndarray, band_m: float, depth_m: float
+def _beside(
+    u_cell: np.ndarray, k_cell: np.ndarray, u_obst: np.ndarray, k_obst: np.ndarray, dk: int, reach: float
 ) -> np.ndarray:
-    """(n,) bool: the wall cells ``cells`` with an obstacle cell in front of them: its mean from ``band_m``
-    behind the line (a door, window or picture in the wall's own surface band) to ``depth_m`` in front of
-    it, in the same layer, its footprint along the wall overlapping theirs by more than half a cell."""
-    voxel = float(vmap.voxel_size)
-    direction = np.array([normal[1], -normal[0]])
-    s = vmap.mean[obstacle, :2].astype(np.float64) @ normal - offset
-    near = obstacle[(s >= -band_m) & (s <= depth_m)]
-    out = np.zeros(cells.size, dtype=bool)
-    if near.size == 0:
+    """(n,) bool: the wall cells (``u_cell`` along the wall, layer ``k_cell``) with an obstacle cell
+    (``u_obst``, ``k_obst``) in layer k + ``dk`` whose centre lies less than ``reach`` from theirs along
+    the wall."""
+    out = np.zeros(u_cell.size, dtype=bool)
+    if u_obst.size == 0:
         return out
-    # footprints (a cell's extent along the wall) overlapping by more than half a cell
-    reach = voxel * (abs(direction[0]) + abs(direction[1])) - 0.5 * voxel
-    u_cell = vmap.centers(vmap.ijk[cells])[:, :2] @ direction
-    u_obst = vmap.centers(vmap.ijk[near])[:, :2] @ direction
-    k_cell, k_obst = vmap.ijk[cells, 2], vmap.ijk[near, 2]
     for k in np.unique(k_cell):
-        at, obst = k_cell == k, np.sort(u_obst[k_obst == k])
+        obst = np.sort(u_obst[k_obst == k + dk])
         if obst.size == 0:
             continue
+        at = np.flatnonzero(k_cell == k)
         u = u_cell[at]
         i = np.clip(np.searchsorted(obst, u), 1, obst.size)
         gap = np.minimum(np.abs(u - obst[i - 1]), np.abs(obst[np.minimum(i, obst.size - 1)] - u))
-        out[np.flatnonzero(at)[gap < reach]] = True
+        out[at[gap < reach]] = True
     return out
+
+
+def _hidden(ctx: _Context, cells: np.ndarray, normal, offset) -> np.ndarray:
+    """(n,) bool: the wall cells ``cells`` with an obstacle cell in front of them: its mean from
+    ``thin_distance_m`` behind the line (a door, window or picture in the wall's own surface band) to
+    ``hidden_depth_m`` in front of it, in the same layer, its footprint along the wall overlapping theirs by
+    more than half a cell; or a fixture's edge in them (:func:`_fixture_edges`)."""
+    vmap, band_m = ctx.vmap, ctx.opts.thin_distance_m
+    voxel = float(vmap.voxel_size)
+    direction = np.array([normal[1], -normal[0]])
+    s = ctx.xy[ctx.obstacle] @ normal - offset
+    keep = (s >= -band_m) & (s <= ctx.opts.hidden_depth_m)
+    near, s = ctx.obstacle[keep], s[keep]
+    if near.size == 0:
+        return np.zeros(cells.size, dtype=bool)
+    # footprints (a cell's extent along the wall) overlapping by more than half a cell
+    reach = voxel * (abs(direction[0]) + abs(direction[1])) - 0.5 * voxel
+    u_cell = ctx.center_xy[cells] @ direction
+    u_obst = ctx.center_xy[near] @ direction
+    k_cell, k_obst = vmap.ijk[cells, 2], vmap.ijk[near, 2]
+    out = _beside(u_cell, k_cell, u_obst, k_obst, 0, reach)
+    edge = _fixture_edges(vmap, near, s <= band_m)
+    for dk in (1, -1):  # the wall cell below a fixture's cell, and above it
+        out |= _beside(u_cell, k_cell, u_obst[edge], k_obst[edge], dk, reach)
+    return out
+
+
+def _fixture_edges(vmap: VoxelMap, near: np.ndarray, in_band: np.ndarray) -> np.ndarray:
+    """(n,) bool over the obstacle cells ``near``: the fixtures in the wall's band (``in_band``: a door,
+    window, picture, curtain or screen flush with it) of at least 3 points.  The map labels a cell by the
+    majority of its points, so the wall cell just below or above a fixture's cell may hold the fixture's
+    edge although it reads as wall.  The wall cells beside a fixture in its own layer keep the half-cell
+    footprint rule of :func:`_hidden` (``docs/wall_model.md`` has the measure of both choices)."""
+    return in_band & (vmap.count[near] >= 3)
 
 
 def _filled_ends(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
@@ -355,27 +400,20 @@ def _filled_ends(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
 
 
 def _wall(
-    vmap: VoxelMap,
-    cells: np.ndarray,
-    own: np.ndarray,
-    thick: np.ndarray,
-    opts,
-    floor_xy,
-    fallback_xy,
-    obstacle: np.ndarray,
+    ctx: _Context, cells: np.ndarray, own: np.ndarray, thick: np.ndarray, line: tuple[np.ndarray, float]
 ) -> Wall | None:
+    """The wall of a run's ``cells`` (sorted) on their joint ``line`` (:func:`fit_line_lsq`), or None."""
+    vmap, opts = ctx.vmap, ctx.opts
     voxel = float(vmap.voxel_size)
-    xy_all = vmap.mean[:, :2].astype(np.float64)
-    normal, offset = fit_line_lsq(xy_all[cells])
-    normal, offset = _oriented(vmap, normal, offset, cells, floor_xy, fallback_xy)
-    dist = xy_all[cells] @ normal - offset
+    normal, offset = _oriented(ctx, *line, cells)
+    dist = ctx.xy[cells] @ normal - offset
     on_line = (np.abs(dist) <= opts.thin_distance_m) | own
     if np.count_nonzero(on_line) < opts.min_piece_cells:
         return None
     direction = np.array([normal[1], -normal[0]])
     # The wall's extent is that of all its cells on the line; its surface leaves out the cells behind
     # furniture standing against it (within hidden_depth_m), which no image can use.
-    u_lo, u_hi = _extent(vmap, cells[on_line], direction)
+    u_lo, u_hi = _extent(ctx, cells[on_line], direction)
     if u_hi - u_lo < opts.min_length_m:
         return None
     k = vmap.ijk[cells[on_line], 2].astype(np.float64)
@@ -383,9 +421,7 @@ def _wall(
     if _tilt_deg(vmap.mean[cells[on_line]].astype(np.float64)) > opts.max_tilt_deg:
         return None
     surface = on_line.copy()
-    surface[on_line] = ~_hidden(
-        vmap, cells[on_line], normal, offset, obstacle, opts.thin_distance_m, opts.hidden_depth_m
-    )
+    surface[on_line] = ~_hidden(ctx, cells[on_line], normal, offset)
     surface[surface] = _filled_ends(vmap, cells[surface])
     if np.count_nonzero(surface) < opts.min_surface_cells:
         return None
@@ -430,12 +466,25 @@ def whole_walls(
     obstacle = np.flatnonzero(
         ~np.isin(vmap.semantic, np.array([*surface_labels, NYU40_FLOOR, NYU40_CEILING, 0]))
     )
-    ctx = _Context(vmap, opts, floor_xy, xy_all[opening], xy_all[obstacle[~opening[obstacle]]])
+    normals = np.zeros((len(vmap), 2))
+    normals[cand] = _cell_normals(vmap, cand)
+    ctx = _Context(
+        vmap,
+        opts,
+        xy_all,
+        vmap.centers()[:, :2],
+        normals,
+        floor_xy,
+        fallback_xy,
+        xy_all[opening],
+        xy_all[obstacle[~opening[obstacle]]],
+        obstacle,
+    )
 
-    pieces = _pieces(vmap, cand, alpha_m, opts, floor_xy, fallback_xy)
+    pieces = _pieces(ctx, cand, alpha_m)
     built = []
     for line in _lines(pieces, opts):
-        built += _assemble(ctx, [pieces[k] for k in line], floor_xy, fallback_xy)
+        built += _assemble(ctx, [pieces[k] for k in line])
     claimed = np.zeros(len(vmap), dtype=bool)
     for cells, *_ in built:
         claimed[cells] = True
@@ -445,11 +494,11 @@ def whole_walls(
     for cells, *_ in built:
         n, c = fit_line_lsq(xy_all[cells])
         d = np.array([n[1], -n[0]])
-        lo, hi = _extent(vmap, cells, d)
+        lo, hi = _extent(ctx, cells, d)
         lines.append((n, c, d, lo, hi))
     best = np.full(loose.size, -1)
     best_d = np.full(loose.size, np.inf)
-    lxy = vmap.centers()[loose, :2]
+    lxy = ctx.center_xy[loose]
     for w, (n, c, d, lo, hi) in enumerate(lines):
         dist = np.abs(xy_all[loose] @ n - c)
         u = lxy @ d
@@ -460,7 +509,7 @@ def whole_walls(
     in_thick = np.zeros(len(vmap), dtype=bool)
     for w, (cells, segs, gaps, own) in enumerate(built):
         thick = np.union1d(cells, loose[best == w])
-        wall = _wall(vmap, cells, own, thick, opts, floor_xy, fallback_xy, obstacle)
+        wall = _wall(ctx, cells, own, thick, lines[w][:2])
         if wall is not None:
             made.append((int(_packed(wall.thin_ijk).min()), wall, segs, gaps))
             in_thick[thick] = True

@@ -8,7 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from rooms import box_room, plane_lattice
+from rooms import Box, box_room, plane_lattice
 
 from projscore.config import Config, WholeWallsConfig, load_config
 from projscore.errors import ConfigError
@@ -115,3 +115,42 @@ def test_the_config_section_drives_the_model_and_its_hash():
 def test_bad_whole_walls_values_are_refused_by_name(key: str, value: float):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         load_config(overrides={key: value})
+
+
+def _between(x: np.ndarray, lo: float, hi: float) -> int:
+    return int(np.count_nonzero((x > lo) & (x < hi)))
+
+
+@pytest.mark.parametrize("edge_m", [1.16, 1.24])
+def test_the_cells_beside_a_fixture_edge_are_no_surface(edge_m: float):
+    # A picture (NYU40 11) flush on the south wall from x = 2 to 3 m, 2 cm deep, from edge_m up to 1.8 m
+    # (the wall's points behind it unseen).  At 1.16 m its bottom edge lies in the layer 1.1-1.2 m, whose
+    # cells hold more wall points than picture points and are labelled wall although the picture reaches
+    # into them; at 1.24 m the layer 1.2-1.3 m holds more picture points and is the picture's.  Either way
+    # the wall cells just below the picture's lowest cells and above its highest may hold its edge and are
+    # no surface; the wall further off is.
+    picture = Box((2.0, 0.0, edge_m, 3.0, 0.02, 1.8), 11, 7)
+    vmap = _map(box_room(size=(5.0, 4.0, 2.6), objects=[picture]))
+    assert vmap.origin[2] == pytest.approx(0.0, abs=1e-6)
+    south = _south(whole_walls(vmap, ALPHA).walls)
+    k = vmap.ijk[vmap.semantic == 11, 2]
+    lowest, highest = 0.1 * k.min(), 0.1 * (k.max() + 1)
+    assert lowest == pytest.approx(1.2 if edge_m > 1.2 else 1.1, abs=1e-6)
+    assert _between(_columns(vmap, south, lowest - 0.05), 2.0, 3.0) == 0
+    assert _between(_columns(vmap, south, highest + 0.05), 2.0, 3.0) == 0
+    assert _between(_columns(vmap, south, 1.45), 2.0, 3.0) == 0  # the picture itself
+    assert _between(_columns(vmap, south, lowest - 0.15), 2.0, 3.0) == 10
+    assert _between(_columns(vmap, south, highest + 0.15), 2.0, 3.0) == 10
+    # A clean stretch of the same wall keeps every layer.
+    assert _between(_columns(vmap, south, lowest - 0.05), 3.5, 4.5) == 10
+
+
+@pytest.mark.parametrize(("front_m", "hidden"), [(0.5, True), (0.8, False)])
+def test_furniture_up_to_the_hidden_depth_before_a_wall_takes_its_surface(front_m: float, hidden: bool):
+    # A cabinet 0.1 m deep whose front stands front_m before the south wall, up to 0.9 m: within
+    # hidden_depth_m (0.65 m) of the wall it hides the wall cells behind it at its height.
+    cabinet = Box((2.0, front_m - 0.1, 0.0, 3.0, front_m, 0.9), 3, 8)
+    vmap = _map(box_room(size=(5.0, 4.0, 2.6), objects=[cabinet]))
+    south = _south(whole_walls(vmap, ALPHA).walls)
+    assert (_between(_columns(vmap, south, 0.45), 2.0, 3.0) == 0) == hidden
+    assert _between(_columns(vmap, south, 1.45), 2.0, 3.0) == 10
