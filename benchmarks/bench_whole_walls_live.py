@@ -3,7 +3,8 @@
 Per step: the cells that changed, how far the changed cells lie in front of the nearest wall of the step
 before, how many walls of each method changed (a wall is unchanged when its id holds the same end points
 and cells), and whether the wall count changed.  The target for ``whole-walls``: no step whose changed
-cells all lie more than 0.3 m from every wall changes a wall.  Run::
+cells all lie more than ``whole_walls.hidden_depth_m`` (furniture that near hides the wall's surface) from
+every wall changes a wall; the count over 0.3 m is printed beside it.  Run::
 
     .venv/bin/python benchmarks/bench_whole_walls_live.py --profile morphia [--stages 20]
 """
@@ -20,7 +21,7 @@ from projscore.methods import get_method
 from projscore.synth.snapshots import furnishing_stages
 from projscore.types import Wall, WallSet
 
-AWAY_M = 0.3
+AWAY_M = (0.3, Config().whole_walls.hidden_depth_m)
 
 
 def same_wall(a: Wall, b: Wall) -> bool:
@@ -59,7 +60,7 @@ def main() -> None:
     names = ("paper", "whole-walls")
     methods = {n: (get_method(n), get_method(n).configure(cfg)) for n in names}
     prev_map, prev = None, {}
-    away_changed = {n: 0 for n in names}
+    away_changed = {(n, d): 0 for n in names for d in AWAY_M}
     kept = {n: 0 for n in names}
     steps = 0
     print(
@@ -81,16 +82,18 @@ def main() -> None:
             for n in names:
                 k = changed_walls(prev[n], walls[n])
                 kept[n] += k == 0 or len(prev[n].walls) == len(walls[n].walls)
-                away_changed[n] += front > AWAY_M and k > 0
+                for d in AWAY_M:
+                    away_changed[n, d] += front > d and k > 0
                 cols.append(f"{len(walls[n].walls):17d} ({k:3d})")
             steps += 1
             print(f"{step:4d} {len(ijk):6d} {front:8.2f}  " + "  ".join(cols))
         prev_map, prev = vmap, walls
     for n in names:
-        print(
-            f"{n}: {away_changed[n]} of {steps} steps changed a wall with every changed cell over {AWAY_M} m away;"
-            f" wall count kept in {kept[n]} of {steps}"
+        away = "; ".join(
+            f"{away_changed[n, d]} of {steps} steps changed a wall with every changed cell over {d} m away"
+            for d in AWAY_M
         )
+        print(f"{n}: {away}; wall count kept in {kept[n]} of {steps}")
 
 
 if __name__ == "__main__":
