@@ -1,7 +1,7 @@
 """Wall extraction time per scene: ``whole-walls`` against ``paper``'s Algorithm 1, as a ratio in one run.
 
-Every scene map of the run (``RUN/<dataset>/<scene>/map.npz``) is extracted by both methods, best of
-three each, one core; the target is a ratio of at most 2 per scene.  Run::
+Every scene map of the run (``RUN/<dataset>/<scene>/map.npz``) is extracted by both methods, the fastest
+of at least five runs and 0.3 s each, one core; the target is a ratio of at most 2 per scene.  Run::
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_whole_walls.py --run RUN
 """
@@ -21,12 +21,15 @@ from projscore.methods import get_method  # noqa: E402
 from projscore.pipeline.stages.walls import scene_profile  # noqa: E402
 
 
-def best_of(fn, repeats: int = 3) -> float:
-    best = float("inf")
-    for _ in range(repeats):
+def best_of(fn, repeats: int = 5, min_seconds: float = 0.3) -> float:
+    """Fastest of at least ``repeats`` runs and of as many more as fit in ``min_seconds`` (a map of a few
+    milliseconds gets tens of runs: one stall of a shared machine does not make its time)."""
+    best, spent, runs = float("inf"), 0.0, 0
+    while runs < repeats or spent < min_seconds:
         t0 = time.perf_counter()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        took = time.perf_counter() - t0
+        best, spent, runs = min(best, took), spent + took, runs + 1
     return best
 
 
@@ -35,7 +38,7 @@ def main() -> None:
     parser.add_argument("--run", type=Path, required=True)
     args = parser.parse_args()
     base = Config()
-    print(f"{'scene':40s} {'cells':>7s} {'paper s':>8s} {'whole s':>8s} {'ratio':>6s}")
+    print(f"{'scene':40s} {'cells':>7s} {'paper ms':>9s} {'whole ms':>9s} {'ratio':>6s}")
     ratios = []
     for folder in scene_folders(args.run, having="map"):
         vmap = folder.load_map()
@@ -48,7 +51,8 @@ def main() -> None:
         ratio = times["whole-walls"] / times["paper"]
         ratios.append(ratio)
         print(
-            f"{folder.key:40s} {len(vmap):7d} {times['paper']:8.3f} {times['whole-walls']:8.3f} {ratio:6.2f}"
+            f"{folder.key:40s} {len(vmap):7d} {1e3 * times['paper']:9.1f} {1e3 * times['whole-walls']:9.1f}"
+            f" {ratio:6.2f}"
         )
     print(f"ratio whole-walls / paper: max {max(ratios):.2f}, median {sorted(ratios)[len(ratios) // 2]:.2f}")
 

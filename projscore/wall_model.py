@@ -24,7 +24,7 @@ from .config import WholeWallsConfig
 from .errors import SceneError
 from .ndt import covariance_matrix
 from .types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, Wall, WallSet
-from .walls import fit_line_lsq, orient, other_cells, sorted_ijk
+from .walls import orient, other_cells, sorted_ijk
 
 _OPENING_LABELS = (8, 9)
 """NYU40 door and window: such cells in a gap of a wall explain it."""
@@ -107,6 +107,25 @@ def _groups(vmap: VoxelMap, cand: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def _biased_cov(m: np.ndarray) -> np.ndarray:
+    """``np.cov(m, bias=True)`` of rows of variables, by its own arithmetic (the same bits) without its
+    argument handling, which costs more than the product itself on the few cells of one plane."""
+    x = np.array(m, ndmin=2, dtype=np.float64)
+    x -= x.mean(axis=1)[:, None]
+    c = np.dot(x, x.T.conj())
+    c *= np.true_divide(1, x.shape[1])
+    return c.squeeze()
+
+
+def _line_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """:func:`projscore.walls.fit_line_lsq` (the same bits): total least-squares line through ``xy``, unit
+    normal and offset."""
+    centroid = xy.mean(axis=0)
+    _, vecs = np.linalg.eigh(_biased_cov((xy - centroid).T))
+    normal = vecs[:, 0]
+    return normal, float(normal @ centroid)
+
+
 def _cell_normals(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
     """(n, 2) unit floor-plane normals of the cells' NDT planes (smallest covariance axis); zero where a
     cell has fewer than 3 points or its plane is not near-vertical."""
@@ -150,11 +169,13 @@ def _planes(ctx: _Context, cells: np.ndarray, thresh_m: float):
         score = np.count_nonzero((dist < tight) & agree, axis=0)
         best = int(np.argmax(score))
         normal, offset = nrm[cand[best]], float(offsets[best])
+        fitted = None
         for _ in range(2):
             core = (np.abs(xy @ normal - offset) < tight) & (~hs | (np.abs(nrm @ normal) >= cos_max))
-            if np.count_nonzero(core) < 2:
-                break
-            normal, offset = fit_line_lsq(xy[core])
+            if np.count_nonzero(core) < 2 or (fitted is not None and np.array_equal(core, fitted)):
+                break  # the same cells refit to the same line
+            normal, offset = _line_fit(xy[core])
+            fitted = core
         inl = (np.abs(xy @ normal - offset) < thresh_m) & (~hs | (np.abs(nrm @ normal) >= cos_max))
         if np.count_nonzero(inl) < opts.min_piece_cells:
             break
@@ -269,7 +290,7 @@ def _assemble(ctx: _Context, pieces: list[_Piece]):
     if len(pieces) == 1:
         normal, offset = pieces[0].normal, pieces[0].offset
     else:
-        normal, offset = fit_line_lsq(ctx.xy[np.concatenate([p.cells for p in pieces])])
+        normal, offset = _line_fit(ctx.xy[np.concatenate([p.cells for p in pieces])])
         if float(normal @ pieces[0].normal) < 0:
             normal, offset = -normal, -offset
     direction = np.array([normal[1], -normal[0]])
@@ -319,7 +340,7 @@ def _on_own_plane(ctx: _Context, pieces: list[_Piece], cells: np.ndarray) -> np.
 
 def _tilt_deg(xyz: np.ndarray) -> float:
     """How far the 3D plane of ``xyz`` (its smallest principal axis as normal) leans from vertical, degrees."""
-    _, vecs = np.linalg.eigh(np.cov((xyz - xyz.mean(axis=0)).T, bias=True))
+    _, vecs = np.linalg.eigh(_biased_cov((xyz - xyz.mean(axis=0)).T))
     return float(np.degrees(np.arcsin(min(1.0, abs(vecs[2, 0])))))
 
 
@@ -328,19 +349,27 @@ def _beside(
 ) -> np.ndarray:
     """(n,) bool: the wall cells (``u_cell`` along the wall, layer ``k_cell``) with an obstacle cell
     (``u_obst``, ``k_obst``) in layer k + ``dk`` whose centre lies less than ``reach`` from theirs along
-    the wall."""
+    the wall.
+
+    One sorted search for all layers: the obstacles ordered by (layer, u) under the key layer * span + u,
+    each wall cell's nearest obstacles of its layer k + dk are the two around its own key."""
     out = np.zeros(u_cell.size, dtype=bool)
-    if u_obst.size == 0:
+    if u_obst.size == 0 or u_cell.size == 0:
         return out
-    for k in np.unique(k_cell):
-        obst = np.sort(u_obst[k_obst == k + dk])
-        if obst.size == 0:
-            continue
-        at = np.flatnonzero(k_cell == k)
-        u = u_cell[at]
-        i = np.clip(np.searchsorted(obst, u), 1, obst.size)
-        gap = np.minimum(np.abs(u - obst[i - 1]), np.abs(obst[np.minimum(i, obst.size - 1)] - u))
-        out[at[gap < reach]] = True
+    u0 = min(float(u_cell.min()), float(u_obst.min()))
+    span = 4.0 * (max(float(u_cell.max()), float(u_obst.max())) - u0 + reach + 1.0)
+    order = np.lexsort((u_obst, k_obst))
+    u_sorted, k_sorted = u_obst[order], k_obst[order].astype(np.int64)
+    keys = k_sorted * span + (u_sorted - u0)
+    want = k_cell.astype(np.int64) + dk
+    i = np.searchsorted(keys, want * span + (u_cell - u0))
+    gap = np.full(u_cell.size, np.inf)
+    for j in (i - 1, i):
+        ok = (j >= 0) & (j < keys.size)
+        jj = np.clip(j, 0, keys.size - 1)
+        ok &= k_sorted[jj] == want
+        gap = np.where(ok, np.minimum(gap, np.abs(u_cell - u_sorted[jj])), gap)
+    out[gap < reach] = True
     return out
 
 
@@ -402,7 +431,7 @@ def _filled_ends(vmap: VoxelMap, cells: np.ndarray) -> np.ndarray:
 def _wall(
     ctx: _Context, cells: np.ndarray, own: np.ndarray, thick: np.ndarray, line: tuple[np.ndarray, float]
 ) -> Wall | None:
-    """The wall of a run's ``cells`` (sorted) on their joint ``line`` (:func:`fit_line_lsq`), or None."""
+    """The wall of a run's ``cells`` (sorted) on their joint ``line`` (:func:`_line_fit`), or None."""
     vmap, opts = ctx.vmap, ctx.opts
     voxel = float(vmap.voxel_size)
     normal, offset = _oriented(ctx, *line, cells)
@@ -492,7 +521,7 @@ def whole_walls(
     loose = cand[~claimed[cand]]
     lines = []
     for cells, *_ in built:
-        n, c = fit_line_lsq(xy_all[cells])
+        n, c = _line_fit(xy_all[cells])
         d = np.array([n[1], -n[0]])
         lo, hi = _extent(ctx, cells, d)
         lines.append((n, c, d, lo, hi))
