@@ -259,7 +259,7 @@ whole_walls:
   # Non-wall cells up to this far in front of a bridged gap name it ``furniture``, metres.
   front_depth_m: 0.6
   # A wall's surface (thin) cells lie this close to its line or to their own piece's plane, metres;
-  # non-wall cells this far behind its line are fixtures in it (doors, windows, pictures).
+  # non-wall cells this far and half a cell behind its line are fixtures in it (doors, windows, pictures).
   thin_distance_m: 0.1
   # Wall cells with an obstacle cell this close in front or a fixture in the wall's band are no surface,
   # metres: furniture up to 0.6 m before a wall (a chair back, a bed's edge, a shelf) stands between the

@@ -443,7 +443,7 @@ class WholeWallsConfig:
     """Non-wall cells up to this far in front of a bridged gap name it ``furniture``, metres."""
     thin_distance_m: float = 0.1
     """A wall's surface (thin) cells lie this close to its line or to their own piece's plane, metres;
-    non-wall cells this far behind its line are fixtures in it (doors, windows, pictures)."""
+    non-wall cells this far and half a cell behind its line are fixtures in it (doors, windows, pictures)."""
     hidden_depth_m: float = 0.65
     """Wall cells with an obstacle cell this close in front or a fixture in the wall's band are no surface,
     metres: furniture up to 0.6 m before a wall (a chair back, a bed's edge, a shelf) stands between the

@@ -375,14 +375,15 @@ def _beside(
 
 def _hidden(ctx: _Context, cells: np.ndarray, normal, offset) -> np.ndarray:
     """(n,) bool: the wall cells ``cells`` with an obstacle cell in front of them: its mean from
-    ``thin_distance_m`` behind the line (a door, window or picture in the wall's own surface band) to
-    ``hidden_depth_m`` in front of it, in the same layer, its footprint along the wall overlapping theirs by
-    more than half a cell; or a fixture's edge in them (:func:`_fixture_edges`)."""
+    ``thin_distance_m`` and half a cell behind the line (a door, window or picture in the wall's own surface
+    band: a cell's points reach half a cell beyond its mean) to ``hidden_depth_m`` in front of it, in the
+    same layer, its footprint along the wall overlapping theirs by more than half a cell; or a fixture's
+    edge in them (:func:`_fixture_edges`)."""
     vmap, band_m = ctx.vmap, ctx.opts.thin_distance_m
     voxel = float(vmap.voxel_size)
     direction = np.array([normal[1], -normal[0]])
     s = ctx.xy[ctx.obstacle] @ normal - offset
-    keep = (s >= -band_m) & (s <= ctx.opts.hidden_depth_m)
+    keep = (s >= -band_m - 0.5 * voxel) & (s <= ctx.opts.hidden_depth_m)
     near, s = ctx.obstacle[keep], s[keep]
     if near.size == 0:
         return np.zeros(cells.size, dtype=bool)
@@ -400,7 +401,7 @@ def _hidden(ctx: _Context, cells: np.ndarray, normal, offset) -> np.ndarray:
 
 def _fixture_edges(vmap: VoxelMap, near: np.ndarray, in_band: np.ndarray) -> np.ndarray:
     """(n,) bool over the obstacle cells ``near``: the fixtures in the wall's band (``in_band``: a door,
-    window, picture, curtain or screen flush with it) of at least 3 points.  The map labels a cell by the
+    window, picture, curtain or screen flush with it or set into it) of at least 3 points.  The map labels a cell by the
     majority of its points, so the wall cell just below or above a fixture's cell may hold the fixture's
     edge although it reads as wall.  The wall cells beside a fixture in its own layer keep the half-cell
     footprint rule of :func:`_hidden` (``docs/wall_model.md`` has the measure of both choices)."""
