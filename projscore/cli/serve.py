@@ -87,4 +87,6 @@ def command(run_dir, host, port, token_file, max_body_mb, pso_time_limit, preloa
     click.echo(
         f"serve: {len(store.scenes)} scenes of {run_dir} on http://{host}:{port} (docs at /docs)", err=True
     )
-    uvicorn.run(app, host=host, port=port, log_level="warning", access_log=False)
+    uvicorn.run(
+        app, host=host, port=port, http="httptools", loop="uvloop", log_level="warning", access_log=False
+    )
