@@ -271,13 +271,12 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
     normal = np.zeros((n_walls, 2))
     slab = np.zeros(n_walls)
     near: list[o3d.t.geometry.RaycastingScene | None] = []
-    tangents = np.zeros((n_walls, 2))
+    tangents = wall_tangents(walls)
     boxes = []
     for i, w in enumerate(walls.walls):
         p0[i] = w.p0
         normal[i] = w.normal
-        tvec = np.asarray(w.p1, dtype=np.float64) - np.asarray(w.p0, dtype=np.float64)
-        tvec = tvec / max(np.linalg.norm(tvec), 1e-12)
+        tvec = tangents[i]
         rel = corners - p0[i]
         delta = rel @ normal[i]  # (n, 4)
         u = rel @ tvec
@@ -300,18 +299,28 @@ def build_obstacle_scene(walls: WallSet, reach_m: float = np.inf, threads: int =
             & (u_lo <= hi)
         )
         near.append(raycasting_scene(all_ijk[keep], origin, vs) if keep.any() else None)
-        tangents[i] = tvec
         lit = keep & (delta_hi >= -FOOTPRINT_MARGIN_M)
         boxes.append((u_lo[lit], u_hi[lit], origin[2] + all_ijk[lit, 2] * vs))
     slabs = WallSlabs(p0, normal, slab)
     footprints = near_footprints(p0, tangents, normal, boxes, vs)
-    near_u = np.array([(-reach_m, w.length_m + reach_m) for w in walls.walls], dtype=np.float64).reshape(
-        -1, 2
-    )
-    columns = obstacle_columns(all_ijk, all_owner, origin, vs, tangents, near_u)
+    columns = obstacle_columns(all_ijk, all_owner, origin, vs, tangents, near_extent(walls, reach_m))
     return ObstacleScene(
         full, near, slabs, int(all_ijk.shape[0]), threads or default_threads(), footprints, columns
     )
+
+
+def near_extent(walls: WallSet, reach_m: float) -> np.ndarray:
+    """(n_walls, 2): the stretch of each wall's line, in metres from ``p0``, that its near scene covers."""
+    return np.array([(-reach_m, w.length_m + reach_m) for w in walls.walls], dtype=np.float64).reshape(-1, 2)
+
+
+def wall_tangents(walls: WallSet) -> np.ndarray:
+    """(n_walls, 2): each wall's unit direction from ``p0`` to ``p1`` (as :func:`build_obstacle_scene`)."""
+    tangents = np.zeros((len(walls.walls), 2))
+    for i, w in enumerate(walls.walls):
+        tvec = np.asarray(w.p1, dtype=np.float64) - np.asarray(w.p0, dtype=np.float64)
+        tangents[i] = tvec / max(np.linalg.norm(tvec), 1e-12)
+    return tangents
 
 
 def _corner_range(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -21,10 +21,13 @@ from ..visibility import (
     END_GAP_M,
     SLAB_MARGIN_M,
     ObstacleScene,
+    near_extent,
     obstacle_cells,
+    obstacle_columns,
     occluded_rays,
     raycasting_scene,
     segment_rays,
+    wall_tangents,
     xy_corners,
 )
 
@@ -81,7 +84,8 @@ def updated_scene(
         keep = near_keep(walls, i, old.slabs.slab_m[i], ijk, owner, reach_m)
         near[i] = raycasting_scene(ijk[keep], origin, vs) if keep.any() else None
         rebuilt.append(i)
-    scene = ObstacleScene(full, near, old.slabs, int(ijk.shape[0]), old.threads)
+    columns = obstacle_columns(ijk, owner, origin, vs, wall_tangents(walls), near_extent(walls, reach_m))
+    scene = ObstacleScene(full, near, old.slabs, int(ijk.shape[0]), old.threads, columns=columns)
     return scene, np.array(rebuilt, dtype=np.int64)
 
 
