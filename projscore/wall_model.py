@@ -438,7 +438,8 @@ def _wall(
     normal, offset = _oriented(ctx, *line, cells)
     dist = ctx.xy[cells] @ normal - offset
     on_line = (np.abs(dist) <= opts.thin_distance_m) | own
-    if np.count_nonzero(on_line) < opts.min_piece_cells:
+    # The surface is a subset of the cells on the line: too few of them can make no wall.
+    if np.count_nonzero(on_line) < max(opts.min_piece_cells, opts.min_surface_cells):
         return None
     direction = np.array([normal[1], -normal[0]])
     # The wall's extent is that of all its cells on the line; its surface leaves out the cells behind
