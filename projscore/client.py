@@ -98,16 +98,18 @@ class ServeClient:
         *,
         user_xy: tuple[float, float] | None = None,
         search: str | None = None,
-        method: str = "paper",
+        method: str | None = None,
         max_evaluations: int = 1000,
     ) -> BestPoseResponse:
         """The best pose within ``radius_m`` of ``near_xy`` (``search``: grid or pso; default: the service's
-        ``query.method``; ``radius_m`` default: its ``query.radius_m``)."""
+        ``query.method``; ``radius_m`` default: its ``query.radius_m``; ``method``: the scoring method,
+        default the scene's ``answer_method``, named in the answer)."""
         body: dict[str, Any] = {
             "near": {"x": float(near_xy[0]), "y": float(near_xy[1])},
-            "method": method,
             "max_evaluations": int(max_evaluations),
         }
+        if method is not None:
+            body["method"] = method
         if search is not None:
             body["search"] = search
         if radius_m is not None:
@@ -126,15 +128,17 @@ class ServeClient:
         robot_heading_rad: float | None = None,
         min_scale: float = 1.0,
         warped_png: bool = False,
-        method: str = "paper",
+        method: str | None = None,
     ) -> PlanResponse:
-        """Pan, tilt and the homography for base pose ``(x m, y m, yaw rad)``."""
+        """Pan, tilt and the homography for base pose ``(x m, y m, yaw rad)`` (``method``: the scoring
+        method, default the scene's ``answer_method``)."""
         body: dict[str, Any] = {
             "pose": {"x": float(pose[0]), "y": float(pose[1]), "yaw": float(pose[2])},
             "min_scale": float(min_scale),
             "warped_png": bool(warped_png),
-            "method": method,
         }
+        if method is not None:
+            body["method"] = method
         if robot_heading_rad is not None:
             body["robot_heading_rad"] = float(robot_heading_rad)
         return PlanResponse.model_validate(self._call("POST", f"/scenes/{scene}/plan", json=body))

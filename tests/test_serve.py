@@ -103,6 +103,32 @@ def test_every_scoring_method_is_answered_as_in_process(client, run, method) -> 
     assert_same_answers(client, live, 0, method)
 
 
+def test_a_request_without_a_method_gets_the_scenes_answer_method(client, reference) -> None:
+    """This run has not scored whole-walls: a request naming no method is answered with paper, and says so."""
+    (info,) = client.scenes().scenes
+    assert info.answer_method == "paper"
+    (near, radius, user), want = QUERIES[0], answer_fields(reference.query(*QUERIES[0][:2]))
+    for search in ("grid", "pso"):
+        got = client.best_pose(SCENE, near, radius, user_xy=user, search=search)
+        assert got.method == "paper"
+        assert served_fields(got) == served_fields(
+            client.best_pose(SCENE, near, radius, search=search, method="paper")
+        )
+    assert served_fields(client.best_pose(SCENE, near, radius, search="grid")) == want
+
+
+def test_a_scene_whose_run_scored_whole_walls_answers_with_it(tmp_path) -> None:
+    """The service's default is projscore query's: whole-walls where the run holds its walls for the scene."""
+    run = tmp_path / "run"
+    make_run(run)
+    assert SceneStore(run, small_config()).get(SCENE).answer_method == "paper"
+    live = LiveScene.from_map_file(
+        run / "scannet" / "room" / "map.npz", small_config(), ALPHA, method="whole-walls"
+    )
+    SceneFolder(run, "scannet", "room", "whole-walls").save_walls(live.walls)
+    assert SceneStore(run, small_config()).get(SCENE).answer_method == "whole-walls"
+
+
 def test_plan_equals_warp_for_pose(client, reference, run) -> None:
     folder = SceneFolder(run, "scannet", "room")
     folder.save_walls(reference.walls)

@@ -52,15 +52,15 @@ def answering_method(
     it has not, with a one-line notice naming the command that scores it (None otherwise).  A scene that is
     not there is left to the caller's own check, which names the problem.
     """
-    from ..methods import ANSWER_METHOD
+    from ..methods import ANSWER_METHOD, answer_method
 
     if scoring is not None or cfg.method != DEFAULT_METHOD:
         return scoring_name(cfg, scoring), None
     try:
-        scored = scene_folder(run_dir, key, ANSWER_METHOD).has("walls")
+        folder = scene_folder(run_dir, key)
     except InputError:
         return DEFAULT_METHOD, None
-    if scored:
+    if answer_method(folder) == ANSWER_METHOD:
         return ANSWER_METHOD, None
     return DEFAULT_METHOD, (
         f"notice: {command} uses {DEFAULT_METHOD}: {ANSWER_METHOD}, the default answer, is not scored "

@@ -11,7 +11,6 @@ import numpy as np
 
 from ..errors import SceneError
 from ..io import dumps_json
-from ..io.scene_folder import DEFAULT_METHOD
 from ..plan.best_pose import best_pose_near
 from ..query import QueryResult
 from ._common import (
@@ -131,7 +130,7 @@ def ask_server(
     token = read_token(token_file) if token_file is not None else None
     with ServeClient(server, token) as client:
         answer = client.best_pose(
-            scene, near_xy, radius, user_xy=user_xy, search=method, method=scoring or DEFAULT_METHOD,
+            scene, near_xy, radius, user_xy=user_xy, search=method, method=scoring,
             max_evaluations=max_evals,
         )  # fmt: skip
     res = query_result(answer)
@@ -140,7 +139,7 @@ def ask_server(
             dumps_json(
                 {
                     "scene": scene,
-                    "scoring": scoring or DEFAULT_METHOD,
+                    "scoring": answer.method,
                     "map_version": answer.map_version,
                     **res.to_dict(),
                 }
@@ -151,6 +150,4 @@ def ask_server(
         return
     if not res.found:
         raise SceneError(f"{scene}: {res.message}")
-    click.echo(
-        describe(res, scene, scoring or DEFAULT_METHOD) + f"\n  map version {answer.map_version} of {server}"
-    )
+    click.echo(describe(res, scene, answer.method) + f"\n  map version {answer.map_version} of {server}")

@@ -14,7 +14,10 @@ scene's method sub-folder (:mod:`projscore.io.scene_folder`).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from ..errors import ConfigError
+from ..io.scene_folder import SceneFolder
 from .ablations import NO_ANGLE, NO_DISTANCE, NO_OCCLUSION, NO_SEMANTICS, NO_THIN_SET
 from .base import Method
 from .map2d import MAP2D
@@ -47,6 +50,12 @@ ANSWER_METHOD = WHOLE_WALLS.name
 one: it finds more of the free wall than ``paper`` on the real scans and loses nothing measured (README)."""
 
 
+def answer_method(folder: SceneFolder) -> str:
+    """The method a scene answers with when none is named: :data:`ANSWER_METHOD` where the run holds its
+    walls for the scene, :data:`DEFAULT_METHOD` where it does not."""
+    return ANSWER_METHOD if replace(folder, method=ANSWER_METHOD).has("walls") else DEFAULT_METHOD
+
+
 def get_method(name: str) -> Method:
     """The method called ``name``; :class:`ConfigError` naming the known ones otherwise."""
     try:
@@ -57,4 +66,4 @@ def get_method(name: str) -> Method:
         ) from None
 
 
-__all__ = ["ANSWER_METHOD", "DEFAULT_METHOD", "METHODS", "Method", "get_method"]
+__all__ = ["ANSWER_METHOD", "DEFAULT_METHOD", "METHODS", "Method", "answer_method", "get_method"]

@@ -235,7 +235,12 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
     @app.get("/scenes", response_model=ScenesResponse)
     def scenes() -> ScenesResponse:
         infos = [
-            SceneInfo(scene=k, loaded=s.loaded, map_version=s.version if s.loaded else None)
+            SceneInfo(
+                scene=k,
+                loaded=s.loaded,
+                map_version=s.version if s.loaded else None,
+                answer_method=s.answer_method,
+            )  # fmt: skip
             for k, s in store.scenes.items()
         ]
         return ScenesResponse(scenes=infos, methods=list(served_methods()))
@@ -245,18 +250,19 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
         """A grid lookup on a loaded scene (about a millisecond) is answered on the event loop: no thread
         hand-over, no wait for a pool thread behind PSO queries; anything else runs in the thread pool."""
         served = store.get(scene)
-        check_method(req.method)
+        method = req.method or served.answer_method
+        check_method(method)
         radius = cfg.query.radius_m if req.radius_m is None else req.radius_m
         user = None if req.user is None else (req.user.x, req.user.y)
         search = req.search or cfg.query.method
-        args = ((req.near.x, req.near.y), radius, user, search, req.max_evaluations, req.method)
-        if search == "grid" and served.is_loaded(req.method):
+        args = ((req.near.x, req.near.y), radius, user, search, req.max_evaluations, method)
+        if search == "grid" and served.is_loaded(method):
             version, res = served.best_pose(*args)
         else:
             version, res = await run_in_threadpool(served.best_pose, *args)
         pose = pose_stamped(res.x, res.y, res.robot_heading_rad) if res.found else None
         answer = BestPoseResponse(
-            scene=scene, map_version=version, method=req.method, search=search, pose=pose,
+            scene=scene, map_version=version, method=method, search=search, pose=pose,
             projector_yaw_rad=res.yaw_rad if res.found else None, result=query_answer(res),
         )  # fmt: skip
         # Already a checked model: its JSON as it is (FastAPI would validate and encode it once more).
@@ -265,16 +271,17 @@ def create_app(store: SceneStore, token: str | None = None, max_body_bytes: int 
     @app.post("/scenes/{scene:path}/plan", response_model=PlanResponse)
     def plan(scene: str, req: PlanRequest) -> PlanResponse:
         served = store.get(scene)
-        check_method(req.method)
+        method = req.method or served.answer_method
+        check_method(method)
         pose = (req.pose.x, req.pose.y, req.pose.yaw)
         ans = served.plan(
             pose, req.robot_heading_rad, req.min_scale, req.warped_png, png_bytes,
-            method=req.method,
+            method=method,
         )  # fmt: skip
         p = ans.plan
         x, y, heading = p.robot_pose
         return PlanResponse(
-            scene=scene, map_version=ans.version, method=req.method, base_pose=BasePose(x=pose[0], y=pose[1], yaw=pose[2]),
+            scene=scene, map_version=ans.version, method=method, base_pose=BasePose(x=pose[0], y=pose[1], yaw=pose[2]),
             score=ans.score, wall_id=ans.wall_id, pose=pose_stamped(x, y, heading),
             joint_state=JointState(position=[p.pan_rad, p.tilt_rad]),
             homography=[float(v) for v in p.homography.reshape(9)],

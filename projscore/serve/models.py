@@ -53,8 +53,10 @@ class BestPoseRequest(_Strict):
     """A user to keep in the robot camera's view."""
     search: Literal["grid", "pso"] | None = None
     """``grid``: the live score grid; ``pso``: particle swarm on the live scorer (default: ``query.method``)."""
-    method: str = "paper"
-    """Scoring method (any of ``GET /scenes`` ``methods``; each is loaded as a live scene on first use)."""
+    method: str | None = None
+    """Scoring method (any of ``GET /scenes`` ``methods``; each is loaded as a live scene on first use).
+    Default: the scene's ``answer_method`` (``whole-walls`` where the run has scored it for the scene,
+    ``paper`` where not), as ``projscore query`` answers."""
     max_evaluations: Annotated[int, Field(ge=1, le=MAX_EVALUATIONS)] = 1000
     """PSO budget, score evaluations."""
 
@@ -67,7 +69,8 @@ class PlanRequest(_Strict):
     """Heading of the robot body (default: ``pose.yaw``)."""
     min_scale: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 1.0
     """Smallest shrink of a rectangle that overhangs the projector image."""
-    method: str = "paper"
+    method: str | None = None
+    """Scoring method (default: the scene's ``answer_method``, as for ``best-pose``)."""
     warped_png: bool = False
     """Also return the warped test pattern (the projector frame) as a base64 PNG."""
 
@@ -231,6 +234,9 @@ class SceneInfo(BaseModel):
     loaded: bool
     map_version: int | None
     """None until the scene is loaded."""
+    answer_method: str
+    """The scoring method a request that names none is answered with: ``whole-walls`` where the run has
+    scored it for the scene, ``paper`` where not (as ``projscore query``)."""
 
 
 class ScenesResponse(BaseModel):

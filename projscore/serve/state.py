@@ -28,6 +28,7 @@ from ..errors import InputError, ProjscoreError, SceneError
 from ..io.scene_folder import SceneFolder, scene_id_of
 from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
+from ..methods import answer_method
 from ..projector import plan_projection, test_pattern, warp_content
 from ..query import QueryResult, best_pose_grid, best_pose_pso
 from ..score import SinglePoseScorer, YawBest
@@ -113,6 +114,9 @@ class ServedScene:
         self.config = config
         self.pso_time_limit_s = float(pso_time_limit_s)
         self.alpha_m = config.walls.alpha_for(folder.dataset)
+        self.answer_method = answer_method(folder)
+        """The scoring method of a request that names none (:func:`projscore.methods.answer_method`, read
+        when the service starts)."""
         self._update_lock = threading.Lock()
         self.snapshots: dict[str, Snapshot] = {}
         """Method name -> its current snapshot (all at the same map version)."""
