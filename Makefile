@@ -43,7 +43,7 @@ configs: $(STAMP) ## regenerate configs/default.yaml from the config dataclasses
 # Test processes (pytest-xdist; each test file stays in one process, so its fixtures are built once).
 TEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 test: $(STAMP) ## run the test suite on every core (make test-fast: without the tests marked slow)
-	$(BIN)/python -m pytest tests -n $(TEST_WORKERS) --dist loadfile
+	$(BIN)/python -m pytest tests -n $(TEST_WORKERS) --dist loadfile --durations=15
 
 test-fast: $(STAMP) ## the fast subset of the test suite (-m "not slow")
 	$(BIN)/python -m pytest tests -n $(TEST_WORKERS) --dist loadfile -m "not slow"
