@@ -225,7 +225,8 @@ class UpdateResponse(BaseModel):
     map_version: int
     """The version the update made (answers from now on carry it)."""
     report: dict[str, Any]
-    """What the live scene did (``projscore.live.scene.UpdateReport``)."""
+    """What the live scene did (``projscore.live.scene.UpdateReport``; the scene's answer method's where it is
+    loaded)."""
 
 
 class SceneInfo(BaseModel):

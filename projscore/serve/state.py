@@ -28,7 +28,7 @@ from ..errors import InputError, ProjscoreError, SceneError
 from ..io.scene_folder import SceneFolder, scene_id_of
 from ..live.changes import CellChanges, apply_changes, diff_maps
 from ..live.scene import LiveScene, UpdateReport
-from ..methods import answer_method
+from ..methods import DEFAULT_METHOD, answer_method
 from ..projector import plan_projection, test_pattern, warp_content
 from ..query import QueryResult, best_pose_grid, best_pose_pso
 from ..score import SinglePoseScorer, YawBest
@@ -114,9 +114,10 @@ class ServedScene:
         self.config = config
         self.pso_time_limit_s = float(pso_time_limit_s)
         self.alpha_m = config.walls.alpha_for(folder.dataset)
-        self.answer_method = answer_method(folder)
-        """The scoring method of a request that names none (:func:`projscore.methods.answer_method`, read
-        when the service starts)."""
+        self.answer_method = config.method if config.method != DEFAULT_METHOD else answer_method(folder)
+        """The scoring method of a request that names none, as ``projscore query`` chooses it: the config's
+        ``method`` where it names one, else :func:`projscore.methods.answer_method` (read when the service
+        starts)."""
         self._update_lock = threading.Lock()
         self.snapshots: dict[str, Snapshot] = {}
         """Method name -> its current snapshot (all at the same map version)."""
@@ -136,18 +137,18 @@ class ServedScene:
 
     @property
     def snapshot(self) -> Snapshot | None:
-        """The default method's snapshot (None before it is loaded)."""
-        return self.snapshots.get(self.config.method)
+        """The answer method's snapshot (None before it is loaded)."""
+        return self.snapshots.get(self.answer_method)
 
     def is_loaded(self, method: str | None = None) -> bool:
-        """Whether ``method`` (default: the config's) has a snapshot, so that a query will not load it."""
-        return (self.config.method if method is None else method) in self.snapshots
+        """Whether ``method`` (default: the answer method) has a snapshot, so that a query will not load it."""
+        return (self.answer_method if method is None else method) in self.snapshots
 
     def ensure_loaded(self, method: str | None = None) -> Snapshot:
-        """The current snapshot of ``method`` (default: the config's); on first use the live scene of
+        """The current snapshot of ``method`` (default: the answer method); on first use the live scene of
         ``map.npz`` under that method with the update log replayed (once, and never during an update:
         concurrent callers and updates wait for it)."""
-        method = self.config.method if method is None else method
+        method = self.answer_method if method is None else method
         snap = self.snapshots.get(method)
         if snap is not None:
             return snap
@@ -256,7 +257,7 @@ class ServedScene:
         self.ensure_loaded()
         with self._update_lock:
             snaps = self.snapshots
-            first = snaps[self.config.method] if self.config.method in snaps else next(iter(snaps.values()))
+            first = snaps[self.answer_method] if self.answer_method in snaps else next(iter(snaps.values()))
             changes = change_of(first.live.vmap)
             apply_changes(first.live.vmap, changes, self.config.ndt)  # raises InputError on a bad change
             new: dict[str, Snapshot] = {}
@@ -267,7 +268,7 @@ class ServedScene:
                 new[name] = Snapshot(snap.version + 1, live, live.score_grid())
             self.log.append(first.version + 1, changes)
             self.snapshots = new
-            return first.version + 1, reports[self.config.method if self.config.method in reports else name]
+            return first.version + 1, reports[self.answer_method if self.answer_method in reports else name]
 
 
 def _surface_row(live: LiveScene, ix: int, iy: int, k: int) -> dict[str, Any] | None:
