@@ -73,6 +73,33 @@ def _cell_range(lo: float, hi: float, n: int) -> tuple[int, int]:
     return max(0, i0), min(n, i1)
 
 
+_NEAR_MARGIN_M = 1e-6
+"""Slack of :func:`_near_face`'s test, far above the rounding of a footprint's corners."""
+
+
+def _near_face(
+    objects: tuple[SceneObject, ...],
+    p0: np.ndarray,
+    d: np.ndarray,
+    n: np.ndarray,
+    length: float,
+    depth: float,
+) -> list[SceneObject]:
+    """The objects whose footprint may reach the stretch ``[0, length]`` along ``d`` and ``[0, depth]`` along
+    ``n`` from ``p0``: the others' footprints, inside the circle of their half diagonal about their centre,
+    clip to nothing in :func:`wall_truth` (or lie wholly before or past the face), so leaving them out
+    changes no mask.  In the objects' order."""
+    if not objects:
+        return []
+    centre = np.array([o.center[:2] for o in objects], dtype=np.float64) - p0
+    size = np.array([o.size[:2] for o in objects], dtype=np.float64)
+    r = 0.5 * np.hypot(size[:, 0], size[:, 1]) + _NEAR_MARGIN_M
+    s = centre[:, 0] * n[0] + centre[:, 1] * n[1]
+    u = centre[:, 0] * d[0] + centre[:, 1] * d[1]
+    near = (s + r >= 0.0) & (s - r <= depth) & (u + r >= 0.0) & (u - r <= length)
+    return [objects[i] for i in np.flatnonzero(near)]
+
+
 def wall_truth(scene: SceneDescription, face: WallFace, clearance_m: float = CLEARANCE_M) -> WallTruth:
     """Free-region mask of one wall face."""
     length = face.length_m
@@ -87,7 +114,7 @@ def wall_truth(scene: SceneDescription, face: WallFace, clearance_m: float = CLE
         blocked.append((x.kind, max(0.0, x.u0_m), min(length, x.u1_m), x.z0_m, x.z1_m))
     p0 = np.asarray(face.p0, dtype=np.float64)
     d, n = face.direction, face.normal
-    for obj in scene.objects:
+    for obj in _near_face(scene.objects, p0, d, n, length, clearance_m):
         z0, z1 = obj.z_range
         if z1 <= face.z_min_m or z0 >= face.z_max_m:
             continue
