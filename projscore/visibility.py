@@ -399,7 +399,9 @@ def _occluded(scene: o3d.t.geometry.RaycastingScene | None, rays: np.ndarray, th
         return np.zeros(rays.shape[0], dtype=bool)
     # Small batches are faster on one thread (thread start-up costs more than the rays).
     nthreads = 1 if rays.shape[0] < 4096 else threads
-    hit = scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0, nthreads=nthreads)
+    # from_numpy shares the array's memory (Tensor(rays) would copy it first).
+    rays_t = o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays))
+    hit = scene.test_occlusions(rays_t, tnear=0.0, tfar=1.0, nthreads=nthreads)
     return hit.numpy().astype(bool)
 
 

@@ -92,7 +92,7 @@ def updated_scene(
 # ------------------------------------------------------------------ many origins
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rays_many(origins, group, targets, owner, slabs, end_gap):
     """:func:`projscore.visibility.segment_rays` of each target from ``origins[group[j]]`` (same floats)."""
     n = targets.shape[0]
@@ -134,7 +134,7 @@ def visible_many(
 # ------------------------------------------------------------------ which rays meet changed boxes
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clip_rect(ox, oy, tx, ty, lo, hi):
     """Parameters ``[t0, t1]`` of the floor-plane segment o -> t inside the rectangle [lo, hi] (t0 > t1: none)."""
     t0 = 0.0
@@ -155,7 +155,7 @@ def _clip_rect(ox, oy, tx, ty, lo, hi):
     return t0, t1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _target_heights(t0, t1, zo, zlo, zhi):
     """Heights ``[z_min, z_max]`` of the targets on a vertical line whose segment from height ``zo`` meets the
     box ``[zlo, zhi]`` while its floor-plane path is inside the box's rectangle (``t in [t0, t1]``)."""
@@ -172,7 +172,7 @@ def _target_heights(t0, t1, zo, zlo, zhi):
     return lo, hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rays_through(xy, zo, cells, reach_m, cluster_lo, cluster_hi, out_p, out_j, out_w):
     """Fill (as far as they go) and count the (position, cell, wall) triples whose segment meets a box
     ``[cluster_lo[q], cluster_hi[q]]`` (see :func:`rays_through_boxes`).
