@@ -510,6 +510,32 @@ def _slope_range(a, b, t0, t1):
 
 
 @njit(cache=True, nogil=True)
+def _grid_walk_start(px, py, dx, dy, t0, gx, gy, vs, n_x, n_y):
+    """Start of a walk (Amanatides and Woo) along ``(px, py) + t (dx, dy)`` from ``t0`` through the raster of
+    ``n_x`` by ``n_y`` cells of size ``vs`` whose corner is ``(gx, gy)``: the cell ``(ix, iy)`` at ``t0``
+    (clamped to the raster), the steps, the ``t`` of the next x and y cell borders and the ``t`` per cell."""
+    xs = px + dx * t0
+    ys = py + dy * t0
+    ix = min(max(int(math.floor((xs - gx) / vs)), 0), n_x - 1)
+    iy = min(max(int(math.floor((ys - gy) / vs)), 0), n_y - 1)
+    step_x = 1 if dx > 0 else -1
+    step_y = 1 if dy > 0 else -1
+    if dx != 0.0:
+        tmax_x = (gx + (ix + (1 if dx > 0 else 0)) * vs - px) / dx
+        tdelta_x = vs / abs(dx)
+    else:
+        tmax_x = math.inf
+        tdelta_x = math.inf
+    if dy != 0.0:
+        tmax_y = (gy + (iy + (1 if dy > 0 else 0)) * vs - py) / dy
+        tdelta_y = vs / abs(dy)
+    else:
+        tmax_y = math.inf
+        tdelta_y = math.inf
+    return ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y
+
+
+@njit(cache=True, nogil=True)
 def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
     """(N,) int8 per segment of :func:`visible_cells`: 1 if it is surely visible, 0 if surely blocked,
     -1 if only a ray cast can tell.
@@ -630,24 +656,9 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
         # column within the margin of it is one of their eight neighbours or themselves.
         ta, tb = _segment_box(ox, oy, dx, dy, gx, gy, raster_x1, raster_y1, end_max)
         if ta <= tb:
-            xs = ox + dx * ta
-            ys = oy + dy * ta
-            ix = min(max(int(math.floor((xs - gx) / vs)), 0), nx - 1)
-            iy = min(max(int(math.floor((ys - gy) / vs)), 0), ny - 1)
-            step_x = 1 if dx > 0 else -1
-            step_y = 1 if dy > 0 else -1
-            if dx != 0.0:
-                tmax_x = (gx + (ix + (1 if dx > 0 else 0)) * vs - ox) / dx
-                tdelta_x = vs / abs(dx)
-            else:
-                tmax_x = math.inf
-                tdelta_x = math.inf
-            if dy != 0.0:
-                tmax_y = (gy + (iy + (1 if dy > 0 else 0)) * vs - oy) / dy
-                tdelta_y = vs / abs(dy)
-            else:
-                tmax_y = math.inf
-                tdelta_y = math.inf
+            ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y = _grid_walk_start(
+                ox, oy, dx, dy, ta, gx, gy, vs, nx, ny
+            )
             while True:
                 if near[ix * ny + iy]:
                     for a in range(max(0, ix - 1), min(nx, ix + 2)):
@@ -1005,24 +1016,9 @@ def plan_blocked_heights(plan, slabs, i, px, py, zo, tx, ty, z_need_lo, z_need_h
             t1 = min(t1, tb)
     if t0 >= t1:
         return blo, bhi
-    xs = px + dx * t0
-    ys = py + dy * t0
-    ix = min(max(int(math.floor((xs - ox) / vs)), 0), n_x - 1)
-    iy = min(max(int(math.floor((ys - oy) / vs)), 0), n_y - 1)
-    step_x = 1 if dx > 0 else -1
-    step_y = 1 if dy > 0 else -1
-    if dx != 0.0:
-        tmax_x = (ox + (ix + (1 if dx > 0 else 0)) * vs - px) / dx
-        tdelta_x = vs / abs(dx)
-    else:
-        tmax_x = math.inf
-        tdelta_x = math.inf
-    if dy != 0.0:
-        tmax_y = (oy + (iy + (1 if dy > 0 else 0)) * vs - py) / dy
-        tdelta_y = vs / abs(dy)
-    else:
-        tmax_y = math.inf
-        tdelta_y = math.inf
+    ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y = _grid_walk_start(
+        px, py, dx, dy, t0, ox, oy, vs, n_x, n_y
+    )
     corner_lo = vs * (min(0.0, nx) + min(0.0, ny))
     t = t0
     while t < t1:
