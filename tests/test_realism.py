@@ -11,8 +11,11 @@ from click.testing import CliRunner
 from projscore.cli import cli
 from projscore.studies.loader import load_run
 from projscore.studies.realism import (
+    CROSSING_COLUMN,
+    DISTANCE_COLUMN,
     GAIN_COLUMN,
     TABLE_RADII_M,
+    driven_distance,
     free_wall_share,
     realism_tables,
     success_gain,
@@ -143,6 +146,15 @@ def test_table_agrees_with_the_search_radius_study_and_the_maps(small_run: Path)
         pct[r] = float(curve[np.isclose(curve["radius_m"], r)]["success_pct"].iloc[0])
         assert table[f"success_pct_{r:g}m"].iloc[0] == pytest.approx(pct[r])
     assert table[GAIN_COLUMN].iloc[0] == pytest.approx(pct[1.2] - pct[0.2])
+    # The driven distance: Figure 3b's table of the same selections, its last point and its 2.5 m crossing.
+    from projscore.studies.distance import distance_table
+
+    d = distance_table(dataset_selections("scannet", rs, run.config.study, run.config.seed))
+    d = d[d["metric"] == "euclidean"].sort_values("radius_m")
+    assert table[DISTANCE_COLUMN].iloc[0] == pytest.approx(float(d["mean_distance_m"].iloc[-1]))
+    reach = d[d["mean_distance_m"] >= 2.5]
+    want = float(reach["radius_m"].iloc[0]) if len(reach) else float("nan")
+    assert table[CROSSING_COLUMN].iloc[0] == pytest.approx(want, nan_ok=True)
     # Within rooms that have a success: the share of scenes with one, NaN in the others.
     has = scenes["no_success"] == 0.0
     assert (
@@ -171,9 +183,40 @@ def test_cli_prints_the_table_and_writes_csvs(small_run: Path, tmp_path: Path) -
     assert "| search-radius success at 0.2 m (%) |" in res.output
     assert "| same, within scenes that have one |" in res.output
     assert "| success gained from 0.2 to 1.2 m (points) |" in res.output
+    assert "| driven distance at the largest radius (m) |" in res.output
+    assert "| radius where the driven distance reaches 2.5 m (m) |" in res.output
     assert out.is_file() and (tmp_path / "realism_scenes.csv").is_file()
     bad = CliRunner().invoke(cli, ["realism", "--run", str(tmp_path / "missing")])
     assert bad.exit_code == 1 and "run folder not found" in bad.output
+
+
+def test_cli_keeps_only_the_scenes_asked_for(small_run: Path) -> None:
+    _, scenes = realism_tables(small_run)
+    one = str(scenes["scene_id"].iloc[0])
+    res = CliRunner().invoke(cli, ["realism", "--run", str(small_run), "--scenes", one])
+    assert res.exit_code == 0, res.output
+    assert "| scenes | 1 |" in res.output
+    bad = CliRunner().invoke(cli, ["realism", "--run", str(small_run), "--scenes", " , "])
+    assert bad.exit_code != 0 and "--scenes" in bad.output
+
+
+def test_driven_distance_last_point_and_first_crossing() -> None:
+    import pandas as pd
+
+    # Two starts per radius; a start without a pose (found False, distance NaN) is left out of the mean.
+    radii = [0.2, 0.4, 0.6, 0.8]
+    dist = [[0.1, 0.3], [1.0, 2.0], [2.4, 2.8], [3.0, float("nan")]]
+    rows = [
+        {"dataset": "d", "metric": "euclidean", "radius_m": r, "distance_m": x, "found": bool(np.isfinite(x))}
+        for r, xs in zip(radii, dist)
+        for x in xs
+    ]
+    last, crossing = driven_distance(pd.DataFrame(rows))
+    assert last == pytest.approx(3.0) and crossing == pytest.approx(0.6)  # means 0.2, 1.5, 2.6, 3.0
+    last, crossing = driven_distance(pd.DataFrame(rows), limit_m=5.0)
+    assert last == pytest.approx(3.0) and np.isnan(crossing)
+    empty = pd.DataFrame(columns=["dataset", "metric", "radius_m", "distance_m", "found"])
+    assert all(np.isnan(v) for v in driven_distance(empty))
 
 
 def test_success_gain_is_the_difference_of_the_two_radii() -> None:

@@ -197,6 +197,8 @@ def test_free_standing_tall_things_at_their_rate_gap_and_height() -> None:
             corners = o.footprint()
             gaps = []
             for f in s.faces:
+                if f.room != o.room:  # a face of another room (the space beyond the door) has it behind
+                    continue
                 rel = corners - np.asarray(f.p0)
                 u, d = rel @ f.direction, rel @ f.normal
                 if (u > -0.05).all() and (u < f.length_m + 0.05).all():
@@ -248,3 +250,112 @@ def test_ground_truth_blocks_exactly_behind_free_standing_tall_things() -> None:
                 assert (o.z_range[0], o.z_range[1]) in match, (o, f.id, got, want)
                 checked += 1
     assert checked >= 3
+
+
+def test_doors_left_open_stand_into_the_room_and_the_truth_blocks_exactly_behind_them() -> None:
+    from projscore.synth.generator import point_in_polygon
+    from projscore.synth.ground_truth import CLEARANCE_M, wall_truth
+
+    real = REALISM["scannet"]
+    swung = checked = 0
+    for index in range(16):
+        s = generate_scene("scannet", "x", scene_seed(0, "scannet", index))
+        by_id = {f.id: f for f in s.faces}
+        for o in s.objects:
+            if o.name != "door (open)" or s.rooms[o.room].kind == "beyond" or o.wall_face < 0:
+                continue
+            f = by_id[o.wall_face]
+            # A leaf of the closed doors (not one lying flat beside an interior doorway): off its wall by the
+            # swing angle, inside the room, a board standing on the floor as tall as its opening.
+            angle = math.degrees(
+                math.acos(min(1.0, abs(math.cos(o.yaw_rad - math.atan2(*f.direction[::-1])))))
+            )
+            if angle < 1.0:
+                continue
+            swung += 1
+            lo, hi = real.door_swing_deg
+            assert min(lo, 180 - hi) - 0.01 <= angle <= 90.01, (o, angle)
+            assert point_in_polygon(o.footprint(), np.asarray(s.rooms[o.room].polygon)).all()
+            assert o.z_range[0] == pytest.approx(0.0, abs=0.01) and o.z_range[1] > 1.9
+            for g in s.faces:
+                want = _blocked_u_by_sampling(o, g, CLEARANCE_M)
+                if want is None:
+                    continue
+                step = max(o.size[:2]) / 399 * 1.5
+                got = [b for b in wall_truth(s, g).blocked if b[0] == o.name]
+                assert any(
+                    u0 <= want[0] + 1e-9
+                    and u1 >= want[1] - 1e-9
+                    and want[0] - u0 < step
+                    and u1 - want[1] < step
+                    and (z0, z1) == o.z_range
+                    for _, u0, u1, z0, z1 in got
+                ), (o, g.id, got, want)
+                checked += 1
+    assert swung >= 3 and checked >= swung
+
+
+def test_the_space_beyond_the_door_is_floor_only_and_stratified() -> None:
+    from projscore.synth.ground_truth import RESOLUTION_M, wall_truth
+
+    real = REALISM["scannet"]
+    n, beyond = 20, 0
+    for index in range(n):
+        s = generate_scene("scannet", "x", scene_seed(0, "scannet", index))
+        kinds = [r.kind for r in s.rooms]
+        assert kinds.count("beyond") <= 1 and kinds[0] != "beyond"
+        if "beyond" not in kinds:
+            continue
+        beyond += 1
+        room = kinds.index("beyond")
+        lo, hi = real.beyond_depth_m
+        ys = np.asarray(s.rooms[room].polygon)[:, 1]
+        assert lo - 0.3 <= ys.max() - ys.min() <= hi
+        # Every face of that space is unscanned over its whole face: the truth has no free cell on it.
+        for f in s.faces:
+            if f.room != room:
+                continue
+            assert any(
+                d.kind == "unscanned_wall" and d.u0_m == 0.0 and d.u1_m == pytest.approx(f.length_m, abs=1e-4)
+                for d in s.defects_on(f)
+            )
+            # No cell whose centre lies on the face (a last column centred on its end is outside it).
+            mask = wall_truth(s, f).mask
+            inside = (np.arange(mask.shape[1]) + 0.5) * RESOLUTION_M < f.length_m - 1e-9
+            assert not mask[:, inside].any()
+        # A door or doorway joins it to the room.
+        assert any(op.kind in ("door", "doorway") and op.z0_m == 0.0 for op in s.openings)
+    # Stratified: the 20 scenes hold the share the second sequence gives (glazed rooms never).
+    assert abs(beyond / n - real.beyond_p) <= 0.1, beyond
+
+
+def test_new_objects_are_the_same_for_the_same_seed_and_differ_across_seeds() -> None:
+    a = generate_scene("scannet", "x", scene_seed(0, "scannet", 3))
+    b = generate_scene("scannet", "x", scene_seed(0, "scannet", 3))
+    assert a.to_dict() == b.to_dict()
+    c = generate_scene("scannet", "x", scene_seed(1, "scannet", 3))
+    assert a.to_dict() != c.to_dict()
+    # The seed of a scene stands alone: a scene made among others is the one made alone.
+    assert scene_seed(0, "scannet", 3) == scene_seed(0, "scannet", 3)
+
+
+def test_rooms_are_furnished_to_the_measured_floor_share() -> None:
+    real = REALISM["scannet"]
+    shares = []
+    for index in range(20):
+        s = generate_scene("scannet", "x", scene_seed(3, "scannet", index))
+        room = s.rooms[0]
+        if room.kind == "glazed":
+            continue
+        fp = sum(
+            o.size[0] * o.size[1]
+            for o in s.objects
+            if o.room == 0
+            and o.z_range[0] < 0.25
+            and o.nyu40 not in {1, 2, 8, 9, 11, 13, 16, 19, 22, 25, 30, 38}
+        )
+        shares.append(fp / room.area_m2())
+    # Rooms fill up to the share where their plan's furniture still fits (kitchens and small rooms stop short).
+    assert 0.6 * real.furniture_floor_share <= float(np.mean(shares)) <= real.furniture_floor_share + 0.1, (
+        shares
+    )

@@ -154,7 +154,27 @@ def _agreement(root: Path, profile: str, cfg: SynthConfig) -> dict[str, float]:
     points = adapter.load(root / profile, scene_id, Config())
     vmap = build_voxel_map(points)
     doc, masks = read_ground_truth(adapter.scene_dir(root / profile, scene_id))
-    return wall_map_agreement(doc, masks, vmap.mean, vmap.semantic, vmap.voxel_size)
+    out = wall_map_agreement(doc, masks, vmap.mean, vmap.semantic, vmap.voxel_size)
+    # Wall cells within a voxel of a face inside the stretches the scan model leaves unscanned or cuts off.
+    pts = vmap.mean[vmap.semantic == 1].astype(np.float64)
+    holes = 0
+    for w in doc["walls"]:
+        p0, p1, n = (np.asarray(w[k], dtype=np.float64) for k in ("p0", "p1", "normal"))
+        d = (p1 - p0) / np.linalg.norm(p1 - p0)
+        u, dist = (pts[:, :2] - p0) @ d, (pts[:, :2] - p0) @ n
+        for b in w.get("blocked", []):
+            if b["reason"] in ("unscanned_wall", "wall_cut"):
+                holes += int(
+                    np.sum(
+                        (np.abs(dist) < vmap.voxel_size)
+                        & (u > b["u0_m"] + 0.15)
+                        & (u < b["u1_m"] - 0.15)
+                        & (pts[:, 2] > b["z0_m"] + 0.15)
+                        & (pts[:, 2] < b["z1_m"] - 0.15)
+                    )
+                )
+    out["hole_cells"] = float(holes)
+    return out
 
 
 @pytest.mark.parametrize("profile", ["scannet", "morphia"])
@@ -167,7 +187,9 @@ def test_scan_round_trip_walls_present_and_noise_visible(tmp_path: Path, profile
     assert noisy["walls_seen"] >= 0.9 and noisy["free_coverage"] > 0.8 and noisy["near_fraction"] > 0.8
     # Noise and holes show in the numbers.
     assert noisy["rms_m"] > clean["rms_m"] + 0.005 and noisy["rms_m"] < 0.08
-    assert noisy["free_coverage"] < clean["free_coverage"]
+    # The unscanned stretches and cut-off tops (excluded from the truth's free wall either way) are wall
+    # in the clean scan and mostly missing from the noisy one (its noise scatters some cells into them).
+    assert clean["hole_cells"] >= 10 and noisy["hole_cells"] < 0.7 * clean["hole_cells"], (noisy, clean)
 
 
 @pytest.mark.slow

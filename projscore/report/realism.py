@@ -7,7 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from ..studies.realism import GAIN_COLUMN, GAIN_RADII_M, TABLE_RADII_M
+from ..studies.distance import DISTANCE_LIMIT_M
+from ..studies.realism import CROSSING_COLUMN, DISTANCE_COLUMN, GAIN_COLUMN, GAIN_RADII_M, TABLE_RADII_M
 
 _ROWS: tuple[tuple[str, str, str], ...] = (
     ("observed floor area (m²)", "floor_area_m2", "{:.1f}"),
@@ -66,7 +67,21 @@ def realism_markdown(table: pd.DataFrame, radii_m: Sequence[float] = TABLE_RADII
         + " | ".join(_signed(r.get(GAIN_COLUMN, float("nan"))) for r in recs)
         + " |"
     )
+    lines.append(
+        "| driven distance at the largest radius (m) | "
+        + " | ".join(_metres(r.get(DISTANCE_COLUMN, float("nan"))) for r in recs)
+        + " |"
+    )
+    lines.append(
+        f"| radius where the driven distance reaches {DISTANCE_LIMIT_M:g} m (m) | "
+        + " | ".join(_metres(r.get(CROSSING_COLUMN, float("nan")), never="never") for r in recs)
+        + " |"
+    )
     return "\n".join(lines) + "\n"
+
+
+def _metres(v: float, never: str = "—") -> str:
+    return f"{v:.2f}" if np.isfinite(v) else never
 
 
 def _signed(points: float) -> str:

@@ -40,7 +40,9 @@ side by side.  Per scene:
 Per dataset, the search-radius success (Euclidean radius, the study's own
 start sampling, :func:`.search_radius.dataset_selections`) is added at
 :data:`TABLE_RADII_M`, and ``success_gain_0.2_1.2m``: the points of success
-gained from 0.2 m to 1.2 m (what a short drive buys).  Scene statistics are averaged over scenes (each scene
+gained from 0.2 m to 1.2 m (what a short drive buys), and the driven distance of Figure 3b:
+``driven_distance_10m``, its mean at the study's largest radius, and ``radius_driven_2.5m``, the
+smallest radius where it reaches the paper's 2.5 m limit.  Scene statistics are averaged over scenes (each scene
 weighs the same, as the study's start sampling does) and their range over
 scenes is kept; the score distribution is also pooled over all reachable
 positions of the dataset.
@@ -61,6 +63,7 @@ from ..config import StudyConfig
 from ..io.maps import load_voxel_map
 from ..io.scene_folder import SceneFolder
 from ..types import NYU40_CEILING, NYU40_FLOOR, NYU40_WALL, VoxelMap, WallSet
+from .distance import DISTANCE_LIMIT_M, distance_table, first_radius_reaching
 from .loader import RunData, SceneData, load_run
 from .search_radius import (
     SharedStarts,
@@ -88,6 +91,12 @@ GAIN_RADII_M = (0.2, 1.2)
 """The short drive whose success gain the table gives: from the first radius to the second, metres."""
 GAIN_COLUMN = "success_gain_0.2_1.2m"
 """Column of the dataset table: success at ``GAIN_RADII_M[1]`` less success at ``GAIN_RADII_M[0]``, points."""
+DISTANCE_COLUMN = "driven_distance_10m"
+"""Column of the dataset table: mean straight-line distance from the start to the chosen pose at the
+study's largest radius (Figure 3b's last point; 10 m by default), metres."""
+CROSSING_COLUMN = "radius_driven_2.5m"
+"""Column of the dataset table: the smallest study radius whose mean driven distance reaches the paper's
+limit (:data:`.distance.DISTANCE_LIMIT_M`, 2.5 m), metres (NaN = never)."""
 
 SCENE_COLUMNS: tuple[str, ...] = (
     "dataset",
@@ -334,8 +343,8 @@ def realism_tables(
     The dataset table has, per statistic of :data:`SCENE_COLUMNS`, its mean
     over scenes and ``<name>_min`` / ``<name>_max`` over scenes, plus
     ``scenes``, ``no_success_share``, ``pooled_median_best_score``,
-    ``pooled_p90_best_score``, ``success_pct_<r>m`` at each radius and
-    :data:`GAIN_COLUMN`.
+    ``pooled_p90_best_score``, ``success_pct_<r>m`` at each radius,
+    :data:`GAIN_COLUMN`, :data:`DISTANCE_COLUMN` and :data:`CROSSING_COLUMN`.
     ``run_dir`` may be a run already loaded; ``shared`` reuses the study's starts and distances.
     Scenes without a map or walls (a run folder made by hand) are left out; ``scene_ids`` keeps only
     those scenes (a subset of rooms, as the held-out check of the calibration).
@@ -366,6 +375,7 @@ def realism_tables(
         rs = [radius_scene(s.scene_id, s.scores, s.surfaces, s.reach) for s in scenes]
         # The study's own starts (as Figure 3a), read at the table's radii.
         sel = dataset_selections(dataset, rs, study, run.config.seed, metrics=("euclidean",), shared=shared)
+        far, crossing = driven_distance(sel)
         on_step = np.isin(np.round(select_at, 6), np.round(sel["radius_m"].to_numpy(), 6))
         if not on_step.all():  # radii off the study's step: the same starts, selected at exactly these radii
             sel = _selections_at(dataset, rs, study, run.config.seed, select_at)
@@ -385,6 +395,8 @@ def realism_tables(
             hit = sel[np.isclose(sel["radius_m"], r)]["success"]
             rec[f"success_pct_{r:g}m"] = 100.0 * float(hit.mean()) if len(hit) else float("nan")
         rec[GAIN_COLUMN] = success_gain(sel, GAIN_RADII_M)
+        rec[DISTANCE_COLUMN] = far
+        rec[CROSSING_COLUMN] = crossing
         out.append(rec)
     return pd.DataFrame(out), per_scene
 
@@ -396,6 +408,18 @@ def success_gain(selections: pd.DataFrame, radii_m: tuple[float, float] = GAIN_R
         hit = selections[np.isclose(selections["radius_m"], r)]["success"]
         pct.append(100.0 * float(hit.mean()) if len(hit) else float("nan"))
     return pct[1] - pct[0]
+
+
+def driven_distance(selections: pd.DataFrame, limit_m: float = DISTANCE_LIMIT_M) -> tuple[float, float]:
+    """(mean driven distance at the largest radius, smallest radius whose mean reaches ``limit_m``) of
+    one dataset's selections, as Figure 3b (:func:`.distance.distance_table`); NaN where there is none."""
+    curve = distance_table(selections)
+    if curve.empty:
+        return float("nan"), float("nan")
+    curve = curve.sort_values("radius_m")
+    last = float(curve["mean_distance_m"].iloc[-1])
+    crossing = first_radius_reaching(curve, "mean_distance_m", limit_m)["radius_m"]
+    return last, float(crossing.iloc[0]) if len(crossing) else float("nan")
 
 
 def _selections_at(dataset: str, rs: list, study: StudyConfig, seed: int, radii: np.ndarray) -> pd.DataFrame:

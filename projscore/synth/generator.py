@@ -32,13 +32,14 @@ import numpy as np
 
 from ..errors import ConfigError
 from .ground_truth import CLEARANCE_M
-from .profiles import REALISM
+from .profiles import REALISM, Realism
 from .scene import Opening, Room, ScanDefect, SceneDescription, SceneObject, WallFace
 
 PROFILES = ("hypersim", "scannet", "morphia")
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 """Bumped when the same seed and config make different homes (2: the realism model of profiles.py;
-3: painted wall finishes in the scan colours and object fronts in the ground truth, same geometry),
+3: painted wall finishes in the scan colours and object fronts in the ground truth, same geometry;
+5: doors left open into the room, the floor beyond a single room's door),
 so that scene folders made by an older generator are made again instead of skipped as complete."""
 
 _R = 4  # decimals kept for coordinates (0.1 mm)
@@ -151,6 +152,10 @@ _FREE_TALL_ITEMS = {
     "plant": Item("tall plant", 40, "plant", (0.4, 0.6), (0.4, 0.6), (1.2, 1.7)),
 }
 
+_NOT_FURNITURE = frozenset({1, 2, 8, 9, 11, 13, 16, 19, 22, 25, 30, 38})
+"""NYU40 ids that are no furniture on the floor (``furniture_floor_share``): wall, floor, door, window,
+picture, blinds, curtain, mirror, ceiling, television, whiteboard, otherstructure (sills, frames)."""
+
 # Per room kind: (wall items, mounted items, free items), each a list of (key, min count, max count).
 _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
     "bedroom": (
@@ -204,6 +209,12 @@ _ROOM_PLANS: dict[str, tuple[list, list, list]] = {
         [("shelves", 2, 4), ("cabinet", 1, 2), ("bookshelf", 0, 2), ("wardrobe", 0, 1)],
         [],
         [("box", 2, 4), ("bag", 0, 2)],
+    ),
+    # The space beyond a single room's door (profiles.Realism.beyond_p): a hall with a few things.
+    "beyond": (
+        [("shelves", 0, 1), ("cabinet", 0, 1)],
+        [],
+        [("box", 0, 1), ("bag", 0, 1)],
     ),
 }
 
@@ -357,7 +368,7 @@ class _Builder:
         rng = self.rng
         if self.profile == "scannet":
             real = REALISM["scannet"]
-            kind = _draw_kind(rng, real.room_kinds)  # the first draw: scene_seed stratifies it
+            kind, beyond = _draw_class(rng, real)  # the first two draws: scene_seed stratifies them
             self.height = round(rng.uniform(2.2, 2.9), 2)
             sides = (
                 real.small_room_m if kind in real.small_room_kinds else (real.room_width_m, real.room_depth_m)
@@ -367,6 +378,14 @@ class _Builder:
             if kind == "bedroom" and rng.random() < 0.5:
                 kind = "single_bedroom"
             kinds = [kind]
+            if beyond:
+                # The space beyond the room's door, in the scan as floor only (scan_defects).
+                depth = round(rng.uniform(*real.beyond_depth_m), 2)
+                length = round(min(w - 0.4, rng.uniform(*real.beyond_length_m)), 2)
+                if length >= 1.6:
+                    x0 = round(rng.uniform(0.0, w - length), 2)
+                    rects.append((x0, -depth, round(x0 + length, 2), 0.0))
+                    kinds.append("beyond")
             p_chamfer, p_niche = (0.0, 0.0) if kind == "glazed" else (0.15, 0.1)
         elif self.profile == "morphia":
             self.height = round(rng.uniform(2.45, 2.7), 2)
@@ -947,6 +966,42 @@ class _Builder:
             if self.add_opening("door", f, u, w, 0.0, top, leaf=True) is not None:
                 n -= 1
 
+    def open_doors(self, room: int) -> None:
+        """Leave some closed doors of the room open into it (``door_open_p``): the leaf turns about one
+        jamb by ``door_swing_deg`` off the wall (a free-standing board 0.04 m thick, kept as the opening's
+        leaf instance)."""
+        rng, real = self.rng, self.realism
+        if real.door_open_p <= 0:
+            return
+        leaves = {
+            o.instance: i for i, o in enumerate(self.objects) if o.name == "door" and o.shape == "door_leaf"
+        }
+        for f in self._room_faces(room):
+            for op, u0, u1 in self._openings_on(f):
+                if op.kind != "door" or op.instance not in leaves or rng.random() >= real.door_open_p:
+                    continue
+                swing = math.radians(rng.uniform(*real.door_swing_deg))
+                at_start = rng.random() < 0.5
+                hinge = np.asarray(f.p0) + f.direction * (u0 if at_start else u1) + f.normal * 0.02
+                closed = f.direction if at_start else -f.direction  # from the hinge along the closed leaf
+                along = math.cos(swing) * closed + math.sin(swing) * f.normal
+                w, t = op.width_m - 0.02, 0.04
+                side = np.array([-along[1], along[0]])
+                if float(side @ f.normal) < 0:
+                    side = -side
+                centre = hinge + along * (w / 2 + 0.01) + side * (t / 2)
+                yaw = math.atan2(along[1], along[0])
+                leaf = SceneObject(op.instance, 8, "door (open)", "door_leaf",
+                                   (_r(centre[0]), _r(centre[1]), _r(op.z1_m / 2)), (_r(w), t, _r(op.z1_m - 0.01)),
+                                   _r(yaw), room, f.id)  # fmt: skip
+                if not point_in_polygon(leaf.footprint(), self.room_polys[room]).all():
+                    continue
+                others = [o for o in self.objects if o.instance != op.instance and o.z_range[0] < 0.3
+                          and o.shape != "pane" and not (o.shape == "door_leaf" and o.name == "door")]  # fmt: skip
+                if any(_obb_overlap(leaf.footprint(), o.footprint(), 0.02) for o in others):
+                    continue
+                self.objects[leaves[op.instance]] = leaf
+
     def door_frames(self, room: int) -> None:
         """Casings 0.07 m wide and 0.02 m proud around every door and doorway of the room's faces."""
         item = Item("door frame", 8, "box", (0.07, 0.07), (0.02, 0.02), (0.07, 0.07))
@@ -1078,6 +1133,38 @@ class _Builder:
                     self._add(item, c, 0.0, (w, dep, h), yaw, room.id, -1)
                     break
 
+    def _footprint_share(self, room: Room) -> float:
+        """Share of the room's floor under floor-standing objects (as ``furniture_floor_share``)."""
+        area = sum(
+            o.size[0] * o.size[1]
+            for o in self.objects
+            if o.room == room.id and o.z_range[0] < 0.25 and o.nyu40 not in _NOT_FURNITURE
+        )
+        return area / max(room.area_m2(), 1e-9)
+
+    def furnish_to_share(self, room: Room, max_fails: int = 25) -> None:
+        """More of the room plan's furniture, low pieces against the walls and things in the room, until
+        its footprints cover ``furniture_floor_share`` of the floor (or nothing more fits)."""
+        rng, target = self.rng, self.realism.furniture_floor_share
+        if target <= 0 or room.kind == "beyond":
+            return
+        wall, _, free = _ROOM_PLANS.get(room.kind, _ROOM_PLANS["living"])
+        # Low furniture only along the walls (below the projector): the walls above it stay in the scan.
+        wall_keys = [k for k, _, hi in wall if hi > 0 and _WALL_ITEMS[k].h[1] <= 1.2]
+        free_keys = [k for k, _, hi in free if hi > 0 and k != "chair"]
+        fails = 0
+        while fails < max_fails and self._footprint_share(room) < target:
+            if wall_keys and (not free_keys or rng.random() < 0.6):
+                ok = self.place_against_wall(
+                    _WALL_ITEMS[wall_keys[int(rng.integers(len(wall_keys)))]], room.id
+                )
+                ok = ok is not None
+            elif free_keys:
+                ok = self.place_free(_FREE_ITEMS[free_keys[int(rng.integers(len(free_keys)))]], room.id)
+            else:
+                return
+            fails = 0 if ok else fails + 1
+
     def floor_clutter(self, room: Room) -> None:
         for _ in range(self._count(self.realism.floor_clutter_per_m2, room.area_m2())):
             key = "box" if self.rng.random() < 0.6 else "bag"
@@ -1087,6 +1174,11 @@ class _Builder:
         """What the profile's scan misses: faces cut below the ceiling, unscanned stretches, floor holes."""
         rng, real = self.rng, self.realism
         for f in self.faces:
+            if self.rooms[f.room].kind == "beyond":  # the space beyond the door: its floor only
+                self.defects.append(
+                    ScanDefect("unscanned_wall", f.id, 0.0, _r(f.length_m), f.z_min_m, f.z_max_m)
+                )
+                continue
             glazed = self.rooms[f.room].kind == "glazed"
             if glazed or rng.random() < real.wall_cut_share:
                 lo, hi = (0.9, 1.1) if glazed else real.wall_cut_top_m
@@ -1118,11 +1210,15 @@ class _Builder:
             if room.kind != "glazed":
                 self.closet_doors(room.id)
         for room in self.rooms:
+            if room.kind != "beyond":
+                self.open_doors(room.id)
+        for room in self.rooms:
             self.door_frames(room.id)
             self.window_furniture(room.id)
             self.furnish(room)
             self.furnish_extra(room)
             self.free_tall(room)
+            self.furnish_to_share(room)
             if room.kind == "kitchen":
                 self.wall_cabinets(room.id)
             self.wall_hung(room.id)
@@ -1152,9 +1248,6 @@ def generate_scene(profile: str, scene_id: str, seed: int) -> SceneDescription:
     return _Builder(profile, scene_id, seed).build()
 
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-
-
 def _draw_kind(rng: np.random.Generator, kinds: tuple[tuple[str, float], ...]) -> str:
     """A room kind drawn with the profile's weights (the first draw of a single-room scene's generator)."""
     u = rng.random()
@@ -1163,35 +1256,68 @@ def _draw_kind(rng: np.random.Generator, kinds: tuple[tuple[str, float], ...]) -
     return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
 
 
+def _draw_class(rng: np.random.Generator, real: Realism) -> tuple[str, bool]:
+    """A single-room scene's kind and whether its scan holds the floor beyond its door (``beyond_p``;
+    never for a glazed room): the first two draws of its generator."""
+    kind = _draw_kind(rng, real.room_kinds)
+    beyond = bool(rng.random() < real.beyond_p)
+    return kind, beyond and kind != "glazed"
+
+
+_STRATA_OFFSETS = 1000
+"""Stratified sequences start at a seeded step in [0, this): different seeds, different orders."""
+
+
 def _stratified_kind(seed: int, code: int, index: int, kinds: tuple[tuple[str, float], ...]) -> str:
-    """The kind of scene ``index`` in a stratified sample: u_i = frac(offset + i * golden ratio)."""
-    offset = float(np.random.default_rng([int(seed), code, 7]).random())
-    u = (offset + index * _GOLDEN) % 1.0
+    """The kind of scene ``index`` in a stratified sample: step ``offset + index`` of a smooth weighted
+    round-robin over the kinds' weights (each step every kind gains its weight, the kind furthest
+    ahead is taken and pays the total back), so any run of N consecutive scenes holds each kind
+    within one of N times its share."""
+    offset = int(np.random.default_rng([int(seed), code, 7]).integers(_STRATA_OFFSETS))
     weights = np.array([w for _, w in kinds], dtype=np.float64)
-    cdf = np.cumsum(weights / weights.sum())
-    return kinds[int(min(np.searchsorted(cdf, u, side="right"), len(kinds) - 1))][0]
+    weights = weights / weights.sum()
+    credit = np.zeros(len(kinds))
+    pick = 0
+    for _ in range(offset + index + 1):
+        credit += weights
+        pick = int(np.argmax(credit))  # ties: the first kind
+        credit[pick] -= 1.0
+    return kinds[pick][0]
+
+
+def _stratified_flag(seed: int, code: int, index: int, p: float) -> bool:
+    """Whether scene ``index`` of a stratified sample has a property of probability ``p``: the same
+    round-robin over (p, 1 - p) from a seeded step of its own, so N consecutive scenes hold it
+    floor(N p) or ceil(N p) times."""
+    offset = int(np.random.default_rng([int(seed), code, 11]).integers(_STRATA_OFFSETS))
+    k = offset + index
+    return bool(math.floor((k + 1) * p + 1e-9) - math.floor(k * p + 1e-9) == 1)
 
 
 def scene_seed(seed: int, profile: str, index: int) -> int:
     """The seed of scene ``index`` of a profile: independent of the order scenes are made in.
 
     For profiles with room kinds (``scannet``), the seed is the first of a seeded sequence of
-    candidates whose scene has the kind a stratified sample gives index ``index`` (a low-discrepancy
-    sequence over the kinds' weights), so any run of consecutive scenes holds the kinds in close to
-    the measured proportions: 12 scenes of a kind weighing 1/8 hold one or two of it, never none.
+    candidates whose scene has the kind a stratified sample gives index ``index`` (a smooth weighted
+    round-robin over the kinds' weights, :func:`_stratified_kind`), so any run of N consecutive scenes
+    holds each kind within one of N times its measured share: 12 scenes of a kind weighing 1/11 hold
+    one of it, or two, never none.
+    Whether the scan holds the floor beyond the room's door (``beyond_p``) is stratified the same way
+    by a second sequence.
     """
     code = PROFILES.index(profile) if profile in PROFILES else 99
     first = int(np.random.SeedSequence([int(seed), code, int(index)]).generate_state(1)[0])
-    kinds = REALISM[profile].room_kinds if profile == "scannet" else ()
-    if not kinds:
+    real = REALISM[profile] if profile in REALISM else None
+    if real is None or profile != "scannet" or not real.room_kinds:
         return first
-    want = _stratified_kind(seed, code, index, kinds)
+    kind = _stratified_kind(seed, code, index, real.room_kinds)
+    want = (kind, _stratified_flag(seed, code, index, real.beyond_p) and kind != "glazed")
     for attempt in range(1000):
         cand = (
             first
             if attempt == 0
             else int(np.random.SeedSequence([int(seed), code, int(index), attempt]).generate_state(1)[0])
         )
-        if _draw_kind(np.random.default_rng(cand), kinds) == want:
+        if _draw_class(np.random.default_rng(cand), real) == want:
             return cand
     return first

@@ -126,6 +126,24 @@ class Realism:
     not against the wall)."""
     free_tall_kinds: tuple[tuple[str, float], ...]
     """Kinds of those things (``stack``, ``shelving``, ``lamp``, ``plant``) and their weights."""
+    door_open_p: float
+    """Probability that a door with a leaf (the entrance, closets) stands open into the room: its leaf
+    turned about a jamb by ``door_swing_deg`` off the wall, a 2 m board standing across the lines of
+    sight near the wall it opens from."""
+    door_swing_deg: tuple[float, float]
+    """Range of the angle between an open leaf and its wall, degrees."""
+    beyond_p: float
+    """Single-room profiles: probability that the scan holds the floor of the space beyond the room's
+    door (a hall or a neighbouring room seen through the doorway) but none of that space's walls.  The
+    robot can drive there; no wall of the room is in sight from most of it."""
+    beyond_depth_m: tuple[float, float]
+    """Range of how deep that space reaches from the room's wall, metres."""
+    beyond_length_m: tuple[float, float]
+    """Range of its length along the room's wall, metres."""
+    furniture_floor_share: float
+    """Share of a room's floor under floor-standing furniture and things (their boxes' footprints over
+    the room's area): the room is furnished up to it (more of its plan's furniture, against the walls and
+    in the room), so the floor a robot can stand on is the aisles between them.  0 = the plan alone."""
 
 
 REALISM: dict[str, Realism] = {
@@ -169,6 +187,12 @@ REALISM: dict[str, Realism] = {
         free_tall_per_m2=0.08,
         free_tall_gap_m=(0.3, 0.65),
         free_tall_kinds=(("stack", 7.0), ("shelving", 2.0), ("lamp", 1.0), ("plant", 1.0)),
+        door_open_p=0.33,
+        door_swing_deg=(60.0, 110.0),
+        beyond_p=0.2,
+        beyond_depth_m=(1.2, 2.0),
+        beyond_length_m=(1.6, 3.0),
+        furniture_floor_share=0.39,
     ),
     "morphia": Realism(
         room_kinds=(),
@@ -203,6 +227,12 @@ REALISM: dict[str, Realism] = {
         free_tall_per_m2=0.0,
         free_tall_gap_m=(0.3, 1.2),
         free_tall_kinds=(("stack", 2.0), ("shelving", 2.0), ("lamp", 2.0), ("plant", 2.0)),
+        door_open_p=0.33,
+        door_swing_deg=(60.0, 110.0),
+        beyond_p=0.0,
+        beyond_depth_m=(0.0, 0.0),
+        beyond_length_m=(0.0, 0.0),
+        furniture_floor_share=0.39,
     ),
     "hypersim": Realism(
         room_kinds=(("dining", 1.0), ("office", 1.0), ("kitchen", 1.0), ("bedroom", 1.0)),
@@ -237,6 +267,12 @@ REALISM: dict[str, Realism] = {
         free_tall_per_m2=0.0,
         free_tall_gap_m=(0.0, 0.0),
         free_tall_kinds=(),
+        door_open_p=0.0,
+        door_swing_deg=(90.0, 90.0),
+        beyond_p=0.0,
+        beyond_depth_m=(0.0, 0.0),
+        beyond_length_m=(0.0, 0.0),
+        furniture_floor_share=0.0,
     ),
 }
 """The realism model of each profile."""
@@ -290,6 +326,25 @@ SOURCES: dict[str, dict[str, str]] = {
         "free_tall_kinds": _MEASURED + ": of the 11, 7 otherprop and box stacks (tops 1.69-2.04 m), 1 "
         "shelves, 1 cabinet, 1 lamp (2.25 m), 1 sofa back (1.27 m); shelving for shelves and cabinet, a "
         "plant assumed in place of the sofa back",
+        "door_open_p": _MEASURED + ": 8 of the 24 labelled door instances have their box centre 0.34-0.57 m "
+        "from the nearest wall point (a leaf standing open into the room; a closed leaf lies within 0.25 m); "
+        "the fit rooms alone (0000, 0002, 0004, 0006): 3 of 16",
+        "door_swing_deg": "assumed: a door left open stands 60-110 degrees off its wall (the measured box "
+        "centres, 0.34-0.57 m off the wall for 0.8-1.0 m leaves, fit 45-90 degrees and more)",
+        "beyond_p": _MEASURED
+        + ": 2 of the 10 scans with walls (scene0001_00: 14.0 m², scene0003_00: 2.8 m²) "
+        "hold floor more than 0.3 m outside the convex hull of their wall points, in the others at most "
+        "0.5 m²; scene0003_00's starts there see no wall (its share of cells with a success is 0.27); the "
+        "fit rooms alone: 0 of 5 scans",
+        "beyond_depth_m": _MEASURED
+        + ": the floor beyond scene0003_00's door reaches 1.5-1.8 m from its wall",
+        "beyond_length_m": _MEASURED
+        + ": and runs 1.6-2.0 m along it (scene0001_00's reaches further); at least "
+        "the 1.6 m the layout needs for a door between two spaces",
+        "furniture_floor_share": _MEASURED + ": the footprints of the labelled object boxes standing on the "
+        "floor (all but wall, floor, door, window, picture, blinds, curtain, mirror, ceiling, TV, whiteboard, "
+        "otherstructure) over that plus the observed floor: 0.39 (0.15-0.53) over the 10 scans with walls; "
+        "the fit rooms alone 0.46; the plan alone furnishes 0.23",
     },
     "morphia": {
         "room_kinds": "apartment plan (living, bedroom, kitchen, dining, hall, office)",
@@ -326,6 +381,14 @@ SOURCES: dict[str, dict[str, str]] = {
         "0.2 m to 100 %, further from the paper's just below 90 %, so no rate is assumed without a source",
         "free_tall_gap_m": "not used (free_tall_per_m2 is 0)",
         "free_tall_kinds": "not used (free_tall_per_m2 is 0)",
+        "door_open_p": "assumed: as measured on the real ScanNet scans (8 of 24 doors stand open into the "
+        "room); lived-in homes leave doors open",
+        "door_swing_deg": "assumed: as the ScanNet profile",
+        "beyond_p": "not used (multi-room homes: every room is in the scan)",
+        "beyond_depth_m": "not used",
+        "beyond_length_m": "not used",
+        "furniture_floor_share": "assumed: at least the 0.39 measured on the real ScanNet scans (paper "
+        "section 4: cluttered homes of elderly people; no MORPHIA scan is at hand to measure it)",
     },
     "hypersim": {
         "room_kinds": "designed interiors: a living room with 1-2 of dining, office, kitchen, bedroom "
@@ -367,6 +430,12 @@ SOURCES: dict[str, dict[str, str]] = {
         "camera_sweep_turns already models)",
         "free_tall_gap_m": "not used (free_tall_per_m2 is 0)",
         "free_tall_kinds": "not used (free_tall_per_m2 is 0)",
+        "door_open_p": "assumed: none (designed interiors show their doors closed or as open doorways)",
+        "door_swing_deg": "not used (door_open_p is 0)",
+        "beyond_p": "not used (multi-room homes: every room is rendered)",
+        "beyond_depth_m": "not used",
+        "beyond_length_m": "not used",
+        "furniture_floor_share": "none (0): the room plans and furnish_extra's rate for large rooms",
     },
 }
 """Where each parameter value of :data:`REALISM` comes from, per profile."""
