@@ -249,17 +249,26 @@ def test_pso_answers_as_one_evaluation_at_a_time() -> None:
             self.score_pose_above = self.fast.score_pose_above
             self.score_position = self.fast.score_position
 
-    x, y = _positions(scorer.reach, np.random.default_rng(4), 1)[0]
-    for user in (None, (x + 0.5, y - 0.3)):
-        for seed in (0, 5):
-            a, b = (
-                best_pose_pso(
-                    s, (x, y), 2.0, cfg.query, cfg.projector, seed=seed, user_xy=user, reach=scorer.reach
+    # Start positions until both drivers have found a pose twice with and twice without a user in view
+    # (from some starts no pose keeps the user in view: both drivers must say so alike).
+    found = {False: 0, True: 0}
+    for x, y in _positions(scorer.reach, np.random.default_rng(4), 12):
+        for user in (None, (x + 0.5, y - 0.3)):
+            for seed in (0, 5):
+                a, b = (
+                    best_pose_pso(
+                        s, (x, y), 2.0, cfg.query, cfg.projector, seed=seed, user_xy=user, reach=scorer.reach
+                    )
+                    for s in (OneAtATime(), SinglePoseScorer(scorer))
                 )
-                for s in (OneAtATime(), SinglePoseScorer(scorer))
-            )
-            assert a.found and b.found
-            assert (a.x, a.y, a.yaw_rad, a.robot_heading_rad, a.score, a.wall_id, a.evaluations) == (
-                b.x, b.y, b.yaw_rad, b.robot_heading_rad, b.score, b.wall_id, b.evaluations,
-            )  # fmt: skip
-            assert np.array_equal(a.corners, b.corners) and a.distance_m == b.distance_m
+                assert (a.found, a.evaluations, a.message) == (b.found, b.evaluations, b.message)
+                if not a.found:
+                    continue
+                found[user is not None] += 1
+                assert (a.x, a.y, a.yaw_rad, a.robot_heading_rad, a.score, a.wall_id) == (
+                    b.x, b.y, b.yaw_rad, b.robot_heading_rad, b.score, b.wall_id,
+                )  # fmt: skip
+                assert np.array_equal(a.corners, b.corners) and a.distance_m == b.distance_m
+        if min(found.values()) >= 2:
+            break
+    assert min(found.values()) >= 2, found
