@@ -62,7 +62,8 @@ def point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
     pts = np.atleast_2d(pts)
     x, y = pts[:, 0][:, None], pts[:, 1][:, None]
     x0, y0 = poly[:, 0][None], poly[:, 1][None]
-    x1, y1 = np.roll(poly[:, 0], -1)[None], np.roll(poly[:, 1], -1)[None]
+    nxt = np.concatenate((poly[1:], poly[:1]))  # the next vertex of each (np.roll's values, without its cost)
+    x1, y1 = nxt[:, 0][None], nxt[:, 1][None]
     cond = (y0 > y) != (y1 > y)
     with np.errstate(divide="ignore", invalid="ignore"):
         xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
@@ -95,6 +96,21 @@ def _obb_overlap(a: np.ndarray, b: np.ndarray, margin: float = 0.0) -> bool:
             if pa.max() + margin <= pb.min() or pb.max() + margin <= pa.min():
                 return False
     return True
+
+
+_APART_SLACK_M = 1e-6
+"""Slack of :func:`_surely_apart`, far above the rounding of the projections :func:`_obb_overlap` compares."""
+
+
+def _surely_apart(centre: np.ndarray, reach: float, o: SceneObject, margin: float) -> bool:
+    """True when :func:`_obb_overlap` of a footprint (every corner within ``reach`` of ``centre``) and ``o``'s
+    footprint must be False, so it need not be run.  ``o``'s footprint is a rectangle about ``o.center``; on
+    the better of its two side normals the centres lie at least ``d / sqrt(2)`` apart (``d``: their distance),
+    and each footprint reaches at most its circle's radius along any axis, so that axis separates the two with
+    a gap of at least ``d / sqrt(2) - reach - r``, more than ``margin`` here."""
+    d = math.hypot(o.center[0] - centre[0], o.center[1] - centre[1])
+    r = 0.5 * math.hypot(o.size[0], o.size[1])
+    return d > math.sqrt(2.0) * (reach + r + margin) + _APART_SLACK_M
 
 
 # ------------------------------------------------------------------ catalogue
@@ -672,10 +688,14 @@ class _Builder:
             return False
         if point_in_polygon(poly, footprint).any():
             return False
+        centre = footprint.mean(axis=0)
+        reach = float(np.sqrt(((footprint - centre) ** 2).sum(axis=1)).max())
         for o in self.objects:
             if o.instance == ignore or o.shape == "pane" or (o.shape == "door_leaf" and o.name == "door"):
                 continue
             if o.z_range[0] > 0.3:  # wall-mounted items do not collide with the floor footprint
+                continue
+            if _surely_apart(centre, reach, o, margin):
                 continue
             if _obb_overlap(footprint, o.footprint(), margin):
                 return False
