@@ -184,6 +184,7 @@ def _free_tall(scene: SceneDescription) -> list:
     return [o for o in scene.objects if o.name in FREE_TALL_NAMES and o.wall_face < 0]
 
 
+@pytest.mark.slow
 def test_free_standing_tall_things_at_their_rate_gap_and_height() -> None:
     real = REALISM["scannet"]
     found, area = 0, 0.0
@@ -224,6 +225,7 @@ def _blocked_u_by_sampling(o, face, clearance_m: float, n: int = 400) -> tuple[f
     return float(u[keep].min()), float(u[keep].max())
 
 
+@pytest.mark.slow
 def test_ground_truth_blocks_exactly_behind_free_standing_tall_things() -> None:
     from projscore.synth.ground_truth import CLEARANCE_M, wall_truth
 
@@ -295,6 +297,7 @@ def test_doors_left_open_stand_into_the_room_and_the_truth_blocks_exactly_behind
     assert swung >= 3 and checked >= swung
 
 
+@pytest.mark.slow
 def test_the_space_beyond_the_door_is_floor_only_and_stratified() -> None:
     from projscore.synth.ground_truth import RESOLUTION_M, wall_truth
 
@@ -339,6 +342,7 @@ def test_new_objects_are_the_same_for_the_same_seed_and_differ_across_seeds() ->
     assert scene_seed(0, "scannet", 3) == scene_seed(0, "scannet", 3)
 
 
+@pytest.mark.slow
 def test_rooms_are_furnished_to_the_measured_floor_share() -> None:
     real = REALISM["scannet"]
     shares = []
