@@ -254,6 +254,7 @@ def test_ground_truth_blocks_exactly_behind_free_standing_tall_things() -> None:
     assert checked >= 3
 
 
+@pytest.mark.slow
 def test_doors_left_open_stand_into_the_room_and_the_truth_blocks_exactly_behind_them() -> None:
     from projscore.synth.generator import point_in_polygon
     from projscore.synth.ground_truth import CLEARANCE_M, wall_truth
