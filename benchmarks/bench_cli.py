@@ -5,8 +5,9 @@ scored (``projscore score``).  Then, each a fresh process, timed from start to e
 
 - ``projscore query --search grid`` (``--rounds`` times; median and min), beside ``python -c pass`` and
   ``python -c "import numpy"`` in the same rounds, so the import floor of this machine is visible;
-- ``projscore query --search pso`` twice with an empty numba cache folder (``NUMBA_CACHE_DIR``): the first
-  call after a fresh set-up (kernels compiled and cached), then the second (cache warm).
+- ``projscore query --search pso`` after a fresh set-up: ``projscore warmup`` (which ``make setup`` runs) into an
+  empty numba cache folder (``NUMBA_CACHE_DIR``), then the first and the second PSO query; and, in another
+  empty cache, the first PSO query without the warmup (every kernel compiled inside it).
 
 Targets: grid whole process <= 0.7 s; first PSO after a fresh set-up <= 5 s.  The slowest imports of one
 grid query (``python -X importtime``) are listed, to show where the rest goes.
@@ -88,16 +89,21 @@ def main() -> None:
         grid.append(run_process([*query, "--search", "grid"], env))
     with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
         cold_env = dict(env, NUMBA_CACHE_DIR=cache)
+        warmup = run_process([py, "-m", "projscore", "warmup"], cold_env)
         pso_first = run_process([*query, "--search", "pso"], cold_env)
         pso_second = run_process([*query, "--search", "pso"], cold_env)
+    with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
+        pso_no_warmup = run_process([*query, "--search", "pso"], dict(env, NUMBA_CACHE_DIR=cache))
     result = {
         "scene": SCENE,
         "rounds": args.rounds,
         "grid_s": {"median": statistics.median(grid), "min": min(grid)},
         "python_pass_s": {"median": statistics.median(bare), "min": min(bare)},
         "import_numpy_s": {"median": statistics.median(numpy_only), "min": min(numpy_only)},
+        "warmup_s": warmup,
         "pso_first_after_setup_s": pso_first,
         "pso_second_s": pso_second,
+        "pso_first_without_warmup_s": pso_no_warmup,
         "grid_slowest_imports_s": slowest_imports([*query, "--search", "grid"], env),
     }
     print(f"grid query, whole process: median {result['grid_s']['median']:.2f} s, "
@@ -105,8 +111,9 @@ def main() -> None:
     print(f"  floor: python -c pass {result['python_pass_s']['median']:.2f} s, "
           f"import numpy {result['import_numpy_s']['median']:.2f} s")  # fmt: skip
     print("  slowest imports: " + ", ".join(f"{n} {s:.2f} s" for n, s in result["grid_slowest_imports_s"]))
-    print(f"PSO query, first after a fresh set-up (empty numba cache): {pso_first:.1f} s (target <= 5 s); "
-          f"second: {pso_second:.1f} s")  # fmt: skip
+    print(f"PSO query, first after a fresh set-up (projscore warmup {warmup:.1f} s into an empty numba cache): "
+          f"{pso_first:.1f} s (target <= 5 s); second: {pso_second:.1f} s; "
+          f"first without the warmup: {pso_no_warmup:.1f} s")  # fmt: skip
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
 
