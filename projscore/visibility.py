@@ -455,7 +455,7 @@ SURE_MARGIN_M = 1e-4
 
 
 @njit(cache=True, nogil=True)
-def _segment_box(ox, oy, dx, dy, x0, y0, x1, y1, t_max):
+def segment_box(ox, oy, dx, dy, x0, y0, x1, y1, t_max):
     """``(t_a, t_b)``: the part of ``(ox, oy) + t (dx, dy)``, ``t in [0, t_max]``, inside the box
     ``[x0, x1] x [y0, y1]`` (``t_a > t_b``: none)."""
     ta = 0.0
@@ -654,7 +654,7 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
                                          columns.near_u[i, 1] - m, in_lo, in_hi)  # fmt: skip
         # Walk the plan columns the segment's floor-plan line crosses (clipped to the raster); every
         # column within the margin of it is one of their eight neighbours or themselves.
-        ta, tb = _segment_box(ox, oy, dx, dy, gx, gy, raster_x1, raster_y1, end_max)
+        ta, tb = segment_box(ox, oy, dx, dy, gx, gy, raster_x1, raster_y1, end_max)
         if ta <= tb:
             ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y = _grid_walk_start(
                 ox, oy, dx, dy, ta, gx, gy, vs, nx, ny
@@ -669,12 +669,12 @@ def sure_visibility(origin, targets, owner, columns, slabs, end_gap, margin):
                             seen[c] = g
                             x0 = gx + a * vs
                             y0 = gy + b * vs
-                            wa, wb = _segment_box(
+                            wa, wb = segment_box(
                                 ox, oy, dx, dy, x0 - m, y0 - m, x0 + vs + m, y0 + vs + m, end_max
                             )
                             if wa > wb:
                                 continue
-                            da, db = _segment_box(
+                            da, db = segment_box(
                                 ox, oy, dx, dy, x0 + m, y0 + m, x0 + vs - m, y0 + vs - m, end_min
                             )
                             ia = max(da, in_lo)
@@ -997,23 +997,7 @@ def plan_blocked_heights(plan, slabs, i, px, py, zo, tx, ty, z_need_lo, z_need_h
     dx = tx - px
     dy = ty - py
     # Clip the 2D segment to the raster box.
-    t0 = 0.0
-    t1 = t_stop
-    for a in range(2):
-        p = px if a == 0 else py
-        d = dx if a == 0 else dy
-        lo_b = ox if a == 0 else oy
-        hi_b = lo_b + (n_x if a == 0 else n_y) * vs
-        if d == 0.0:
-            if p < lo_b or p > hi_b:
-                return blo, bhi
-        else:
-            ta = (lo_b - p) / d
-            tb = (hi_b - p) / d
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
+    t0, t1 = segment_box(px, py, dx, dy, ox, oy, ox + n_x * vs, oy + n_y * vs, t_stop)
     if t0 >= t1:
         return blo, bhi
     ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y = _grid_walk_start(

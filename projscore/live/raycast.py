@@ -26,6 +26,7 @@ from ..visibility import (
     obstacle_columns,
     occluded_rays,
     raycasting_scene,
+    segment_box,
     segment_rays,
     wall_tangents,
     xy_corners,
@@ -135,27 +136,6 @@ def visible_many(
 
 
 @njit(cache=True, nogil=True)
-def _clip_rect(ox, oy, tx, ty, lo, hi):
-    """Parameters ``[t0, t1]`` of the floor-plane segment o -> t inside the rectangle [lo, hi] (t0 > t1: none)."""
-    t0 = 0.0
-    t1 = 1.0
-    for a in range(2):
-        o = ox if a == 0 else oy
-        d = (tx - ox) if a == 0 else (ty - oy)
-        if d == 0.0:
-            if o < lo[a] or o > hi[a]:
-                return 1.0, 0.0
-        else:
-            ta = (lo[a] - o) / d
-            tb = (hi[a] - o) / d
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
-    return t0, t1
-
-
-@njit(cache=True, nogil=True)
 def _target_heights(t0, t1, zo, zlo, zhi):
     """Heights ``[z_min, z_max]`` of the targets on a vertical line whose segment from height ``zo`` meets the
     box ``[zlo, zhi]`` while its floor-plane path is inside the box's rectangle (``t in [t0, t1]``)."""
@@ -215,14 +195,18 @@ def _rays_through(xy, zo, cells, reach_m, cluster_lo, cluster_hi, out_p, out_j, 
                 rho2 = (cx - px) ** 2 + (cy - py) ** 2
                 if rho2 > r2:
                     continue
-                t0, t1 = _clip_rect(px, py, cx, cy, all_lo, all_hi)
+                ux = cx - px
+                uy = cy - py
+                t0, t1 = segment_box(px, py, ux, uy, all_lo[0], all_lo[1], all_hi[0], all_hi[1], 1.0)
                 if t0 > t1:
                     continue
                 any_row = False
                 for r in range(nv):
                     hit_row[r] = False
                 for q in range(n_clusters):
-                    t0, t1 = _clip_rect(px, py, cx, cy, cluster_lo[q], cluster_hi[q])
+                    lo_q = cluster_lo[q]
+                    hi_q = cluster_hi[q]
+                    t0, t1 = segment_box(px, py, ux, uy, lo_q[0], lo_q[1], hi_q[0], hi_q[1], 1.0)
                     if t0 > t1:
                         continue
                     zl, zh = _target_heights(t0, t1, zo, cluster_lo[q, 2], cluster_hi[q, 2])
