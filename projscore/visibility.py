@@ -518,21 +518,18 @@ def _grid_walk_start(px, py, dx, dy, t0, gx, gy, vs, n_x, n_y):
     ys = py + dy * t0
     ix = min(max(int(math.floor((xs - gx) / vs)), 0), n_x - 1)
     iy = min(max(int(math.floor((ys - gy) / vs)), 0), n_y - 1)
-    step_x = 1 if dx > 0 else -1
-    step_y = 1 if dy > 0 else -1
-    if dx != 0.0:
-        tmax_x = (gx + (ix + (1 if dx > 0 else 0)) * vs - px) / dx
-        tdelta_x = vs / abs(dx)
-    else:
-        tmax_x = math.inf
-        tdelta_x = math.inf
-    if dy != 0.0:
-        tmax_y = (gy + (iy + (1 if dy > 0 else 0)) * vs - py) / dy
-        tdelta_y = vs / abs(dy)
-    else:
-        tmax_y = math.inf
-        tdelta_y = math.inf
-    return ix, iy, step_x, step_y, tmax_x, tmax_y, tdelta_x, tdelta_y
+    tmax_x, tdelta_x = _axis_crossings(px, dx, gx, ix, vs)
+    tmax_y, tdelta_y = _axis_crossings(py, dy, gy, iy, vs)
+    return ix, iy, 1 if dx > 0 else -1, 1 if dy > 0 else -1, tmax_x, tmax_y, tdelta_x, tdelta_y
+
+
+@njit(cache=True, nogil=True)
+def _axis_crossings(p, d, g, i, vs):
+    """Along one axis of :func:`_grid_walk_start`: the ``t`` where ``p + t d`` leaves cell ``i`` of the
+    raster that starts at ``g``, and the ``t`` per cell (both infinite when ``d`` is 0)."""
+    if d == 0.0:
+        return math.inf, math.inf
+    return (g + (i + (1 if d > 0 else 0)) * vs - p) / d, vs / abs(d)
 
 
 @njit(cache=True, nogil=True)
