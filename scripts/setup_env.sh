@@ -38,10 +38,14 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 # Exact versions with their hashes (requirements.lock, `make lock` regenerates it), installed by uv,
 # which pip installs first from requirements-bootstrap.lock (uv itself, with its hashes).
+# Bytecode is compiled at install time: where PYTHONDONTWRITEBYTECODE is set, Python never writes it, and
+# every process (each command, Dask worker and test worker) would compile numpy, pandas, numba and the
+# rest from source again (about 3.5 s of a 5 s import).
 "$VENV/bin/python" -m pip install -q --require-hashes --no-deps -r requirements-bootstrap.lock
 echo "setup: installing the locked packages (requirements.lock) and projscore into $VENV"
-"$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --require-hashes -r requirements.lock
+"$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --require-hashes --compile-bytecode -r requirements.lock
 "$VENV/bin/uv" pip install -q --python "$VENV/bin/python" --no-deps --no-build-isolation -e .
+"$VENV/bin/python" -m compileall -q -j 0 projscore
 "$VENV/bin/python" -c "import open3d, cv2, trimesh, h5py" || {
     echo "setup: open3d/cv2/trimesh/h5py failed to import" >&2; exit 1; }
 # numba compiles the scoring kernels on first use and caches them beside their source: compile them now,
