@@ -53,7 +53,8 @@ def command() -> None:
         vmap, cfg = _warmup_room()
         live = LiveScene(vmap, cfg, cfg.walls.alpha_for(WARMUP_PROFILE), score=False)  # one single pose
         probe = live.reach.middle_reachable_xy()
-        if probe is None:  # the generator's first scannet room always has floor; a change there would land here
+        # The generator's first scannet room always has floor; a change there would land here.
+        if probe is None:
             raise SceneError(f"{vmap.scene_id}: no reachable cell to warm the PSO kernels on")
         res = live.query(probe, 1.0, method="pso", max_evaluations=50)
         grid.result()
