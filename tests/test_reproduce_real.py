@@ -32,6 +32,9 @@ def test_a_study_of_real_scans_gets_its_own_folders_and_says_they_are_real(
     args = ["--datasets", f"scannet-export={scans}", "--workers", "1", "--config", "two.yaml"]
     res = CliRunner().invoke(reproduce, args)
     assert res.exit_code == 0, res.output
+    steps = next(line for line in res.output.splitlines() if line.startswith("reproduce: steps: "))
+    named = [part.rsplit(" ", 2)[0] for part in steps.removeprefix("reproduce: steps: ").split("; ")]
+    assert named == ["build-maps", "scoring", "report", "warp example"]  # no synthetic homes for real scans
     report = (tmp_path / "results" / "scannet-export" / "report.md").read_text()
     assert (tmp_path / "runs" / "scannet-export" / "scannet-export" / "scene0001_00" / "scores.npz").is_file()
     assert (

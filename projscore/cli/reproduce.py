@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -119,31 +121,55 @@ def reference_methods(config: Config) -> tuple[str, ...]:
     return tuple(m for m in study_methods(config) if m in (DEFAULT_METHOD, WHOLE_WALLS.name))
 
 
+class StepTimes:
+    """Wall-clock seconds of the study's steps, in the order they ran (printed when the study ends)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def step(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+
+    def summary(self) -> str:
+        return "; ".join(f"{name} {s:.0f} s" for name, s in self.seconds.items())
+
+
 def map_and_score(
     run_dir: Path,
     roots: list[tuple[str, Path]],
     config: Config,
     session: DaskSession,
     methods: tuple[str, ...] = (DEFAULT_METHOD,),
+    times: StepTimes | None = None,
+    label: str = "",
 ) -> int:
     """build-maps of every root into ``run_dir``, then score each of ``methods`` (after the stages it
-    needs); the number of stages that reported failed scenes."""
+    needs); the number of stages that reported failed scenes.  ``times`` gets the two steps' seconds
+    (``build-maps`` and ``scoring``: walls, reach and the score stages; after ``label``)."""
     failures = 0
+    times = times or StepTimes()
     with run_lock(run_dir):
         write_run_config(run_dir, config)
         for name, root in roots:
             click.echo(f"\nreproduce: build-maps --dataset {name} --root {root} --out {run_dir}")
-            tasks = build_maps.scene_tasks(name, root, run_dir)
-            report = run_stage(build_maps.STAGE, tasks, config, run_dir=run_dir, session=session)
+            with times.step(f"{label}build-maps"):
+                tasks = build_maps.scene_tasks(name, root, run_dir)
+                report = run_stage(build_maps.STAGE, tasks, config, run_dir=run_dir, session=session)
             _print(report)
             failures += not report.ok
         listed = " ".join(f"--method {m}" for m in methods)
         click.echo(
             f"\nreproduce: score --run {run_dir} {listed} (walls and reach first; methods on paper's walls in one pass)"
         )
-        reports = score_methods(
-            methods, find_scene_tasks(run_dir), config, run_dir=run_dir, session=session, on_report=_print
-        )
+        with times.step(f"{label}scoring"):
+            reports = score_methods(
+                methods, find_scene_tasks(run_dir), config, run_dir=run_dir, session=session, on_report=_print
+            )
         failures += sum(not r.ok for r in reports[-len(methods) :])
     return failures
 
@@ -225,27 +251,32 @@ def command(
             param_hint="--out",
         )
     _say_how_the_environment_differs(out_dir)
+    times = StepTimes()
     try:
         config = load_config(config_path, {"batch.workers": workers})
         with DaskSession(workers, config.batch.scheduler, "projscore.pipeline.stages.score") as session:
             if not datasets:
                 click.echo(f"reproduce: synth --suite default --out {synth_dir}")
-                report = run_synth(plan_suite("default", config.seed), synth_dir, config, session=session)
+                with times.step("synth"):
+                    report = run_synth(plan_suite("default", config.seed), synth_dir, config, session=session)
                 click.echo(f"synth: {len(report.done)} written, {len(report.skipped)} already complete")
                 if not report.ok:
                     _print(report)
                     sys.exit("reproduce: generating the synthetic suite failed")
-            failures = map_and_score(run_dir, roots, config, session, study_methods(config))
+            failures = map_and_score(run_dir, roots, config, session, study_methods(config), times)
             reference_runs = []
             for ref_name, root in references:
                 ref_run = run_dir.parent / f"reference-{ref_name}"
                 failures += map_and_score(
-                    ref_run, [(ref_name, root)], config, session, reference_methods(config)
-                )
+                    ref_run, [(ref_name, root)], config, session, reference_methods(config), times,
+                    f"{ref_name}: ",
+                )  # fmt: skip
                 reference_runs.append(ref_run)
-        write_study_report(run_dir, out_dir, reference_runs, dict(roots) if datasets else None)
+        with times.step("report"):
+            write_study_report(run_dir, out_dir, reference_runs, dict(roots) if datasets else None)
         try:
-            _warp_example(run_dir, out_dir, config)
+            with times.step("warp example"):
+                _warp_example(run_dir, out_dir, config)
         except ProjscoreError as err:
             click.echo(f"warp: error: {err}", err=True)
             failures += 1
@@ -260,7 +291,8 @@ def command(
         if failures
         else ""
     )
-    click.echo(f"\nreproduce: done in {minutes:.1f} min{note}. Report: {out_dir / 'report.md'}")
+    click.echo(f"\nreproduce: steps: {times.summary()}")
+    click.echo(f"reproduce: done in {minutes:.1f} min{note}. Report: {out_dir / 'report.md'}")
 
 
 if __name__ == "__main__":
