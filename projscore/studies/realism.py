@@ -224,23 +224,38 @@ def gt_free_wall_share(scene: SceneData, band_m: tuple[float, float] = PROJECTIO
     return free / total if total else float("nan")
 
 
-def segment_distance(xy: np.ndarray, walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
-    """(n, S) floor-plane distance of points (n, 2) to each segment and (n, S) position along it (0..1)."""
+def segment_ends(walls: WallSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S, 2) segment starts, (S, 2) vectors start -> end and (S,) squared lengths (at least 1e-12, so
+    that a segment of length 0 divides by something): what :func:`point_segment_distance` takes."""
     p0 = np.array([w.p0 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
     p1 = np.array([w.p1 for w in walls.walls], dtype=np.float64).reshape(-1, 2)
     ab = p1 - p0
-    # Per coordinate on (n, S) arrays: the same operations, in the same order, as the (n, S, 2) form.
-    x = np.asarray(xy[:, 0], dtype=np.float64)[:, None]
-    y = np.asarray(xy[:, 1], dtype=np.float64)[:, None]
-    t = (x - p0[:, 0]) * ab[:, 0] + (y - p0[:, 1]) * ab[:, 1]
-    t /= np.maximum(ab[:, 0] * ab[:, 0] + ab[:, 1] * ab[:, 1], 1e-12)
+    return p0, ab, np.maximum(ab[:, 0] * ab[:, 0] + ab[:, 1] * ab[:, 1], 1e-12)
+
+
+def point_segment_distance(
+    x: np.ndarray, y: np.ndarray, p0: np.ndarray, ab: np.ndarray, length2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Floor-plane distance of points (x, y) to segments (:func:`segment_ends` rows ``p0``, ``ab``,
+    ``length2``) and position along them (0..1), element by element with numpy broadcasting: (n, 1)
+    points against (S,) segments give every pair, (m,) against (m,) the pairs asked for, the same floats."""
+    t = (x - p0[..., 0]) * ab[..., 0] + (y - p0[..., 1]) * ab[..., 1]
+    t /= length2
     np.clip(t, 0.0, 1.0, out=t)
-    dx = x - (p0[:, 0] + t * ab[:, 0])
-    dy = y - (p0[:, 1] + t * ab[:, 1])
+    dx = x - (p0[..., 0] + t * ab[..., 0])
+    dy = y - (p0[..., 1] + t * ab[..., 1])
     dx *= dx
     dy *= dy
     dx += dy
     return np.sqrt(dx, out=dx), t
+
+
+def segment_distance(xy: np.ndarray, walls: WallSet) -> tuple[np.ndarray, np.ndarray]:
+    """(n, S) floor-plane distance of points (n, 2) to each segment and (n, S) position along it (0..1)."""
+    # Per coordinate on (n, S) arrays: the same operations, in the same order, as the (n, S, 2) form.
+    x = np.asarray(xy[:, 0], dtype=np.float64)[:, None]
+    y = np.asarray(xy[:, 1], dtype=np.float64)[:, None]
+    return point_segment_distance(x, y, *segment_ends(walls))
 
 
 def wall_detection(

@@ -37,7 +37,7 @@ from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, scene_folders
 from ..types import NYU40_WALL, LabelledPoints, WallSet
 from .loader import GroundTruth
 from .parallel import in_processes
-from .realism import segment_distance
+from .realism import point_segment_distance, segment_ends
 
 BAND_M = (0.3, 2.5)
 """Heights above the floor whose wall points count, metres."""
@@ -129,55 +129,96 @@ def ground_truth_wall_points(gt: GroundTruth, spacing_m: float = SAMPLE_SPACING_
     return WallPoints(np.concatenate(xyz), np.concatenate(inst))
 
 
-def _rectangle_distance(xyz: np.ndarray, walls: WallSet, chunk: int = 4096) -> np.ndarray:
-    """(n, S) distance of each point to each segment's vertical rectangle, metres."""
-    zlo = np.array([w.z_min for w in walls.walls], dtype=np.float64)
-    zhi = np.array([w.z_max for w in walls.walls], dtype=np.float64)
-    out = np.empty((xyz.shape[0], len(walls.walls)), dtype=np.float64)
-    for s in range(0, xyz.shape[0], chunk):
-        p = xyz[s : s + chunk]
-        dxy, _ = segment_distance(p[:, :2], walls)
-        dz = np.maximum(zlo[None] - p[:, 2:3], 0.0) + np.maximum(p[:, 2:3] - zhi[None], 0.0)
-        out[s : s + chunk] = np.hypot(dxy, dz)
-    return out
+PRUNE_MARGIN_M = 1e-6
+"""Slack of the box test of :func:`near_pairs`: far above the rounding of a distance in metres (1e-15),
+so a pair outside a segment's box grown by the tolerance and this is surely farther than the tolerance."""
+
+
+def box_pairs(xyz: np.ndarray, walls: WallSet, reach_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(point index, segment index) of every point within the box of a segment's vertical rectangle
+    grown by ``reach_m`` on every side; a point outside it is farther than ``reach_m`` from the rectangle.
+    Points are sorted by x once, so each segment looks at the slice of its x range only."""
+    order = np.argsort(xyz[:, 0], kind="stable")
+    xs = xyz[order, 0]
+    points, segments = [], []
+    for s, w in enumerate(walls.walls):
+        x_lo, x_hi = min(w.p0[0], w.p1[0]) - reach_m, max(w.p0[0], w.p1[0]) + reach_m
+        y_lo, y_hi = min(w.p0[1], w.p1[1]) - reach_m, max(w.p0[1], w.p1[1]) + reach_m
+        at = order[np.searchsorted(xs, x_lo, "left") : np.searchsorted(xs, x_hi, "right")]
+        y, z = xyz[at, 1], xyz[at, 2]
+        at = at[(y >= y_lo) & (y <= y_hi) & (z >= w.z_min - reach_m) & (z <= w.z_max + reach_m)]
+        points.append(at)
+        segments.append(np.full(at.size, s, dtype=np.int64))
+    if not points:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(points).astype(np.int64), np.concatenate(segments)
+
+
+def rectangle_distance(xyz: np.ndarray, walls: WallSet, point: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    """Distance of points ``xyz[point]`` to the vertical rectangles of segments ``segment``, pair by pair,
+    metres: the floor-plane distance to the segment and the height beyond its z range, combined."""
+    p0, ab, length2 = segment_ends(walls)
+    zlo = np.array([w.z_min for w in walls.walls], dtype=np.float64)[segment]
+    zhi = np.array([w.z_max for w in walls.walls], dtype=np.float64)[segment]
+    p = xyz[point]
+    dxy, _ = point_segment_distance(p[:, 0], p[:, 1], p0[segment], ab[segment], length2[segment])
+    dz = np.maximum(zlo - p[:, 2], 0.0) + np.maximum(p[:, 2] - zhi, 0.0)
+    return np.hypot(dxy, dz)
+
+
+def near_pairs(
+    xyz: np.ndarray, walls: WallSet, tolerance_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(point index, segment index, distance) of every point and segment whose rectangle is at most
+    ``tolerance_m`` away, sorted by point, then distance, then segment (a point's nearest first).
+    Only the pairs of :func:`box_pairs` are measured: no other can be that near."""
+    point, segment = box_pairs(xyz, walls, tolerance_m + PRUNE_MARGIN_M)
+    dist = rectangle_distance(xyz, walls, point, segment)
+    near = dist <= tolerance_m
+    point, segment, dist = point[near], segment[near], dist[near]
+    order = np.lexsort((segment, dist, point))
+    return point[order], segment[order], dist[order]
 
 
 def wall_finding(truth: WallPoints, walls: WallSet, floor_z: float) -> dict[str, float]:
-    """The four measures of the module doc for one scene, with the counts behind them."""
+    """The four measures of the module doc for one scene, with the counts behind them.
+
+    A point is covered by the segments of :func:`near_pairs`; its nearest covering segment is the
+    nearest of all (the first of equally near ones).  Shares of an instance's points are counts over
+    its size, as the mean of a boolean column is."""
     z = truth.xyz[:, 2] - floor_z
     band = (z >= BAND_M[0]) & (z <= BAND_M[1])
     xyz, inst = truth.xyz[band], truth.instance[band]
     n_seg = len(walls.walls)
-    if n_seg and xyz.shape[0]:
-        dist = _rectangle_distance(xyz, walls)
-        near = dist <= TOLERANCE_M
-    else:
-        dist = np.full((xyz.shape[0], max(n_seg, 1)), np.inf)
-        near = np.zeros_like(dist, dtype=bool)
-    covered = near.any(axis=1)
-    nearest = np.argmin(dist, axis=1)
-    instances = np.unique(inst)
-    n_cov = n_one = n_found = seg_sum = 0
-    for i in instances:
-        mine = inst == i
-        if covered[mine].mean() >= COVERED_SHARE:
-            n_cov += 1
-        if near[mine].mean(axis=0).max() >= COVERED_SHARE:
-            n_one += 1
-        hits = nearest[mine & covered]
-        if hits.size:
-            n_found += 1
-            seg_sum += int((np.bincount(hits) >= SEGMENT_SHARE * hits.size).sum())
+    point, segment, _ = near_pairs(xyz, walls, TOLERANCE_M)
+    first = np.flatnonzero(np.diff(point, prepend=-1) != 0)  # each covered point's nearest pair
+    covered = np.zeros(xyz.shape[0], dtype=bool)
+    covered[point] = True
+    nearest = np.zeros(xyz.shape[0], dtype=np.int64)
+    nearest[point[first]] = segment[first]
+    instances, of = np.unique(inst, return_inverse=True)
     n_inst = int(instances.size)
+    width = max(n_seg, 1)
+    size = np.bincount(of, minlength=n_inst)
+    n_covered = np.bincount(of[covered], minlength=n_inst)
+    near_by_segment = np.bincount(of[point] * width + segment, minlength=n_inst * width).reshape(
+        n_inst, width
+    )
+    hits = np.bincount(of[covered] * width + nearest[covered], minlength=n_inst * width).reshape(
+        n_inst, width
+    )
+    counted = (hits >= SEGMENT_SHARE * n_covered[:, None]) & (n_covered[:, None] > 0)
     row: dict[str, float] = {
         "segments": float(n_seg),
         "points": float(xyz.shape[0]),
         "covered_points": float(covered.sum()),
         "instances": float(n_inst),
-        "instances_covered": float(n_cov),
-        "instances_one_segment": float(n_one),
-        "instances_found": float(n_found),
-        "segments_on_found": float(seg_sum),
+        "instances_covered": float((n_covered / size >= COVERED_SHARE).sum()),
+        "instances_one_segment": float(
+            (near_by_segment.max(axis=1, initial=0) / size >= COVERED_SHARE).sum()
+        ),
+        "instances_found": float((n_covered > 0).sum()),
+        "segments_on_found": float(counted.sum()),
     }
     return row | _shares(row)
 
