@@ -38,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -46,7 +47,7 @@ from ..io.scene_folder import DEFAULT_METHOD
 from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
-from .parallel import in_processes
+from .parallel import Pieces, run_pieces
 from .search_radius import success_table
 from .surfaces_pr import Judge, ScenePR, fp_causes, free_in_truth, pr_tables
 
@@ -217,6 +218,58 @@ def method_rows(
     return table, curve
 
 
+def method_pieces(
+    paper: RunData,
+    paper_selections: pd.DataFrame,
+    paper_pr: Sequence[tuple[str, ScenePR]] | None,
+    *,
+    selections_of: Callable[[RunData], pd.DataFrame],
+    pr_of: PrOf,
+    truth: dict[str, GroundTruth] | None = None,
+    judge: Judge | None = None,
+) -> Pieces[tuple[MethodComparison, list[tuple[str, ScenePR]]]]:
+    """:func:`compare_methods` as one piece per method, for :func:`.parallel.run_pieces` beside other
+    studies; the answer is the comparison and ``paper``'s judged scenes (``paper_pr``, or when None
+    ``pr_of(paper)``, judged in the piece of the default method)."""
+    judge = judge or Judge(paper.config.study)
+    truth = {s.key: s.ground_truth for s in paper.scenes if s.ground_truth is not None} | dict(truth or {})
+    finish = finish_truths(truth)
+    methods = run_methods(paper.run_dir, list(METHODS)) or [DEFAULT_METHOD]
+
+    def rows_of(m: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame, list[tuple[str, ScenePR]]]:
+        if m == DEFAULT_METHOD:
+            run, sel = paper, paper_selections
+            pr = list(paper_pr) if paper_pr is not None else pr_of(paper)
+        else:
+            run = load_run(paper.run_dir, paper.datasets, method=m, shared_with=paper)
+            sel, pr = selections_of(run), pr_of(run)
+        table, curve = method_rows(m, run, sel, pr, truth, judge, finish)
+        judge.release_surfaces()  # this method's tables are done with: let them go
+        return table, curve, fp_causes(pr).assign(method=m), pr if m == DEFAULT_METHOD else []
+
+    def combine(answers: list) -> tuple[MethodComparison, list[tuple[str, ScenePR]]]:
+        tables, curves, causes, prs = (list(c) for c in zip(*answers))
+        order = {m: i for i, m in enumerate(methods)}
+        table = pd.concat(tables, ignore_index=True)
+        table = table.sort_values(
+            ["dataset", "method"], key=lambda c: c.map(order) if c.name == "method" else c
+        )
+        fp = pd.concat(causes, ignore_index=True)
+        fp = fp[["dataset", "method", "cause", "fp", "share_pct"]]
+        comparison = MethodComparison(
+            methods=tuple(methods),
+            summaries={m: METHODS[m].summary for m in methods},
+            table=table.reset_index(drop=True),
+            success=pd.concat(curves, ignore_index=True),
+            fp_causes=fp.reset_index(drop=True),
+        )
+        if DEFAULT_METHOD in methods:
+            return comparison, prs[methods.index(DEFAULT_METHOD)]
+        return comparison, list(paper_pr) if paper_pr is not None else pr_of(paper)
+
+    return Pieces([partial(rows_of, m) for m in methods], combine)
+
+
 def compare_methods(
     paper: RunData,
     paper_selections: pd.DataFrame,
@@ -235,32 +288,9 @@ def compare_methods(
     ground truth of real scans, for the true success columns; ``judge`` keeps what the methods'
     judgements share (the ground truths' free regions).  Every method's run is loaded with
     ``paper``'s reach maps and ground truths (the same files), so that these are read once.
+    The methods are compared in parallel processes (:func:`method_pieces`).
     """
-    judge = judge or Judge(paper.config.study)
-    truth = {s.key: s.ground_truth for s in paper.scenes if s.ground_truth is not None} | dict(truth or {})
-    finish = finish_truths(truth)
-    methods = run_methods(paper.run_dir, list(METHODS)) or [DEFAULT_METHOD]
-
-    def rows_of(m: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-        if m == DEFAULT_METHOD:
-            run, sel, pr = paper, paper_selections, list(paper_pr)
-        else:
-            run = load_run(paper.run_dir, paper.datasets, method=m, shared_with=paper)
-            sel, pr = selections_of(run), pr_of(run)
-        table, curve = method_rows(m, run, sel, pr, truth, judge, finish)
-        judge.release_surfaces()  # this method's tables are done with: let them go
-        return table, curve, fp_causes(pr).assign(method=m)
-
-    tables, curves, causes = (list(c) for c in zip(*in_processes(rows_of, methods)))
-    order = {m: i for i, m in enumerate(methods)}
-    table = pd.concat(tables, ignore_index=True)
-    table = table.sort_values(["dataset", "method"], key=lambda c: c.map(order) if c.name == "method" else c)
-    fp = pd.concat(causes, ignore_index=True)
-    fp = fp[["dataset", "method", "cause", "fp", "share_pct"]]
-    return MethodComparison(
-        methods=tuple(methods),
-        summaries={m: METHODS[m].summary for m in methods},
-        table=table.reset_index(drop=True),
-        success=pd.concat(curves, ignore_index=True),
-        fp_causes=fp.reset_index(drop=True),
+    pieces = method_pieces(
+        paper, paper_selections, paper_pr, selections_of=selections_of, pr_of=pr_of, truth=truth, judge=judge
     )
+    return run_pieces(pieces)[0][0]

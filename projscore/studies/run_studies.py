@@ -11,7 +11,9 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
+from typing import TypeVar
 
 import pandas as pd
 
@@ -19,13 +21,16 @@ from ..io.scene_folder import DEFAULT_METHOD, run_file
 from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
-from .method_comparison import MethodComparison, compare_methods
+from .method_comparison import MethodComparison, method_pieces
+from .parallel import Pieces, joined, run_pieces
 from .realism import realism_tables
 from .search_radius import SharedStarts, dataset_selections, radius_scene, success_table
 from .surface_settings import SurfaceSettingsStudy, surface_settings_study
 from .surfaces_pr import Judge, ScenePR, pr_tables
 from .timing import dataset_timing, scene_table, table1
-from .wall_finding import PointsReader, wall_finding_tables
+from .wall_finding import PointsReader, wall_finding_pieces
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -174,20 +179,37 @@ def realism_with_references(
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
 
 
+def wall_finding_of_runs_pieces(
+    run: RunData, reference_runs: Sequence[str | Path], read_points: PointsReader | None
+) -> Pieces[tuple[pd.DataFrame, pd.DataFrame]]:
+    """:func:`wall_finding_of_runs` as one piece per scene of each run, for :func:`.parallel.run_pieces`."""
+    sources, studies = [], []
+    for source, run_dir in [("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)]:
+        methods = run_methods(run_dir, list(METHODS)) or [DEFAULT_METHOD]
+        datasets = run.datasets if source == "run" else None
+        sources.append(source)
+        studies.append(wall_finding_pieces(run_dir, methods, read_points, datasets))
+
+    def combine(answers: list[tuple[pd.DataFrame, pd.DataFrame]]) -> tuple[pd.DataFrame, pd.DataFrame]:
+        tables = [table.assign(source=source) for source, (table, _) in zip(sources, answers)]
+        scenes = [per_scene.assign(source=source) for source, (_, per_scene) in zip(sources, answers)]
+        return pd.concat(tables, ignore_index=True), pd.concat(scenes, ignore_index=True)
+
+    return joined(studies, combine)
+
+
 def wall_finding_of_runs(
     run: RunData, reference_runs: Sequence[str | Path], read_points: PointsReader | None
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(per dataset, per scene) wall-finding tables of every scoring method of the run and of each
     reference run, each row with its ``source``; real scans are judged on the labelled points
     ``read_points`` gives (:func:`.dataset_points.scan_points_reader`), synthetic homes on their walls."""
-    tables, scenes = [], []
-    for source, run_dir in [("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)]:
-        methods = run_methods(run_dir, list(METHODS)) or [DEFAULT_METHOD]
-        datasets = run.datasets if source == "run" else None
-        table, per_scene = wall_finding_tables(run_dir, methods, read_points, datasets)
-        tables.append(table.assign(source=source))
-        scenes.append(per_scene.assign(source=source))
-    return pd.concat(tables, ignore_index=True), pd.concat(scenes, ignore_index=True)
+    return run_pieces(wall_finding_of_runs_pieces(run, reference_runs, read_points))[0]
+
+
+def _first_or_none(answers: list[T]) -> T | None:
+    """The answer of a study of at most one piece (None when it was not asked for)."""
+    return answers[0] if answers else None
 
 
 def compute_studies(
@@ -219,14 +241,6 @@ def compute_studies(
     secs: dict[str, float] = {}
     t0 = time.perf_counter()
     selections = radius_selections(run, weighting, shared)
-    secs["radius_and_distance"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    pr = pr_of(run)
-    pr_scenes, pr_datasets = pr_tables(pr)
-    secs["precision_recall"] = time.perf_counter() - t0
-    scenes = scene_table(run.scenes)
-    t0 = time.perf_counter()
-    realism_table = realism_with_references(run, reference_runs, shared) if realism else None
     references = [load_run(r) for r in reference_runs]
     reference_success = (
         pd.concat(
@@ -236,28 +250,33 @@ def compute_studies(
         if references
         else None
     )
-    secs["realism"] = time.perf_counter() - t0
+    secs["radius_and_distance"] = time.perf_counter() - t0
+    # The other studies in one set of worker processes, the long pieces first.
     t0 = time.perf_counter()
-    comparison = (
-        compare_methods(
+    judged: Pieces[tuple[MethodComparison | None, list[tuple[str, ScenePR]]]] = (
+        method_pieces(
             run,
             selections,
-            pr,
+            None,
             selections_of=lambda r: radius_selections(r, weighting, shared),
             pr_of=pr_of,
             truth=truths,
             judge=judge,
         )
         if methods
-        else None
+        else Pieces([partial(pr_of, run)], lambda answers: (None, answers[0]))
     )
-    secs["methods"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    settings = surface_settings_study(run.run_dir, run.config) if methods else None
-    secs["surface_settings"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    walls_found, walls_found_scenes = wall_finding_of_runs(run, reference_runs, read_points)
-    secs["wall_finding"] = time.perf_counter() - t0
+    settings, realism_table, (comparison, pr), (walls_found, walls_found_scenes) = run_pieces(
+        Pieces([partial(surface_settings_study, run.run_dir, run.config)] if methods else [], _first_or_none),
+        Pieces(
+            [partial(realism_with_references, run, reference_runs, shared)] if realism else [], _first_or_none
+        ),
+        judged,
+        wall_finding_of_runs_pieces(run, reference_runs, read_points),
+    )
+    secs["studies"] = time.perf_counter() - t0
+    pr_scenes, pr_datasets = pr_tables(pr)
+    scenes = scene_table(run.scenes)
     return StudyResults(
         run=run,
         config_label=config_label(run),

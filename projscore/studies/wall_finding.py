@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,7 @@ import pandas as pd
 from ..io.scene_folder import DEFAULT_METHOD, SceneFolder, scene_folders
 from ..types import NYU40_WALL, LabelledPoints, WallSet
 from .loader import GroundTruth
-from .parallel import in_processes
+from .parallel import Pieces, run_pieces
 from .realism import point_segment_distance, segment_ends
 
 BAND_M = (0.3, 2.5)
@@ -247,18 +248,14 @@ def scene_truth(folder: SceneFolder, read_points: PointsReader | None) -> WallPo
     return None if points is None else labelled_wall_points(points)
 
 
-def wall_finding_tables(
+def wall_finding_pieces(
     run_dir: str | Path,
     methods: Sequence[str] = (DEFAULT_METHOD,),
     read_points: PointsReader | None = None,
     datasets: Sequence[str] | None = None,
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(per-dataset table, per-scene table) of the four measures for every method's walls in a run.
-
-    Scenes of a method without ``walls.json`` and ``walls.npz`` are left out; real scans need ``read_points``
-    (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once; the scenes
-    are judged in parallel processes (:func:`.parallel.in_processes`).
-    """
+) -> Pieces[tuple[pd.DataFrame, pd.DataFrame]]:
+    """:func:`wall_finding_tables` as one piece per scene, for :func:`.parallel.run_pieces` beside other
+    studies."""
     wanted = [
         (method, folder)
         for method in methods
@@ -282,10 +279,28 @@ def wall_finding_tables(
             } | wall_finding(truth, walls, walls.floor_z)
         return out
 
-    found = dict(zip(scenes, in_processes(scene_rows, scenes)))
-    rows = [found[folder.key][method] for method, folder in wanted if method in found[folder.key]]
-    per_scene = pd.DataFrame(rows, columns=list(SCENE_COLUMNS))
-    return dataset_table(per_scene), per_scene
+    def combine(answers: list[dict[str, dict]]) -> tuple[pd.DataFrame, pd.DataFrame]:
+        found = dict(zip(scenes, answers))
+        rows = [found[folder.key][method] for method, folder in wanted if method in found[folder.key]]
+        per_scene = pd.DataFrame(rows, columns=list(SCENE_COLUMNS))
+        return dataset_table(per_scene), per_scene
+
+    return Pieces([partial(scene_rows, key) for key in scenes], combine)
+
+
+def wall_finding_tables(
+    run_dir: str | Path,
+    methods: Sequence[str] = (DEFAULT_METHOD,),
+    read_points: PointsReader | None = None,
+    datasets: Sequence[str] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """(per-dataset table, per-scene table) of the four measures for every method's walls in a run.
+
+    Scenes of a method without ``walls.json`` and ``walls.npz`` are left out; real scans need ``read_points``
+    (:func:`projscore.studies.dataset_points.folder_points`).  The truth of a scene is read once; the scenes
+    are judged in parallel processes (:func:`wall_finding_pieces`).
+    """
+    return run_pieces(wall_finding_pieces(run_dir, methods, read_points, datasets))[0]
 
 
 def dataset_table(per_scene: pd.DataFrame) -> pd.DataFrame:
