@@ -97,22 +97,24 @@ def _cause_panel(ax, fp: pd.DataFrame, methods: tuple[str, ...]) -> None:
     ax.grid(axis="y", alpha=0.3)
 
 
-def plot_methods(cmp: MethodComparison, out_dir: str | Path) -> list[Path]:
-    """One figure per dataset: success vs radius, precision/recall/F1 and false positives by cause per method."""
+def plot_method_dataset(cmp: MethodComparison, dataset: str, out_dir: str | Path) -> list[Path]:
+    """The figure of one dataset: success vs radius, precision/recall/F1 and false positives by cause per method."""
     colours = method_colours(cmp.methods)
-    paths = []
-    for dataset in sorted(set(cmp.table["dataset"])):
-        fig, axes = plt.subplots(1, 3, figsize=(14.5, 4.2))
-        _success_panel(axes[0], cmp, dataset, colours)
-        _pr_panel(axes[1], cmp.table[cmp.table["dataset"] == dataset], colours)
-        fp = cmp.fp_causes[cmp.fp_causes["dataset"] == dataset]
-        if fp.empty:  # no cause known: all false positives in one bar per method
-            rows = cmp.table[cmp.table["dataset"] == dataset]
-            fp = pd.DataFrame({"method": rows["method"], "cause": "any", "fp": rows["fp"].fillna(0)})
-        _cause_panel(axes[2], fp, cmp.methods)
-        fig.suptitle(f"{dataset}: methods side by side", fontsize=11)
-        paths += save_figure(fig, Path(out_dir) / figure_stem(dataset))
-    return paths
+    fig, axes = plt.subplots(1, 3, figsize=(14.5, 4.2))
+    _success_panel(axes[0], cmp, dataset, colours)
+    _pr_panel(axes[1], cmp.table[cmp.table["dataset"] == dataset], colours)
+    fp = cmp.fp_causes[cmp.fp_causes["dataset"] == dataset]
+    if fp.empty:  # no cause known: all false positives in one bar per method
+        rows = cmp.table[cmp.table["dataset"] == dataset]
+        fp = pd.DataFrame({"method": rows["method"], "cause": "any", "fp": rows["fp"].fillna(0)})
+    _cause_panel(axes[2], fp, cmp.methods)
+    fig.suptitle(f"{dataset}: methods side by side", fontsize=11)
+    return save_figure(fig, Path(out_dir) / figure_stem(dataset))
+
+
+def method_datasets(cmp: MethodComparison) -> list[str]:
+    """The datasets of the comparison, one figure each, in order."""
+    return sorted(set(cmp.table["dataset"]))
 
 
 # ----------------------------------------------------------------- text
@@ -173,7 +175,7 @@ def methods_markdown(cmp: MethodComparison) -> list[str]:
         "`benchmarks/bench_methods.py` measures the ratios to paper in alternating rounds.",
         "",
     ]
-    for dataset in sorted(set(cmp.table["dataset"])):
+    for dataset in method_datasets(cmp):
         rows = cmp.table[cmp.table["dataset"] == dataset]
         digits = {"ms_per_reachable_pose": 3, "driven_m": 2}
         out += [f"### {dataset}", "", f"![methods on {dataset}]({figure_stem(dataset)}.png)", ""]

@@ -32,7 +32,7 @@ from ..studies.parallel import in_processes
 from ..studies.run_studies import StudyResults
 from . import plots
 from .markdown import render_markdown
-from .methods import plot_methods
+from .methods import method_datasets, plot_method_dataset
 from .surface_settings import plot_appearance_maps, plot_best_surfaces
 from .tables import write_csv
 
@@ -86,13 +86,14 @@ def write_report(
 
 
 def _figures(res: StudyResults, out: Path) -> list[Callable[[], list[Path]]]:
-    """Every figure of ``res`` as a call that draws and writes it (independent of each other)."""
-    figures: list[Callable[[], list[Path]]] = []
-    if res.methods is not None and len(res.methods.methods) > 1:
-        figures.append(partial(plot_methods, res.methods, out))
+    """Every figure of ``res`` as a call that draws and writes it (independent of each other), the
+    longest first (the gallery, a panel per scene; the appearance maps; a methods figure per dataset),
+    so that the workers taking them in turn finish together."""
+    judged = {f"{ds}/{r.scene_id}": r for ds, r in res.pr}
+    figures: list[Callable[[], list[Path]]] = [
+        partial(plots.plot_gallery, list(res.run.scenes), judged, out / "gallery")
+    ]
     settings = res.surface_settings
-    if settings is not None and settings.scene is not None:
-        figures.append(partial(plot_best_surfaces, settings.scene, out / "surface_settings"))
     if settings is not None and settings.appearance_maps:
         sc = res.run.config.score
         title = f"{settings.scene.dataset}/{settings.scene.scene_id}: wall appearance"
@@ -106,12 +107,14 @@ def _figures(res: StudyResults, out: Path) -> list[Callable[[], list[Path]]]:
                 sc.texture_ceiling,
             )
         )
-    judged = {f"{ds}/{r.scene_id}": r for ds, r in res.pr}
+    if res.methods is not None and len(res.methods.methods) > 1:
+        figures += [partial(plot_method_dataset, res.methods, ds, out) for ds in method_datasets(res.methods)]
+    if settings is not None and settings.scene is not None:
+        figures.append(partial(plot_best_surfaces, settings.scene, out / "surface_settings"))
     figures += [
         partial(plots.plot_success, res.success, res.profiles, out / "fig3a_success", res.reference_success),
         partial(plots.plot_distance, res.distance, res.profiles, out / "fig3b_distance"),
         partial(plots.plot_pr, res.pr_datasets, out / "pr"),
-        partial(plots.plot_gallery, list(res.run.scenes), judged, out / "gallery"),
     ]
     return figures
 
