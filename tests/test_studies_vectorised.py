@@ -352,3 +352,41 @@ def test_segment_distance_equals_one_point_and_segment_at_a_time():
             tt = min(max(tt, 0.0), 1.0)
             dx, dy = x - (a[0] + tt * abx), y - (a[1] + tt * aby)
             assert t[i, j] == tt and dist[i, j] == math.sqrt(dx * dx + dy * dy)
+
+
+@pytest.mark.parametrize("labels", [False, True])
+def test_causes_and_covered_regions_of_many_surfaces_equal_one_surface_at_a_time(labels):
+    from projscore.studies.surface_causes import FREE_WALL, NO_WALL
+    from projscore.studies.surfaces_pr import clipped_windows, covered_regions, rect_windows, surface_causes
+
+    rng = np.random.default_rng(23)
+    gt = truth(rng, labels)
+    corners = random_surfaces(rng, gt, 500)[list(SURFACE_CORNER_COLUMNS)].to_numpy().reshape(-1, 4, 3)
+    walls = truth_walls(gt, StudyConfig())
+    wi = match_gt_walls(corners, walls)
+    is_tp = (wi >= 0) & ((1.0 - free_fractions(corners, walls, wi)) <= 0.3)
+    windows = clipped_windows(walls, wi, rect_windows(corners, walls, wi))
+    want_causes, want_covered = [], [set() for _ in gt.walls]
+    for c, w, tp in zip(corners, wi, is_tp):  # the former loop, one surface at a time
+        if tp:
+            want_causes.append(FREE_WALL)
+        elif w < 0:
+            want_causes.append(NO_WALL)
+        else:
+            sv, su, total = clip_window(gt.walls[w], rect_cells(c, gt.walls[w]))
+            want_causes.append(
+                walls.cause(int(w), sv, su, total - (sv.stop - sv.start) * (su.stop - su.start))
+            )
+        if tp and walls.qualifying[w]:
+            sv, su, total = clip_window(gt.walls[w], rect_cells(c, gt.walls[w]))
+            counts = np.bincount(walls.region_labels[w][sv, su].ravel(), minlength=1)
+            want_covered[w] |= {
+                g for g in walls.qualifying[w] if g < counts.size and counts[g] >= 0.5 * total
+            }
+    got = surface_causes(walls, wi, is_tp, windows)
+    assert got.dtype == object and list(got) == want_causes
+    assert covered_regions(walls, wi, is_tp, windows, 0.5) == want_covered
+    assert len(set(want_causes)) >= 4 and is_tp.any() and any(want_covered)
+    for w in range(len(gt.walls)):
+        for g in walls.qualifying[w]:
+            assert walls.region_cells(w, g) == int((walls.region_labels[w] == g).sum())

@@ -328,24 +328,49 @@ class TruthWalls:
     """Per wall, the labels of the components that hold the minimum rectangle."""
     _free_tables: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
     _cause_tables: dict[int, dict[str, np.ndarray]] = field(default_factory=dict, repr=False)
+    _region_cells: dict[tuple[int, int], int] = field(default_factory=dict, repr=False)
 
-    def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
-        """Free mask cells of wall ``wall_index`` in the window [sv, su] (a summed-area table, made once)."""
+    def free_table(self, wall_index: int) -> np.ndarray:
+        """The summed-area table of wall ``wall_index``'s free cells (made once)."""
         table = self._free_tables.get(wall_index)
         if table is None:
             mask = self.gt.walls[wall_index].mask
             table = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
             table[1:, 1:] = mask.astype(np.int64).cumsum(0).cumsum(1)
             self._free_tables[wall_index] = table
-        return window_sum(table, sv, su)
+        return table
+
+    def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
+        """Free mask cells of wall ``wall_index`` in the window [sv, su] (a summed-area table, made once)."""
+        return window_sum(self.free_table(wall_index), sv, su)
+
+    def cause_tables(self, wall_index: int) -> dict[str, np.ndarray]:
+        """:func:`~projscore.studies.surface_causes.cause_tables` of wall ``wall_index`` (made once)."""
+        tables = self._cause_tables.get(wall_index)
+        if tables is None:
+            tables = self._cause_tables[wall_index] = cause_tables(self.gt.walls[wall_index])
+        return tables
 
     def cause(self, wall_index: int, sv: slice, su: slice, outside_cells: int) -> str:
         """:func:`~projscore.studies.surface_causes.obstructed_cause` on wall ``wall_index`` (from its
         :func:`~projscore.studies.surface_causes.cause_tables`, made once)."""
-        tables = self._cause_tables.get(wall_index)
-        if tables is None:
-            tables = self._cause_tables[wall_index] = cause_tables(self.gt.walls[wall_index])
-        return tabled_cause(tables, sv, su, outside_cells)
+        return tabled_cause(self.cause_tables(wall_index), sv, su, outside_cells)
+
+    def causes(self, wall_index: int, windows: np.ndarray) -> np.ndarray:
+        """(m,) object array: :meth:`cause` of each of the (m, 5) :func:`clipped_windows` rows on wall
+        ``wall_index``, the same counts and ties (the first of :data:`FP_CAUSES`) at once."""
+        counts = np.zeros((len(FP_CAUSES), len(windows)), dtype=np.int64)
+        for cause, table in self.cause_tables(wall_index).items():
+            counts[FP_CAUSES.index(cause)] += window_sums(table, windows)
+        counts[FP_CAUSES.index(NO_WALL)] += outside_cells(windows)
+        return np.array(FP_CAUSES, dtype=object)[np.argmax(counts, axis=0)]
+
+    def region_cells(self, wall_index: int, region: int) -> int:
+        """Cells of free region ``region`` of wall ``wall_index`` (counted once)."""
+        key = (wall_index, region)
+        if key not in self._region_cells:
+            self._region_cells[key] = int((self.region_labels[wall_index] == region).sum())
+        return self._region_cells[key]
 
 
 def truth_walls(gt: GroundTruth, study: StudyConfig, aspect: tuple[int, int] = (16, 9)) -> TruthWalls:
@@ -431,14 +456,42 @@ def rect_windows(corners: np.ndarray, walls: TruthWalls, wall_index: np.ndarray)
     return out
 
 
+def clipped_windows(walls: TruthWalls, wall_index: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(n, 5) int64 (iv0, iv1, iu0, iu1, total) of :func:`clip_window` of each :func:`rect_windows` row on
+    its wall: the window's rows and columns inside the mask and its cell count before clipping (rows
+    of unmatched rectangles are 0)."""
+    out = np.zeros((len(cells), 5), dtype=np.int64)
+    for i in np.unique(wall_index[wall_index >= 0]):
+        at = np.flatnonzero(wall_index == i)
+        n_v, n_u = walls.gt.walls[i].mask.shape
+        iu0, iu1, iv0, iv1 = cells[at].T
+        out[at, 0] = np.minimum(np.maximum(iv0, 0), n_v)
+        out[at, 1] = np.minimum(np.maximum(iv1, 0), n_v)
+        out[at, 2] = np.minimum(np.maximum(iu0, 0), n_u)
+        out[at, 3] = np.minimum(np.maximum(iu1, 0), n_u)
+        out[at, 4] = np.maximum(iu1 - iu0, 0) * np.maximum(iv1 - iv0, 0)
+    return out
+
+
+def window_sums(table: np.ndarray, windows: np.ndarray) -> np.ndarray:
+    """(m,) :func:`~projscore.studies.surface_causes.window_sum` of each :func:`clipped_windows` row."""
+    v0, v1, u0, u1 = windows[:, 0], windows[:, 1], windows[:, 2], windows[:, 3]
+    return table[v1, u1] - table[v0, u1] - table[v1, u0] + table[v0, u0]
+
+
+def outside_cells(windows: np.ndarray) -> np.ndarray:
+    """(m,) cells of each :func:`clipped_windows` row beyond the wall's mask."""
+    return windows[:, 4] - (windows[:, 1] - windows[:, 0]) * (windows[:, 3] - windows[:, 2])
+
+
 def free_fractions(corners: np.ndarray, walls: TruthWalls, wall_index: np.ndarray) -> np.ndarray:
     """(n,) :func:`free_fraction` of each rectangle on its wall (0 where ``wall_index`` is -1)."""
-    cells = rect_windows(corners, walls, wall_index)
+    windows = clipped_windows(walls, wall_index, rect_windows(corners, walls, wall_index))
     out = np.zeros(len(corners), dtype=np.float64)
-    for j in np.flatnonzero(wall_index >= 0):
-        wi = int(wall_index[j])
-        sv, su, total = clip_window(walls.gt.walls[wi], tuple(int(v) for v in cells[j]))
-        out[j] = walls.free_count(wi, sv, su) / total if total else 0.0
+    for i in np.unique(wall_index[wall_index >= 0]):
+        at = np.flatnonzero(wall_index == i)
+        free, total = window_sums(walls.free_table(int(i)), windows[at]), windows[at, 4]
+        out[at] = np.where(total > 0, free / np.where(total > 0, total, 1), 0.0)
     return out
 
 
@@ -448,6 +501,37 @@ def free_in_truth(corners: np.ndarray, walls: TruthWalls, obstructed_fraction: f
     wi = match_gt_walls(corners, walls)
     frac = free_fractions(corners, walls, wi)
     return (wi >= 0) & ((1.0 - frac) <= obstructed_fraction + 1e-12)
+
+
+def surface_causes(
+    walls: TruthWalls, wall_index: np.ndarray, is_tp: np.ndarray, windows: np.ndarray
+) -> np.ndarray:
+    """(n,) object array of each surface's cause: ``free wall`` for a true positive, ``no wall`` without a
+    matching wall, else :meth:`TruthWalls.causes` of its :func:`clipped_windows` row."""
+    out = np.where(is_tp, FREE_WALL, NO_WALL).astype(object)
+    matched_fp = ~is_tp & (wall_index >= 0)
+    for i in np.unique(wall_index[matched_fp]):
+        at = np.flatnonzero(matched_fp & (wall_index == i))
+        out[at] = walls.causes(int(i), windows[at])
+    return out
+
+
+def covered_regions(
+    walls: TruthWalls, wall_index: np.ndarray, is_tp: np.ndarray, windows: np.ndarray, cover_fraction: float
+) -> list[set[int]]:
+    """Per ground-truth wall, the qualifying free regions that a true positive covers: at least
+    ``cover_fraction`` of its cells (:func:`clipped_windows` row) lie in the region."""
+    covered: list[set[int]] = [set() for _ in walls.gt.walls]
+    for j in np.flatnonzero(is_tp):
+        w = int(wall_index[j])
+        if not walls.qualifying[w]:
+            continue
+        v0, v1, u0, u1, total = (int(v) for v in windows[j])
+        counts = np.bincount(walls.region_labels[w][v0:v1, u0:u1].ravel(), minlength=1)
+        for g in walls.qualifying[w]:
+            if g < counts.size and counts[g] >= cover_fraction * total:
+                covered[w].add(g)
+    return covered
 
 
 def evaluate_surfaces(
@@ -474,34 +558,19 @@ def evaluate_surfaces(
     wi = match_gt_walls(corners, walls, max_plane_distance_m, max_angle_deg)
     fracs = free_fractions(corners, walls, wi)
     is_tp = (wi >= 0) & ((1.0 - fracs) <= study.pr_obstructed_fraction + 1e-12)
-    cells = rect_windows(corners, walls, wi)
-    covered: list[set[int]] = [set() for _ in gt.walls]
-    causes = []
-    for j in range(len(corners)):
-        w = int(wi[j])
-        if is_tp[j]:
-            causes.append(FREE_WALL)
-        elif w < 0:
-            causes.append(NO_WALL)
-        else:
-            sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
-            inside = (sv.stop - sv.start) * (su.stop - su.start)
-            causes.append(walls.cause(w, sv, su, total - inside))
-        if is_tp[j] and walls.qualifying[w]:
-            sv, su, total = clip_window(gt.walls[w], tuple(int(v) for v in cells[j]))
-            counts = np.bincount(walls.region_labels[w][sv, su].ravel(), minlength=1)
-            for g in walls.qualifying[w]:
-                if g < counts.size and counts[g] >= cover_fraction * total:
-                    covered[w].add(g)
+    windows = clipped_windows(walls, wi, rect_windows(corners, walls, wi))
+    covered = covered_regions(walls, wi, is_tp, windows, cover_fraction)
     merged_df = merged_df.copy()
     merged_df["gt_wall"] = np.array([gt.walls[w].wall_id if w >= 0 else -1 for w in wi], dtype=np.int64)
     merged_df["free_fraction"] = fracs
     merged_df["label"] = ["TP" if t else "FP" for t in is_tp]
-    merged_df["cause"] = pd.Series(causes, index=merged_df.index, dtype=object)
+    merged_df["cause"] = pd.Series(
+        surface_causes(walls, wi, is_tp, windows), index=merged_df.index, dtype=object
+    )
     rows = []
     for w, gw in enumerate(gt.walls):
         for g in walls.qualifying[w]:
-            area = float((walls.region_labels[w] == g).sum()) * gw.resolution_m**2
+            area = float(walls.region_cells(w, g)) * gw.resolution_m**2
             rows.append({"gt_wall": gw.wall_id, "region": g, "area_m2": area, "covered": g in covered[w]})
     regions = pd.DataFrame(rows, columns=["gt_wall", "region", "area_m2", "covered"])
     return ScenePR(
