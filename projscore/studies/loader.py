@@ -86,6 +86,19 @@ class RunData:
         return [s for s in self.scenes if s.dataset == dataset]
 
 
+def in_grid_order(surfaces: pd.DataFrame) -> pd.DataFrame:
+    """``surfaces`` sorted by (iy, ix, k), ties in table order, with a fresh index; a table already in that
+    order (as the score stage writes it) is only re-indexed, which is what the stable sort would give."""
+    keys = [surfaces[c].to_numpy() for c in ("iy", "ix", "k")]
+    later = np.ones(max(len(surfaces) - 1, 0), dtype=bool)  # row i + 1 sorts after row i or ties with it
+    for key in reversed(keys):  # the last key decides ties of the ones before it
+        step = np.diff(key)
+        later = (step > 0) | ((step == 0) & later)
+    if later.all():
+        return surfaces.reset_index(drop=True)
+    return surfaces.sort_values(["iy", "ix", "k"], kind="stable").reset_index(drop=True)
+
+
 def load_scene(
     scene_dir: Path, dataset: str, method: str = DEFAULT_METHOD, shared: SceneData | None = None
 ) -> SceneData:
@@ -105,14 +118,15 @@ def load_scene(
     scores = folder.load_scores()
     surfaces = folder.load_surfaces()
     for c in SURFACE_INTEGER_COLUMNS:
-        surfaces[c] = surfaces[c].astype(np.int64)
+        if surfaces[c].dtype != np.int64:
+            surfaces[c] = surfaces[c].astype(np.int64)
     return SceneData(
         dataset=dataset,
         scene_id=folder.scene_id,
         profile=str(summary.get("profile", dataset)),
         scores=scores,
         reach=reach,
-        surfaces=surfaces.sort_values(["iy", "ix", "k"], kind="stable").reset_index(drop=True),
+        surfaces=in_grid_order(surfaces),
         summary=summary,
         timing=timing,
         ground_truth=truth,
