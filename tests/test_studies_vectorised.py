@@ -266,13 +266,18 @@ def test_merge_equals_the_row_by_row_loop(iou):
     assert (fast["n_merged"] > 1).any()
 
 
-@pytest.mark.parametrize("labels", [False, True])
-def test_walls_fractions_and_causes_of_many_rectangles_equal_one_at_a_time(labels):
-    rng = np.random.default_rng(13)
+def matched_rectangles(seed: int, labels: bool):
+    """(ground truth, its walls, (500, 4, 3) random rectangles, each one's matched wall) of a random room."""
+    rng = np.random.default_rng(seed)
     gt = truth(rng, labels)
     corners = random_surfaces(rng, gt, 500)[list(SURFACE_CORNER_COLUMNS)].to_numpy().reshape(-1, 4, 3)
     walls = truth_walls(gt, StudyConfig())
-    wi = match_gt_walls(corners, walls)
+    return gt, walls, corners, match_gt_walls(corners, walls)
+
+
+@pytest.mark.parametrize("labels", [False, True])
+def test_walls_fractions_and_causes_of_many_rectangles_equal_one_at_a_time(labels):
+    gt, walls, corners, wi = matched_rectangles(13, labels)
     np.testing.assert_array_equal(wi, [match_gt_wall(c, gt) for c in corners])
     assert (wi >= 0).any() and (wi < 0).any()
     fracs = free_fractions(corners, walls, wi)
@@ -359,11 +364,7 @@ def test_causes_and_covered_regions_of_many_surfaces_equal_one_surface_at_a_time
     from projscore.studies.surface_causes import FREE_WALL, NO_WALL
     from projscore.studies.surfaces_pr import clipped_windows, covered_regions, rect_windows, surface_causes
 
-    rng = np.random.default_rng(23)
-    gt = truth(rng, labels)
-    corners = random_surfaces(rng, gt, 500)[list(SURFACE_CORNER_COLUMNS)].to_numpy().reshape(-1, 4, 3)
-    walls = truth_walls(gt, StudyConfig())
-    wi = match_gt_walls(corners, walls)
+    gt, walls, corners, wi = matched_rectangles(23, labels)
     is_tp = (wi >= 0) & ((1.0 - free_fractions(corners, walls, wi)) <= 0.3)
     windows = clipped_windows(walls, wi, rect_windows(corners, walls, wi))
     want_causes, want_covered = [], [set() for _ in gt.walls]
