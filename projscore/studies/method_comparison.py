@@ -102,17 +102,13 @@ def _timing(run: RunData) -> pd.Series:
 def _selected_corners(scene: SceneData, rows: pd.DataFrame) -> np.ndarray:
     """(n, 4, 3) corners of the rectangles of the selected poses ``rows`` (x, y, k) of one scene."""
     surf = scene.surfaces
-    want_x = rows["x"].round(6)
-    # Only the rows at a selected x can match: the (k, x, y) look-up runs on those.
-    near = np.flatnonzero(np.isin(surf["x"].round(6).to_numpy(), want_x.to_numpy()))
-    part = surf.iloc[near]
-    key = pd.MultiIndex.from_arrays([part["k"], part["x"].round(6), part["y"].round(6)])
-    want = pd.MultiIndex.from_arrays([rows["k"].astype(np.int64), want_x, rows["y"].round(6)])
+    key = pd.MultiIndex.from_arrays([surf["k"], surf["x"].round(6), surf["y"].round(6)])
+    want = pd.MultiIndex.from_arrays([rows["k"].astype(np.int64), rows["x"].round(6), rows["y"].round(6)])
     at = key.get_indexer(want)
     if (at < 0).any():
         raise ValueError(f"{scene.key}: a selected pose has no surfaces.parquet row")
     cols = [f"c{i}{a}" for i in range(4) for a in "xyz"]
-    return part[cols].to_numpy(np.float64)[at].reshape(-1, 4, 3)
+    return surf[cols].to_numpy(np.float64)[at].reshape(-1, 4, 3)
 
 
 def true_success(
