@@ -247,12 +247,17 @@ def unsuitable_fractions(
     return best
 
 
-def _truth_scenes(run_dir: str | Path, method: str, *artifacts: str):
-    """(folder, ground-truth document, masks) of each of ``method``'s scenes with ground truth and ``artifacts``."""
+def _truth_scenes(run_dir: str | Path, method: str, *artifacts: str, documents: dict | None = None):
+    """(folder, ground-truth document, masks) of each of ``method``'s scenes with ground truth and ``artifacts``;
+    ``documents`` (scene key -> document and masks) keeps each scene's for the other methods, which only
+    read them."""
+    documents = {} if documents is None else documents
     for folder in _folders(run_dir, method):
         base = SceneFolder(folder.run_dir, folder.dataset, folder.scene_id)
         if base.has_ground_truth() and folder.has(*artifacts):
-            doc, masks = base.load_ground_truth_document()
+            if folder.key not in documents:
+                documents[folder.key] = base.load_ground_truth_document()
+            doc, masks = documents[folder.key]
             yield folder, doc, masks
 
 
@@ -263,9 +268,10 @@ def appearance_truth(run_dir: str | Path, config: Config, methods: Sequence[str]
     (a false positive when appearance is judged), and scenes whose best surface is such a one."""
     limit = float(config.study.pr_obstructed_fraction)
     rows = []
+    documents: dict = {}
     for method in methods:
         per: dict[str, dict[str, int]] = {}
-        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces"):
+        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces", documents=documents):
             faces = _painted_faces(doc, masks)
             if not faces:
                 continue
@@ -325,9 +331,10 @@ def object_surface_truth(
     covers (recall)."""
     limit = float(config.study.pr_obstructed_fraction)
     rows = []
+    documents: dict = {}
     for method in methods:
         per: dict[str, dict[str, int]] = {}
-        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces", "walls"):
+        for folder, doc, masks in _truth_scenes(run_dir, method, "surfaces", "walls", documents=documents):
             if "surfaces" not in doc:
                 continue
             fronts = _front_faces(doc, masks)
