@@ -11,6 +11,7 @@ from __future__ import annotations
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import click
 
@@ -57,7 +58,10 @@ def command() -> None:
         if probe is None:
             raise SceneError(f"{vmap.scene_id}: no reachable cell to warm the PSO kernels on")
         res = live.query(probe, 1.0, method="pso", max_evaluations=50)
-        grid.result()
+        try:
+            grid.result()
+        except BrokenProcessPool as err:  # killed (out of memory, a signal): say so in one line
+            raise click.ClickException(f"the process compiling the grid's kernels died ({err})") from None
     live.score_all()  # from the cache the other process filled: everything a LiveScene runs is compiled
     click.echo(
         f"warmup: scoring kernels compiled and cached in {time.perf_counter() - t0:.1f} s "
