@@ -47,7 +47,7 @@ from ..io.scene_folder import DEFAULT_METHOD
 from ..methods import METHODS
 from .distance import distance_table
 from .loader import GroundTruth, RunData, SceneData, load_run, run_methods
-from .parallel import Pieces, run_pieces
+from .parallel import Pieces
 from .search_radius import success_table
 from .surfaces_pr import Judge, ScenePR, fp_causes, free_in_truth, pr_tables
 
@@ -228,9 +228,16 @@ def method_pieces(
     truth: dict[str, GroundTruth] | None = None,
     judge: Judge | None = None,
 ) -> Pieces[tuple[MethodComparison, list[tuple[str, ScenePR]]]]:
-    """:func:`compare_methods` as one piece per method, for :func:`.parallel.run_pieces` beside other
-    studies; the answer is the comparison and ``paper``'s judged scenes (``paper_pr``, or when None
-    ``pr_of(paper)``, judged in the piece of the default method)."""
+    """Every method with scores in ``paper``'s run beside ``paper``, one piece per method, for
+    :func:`.parallel.run_pieces` beside other studies; the answer is the comparison and ``paper``'s
+    judged scenes (``paper_pr``, or when None ``pr_of(paper)``, judged in the piece of the default method).
+
+    ``selections_of`` and ``pr_of`` compute a loaded method run's search-radius
+    selections and judged scenes the way the paper's were computed; ``truth``
+    (``dataset/scene`` -> ground truth) adds to the synthetic scenes' own the
+    ground truth of real scans, for the true success columns; ``judge`` keeps what the methods'
+    judgements share (the ground truths' free regions).  Every method's run is loaded with
+    ``paper``'s reach maps and ground truths (the same files), so that these are read once."""
     judge = judge or Judge(paper.config.study)
     truth = {s.key: s.ground_truth for s in paper.scenes if s.ground_truth is not None} | dict(truth or {})
     finish = finish_truths(truth)
@@ -268,29 +275,3 @@ def method_pieces(
         return comparison, list(paper_pr) if paper_pr is not None else pr_of(paper)
 
     return Pieces([partial(rows_of, m) for m in methods], combine)
-
-
-def compare_methods(
-    paper: RunData,
-    paper_selections: pd.DataFrame,
-    paper_pr: Sequence[tuple[str, ScenePR]],
-    *,
-    selections_of: Callable[[RunData], pd.DataFrame],
-    pr_of: PrOf,
-    truth: dict[str, GroundTruth] | None = None,
-    judge: Judge | None = None,
-) -> MethodComparison:
-    """Every method with scores in ``paper``'s run beside ``paper`` (whose studies are passed in, already computed).
-
-    ``selections_of`` and ``pr_of`` compute a loaded method run's search-radius
-    selections and judged scenes the way the paper's were computed; ``truth``
-    (``dataset/scene`` -> ground truth) adds to the synthetic scenes' own the
-    ground truth of real scans, for the true success columns; ``judge`` keeps what the methods'
-    judgements share (the ground truths' free regions).  Every method's run is loaded with
-    ``paper``'s reach maps and ground truths (the same files), so that these are read once.
-    The methods are compared in parallel processes (:func:`method_pieces`).
-    """
-    pieces = method_pieces(
-        paper, paper_selections, paper_pr, selections_of=selections_of, pr_of=pr_of, truth=truth, judge=judge
-    )
-    return run_pieces(pieces)[0][0]

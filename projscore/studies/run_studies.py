@@ -182,7 +182,10 @@ def realism_with_references(
 def wall_finding_of_runs_pieces(
     run: RunData, reference_runs: Sequence[str | Path], read_points: PointsReader | None
 ) -> Pieces[tuple[pd.DataFrame, pd.DataFrame]]:
-    """:func:`wall_finding_of_runs` as one piece per scene of each run, for :func:`.parallel.run_pieces`."""
+    """(per dataset, per scene) wall-finding tables of every scoring method of the run and of each
+    reference run, each row with its ``source``, as one piece per scene of each run for
+    :func:`.parallel.run_pieces`; real scans are judged on the labelled points ``read_points`` gives
+    (:func:`.dataset_points.scan_points_reader`), synthetic homes on their walls."""
     sources, studies = [], []
     for source, run_dir in [("run", run.run_dir), *(("reference", Path(r)) for r in reference_runs)]:
         methods = run_methods(run_dir, list(METHODS)) or [DEFAULT_METHOD]
@@ -196,15 +199,6 @@ def wall_finding_of_runs_pieces(
         return pd.concat(tables, ignore_index=True), pd.concat(scenes, ignore_index=True)
 
     return joined(studies, combine)
-
-
-def wall_finding_of_runs(
-    run: RunData, reference_runs: Sequence[str | Path], read_points: PointsReader | None
-) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """(per dataset, per scene) wall-finding tables of every scoring method of the run and of each
-    reference run, each row with its ``source``; real scans are judged on the labelled points
-    ``read_points`` gives (:func:`.dataset_points.scan_points_reader`), synthetic homes on their walls."""
-    return run_pieces(wall_finding_of_runs_pieces(run, reference_runs, read_points))[0]
 
 
 def _first_or_none(answers: list[T]) -> T | None:

@@ -69,7 +69,6 @@ from .surface_causes import (
     check_reasons,
     obstructed_cause,
     tabled_cause,
-    window_sum,
 )
 from .ties import IOU_TOL, above, tied_scores
 
@@ -339,10 +338,6 @@ class TruthWalls:
             table[1:, 1:] = mask.astype(np.int64).cumsum(0).cumsum(1)
             self._free_tables[wall_index] = table
         return table
-
-    def free_count(self, wall_index: int, sv: slice, su: slice) -> int:
-        """Free mask cells of wall ``wall_index`` in the window [sv, su] (a summed-area table, made once)."""
-        return window_sum(self.free_table(wall_index), sv, su)
 
     def cause_tables(self, wall_index: int) -> dict[str, np.ndarray]:
         """:func:`~projscore.studies.surface_causes.cause_tables` of wall ``wall_index`` (made once)."""
