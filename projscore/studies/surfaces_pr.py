@@ -481,8 +481,14 @@ def outside_cells(windows: np.ndarray) -> np.ndarray:
 
 def free_fractions(corners: np.ndarray, walls: TruthWalls, wall_index: np.ndarray) -> np.ndarray:
     """(n,) :func:`free_fraction` of each rectangle on its wall (0 where ``wall_index`` is -1)."""
-    windows = clipped_windows(walls, wall_index, rect_windows(corners, walls, wall_index))
-    out = np.zeros(len(corners), dtype=np.float64)
+    return window_free_fractions(
+        walls, wall_index, clipped_windows(walls, wall_index, rect_windows(corners, walls, wall_index))
+    )
+
+
+def window_free_fractions(walls: TruthWalls, wall_index: np.ndarray, windows: np.ndarray) -> np.ndarray:
+    """:func:`free_fractions` of the rectangles' :func:`clipped_windows` rows ``windows``."""
+    out = np.zeros(len(windows), dtype=np.float64)
     for i in np.unique(wall_index[wall_index >= 0]):
         at = np.flatnonzero(wall_index == i)
         free, total = window_sums(walls.free_table(int(i)), windows[at]), windows[at, 4]
@@ -551,9 +557,9 @@ def evaluate_surfaces(
     walls = walls if walls is not None else truth_walls(gt, study, aspect)
     corners = surface_corners(merged_df) if len(merged_df) else np.zeros((0, 4, 3))
     wi = match_gt_walls(corners, walls, max_plane_distance_m, max_angle_deg)
-    fracs = free_fractions(corners, walls, wi)
-    is_tp = (wi >= 0) & ((1.0 - fracs) <= study.pr_obstructed_fraction + 1e-12)
     windows = clipped_windows(walls, wi, rect_windows(corners, walls, wi))
+    fracs = window_free_fractions(walls, wi, windows)
+    is_tp = (wi >= 0) & ((1.0 - fracs) <= study.pr_obstructed_fraction + 1e-12)
     covered = covered_regions(walls, wi, is_tp, windows, cover_fraction)
     merged_df = merged_df.copy()
     merged_df["gt_wall"] = np.array([gt.walls[w].wall_id if w >= 0 else -1 for w in wi], dtype=np.int64)
