@@ -144,15 +144,14 @@ def map_and_score(
     roots: list[tuple[str, Path]],
     config: Config,
     session: DaskSession,
-    methods: tuple[str, ...] = (DEFAULT_METHOD,),
-    times: StepTimes | None = None,
+    methods: tuple[str, ...],
+    times: StepTimes,
     label: str = "",
 ) -> int:
     """build-maps of every root into ``run_dir``, then score each of ``methods`` (after the stages it
     needs); the number of stages that reported failed scenes.  ``times`` gets the two steps' seconds
     (``build-maps`` and ``scoring``: walls, reach and the score stages; after ``label``)."""
     failures = 0
-    times = times or StepTimes()
     with run_lock(run_dir):
         write_run_config(run_dir, config)
         for name, root in roots:
